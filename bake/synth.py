@@ -425,6 +425,13 @@ def to_uint8(img: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(np.asarray(img, np.float32) * 255.0), 0, 255).astype(np.uint8)
 
 
+def _ordinary_permissions(path) -> None:
+    """mkstemp creates files 0600; give the finished file the usual umask-based permissions."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
 def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
     """Write an (H, W, 3) [0, 1] sRGB image as an 8-bit PNG, atomically (temp file + os.replace)."""
     import OpenImageIO as oiio
@@ -445,9 +452,7 @@ def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
             raise OSError(f"cannot open {tmp} for writing: {out.geterror()}")
         ok = out.write_image(data)
         out.close()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file ordinary permissions
+        _ordinary_permissions(tmp)
         if not ok:
             raise OSError(f"cannot write {tmp}: {out.geterror()}")
 
@@ -483,9 +488,11 @@ def generate_bundled(folder: str | os.PathLike = SPECIMENS_DIR, names: list[str]
             "centre_u": float(centre), "width_m": _PARAMS[entry["style"]].width_m,
             "description": STYLES[entry["style"]],
         })
-    from .files import write_bytes_atomic
+    from .files import atomic_path
 
-    write_bytes_atomic(folder / "catalog.json", (json.dumps(catalog, indent=2) + "\n").encode())
+    with atomic_path(folder / "catalog.json") as tmp:
+        Path(tmp).write_text(json.dumps(catalog, indent=2) + "\n", encoding="utf-8")
+        _ordinary_permissions(tmp)
     return catalog
 
 
