@@ -1,0 +1,185 @@
+"""The `woodbake` command line: a thin click layer over `bake.pipeline` and friends.
+
+`woodbake MESH ...` bakes (the default command); other verbs are subcommands. Every failure
+the user can fix is one line on stderr and a non-zero exit (2 for usage errors).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import click
+
+from . import __version__
+from .errors import UsageError, WoodbakeError
+from .wood import MODES, PAPER_PERTURB
+
+
+def _fail(message: str, code: int) -> None:
+    click.echo(f"woodbake: error: {message}", err=True)
+    sys.exit(code)
+
+
+def parse_pair(text: str, label: str) -> tuple[float, float]:
+    """'DX,DY' -> (dx, dy)."""
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise UsageError(f"{label} {text!r} is malformed: give two numbers as DX,DY (e.g. 0.1,-0.05)") from None
+    return a, b
+
+
+def parse_perturb(text: str) -> tuple[tuple[float, float], ...]:
+    """'A:alpha,A:alpha,...' or 'none' -> ((A, alpha), ...); 'paper' gives the paper's terms."""
+    t = text.strip().lower()
+    if t == "none":
+        return ()
+    if t == "paper":
+        return PAPER_PERTURB
+    terms = []
+    for item in text.split(","):
+        bits = item.split(":")
+        try:
+            if len(bits) != 2:
+                raise ValueError
+            terms.append((float(bits[0]), float(bits[1])))
+        except ValueError:
+            raise UsageError(f"--perturb {text!r} is malformed: give A:alpha pairs like 0.04:2.5,0.02:5 or none") from None
+    return tuple(terms)
+
+
+class DefaultGroup(click.Group):
+    """A group whose default verb is `bake`: `woodbake mesh.obj` == `woodbake bake mesh.obj`."""
+
+    def parse_args(self, ctx, args):
+        if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
+            args = ["bake", *args]
+        elif not args:
+            args = ["bake", "--help"]
+        return super().parse_args(ctx, args)
+
+
+@click.group(cls=DefaultGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="woodbake")
+def cli():
+    """Bake specimen-based wood solid textures into UV textures (GLB / glTF / OBJ).
+
+    woodbake MESH [MESH ...] bakes; see `woodbake bake --help`.
+    """
+
+
+def _progress_factory(quiet: bool):
+    """A progress callback drawing a bar on a terminal, or None in pipelines / --quiet."""
+    if quiet or not sys.stderr.isatty():
+        return None, lambda: None
+    state = {}
+
+    def progress(done, total):
+        bar = state.get("bar")
+        if bar is None:
+            bar = click.progressbar(length=total, label="baking", file=sys.stderr)
+            bar.__enter__()
+            state["bar"] = bar
+        bar.update(done - bar.pos)
+
+    def close():
+        if "bar" in state:
+            state.pop("bar").__exit__(None, None, None)
+
+    return progress, close
+
+
+@cli.command("bake")
+@click.argument("meshes", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path),
+              help="Output file (.glb, .gltf or .obj) or, for several meshes, a folder. Default: <stem>_wood.glb here.")
+@click.option("-s", "--specimen", default=None, help="Specimen name (woodbake specimens list) or image path.")
+@click.option("--specimen-width", type=float, default=None, help="The specimen's width in mesh units (sets the scale).")
+@click.option("--centre-u", type=float, default=None, help="The specimen's centre line, px from the left.")
+@click.option("--units", default="auto", show_default=True,
+              help="Mesh units, for specimens of known physical width: auto (glTF = m, others unknown), none, m, cm, mm, in, ft.")
+@click.option("-r", "--resolution", type=int, default=2048, show_default=True, help="Texture size in texels (square).")
+@click.option("--samples", type=int, default=16, show_default=True, help="Samples per texel, a square number; 1 = texel centre.")
+@click.option("--mode", default="perturbed", show_default=True, help=f"Solid texture mode: {', '.join(MODES)}.")
+@click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... or none (mode perturbed). Default: the paper's.")
+@click.option("--axis", default="auto", show_default=True, help="Mesh axis that becomes the trunk axis: x, y, z or auto.")
+@click.option("--offset", default="0,0", show_default=True, help="DX,DY offset from the trunk axis, mesh units (eq. 6).")
+@click.option("--tilt", type=float, default=0.0, show_default=True, help="Tilt about x, degrees (eq. 6).")
+@click.option("--spin", type=float, default=0.0, show_default=True, help="Spin about the trunk axis, degrees (eq. 6).")
+@click.option("--padding", type=int, default=8, show_default=True, help="Gutter width in texels, evaluated exactly.")
+@click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
+@click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
+@click.option("--json", "as_json", is_flag=True, help="Print the JSON summary on stdout (nothing else).")
+@click.option("-q", "--quiet", is_flag=True, help="No progress and no messages.")
+def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resolution, samples, mode, perturb,
+             axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, as_json, quiet):
+    """Bake wood onto MESH files (OBJ, PLY, STL, OFF, GLB, glTF)."""
+    from .pipeline import BakeOptions, bake_file
+
+    if perturb is not None and mode != "perturbed":
+        raise UsageError(f"--perturb applies to --mode perturbed only, not {mode}")
+    options = BakeOptions(
+        specimen=specimen, specimen_width=specimen_width, centre_u=centre_u, units=units,
+        resolution=resolution, samples=samples, mode=mode,
+        perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
+        axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
+        uv=uv_mode, unwrap_timeout=unwrap_timeout).validate()
+    if len(meshes) > 1:
+        folder = output or Path.cwd()
+        if folder.suffix and not folder.is_dir():
+            raise UsageError(f"-o {folder} must be a folder when baking {len(meshes)} meshes")
+        targets = [folder / f"{m.stem}_wood.glb" for m in meshes]
+    else:
+        targets = [output / f"{meshes[0].stem}_wood.glb" if output is not None and output.is_dir() else output]
+    summaries = []
+    for mesh_path, target in zip(meshes, targets):
+        progress, close = _progress_factory(quiet or as_json and not sys.stderr.isatty())
+        try:
+            summary = bake_file(mesh_path, target, options, progress=progress)
+        finally:
+            close()
+        summaries.append(summary)
+        if not quiet and not as_json:
+            t = summary["timings"]["total_s"]
+            click.echo(f"wrote {', '.join(summary['outputs'])} ({resolution}x{resolution}, {samples} samples/texel, "
+                       f"{t:.2f} s)", err=True)
+    if as_json:
+        click.echo(json.dumps(summaries[0] if len(summaries) == 1 else summaries, indent=2))
+
+
+def main(argv=None) -> None:
+    """Console entry: run the CLI and turn every expected failure into one line and an exit code."""
+    try:
+        cli.main(args=argv, prog_name="woodbake", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:
+        _fail("aborted", 130)
+    except click.exceptions.UsageError as exc:
+        _fail(exc.format_message().splitlines()[0].rstrip(".") + " (see woodbake --help)", 2)
+    except click.exceptions.ClickException as exc:
+        _fail(exc.format_message().splitlines()[0], exc.exit_code)
+    except WoodbakeError as exc:
+        _fail(str(exc), exc.exit_code)
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
+    except MemoryError:
+        _fail("out of memory: use a smaller --resolution or --samples", 1)
+    except OSError as exc:
+        _fail(f"{exc.strerror or exc}{': ' + exc.filename if getattr(exc, 'filename', None) else ''}", 1)
+    except Exception as exc:  # an unexpected bug: still one line, traceback only on request
+        if os.environ.get("WOODBAKE_DEBUG"):
+            raise
+        _fail(f"internal error ({type(exc).__name__}: {str(exc)[:200]}); set WOODBAKE_DEBUG=1 for a traceback "
+              "and please report it", 1)
+    sys.exit(0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,147 @@
+"""Mesh loading and checking: any file trimesh reads becomes one world-space triangle mesh.
+
+Scenes (glTF, multi-object OBJ) are flattened with their node transforms applied; each
+face remembers the part it came from so exports can keep parts apart.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from .errors import WoodbakeError
+
+MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
+
+
+@dataclass
+class Part:
+    """One geometry instance of the asset: its name and its run of faces in the flat mesh."""
+
+    name: str
+    face_start: int
+    face_stop: int
+
+
+@dataclass
+class MeshData:
+    """A triangle mesh in world space, with per-vertex normals and optional UVs (V up)."""
+
+    vertices: np.ndarray            # (V, 3) float64
+    faces: np.ndarray               # (F, 3) int64
+    normals: np.ndarray             # (V, 3) float32, unit
+    uv: np.ndarray | None = None    # (V, 2) float64, OBJ-style: v up
+    name: str = "mesh"
+    parts: list[Part] = field(default_factory=list)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+
+def _uv_of(geom: trimesh.Trimesh) -> np.ndarray | None:
+    uv = getattr(geom.visual, "uv", None)
+    if uv is None or len(uv) != len(geom.vertices):
+        return None
+    return np.asarray(uv, dtype=np.float64)
+
+
+def _normals_of(geom: trimesh.Trimesh) -> np.ndarray:
+    """The file's vertex normals when present and sane, else area-weighted from the faces."""
+    cached = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
+    if cached is not None and len(cached) == len(geom.vertices) and np.all(np.isfinite(cached)):
+        n = np.asarray(cached, dtype=np.float64)
+    else:
+        n = np.asarray(geom.vertex_normals, dtype=np.float64)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), [0.0, 0.0, 1.0])
+    return n.astype(np.float32)
+
+
+def load(path: str | os.PathLike) -> MeshData:
+    """Read a mesh file (OBJ, PLY, STL, OFF, GLB/glTF) into one world-space `MeshData`."""
+    path = Path(path)
+    if not path.exists():
+        raise WoodbakeError(f"mesh {path} not found: check the path")
+    if path.is_dir():
+        raise WoodbakeError(f"mesh {path} is a folder: pass a mesh file (OBJ, PLY, STL, OFF, GLB, glTF)")
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        raise WoodbakeError(f"mesh {path} has an unsupported type {path.suffix or '(none)'}: "
+                            "use OBJ, PLY, STL, OFF, GLB or glTF")
+    if path.stat().st_size == 0:
+        raise WoodbakeError(f"mesh {path} is empty (0 bytes): re-export it")
+    try:
+        loaded = trimesh.load(str(path), process=False, maintain_order=True)
+    except Exception as exc:  # trimesh raises many kinds on corrupt files
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise WoodbakeError(f"mesh {path} could not be read ({msg[:120]}): the file is corrupt or truncated") from None
+    return from_trimesh(loaded, name=path.stem)
+
+
+def from_trimesh(loaded, name: str = "mesh") -> MeshData:
+    """Flatten a trimesh Trimesh or Scene (node transforms applied) into `MeshData`."""
+    if isinstance(loaded, trimesh.Scene):
+        items = []
+        for node in loaded.graph.nodes_geometry:
+            transform, geom_name = loaded.graph[node]
+            geom = loaded.geometry[geom_name]
+            if isinstance(geom, trimesh.Trimesh):
+                items.append((str(node), geom, np.asarray(transform, dtype=np.float64)))
+    elif isinstance(loaded, trimesh.Trimesh):
+        items = [(name, loaded, np.eye(4))]
+    else:
+        items = []
+    items = [(n, g, t) for n, g, t in items if len(g.faces) > 0]
+    if not items:
+        raise WoodbakeError(f"mesh {name} has no triangles (a point cloud, lines or an empty file): "
+                            "export it with faces")
+    verts, faces, normals, uvs, parts = [], [], [], [], []
+    offset = nface = 0
+    has_uv = all(_uv_of(g) is not None for _, g, _ in items)
+    for node, geom, tf in items:
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        f = np.asarray(geom.faces, dtype=np.int64)
+        if f.size and (f.min() < 0 or f.max() >= len(v)):
+            raise WoodbakeError(f"mesh {name} has faces that index past its {len(v)} vertices: the file is corrupt")
+        if not np.all(np.isfinite(v)):
+            raise WoodbakeError(f"mesh {name} has NaN or infinite vertex positions: fix the export")
+        vw = v @ tf[:3, :3].T + tf[:3, 3]
+        nrm = _normals_of(geom).astype(np.float64) @ np.linalg.inv(tf[:3, :3]).T
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+        verts.append(vw)
+        faces.append(f + offset)
+        normals.append(nrm.astype(np.float32))
+        if has_uv:
+            uvs.append(_uv_of(geom))
+        parts.append(Part(node, nface, nface + len(f)))
+        offset += len(v)
+        nface += len(f)
+    return MeshData(
+        vertices=np.concatenate(verts),
+        faces=np.concatenate(faces),
+        normals=np.concatenate(normals),
+        uv=np.concatenate(uvs) if has_uv else None,
+        name=name,
+        parts=parts,
+    )
+
+
+def check(mesh: MeshData) -> MeshData:
+    """Drop faces that cannot be baked (repeated corners, zero area); refuse a mesh with none left."""
+    v, f = mesh.vertices, mesh.faces
+    e1 = v[f[:, 1]] - v[f[:, 0]]
+    e2 = v[f[:, 2]] - v[f[:, 0]]
+    area2 = np.linalg.norm(np.cross(e1, e2), axis=1)
+    scale = float(np.ptp(v, axis=0).max()) if len(v) else 0.0
+    keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]) & (area2 > (scale * 1e-9) ** 2)
+    if not keep.any():
+        raise WoodbakeError(f"mesh {mesh.name} has only degenerate (zero-area) faces: nothing to bake")
+    if keep.all():
+        return mesh
+    starts = np.cumsum(np.concatenate([[0], keep]))
+    parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop])) for p in mesh.parts]
+    return MeshData(v, f[keep], mesh.normals, mesh.uv, mesh.name, [p for p in parts if p.face_stop > p.face_start])

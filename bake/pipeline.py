@@ -1,0 +1,288 @@
+"""The bake pipeline: mesh -> atlas -> texel samples -> colours -> texture -> files.
+
+`bake_file` is the library entry the CLI calls; `bake_mesh` does the work on arrays.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from . import export as export_mod
+from . import mesh as mesh_mod
+from . import specimen as specimen_mod
+from . import unwrap as unwrap_mod
+from .baker import bake_texture
+from .errors import UsageError, WoodbakeError
+from .pad import fill_empty
+from .raster import TexelPlan, uv_overlaps
+from .wood import MODES, PAPER_PERTURB, Placement, WoodParams
+
+UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+MAX_RESOLUTION = 16384
+BYTES_PER_TEXEL = 48  # texture + mask + push-pull buffers, measured order of magnitude
+
+
+@dataclass
+class BakeOptions:
+    """Every choice of a bake; defaults are the product's defaults."""
+
+    specimen: str | None = None          # bundled/user name or image path; None = default
+    specimen_width: float | None = None  # specimen width in mesh units (sets s = w_s / W)
+    centre_u: float | None = None        # centre line in specimen px; None = catalogue or w_s / 2
+    units: str = "auto"                  # mesh units for physical specimen widths: auto|m|cm|mm|in|ft|none
+    resolution: int = 2048
+    samples: int = 16                    # per texel, a square number
+    mode: str = "perturbed"
+    perturb: tuple[tuple[float, float], ...] = PAPER_PERTURB
+    axis: str = "auto"
+    offset: tuple[float, float] = (0.0, 0.0)
+    tilt: float = 0.0
+    spin: float = 0.0
+    padding: int = 8
+    uv: str = "auto"
+    unwrap_timeout: float = unwrap_mod.DEFAULT_TIMEOUT_S
+    tile: int = 128
+
+    def validate(self) -> "BakeOptions":
+        """Raise UsageError for an impossible option, before any work starts."""
+        if not isinstance(self.resolution, int) or self.resolution < 16 or self.resolution > MAX_RESOLUTION:
+            raise UsageError(f"--resolution {self.resolution} is out of range: use 16 to {MAX_RESOLUTION} texels")
+        need = self.resolution ** 2 * BYTES_PER_TEXEL
+        avail = _available_memory()
+        if avail and need > avail:
+            raise UsageError(f"--resolution {self.resolution} needs about {need / 2**30:.1f} GiB, more than the "
+                             f"{avail / 2**30:.1f} GiB available: use a smaller --resolution")
+        n = int(round(math.sqrt(self.samples))) if isinstance(self.samples, int) and self.samples > 0 else 0
+        if n < 1 or n * n != self.samples or n > 32:
+            raise UsageError(f"--samples {self.samples} is not a square number from 1 to 1024: use 1, 4, 9, 16, 64 ...")
+        if self.mode not in MODES:
+            raise UsageError(f"--mode {self.mode!r} is unknown: use one of {', '.join(MODES)}")
+        if self.axis not in ("x", "y", "z", "auto"):
+            raise UsageError(f"--axis {self.axis!r} is unknown: use x, y, z or auto")
+        if self.uv not in ("auto", "keep", "unwrap"):
+            raise UsageError(f"--uv {self.uv!r} is unknown: use auto, keep or unwrap")
+        if self.units not in ("auto", "none", *UNITS_M):
+            raise UsageError(f"--units {self.units!r} is unknown: use auto, none, {', '.join(UNITS_M)}")
+        if not (0 <= self.padding <= 256):
+            raise UsageError(f"--padding {self.padding} is out of range: use 0 to 256 px")
+        for label, value in (("--tilt", self.tilt), ("--spin", self.spin), ("--offset", self.offset[0]),
+                             ("--offset", self.offset[1])):
+            if not math.isfinite(value):
+                raise UsageError(f"{label} must be a finite number")
+        if self.specimen_width is not None and not (self.specimen_width > 0 and math.isfinite(self.specimen_width)):
+            raise UsageError(f"--specimen-width {self.specimen_width} must be a positive number of mesh units")
+        for a, f in self.perturb:
+            if not (math.isfinite(a) and math.isfinite(f)) or abs(a) >= 1:
+                raise UsageError(f"--perturb term {a}:{f} is invalid: amplitudes must satisfy |A| < 1")
+        if not (self.unwrap_timeout > 0):
+            raise UsageError("--unwrap-timeout must be a positive number of seconds")
+        return self
+
+
+def _available_memory() -> int:
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
+def auto_axis(bounds: np.ndarray) -> str:
+    """The trunk axis for `--axis auto`: the longest bounding-box extent (grain runs along a part)."""
+    return "xyz"[int(np.argmax(bounds[1] - bounds[0]))]
+
+
+def mesh_units_m(options: BakeOptions, source_suffix: str) -> float | None:
+    """Metres per mesh unit when known: glTF is metres by specification; OBJ/PLY/STL/OFF carry none."""
+    if options.units == "auto":
+        return 1.0 if source_suffix in (".glb", ".gltf") else None
+    return UNITS_M.get(options.units)
+
+
+def choose_scale(points_unscaled: np.ndarray, spec: specimen_mod.Specimen, options: BakeOptions,
+                 unit_m: float | None) -> tuple[float, str, float, float]:
+    """Specimen px per mesh unit s, its source, and the object's bounding cylinder (radius, half-height).
+
+    Order: --specimen-width; the specimen's physical width when the mesh units are known; else
+    auto-fit (the largest s at which the bounding cylinder about z fits the specimen cylinder).
+    """
+    radius = float(np.hypot(points_unscaled[:, 0], points_unscaled[:, 1]).max())
+    half_h = float(np.abs(points_unscaled[:, 2]).max())
+    if options.specimen_width is not None:
+        return spec.width / options.specimen_width, "specimen-width", radius, half_h
+    if spec.width_m and unit_m:
+        return spec.width / (spec.width_m / unit_m), "physical", radius, half_h
+    limits = []
+    if radius > 0:
+        limits.append(spec.usable_radius / radius)
+    if half_h > 0:
+        limits.append(spec.height / 2.0 / half_h)
+    if not limits:
+        raise WoodbakeError("the mesh has zero extent: nothing to bake")
+    return min(limits), "auto-fit", radius, half_h
+
+
+def enlargement(spec: specimen_mod.Specimen, s: float, radius: float, half_h: float) -> float:
+    """Eq. 7: C = max(d / w_s, h_b / h_s) for the bounding cylinder at scale s; 1 when it fits.
+
+    The usable width is 2 min(u_c, w_s - u_c), which is w_s when the centre line is centred
+    as the paper assumes.
+    """
+    d = 2.0 * radius * s
+    h_b = 2.0 * half_h * s
+    c = max(d / (2.0 * spec.usable_radius), h_b / spec.height)
+    return c if c > 1.0 + 1e-9 else 1.0
+
+
+@dataclass
+class BakeResult:
+    """What `bake_mesh` produced: the texture, the atlas it belongs to and the summary."""
+
+    texture: np.ndarray
+    mask: np.ndarray
+    atlas: unwrap_mod.Atlas
+    summary: dict = field(default_factory=dict)
+
+
+def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, str]:
+    """Whether to keep the asset's UVs, and why (one line)."""
+    if options.uv == "unwrap":
+        return False, "unwrapped (--uv unwrap)"
+    if mesh.uv is None:
+        if options.uv == "keep":
+            raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
+        return False, "unwrapped: the mesh has no UVs"
+    uv = mesh.uv[mesh.faces]
+    if not np.all(np.isfinite(uv)) or uv.min() < -1e-6 or uv.max() > 1 + 1e-6:
+        reason = "its UVs leave the [0, 1] square"
+    else:
+        n = uv_overlaps(mesh.uv, mesh.faces, options.resolution)
+        reason = f"its UVs overlap ({n} texels are covered twice)" if n else ""
+    if not reason:
+        return True, "kept the mesh's own UVs"
+    if options.uv == "keep":
+        raise WoodbakeError(f"--uv keep: mesh {mesh.name} cannot be baked on its own UVs: {reason}; use --uv auto")
+    return False, f"unwrapped: {reason}"
+
+
+def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str = ".obj",
+              progress=None) -> BakeResult:
+    """Bake the wood solid texture of `options` onto `mesh`; pure arrays in, arrays out."""
+    options.validate()
+    t = {}
+    t0 = time.perf_counter()
+    spec = specimen_mod.load(options.specimen, options.centre_u)
+    mesh = mesh_mod.check(mesh)
+    keep, uv_note = _uv_decision(mesh, options)
+    if keep:
+        atlas = unwrap_mod.keep_uvs(mesh)
+    else:
+        atlas = unwrap_mod.unwrap(mesh, options.resolution, options.padding, timeout=options.unwrap_timeout)
+    t["unwrap_s"] = time.perf_counter() - t0
+
+    bounds = mesh.bounds
+    axis = auto_axis(bounds) if options.axis == "auto" else options.axis
+    centre = tuple(float(c) for c in (bounds[0] + bounds[1]) / 2.0)
+    base = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin, 1.0)
+    unscaled = base.apply(atlas.vertices)
+    s, scale_source, radius, half_h = choose_scale(unscaled, spec, options, mesh_units_m(options, source_suffix))
+    c = enlargement(spec, s, radius, half_h)
+    notes = []
+    if c > 1.0:
+        spec = specimen_mod.enlarge_bspline(spec, c)
+    if scale_source == "auto-fit" and spec.usable_radius < spec.width / 2 - 0.5 and \
+            spec.usable_radius / radius <= spec.height / 2 / max(half_h, 1e-300):
+        notes.append(f"the centre line at u={spec.uc:g} px leaves a usable radius of {spec.usable_radius:g} px "
+                     "(the shorter side), which limits the fit")
+    placement = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin, s)
+    points = placement.apply(atlas.vertices)
+    params = WoodParams(options.mode, tuple(options.perturb))
+    amps, freqs = params.terms()
+    t1 = time.perf_counter()
+    plan = TexelPlan(atlas.uv, atlas.faces, points, options.resolution, options.tile, options.padding)
+    t["raster_s"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
+                                        amps, freqs, progress=progress)
+    t["bake_s"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    texture = fill_empty(rgb, mask)
+    t["pad_s"] = time.perf_counter() - t2
+    summary = {
+        "texture": {"width": options.resolution, "height": options.resolution,
+                    "covered_texels": int((mask == 1).sum()), "gutter_texels": int((mask == 2).sum())},
+        "specimen": {"name": spec.name, "path": spec.path, "width_px": int(round(spec.width / c)),
+                     "height_px": int(round(spec.height / c)), "centre_u": spec.uc / c,
+                     "px_per_unit": s / c, "scale_source": scale_source, "enlarge": c,
+                     "enlarge_method": spec.enlarge_method, "width_m": spec.width_m, "kind": spec.kind},
+        "placement": {"axis": axis, "offset": list(options.offset), "tilt": options.tilt, "spin": options.spin,
+                      "mode": options.mode, "perturb": [list(p) for p in params.perturb] if options.mode == "perturbed" else [],
+                      "centre": list(centre), "bounding_cylinder": {"radius": radius, "half_height": half_h}},
+        "atlas": {"method": atlas.method, "utilization": atlas.utilization, "charts": atlas.charts,
+                  "gap_px": atlas.gap_px, "uv": uv_note, "vertices": int(len(atlas.vertices)),
+                  "faces": int(len(atlas.faces))},
+        "samples_per_texel": options.samples,
+        "samples_evaluated": int(evaluated),
+        "padding": options.padding,
+        "notes": notes,
+        "timings": t,
+    }
+    return BakeResult(texture, mask, atlas, summary)
+
+
+def default_output(input_path: str | os.PathLike) -> Path:
+    """`<stem>_wood.glb` in the current directory."""
+    return Path.cwd() / f"{Path(input_path).stem}_wood.glb"
+
+
+def _check_output(input_path: Path, output: Path) -> None:
+    fmt = export_mod.format_of(output)
+    targets = [output]
+    if fmt == "obj":
+        targets += [output.with_suffix(".mtl"), output.with_suffix(".png")]
+    for tgt in targets:
+        if tgt.exists() and input_path.exists() and os.path.samefile(tgt, input_path):
+            raise UsageError(f"output {tgt} is the input mesh: choose another -o (woodbake never overwrites its input)")
+        if tgt.resolve() == input_path.resolve():
+            raise UsageError(f"output {tgt} is the input mesh: choose another -o (woodbake never overwrites its input)")
+    folder = output.parent
+    if not folder.is_dir():
+        raise WoodbakeError(f"output folder {folder} does not exist: create it or choose another -o")
+    if not os.access(folder, os.W_OK):
+        raise WoodbakeError(f"output folder {folder} is not writable: choose another -o")
+
+
+def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = None,
+              options: BakeOptions | None = None, progress=None) -> dict:
+    """Bake one mesh file and export it; returns the JSON summary (see README)."""
+    options = (options or BakeOptions()).validate()
+    input_path = Path(input_path)
+    output = Path(output) if output is not None else default_output(input_path)
+    _check_output(input_path, output)
+    t0 = time.perf_counter()
+    mesh = mesh_mod.load(input_path)
+    load_s = time.perf_counter() - t0
+    result = bake_mesh(mesh, options, input_path.suffix.lower(), progress=progress)
+    t1 = time.perf_counter()
+    atlas = result.atlas
+    tm = export_mod.textured_mesh(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture)
+    outputs = export_mod.export(tm, result.texture, output)
+    summary = {"input": str(input_path), "outputs": outputs, "version": __version__, **result.summary}
+    timings = summary["timings"]
+    timings["load_s"] = load_s
+    timings["export_s"] = time.perf_counter() - t1
+    timings["total_s"] = time.perf_counter() - t0
+    summary["timings"] = {k: round(timings.get(k, 0.0), 4) for k in
+                          ("load_s", "unwrap_s", "raster_s", "bake_s", "pad_s", "export_s", "total_s")}
+    summary["options"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(options).items()}
+    return summary

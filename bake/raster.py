@@ -1,0 +1,238 @@
+"""Texel rasterisation: which triangle owns each sub-sample of each texel, and gutter owners.
+
+Texel space: x = u * R to the right, y = (1 - v) * R down (image rows); texel (i, k) covers
+[i, i+1) x [k, k+1). A texel's N x N stratified sub-samples sit at the centres of its N x N
+cells. A sub-sample inside a triangle uses that triangle; one inside none uses the texel's
+primary triangle (the one owning the covered sub-sample nearest the texel centre), i.e. it is
+extrapolated on that triangle's plane. Texels with no covered sub-sample but a covered texel
+within `padding` px (Euclidean, texel centres) are gutter texels owned by that texel's primary.
+
+Everything here is per tile and compiled, so the whole atlas never needs a sub-sample buffer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+def triangle_setup(uv: np.ndarray, faces: np.ndarray, points: np.ndarray, resolution: int):
+    """Per-triangle texel-space corners and the affine map texel (x, y) -> texture-space point.
+
+    Returns q (F, 3, 2) float64 texel coordinates, and geom (F, 11) float64 rows
+    (q0x, q0y, X0x, X0y, X0z, dXdx (3), dXdy (3)) so that X(x, y) = X0 + dXdx (x - q0x) + dXdy (y - q0y).
+    Triangles degenerate in UV get a zero map and are never rasterised.
+    """
+    q = np.empty((len(faces), 3, 2))
+    q[..., 0] = uv[faces, 0] * resolution
+    q[..., 1] = (1.0 - uv[faces, 1]) * resolution
+    x = points[faces]                                  # (F, 3, 3)
+    m = np.stack([q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]], axis=2)   # (F, 2, 2) columns e1, e2
+    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+    ok = np.abs(det) > 1e-12
+    inv = np.zeros_like(m)
+    d = np.where(ok, det, 1.0)
+    inv[:, 0, 0] = m[:, 1, 1] / d
+    inv[:, 0, 1] = -m[:, 0, 1] / d
+    inv[:, 1, 0] = -m[:, 1, 0] / d
+    inv[:, 1, 1] = m[:, 0, 0] / d
+    e = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=2)   # (F, 3, 2)
+    g = e @ inv                                                     # (F, 3, 2): dX/dx, dX/dy
+    g[~ok] = 0.0
+    geom = np.concatenate([q[:, 0], x[:, 0], g[:, :, 0], g[:, :, 1]], axis=1)
+    return q, np.ascontiguousarray(geom), ok
+
+
+@njit(cache=True)
+def bin_triangles(q, ok, resolution, tile, halo):
+    """CSR lists of the triangles whose bbox touches each tile's window (tile + halo), in index order."""
+    nt = (resolution + tile - 1) // tile
+    counts = np.zeros(nt * nt + 1, np.int64)
+    nf = q.shape[0]
+    lo = np.empty((nf, 2), np.int64)
+    hi = np.empty((nf, 2), np.int64)
+    for f in range(nf):
+        for a in range(2):
+            mn = min(q[f, 0, a], q[f, 1, a], q[f, 2, a])
+            mx = max(q[f, 0, a], q[f, 1, a], q[f, 2, a])
+            lo[f, a] = min(max(int(math.floor((mn - halo) / tile)), 0), nt - 1)
+            hi[f, a] = min(max(int(math.floor((mx + halo) / tile)), 0), nt - 1)
+            if mx + halo < 0 or mn - halo > resolution:
+                lo[f, a] = 1
+                hi[f, a] = 0
+        if ok[f]:
+            for ty in range(lo[f, 1], hi[f, 1] + 1):
+                for tx in range(lo[f, 0], hi[f, 0] + 1):
+                    counts[ty * nt + tx + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    items = np.empty(start[-1], np.int32)
+    for f in range(nf):
+        if ok[f]:
+            for ty in range(lo[f, 1], hi[f, 1] + 1):
+                for tx in range(lo[f, 0], hi[f, 0] + 1):
+                    k = ty * nt + tx
+                    items[fill[k]] = f
+                    fill[k] += 1
+    return start, items
+
+
+@njit(cache=True, inline="always")
+def raster_subsamples(q, f, sid, wx0, wy0, n):
+    """Write triangle f into the window's sub-sample owner buffer `sid` (last writer wins)."""
+    ax, ay = q[f, 0, 0], q[f, 0, 1]
+    bx, by = q[f, 1, 0], q[f, 1, 1]
+    cx, cy = q[f, 2, 0], q[f, 2, 1]
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    if area == 0.0:
+        return
+    sgn = 1.0 if area > 0 else -1.0
+    hs, ws = sid.shape
+    # Sub-sample (a, b) of the window sits at texel coordinates (wx0 + (a + 0.5)/n, wy0 + (b + 0.5)/n).
+    x_lo = max(int(math.ceil((min(ax, bx, cx) - wx0) * n - 0.5)), 0)
+    x_hi = min(int(math.floor((max(ax, bx, cx) - wx0) * n - 0.5)), ws - 1)
+    y_lo = max(int(math.ceil((min(ay, by, cy) - wy0) * n - 0.5)), 0)
+    y_hi = min(int(math.floor((max(ay, by, cy) - wy0) * n - 0.5)), hs - 1)
+    inv_n = 1.0 / n
+    for b in range(y_lo, y_hi + 1):
+        py = wy0 + (b + 0.5) * inv_n
+        for a in range(x_lo, x_hi + 1):
+            px = wx0 + (a + 0.5) * inv_n
+            w0 = sgn * ((bx - px) * (cy - py) - (by - py) * (cx - px))
+            w1 = sgn * ((cx - px) * (ay - py) - (cy - py) * (ax - px))
+            w2 = sgn * ((ax - px) * (by - py) - (ay - py) * (bx - px))
+            if w0 >= 0.0 and w1 >= 0.0 and w2 >= 0.0:
+                sid[b, a] = f
+
+
+def centre_order(n: int) -> np.ndarray:
+    """Sub-sample cells of an n x n texel ordered by distance to the texel centre (ties: scan order)."""
+    c = (np.arange(n) + 0.5) / n - 0.5
+    d = c[None, :] ** 2 + c[:, None] ** 2
+    return np.argsort(d.reshape(-1), kind="stable").astype(np.int64)
+
+
+@njit(cache=True)
+def primary_owners(sid, n, order):
+    """Per texel of the window, the owner of the covered sub-sample nearest its centre (-1: none)."""
+    hs, ws = sid.shape
+    h, w = hs // n, ws // n
+    prim = np.full((h, w), -1, np.int32)
+    for k in range(h):
+        for i in range(w):
+            for o in order:
+                t = sid[k * n + o // n, i * n + o % n]
+                if t >= 0:
+                    prim[k, i] = t
+                    break
+    return prim
+
+
+@njit(cache=True)
+def gutter_owners(prim, ix0, ix1, iy0, iy1, padding):
+    """For uncovered texels of the inner box [ix0, ix1) x [iy0, iy1) of the window, the owner of the
+    nearest covered texel within `padding` (exact Euclidean; ties: smaller dy, then left).
+
+    Separable: per row the nearest covered texel left/right, then a min over rows within +-padding.
+    The window must extend `padding` beyond the inner box wherever the image does.
+    """
+    h, w = prim.shape
+    big = padding + 1
+    hoff = np.full((h, ix1 - ix0), big, np.int32)   # signed column offset to the row's nearest seed
+    for k in range(h):
+        last = -10 * big
+        left = np.empty(w, np.int32)
+        for i in range(w):
+            if prim[k, i] >= 0:
+                last = i
+            left[i] = last
+        nxt = 10 * big + w
+        for i in range(w - 1, -1, -1):
+            if prim[k, i] >= 0:
+                nxt = i
+            if ix0 <= i < ix1:
+                dl = i - left[i]
+                dr = nxt - i
+                if dl <= dr and dl <= padding:
+                    hoff[k, i - ix0] = -dl
+                elif dr < dl and dr <= padding:
+                    hoff[k, i - ix0] = dr
+    out = np.full((iy1 - iy0, ix1 - ix0), -1, np.int32)
+    p2 = padding * padding
+    for k in range(iy0, iy1):
+        for i in range(ix0, ix1):
+            if prim[k, i] >= 0:
+                continue
+            best = p2 + 1
+            owner = -1
+            for dy in range(-padding, padding + 1):
+                kk = k + dy
+                if kk < 0 or kk >= h:
+                    continue
+                off = hoff[kk, i - ix0]
+                if off == big:
+                    continue
+                d2 = off * off + dy * dy
+                if d2 < best:
+                    best = d2
+                    owner = prim[kk, i + off]
+            out[k - iy0, i - ix0] = owner
+    return out
+
+
+class TexelPlan:
+    """The rasteriser's set-up for one atlas: triangle corners and maps, and per-tile triangle lists."""
+
+    def __init__(self, uv, faces, points, resolution: int, tile: int, padding: int):
+        self.resolution, self.tile, self.padding = int(resolution), int(tile), int(padding)
+        self.q, self.geom, self.ok = triangle_setup(np.asarray(uv, np.float64), np.asarray(faces, np.int64),
+                                                    np.asarray(points, np.float64), resolution)
+        self.start, self.items = bin_triangles(self.q, self.ok, self.resolution, self.tile, self.padding + 1)
+
+    @property
+    def tiles_per_side(self) -> int:
+        return (self.resolution + self.tile - 1) // self.tile
+
+
+@njit(cache=True)
+def _overlap_count(q, ok, resolution):
+    cover = np.zeros((resolution, resolution), np.uint8)
+    twice = 0
+    for f in range(q.shape[0]):
+        if not ok[f]:
+            continue
+        ax, ay = q[f, 0, 0], q[f, 0, 1]
+        bx, by = q[f, 1, 0], q[f, 1, 1]
+        cx, cy = q[f, 2, 0], q[f, 2, 1]
+        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        sgn = 1.0 if area > 0 else -1.0
+        eps = 1e-9 * abs(area)
+        x_lo = max(int(math.ceil(min(ax, bx, cx) - 0.5)), 0)
+        x_hi = min(int(math.floor(max(ax, bx, cx) - 0.5)), resolution - 1)
+        y_lo = max(int(math.ceil(min(ay, by, cy) - 0.5)), 0)
+        y_hi = min(int(math.floor(max(ay, by, cy) - 0.5)), resolution - 1)
+        for k in range(y_lo, y_hi + 1):
+            py = k + 0.5
+            for i in range(x_lo, x_hi + 1):
+                px = i + 0.5
+                w0 = sgn * ((bx - px) * (cy - py) - (by - py) * (cx - px))
+                w1 = sgn * ((cx - px) * (ay - py) - (cy - py) * (ax - px))
+                w2 = sgn * ((ax - px) * (by - py) - (ay - py) * (bx - px))
+                if w0 > eps and w1 > eps and w2 > eps:  # strict: shared edges do not count
+                    if cover[k, i] == 1:
+                        twice += 1
+                    cover[k, i] = min(cover[k, i] + 1, 2)
+    return twice
+
+
+def uv_overlaps(uv: np.ndarray, faces: np.ndarray, resolution: int) -> int:
+    """Number of texel centres strictly inside two or more UV triangles (0: no overlap at this size)."""
+    q = np.empty((len(faces), 3, 2))
+    q[..., 0] = uv[faces, 0] * resolution
+    q[..., 1] = (1.0 - uv[faces, 1]) * resolution
+    e1 = q[:, 1] - q[:, 0]
+    e2 = q[:, 2] - q[:, 0]
+    ok = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) > 1e-12
+    return int(_overlap_count(q, ok, int(resolution)))

@@ -1,0 +1,116 @@
+"""UV atlas: xatlas charts packed into ONE atlas, run in a child process so it cannot take us down.
+
+xatlas's `resolution` does not fix the atlas size (it may come back larger or smaller), so its
+normalised UVs are stretched onto the requested square texture; the chart gap it was asked
+for shrinks or grows by that stretch and is reported as `gap_px`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import UsageError, WoodbakeError
+from .mesh import MeshData
+
+
+@dataclass
+class Atlas:
+    """The mesh split along UV seams: per-vertex positions, normals, UVs (V up, [0,1])."""
+
+    vertices: np.ndarray      # (N, 3) float64
+    faces: np.ndarray         # (F, 3) int64, same face order as the input mesh
+    normals: np.ndarray       # (N, 3) float32
+    uv: np.ndarray            # (N, 2) float64, OBJ-style (v up)
+    source_vertex: np.ndarray  # (N,) index of the input vertex each atlas vertex came from
+    charts: int
+    utilization: float
+    gap_px: float
+    method: str               # "xatlas" or "kept"
+
+
+DEFAULT_TIMEOUT_S = 300.0
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merge coincident positions so xatlas sees the surface's topology (STL soups, split normals)."""
+    uniq, inverse = np.unique(vertices, axis=0, return_inverse=True)
+    return uniq, inverse.reshape(-1)[faces]
+
+
+def _run_child(vertices: np.ndarray, faces: np.ndarray, options: dict, timeout: float) -> dict:
+    with tempfile.TemporaryDirectory(prefix="woodbake-xatlas-") as tmp:
+        src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
+        np.savez(src, vertices=vertices, faces=faces, options=json.dumps(options))
+        try:
+            proc = subprocess.run([sys.executable, "-m", "bake._xatlas_child", src, dst],
+                                  capture_output=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return {"status": "timeout"}
+        if proc.returncode != 0 or not os.path.exists(dst):
+            return {"status": "crash", "code": proc.returncode, "stderr": proc.stderr.decode(errors="replace")[-300:]}
+        with np.load(dst) as out:
+            return {"status": "ok", **{k: out[k] for k in out.files}}
+
+
+def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S,
+           chart: dict | None = None, pack: dict | None = None) -> Atlas:
+    """Chart and pack `mesh` with xatlas into one atlas of `resolution` x `resolution` texels.
+
+    On a crash the positions are jittered by a tiny deterministic amount and xatlas retried
+    (a known upstream segfault is avoided so); a timeout stops with advice.
+    """
+    welded, wfaces = weld(mesh.vertices, mesh.faces)
+    options = {"chart": dict(chart or {}), "pack": {"resolution": int(resolution), "padding": int(padding),
+                                                    "bilinear": True, **(pack or {})}}
+    extent = float(np.ptp(welded, axis=0).max()) or 1.0
+    rng = np.random.default_rng(0)
+    result = None
+    for attempt in range(3):
+        pos = welded if attempt == 0 else welded + rng.uniform(-1, 1, welded.shape) * extent * 1e-6 * attempt
+        result = _run_child(pos.astype(np.float32), wfaces.astype(np.uint32), options, timeout)
+        if result["status"] == "ok":
+            break
+        if result["status"] == "timeout":
+            raise WoodbakeError(f"unwrapping {mesh.name} with xatlas took longer than {timeout:g} s and was stopped: "
+                                "raise --unwrap-timeout, simplify the mesh, or bake its own UVs with --uv keep")
+    if result["status"] != "ok":
+        raise WoodbakeError(f"xatlas crashed unwrapping {mesh.name} (exit {result.get('code')}), also after jitter: "
+                            "repair the mesh or bake its own UVs with --uv keep")
+    if int(result["atlas_count"]) != 1:
+        raise WoodbakeError(f"xatlas made {int(result['atlas_count'])} atlases for {mesh.name}, not one: "
+                            "raise --resolution or lower --padding")
+    vmap, xfaces, uvn = result["vmap"], result["faces"], result["uv"]
+    # Atlas vertex = (xatlas vertex, input vertex): keeps the file's own hard-edge normals.
+    src_corner = mesh.faces.reshape(-1)
+    keys = xfaces.reshape(-1) * np.int64(len(mesh.vertices)) + src_corner
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    xv = uniq // len(mesh.vertices)
+    sv = uniq % len(mesh.vertices)
+    width, height = int(result["width"]), int(result["height"])
+    gap = padding * min(resolution / max(width, 1), resolution / max(height, 1))
+    return Atlas(
+        vertices=mesh.vertices[sv],
+        faces=inverse.reshape(-1, 3).astype(np.int64),
+        normals=mesh.normals[sv],
+        uv=np.asarray(uvn[xv], dtype=np.float64),
+        source_vertex=sv.astype(np.int64),
+        charts=int(result["charts"]),
+        utilization=float(result["utilization"]),
+        gap_px=float(gap),
+        method="xatlas",
+    )
+
+
+def keep_uvs(mesh: MeshData) -> Atlas:
+    """Use the asset's own UVs as the atlas (they were checked by the caller)."""
+    if mesh.uv is None:
+        raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
+    return Atlas(mesh.vertices, mesh.faces, mesh.normals, mesh.uv, np.arange(len(mesh.vertices)),
+                 charts=0, utilization=float("nan"), gap_px=float("nan"), method="kept")

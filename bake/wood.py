@@ -1,0 +1,191 @@
+"""The wood solid texture: the mapping contract of eq. 1-6, in numpy and compiled form.
+
+Texture space has the trunk axis as z and is measured in specimen pixels. A mesh point p
+is placed by `Placement` (bounding-box centre, axis permutation, eq. 6 rotate-then-translate,
+scale s), and its colour is looked up in the specimen by revolving the specimen's half
+profile about the centre line (eq. 1-2), blending the two halves by angle (eq. 3) and
+perturbing the ring radius by a sine sum (eq. 4-5).
+
+`evaluate` is the plain numpy statement of the contract (the reference the tests and the
+benchmark baseline use); `wood_sample` is the compiled per-sample form used by the baker.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+MODES = ("revolve", "blend", "perturbed")
+MODE_REVOLVE, MODE_BLEND, MODE_PERTURBED = 0, 1, 2
+
+# The paper's perturbation (section 3.3): k = 3, A = (0.04, 0.02, 0.01), alpha = (2.5, 5, 10).
+PAPER_PERTURB: tuple[tuple[float, float], ...] = ((0.04, 2.5), (0.02, 5.0), (0.01, 10.0))
+
+# Axis permutations that make the chosen trunk axis texture z:
+# axis z -> (x, y, z), axis x -> (y, z, x), axis y -> (z, x, y).
+AXIS_PERMUTATION = {"z": (0, 1, 2), "x": (1, 2, 0), "y": (2, 0, 1)}
+
+
+def rotation(tilt_deg: float, spin_deg: float) -> np.ndarray:
+    """Rz(spin) @ Rx(tilt), degrees: the rotation of eq. 6."""
+    t, s = math.radians(tilt_deg), math.radians(spin_deg)
+    rx = np.array([[1, 0, 0], [0, math.cos(t), -math.sin(t)], [0, math.sin(t), math.cos(t)]])
+    rz = np.array([[math.cos(s), -math.sin(s), 0], [math.sin(s), math.cos(s), 0], [0, 0, 1]])
+    return rz @ rx
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where the object sits in the log: eq. 6 plus the axis choice and the pixel scale.
+
+    `centre` is the mesh's bounding-box centre (mesh units); `offset` (dx, dy) is in mesh
+    units; `tilt` and `spin` in degrees; `scale` is specimen pixels per mesh unit (s).
+    """
+
+    centre: tuple[float, float, float]
+    axis: str = "z"
+    offset: tuple[float, float] = (0.0, 0.0)
+    tilt: float = 0.0
+    spin: float = 0.0
+    scale: float = 1.0
+
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, b) with texture-space point X = A @ p + b, in specimen pixels (float64)."""
+        perm = np.zeros((3, 3))
+        for row, col in enumerate(AXIS_PERMUTATION[self.axis]):
+            perm[row, col] = 1.0
+        rot = rotation(self.tilt, self.spin)
+        a = self.scale * rot @ perm
+        b = self.scale * (np.array([self.offset[0], self.offset[1], 0.0]) - rot @ perm @ np.asarray(self.centre))
+        return a, b
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """Texture-space positions (specimen px) of mesh points (N, 3)."""
+        a, b = self.affine()
+        return np.asarray(points, dtype=np.float64) @ a.T + b
+
+    def unscaled(self) -> "Placement":
+        """The same placement at s = 1 (mesh units), used to measure the bounding cylinder."""
+        return Placement(self.centre, self.axis, self.offset, self.tilt, self.spin, 1.0)
+
+
+@dataclass(frozen=True)
+class WoodParams:
+    """How the specimen is revolved: mode and ring perturbation terms (A_i, alpha_i)."""
+
+    mode: str = "perturbed"
+    perturb: tuple[tuple[float, float], ...] = field(default=PAPER_PERTURB)
+
+    @property
+    def mode_id(self) -> int:
+        return MODES.index(self.mode)
+
+    def terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """Amplitudes and frequencies as float32 arrays; empty unless mode is perturbed."""
+        terms = self.perturb if self.mode == "perturbed" else ()
+        amps = np.array([a for a, _ in terms], dtype=np.float32)
+        freqs = np.array([f for _, f in terms], dtype=np.float32)
+        return amps, freqs
+
+
+def bilinear(spec: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """tex(u, v): pixel (i, j) centred at (i+1/2, j+1/2), j from the bottom row, clamped.
+
+    `spec` is (H, W, C) with row 0 the BOTTOM row of the image (already flipped).
+    """
+    h, w = spec.shape[:2]
+    x = np.clip(np.asarray(u, np.float32) - np.float32(0.5), -1, w)
+    y = np.clip(np.asarray(v, np.float32) - np.float32(0.5), -1, h)
+    x0 = np.floor(x)
+    y0 = np.floor(y)
+    fx = (x - x0)[..., None]
+    fy = (y - y0)[..., None]
+    i0 = np.clip(x0.astype(np.int64), 0, w - 1)
+    i1 = np.clip(x0.astype(np.int64) + 1, 0, w - 1)
+    j0 = np.clip(y0.astype(np.int64), 0, h - 1)
+    j1 = np.clip(y0.astype(np.int64) + 1, 0, h - 1)
+    top = spec[j1, i0] * (1 - fx) + spec[j1, i1] * fx
+    bot = spec[j0, i0] * (1 - fx) + spec[j0, i1] * fx
+    return bot * (1 - fy) + top * fy
+
+
+def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: WoodParams) -> np.ndarray:
+    """Linear colour of the solid texture at texture-space points (N, 3), in plain numpy.
+
+    This is the mapping contract written out directly; `spec` is linear, row 0 = bottom.
+    """
+    p = np.asarray(points, dtype=np.float32)
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    r = np.hypot(x, y)                                   # eq. 1: r = sqrt(x^2 + y^2)
+    theta = np.arctan2(np.abs(y), x)                     # eq. 3: theta = arccos(x / r), in [0, pi]
+    amps, freqs = params.terms()
+    eta = np.zeros_like(r)
+    for a, f in zip(amps, freqs):                        # eq. 4: eta = sum A_i sin(alpha_i theta)
+        eta = eta + a * np.sin(f * theta)
+    rr = r * (np.float32(1) + eta)                       # eq. 5: r -> r (1 + eta)
+    v = np.float32(spec.shape[0] / 2) + z                # eq. 1: v = hs/2 + z
+    t1 = bilinear(spec, np.float32(centre_u) - rr, v)    # eq. 1: u1 = ws/2 - r
+    if params.mode == "revolve":                         # eq. 2: T = tex(u1, v)
+        return t1
+    t2 = bilinear(spec, np.float32(centre_u) + rr, v)    # eq. 1: u2 = ws/2 + r
+    w = (theta / np.float32(math.pi))[:, None]
+    return t1 * w + t2 * (1 - w)                         # eq. 3: T = tex(u1) th/pi + tex(u2) (pi-th)/pi
+
+
+@njit(cache=True, inline="always")
+def _tap(spec, u, v):
+    """Compiled tex(u, v) for one point: bilinear, clamped; returns r, g, b."""
+    h = spec.shape[0]
+    w = spec.shape[1]
+    x = u - np.float32(0.5)
+    y = v - np.float32(0.5)
+    if not (x > -1.0):  # also catches NaN
+        x = np.float32(-1.0)
+    elif x > w:
+        x = np.float32(w)
+    if not (y > -1.0):
+        y = np.float32(-1.0)
+    elif y > h:
+        y = np.float32(h)
+    x0 = math.floor(x)
+    y0 = math.floor(y)
+    fx = x - x0
+    fy = y - y0
+    i0 = int(x0)
+    j0 = int(y0)
+    i1 = min(max(i0 + 1, 0), w - 1)
+    j1 = min(max(j0 + 1, 0), h - 1)
+    i0 = min(max(i0, 0), w - 1)
+    j0 = min(max(j0, 0), h - 1)
+    gx = np.float32(1.0) - fx
+    gy = np.float32(1.0) - fy
+    w00 = gx * gy
+    w10 = fx * gy
+    w01 = gx * fy
+    w11 = fx * fy
+    r = spec[j0, i0, 0] * w00 + spec[j0, i1, 0] * w10 + spec[j1, i0, 0] * w01 + spec[j1, i1, 0] * w11
+    g = spec[j0, i0, 1] * w00 + spec[j0, i1, 1] * w10 + spec[j1, i0, 1] * w01 + spec[j1, i1, 1] * w11
+    b = spec[j0, i0, 2] * w00 + spec[j0, i1, 2] * w10 + spec[j1, i0, 2] * w01 + spec[j1, i1, 2] * w11
+    return r, g, b
+
+
+@njit(cache=True, inline="always")
+def wood_sample(x, y, z, spec, centre_u, mode, amps, freqs):
+    """Compiled solid-texture colour (linear r, g, b) at texture-space point (x, y, z)."""
+    r = math.sqrt(x * x + y * y)                         # eq. 1
+    theta = math.atan2(abs(y), x)                        # eq. 3, arccos(x/r) as atan2(|y|, x)
+    eta = np.float32(0.0)
+    for i in range(amps.shape[0]):                       # eq. 4
+        eta += amps[i] * math.sin(freqs[i] * theta)
+    rr = r * (np.float32(1.0) + eta)                     # eq. 5
+    v = np.float32(spec.shape[0] * 0.5) + z              # eq. 1
+    r1, g1, b1 = _tap(spec, centre_u - rr, v)            # eq. 1-2: u1 = uc - r
+    if mode == 0:
+        return r1, g1, b1
+    r2, g2, b2 = _tap(spec, centre_u + rr, v)            # u2 = uc + r
+    w = theta * np.float32(1.0 / math.pi)                # eq. 3 weights theta/pi, (pi - theta)/pi
+    q = np.float32(1.0) - w
+    return r1 * w + r2 * q, g1 * w + g2 * q, b1 * w + b2 * q
