@@ -46,9 +46,9 @@ def _low_pass(y: np.ndarray, sigma_px: float) -> np.ndarray:
     blurred = ndimage.gaussian_filter(padded, s, mode="nearest", truncate=3.0)[pad:-pad, pad:-pad]
     # block k has its centre at pixel coordinate k * f + f / 2; one odd-reflected layer lets the
     # bilinear interpolation extrapolate linearly over the border half-blocks and leftover pixels
-    p1 = np.pad(blurred, 1, mode="reflect", reflect_type="odd")
-    iy = (np.arange(h) + 0.5 - f / 2.0) / f + 1.0
-    ix = (np.arange(w) + 0.5 - f / 2.0) / f + 1.0
+    p1 = np.pad(blurred, 2, mode="reflect", reflect_type="odd")
+    iy = (np.arange(h) + 0.5 - f / 2.0) / f + 2.0
+    ix = (np.arange(w) + 0.5 - f / 2.0) / f + 2.0
     gy, gx = np.meshgrid(iy, ix, indexing="ij")
     return ndimage.map_coordinates(p1, [gy, gx], order=1, mode="nearest")
 
@@ -57,7 +57,7 @@ def flatten_lighting(img: np.ndarray, sigma_px: float) -> np.ndarray:
     """Divide out low-frequency uneven lighting.
 
     The luminance is blurred with a gaussian of ``sigma_px`` (large, e.g. a quarter of the image
-    width); the image is divided by it and multiplied by its mean, so the overall brightness stays.
+    width); the image is divided by it and rescaled so that its mean luminance stays the same.
     Returns an image of the same shape and dtype class (float).
     """
     a = np.asarray(img, dtype=np.float64)
@@ -65,7 +65,8 @@ def flatten_lighting(img: np.ndarray, sigma_px: float) -> np.ndarray:
     low = _low_pass(y, float(sigma_px))
     mean = float(y.mean())
     low = np.maximum(low, 1e-3 * max(mean, 1e-6))
-    gain = mean / low
+    gain = 1.0 / low
+    gain *= mean / max(float((y * gain).mean()), 1e-12)  # keep the mean luminance
     out = a * (gain[..., None] if a.ndim == 3 else gain)
     return out.astype(np.float32) if np.asarray(img).dtype == np.float32 else out
 

@@ -168,7 +168,7 @@ def ring_boundaries(style: str, seed: int, r_max: float, scale: float = 1.0) -> 
     for i in range(n):
         acc = p.climate_phi * acc + innov[i]
         walk[i] = acc
-    widths = trend * np.exp(walk - walk.mean() * 0.0)
+    widths = trend * np.exp(walk)
     widths = np.maximum(widths, 0.45 * w_rim)
     bounds = np.concatenate([[0.0], np.cumsum(widths)])
     # extend until past r_max (the climate walk can make rings narrow)
@@ -246,8 +246,7 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     W, H = int(width), int(height)
     c = W / 2.0 if centre_u is None else float(centre_u)
     s = W / 1024.0
-    sv = H / 2048.0 * (1024.0 / W) * s  # v lengths scale with the same px size as u lengths
-    sv = s
+    sv = s  # lengths along v scale like lengths along u (square pixels)
 
     u = np.arange(W, dtype=np.float64) + 0.5
     r_col = np.abs(u - c)  # (W,)
@@ -272,15 +271,7 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     dist = dist.astype(np.float32)
 
     # --- knots: rings deflect around small dark ellipses (in (r, v), hence mirrored)
-    knots = []
-    if p.n_knots:
-        krng = _rng(seed, _RNG_KNOTS)
-        for _ in range(p.n_knots):
-            a = krng.uniform(9.0, 18.0) * s  # half size across the trunk
-            b = a * krng.uniform(1.4, 2.2)  # half size along the trunk
-            kr = krng.uniform(0.25, 0.85) * rim
-            kv = krng.uniform(0.08, 0.92) * H
-            knots.append((kr, kv, a, b))
+    knots = knot_positions(style, seed, width, height, centre_u)
 
     # --- heartwood boundary radius as a function of v
     hrng = _rng(seed, _RNG_HEART)
@@ -367,6 +358,30 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     return np.clip(img, 0.0, 1.0).astype(np.float32)
 
 
+def knot_positions(style: str, seed: int, width: int = 1024, height: int = 2048,
+                   centre_u: float | None = None) -> list[tuple[float, float, float, float]]:
+    """Knots of a specimen as (radius px, v px from the top, half size across, half size along).
+
+    Every knot appears twice, mirrored about the centre line (at ``centre_u -/+ radius``).
+    """
+    p = _PARAMS[style]
+    if not p.n_knots:
+        return []
+    W = int(width)
+    c = W / 2.0 if centre_u is None else float(centre_u)
+    s = W / 1024.0
+    rim = max(c, W - c)
+    krng = _rng(seed, _RNG_KNOTS)
+    knots = []
+    for _ in range(p.n_knots):
+        a = krng.uniform(9.0, 18.0) * s  # half size across the trunk
+        b = a * krng.uniform(1.4, 2.2)  # half size along the trunk
+        kr = krng.uniform(0.25, 0.85) * rim
+        kv = krng.uniform(0.08, 0.92) * int(height)
+        knots.append((float(kr), float(kv), float(a), float(b)))
+    return knots
+
+
 def _deflect(r_e: np.ndarray, r_col: np.ndarray, knots) -> np.ndarray:
     """Bend rings round each knot: f(r - disp) with disp pushing iso-lines away from the knot."""
     H = r_e.shape[0]
@@ -390,8 +405,8 @@ def _deflect(r_e: np.ndarray, r_col: np.ndarray, knots) -> np.ndarray:
 def _paint_knots(img, r_col, knots, heart, p: _Style, s: float, seed: int) -> np.ndarray:
     H = img.shape[0]
     rng = _rng(seed, _RNG_KNOTS + 50)
-    dark = np.array([0.24, 0.14, 0.08], np.float32)
-    mid = np.array([0.40, 0.25, 0.14], np.float32)
+    dark = np.array([0.17, 0.095, 0.05], np.float32)
+    mid = np.array([0.33, 0.20, 0.11], np.float32)
     for kr, kv, a, b in knots:
         cols = np.nonzero(np.abs(r_col - kr) < 1.6 * a)[0]
         v0 = int(max(0, np.floor(kv - 1.6 * b)))
