@@ -92,7 +92,7 @@ _PARAMS: dict[str, _Style] = {
         latewood_frac=0.30, latewood_jitter=0.04, transition=0.10, earlywood_slope=0.12,
         latewood_strength_jitter=0.10,
         sap_early=(0.91, 0.80, 0.60), sap_late=(0.78, 0.55, 0.31),
-        heart_early=(0.86, 0.66, 0.43), heart_late=(0.68, 0.40, 0.19),
+        heart_early=(0.86, 0.69, 0.48), heart_late=(0.67, 0.43, 0.24),
         heart_frac=0.55, heart_soft_px=10.0,
         wave_amp_px=5.0, wave_len_px=900.0, wander_amp_px=2.0, wander_len_px=2500.0, pinch_amp_px=0.8,
         streak_amp=0.035, streak_sigma_v=40.0, fine_amp=0.018, pore_amp=0.0, pore_len_px=6.0,
@@ -107,7 +107,7 @@ _PARAMS: dict[str, _Style] = {
         heart_frac=0.72, heart_soft_px=14.0,
         wave_amp_px=9.0, wave_len_px=500.0, wander_amp_px=26.0, wander_len_px=1400.0, pinch_amp_px=3.5,
         streak_amp=0.05, streak_sigma_v=22.0, fine_amp=0.025, pore_amp=0.30, pore_len_px=10.0,
-        stain_amp=0.05, ray_amp=0.10, n_knots=0, width_m=0.7,
+        stain_amp=0.05, ray_amp=0.22, n_knots=0, width_m=0.7,
     ),
     "ash_dense": _Style(
         ring_px_pith=18.0, ring_px_rim=8.5, ring_decay=12.0, climate_sigma=0.16, climate_phi=0.6,
@@ -311,18 +311,19 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     nrng = _rng(seed, _RNG_NOISE)
     fields = []
     fields.append(_smooth_noise_2d(nrng, (H, n_r), (p.streak_sigma_v * sv, 0.9 * s)))  # streaks
-    fields.append(_smooth_noise_2d(nrng, (H, n_r), (2.5 * sv, 0.5)))  # fine grain
+    fields.append(_smooth_noise_2d(nrng, (H, n_r), (5.0 * sv, 0.5)))  # fine grain
+    fields.append(_smooth_noise_2d(nrng, (H, n_r), (1.2, 0.5)))  # fibre-scale texture
     pores = _smooth_noise_2d(nrng, (H, n_r), (p.pore_len_px * sv / 2.0, 0.55))
     fields.append(pores)
     fields.append(_smooth_noise_2d(nrng, (H, n_r), (220.0 * sv, 60.0 * s)))  # stains
     if p.ray_amp > 0:
-        rays = _smooth_noise_2d(_rng(seed, _RNG_RAYS), (H, n_r), (1.2 * sv, 14.0 * s))
+        rays = _smooth_noise_2d(_rng(seed, _RNG_RAYS), (H, n_r), (2.2 * sv, 20.0 * s))
     else:
         rays = np.zeros((H, n_r), np.float32)
     fields.append(rays)
     F = np.stack(fields, axis=-1).astype(np.float32)
     N = _lookup_r(F, r_eff)
-    streak, fine, pore, stain, ray = (N[..., i] for i in range(5))
+    streak, fine, fibre, pore, stain, ray = (N[..., i] for i in range(6))
 
     # --- colour
     sap_e = np.array(p.sap_early, np.float32)
@@ -339,7 +340,7 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     pith = np.exp(-((r_eff / (3.0 * s + 0.5)) ** 2))
     img *= (1.0 - 0.25 * pith)[..., None]
 
-    bright = 1.0 + p.streak_amp * streak + p.fine_amp * fine + p.stain_amp * stain
+    bright = 1.0 + p.streak_amp * streak + p.fine_amp * fine + 0.012 * fibre + p.stain_amp * stain
     if p.pore_amp > 0:
         # ring-porous wood: dark pore lines concentrated in the earlywood
         pore_mask = _smoothstep((pore - 1.1) / 0.9)
@@ -348,13 +349,12 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     img *= bright[..., None]
     if p.ray_amp > 0:
         # medullary ray flecks: short, slightly lighter and more saturated ribbons across the grain
-        fleck = _smoothstep((ray - 1.4) / 0.8)
+        fleck = _smoothstep((ray - 1.35) / 0.8)
         img = img * (1.0 - fleck[..., None] * p.ray_amp) + fleck[..., None] * p.ray_amp * np.array([0.93, 0.80, 0.60], np.float32)
 
     if knots:
         img = _paint_knots(img, r_col, knots, heart, p, s, seed)
 
-    # slight desaturation toward the local luminance where the wood is pale (photo-like)
     return np.clip(img, 0.0, 1.0).astype(np.float32)
 
 
@@ -418,7 +418,7 @@ def _paint_knots(img, r_col, knots, heart, p: _Style, s: float, seed: int) -> np
         q = np.sqrt((dr / a) ** 2 + (dv / b) ** 2)
         nr = rng.uniform(3.0, 6.0)
         inner = 0.5 + 0.5 * np.cos(2 * np.pi * nr * q ** 0.8)
-        col = mid + (dark - mid) * (0.55 * inner + 0.45 * q.clip(0, 1) ** 2)[..., None]
+        col = mid + (dark - mid) * (0.3 * inner + 0.7 * q.clip(0, 1) ** 1.5)[..., None]
         # darker rim (bark remnant) and soft anti-aliased edge
         rim_line = np.exp(-((q - 1.0) / (0.9 / a + 0.06)) ** 2)
         col = col * (1.0 - 0.35 * rim_line[..., None])
