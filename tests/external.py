@@ -313,6 +313,7 @@ class RenderJob:
     camera: Camera = field(default_factory=Camera)
     background: tuple[int, int, int] = (0, 0, 0)
     filter: str = "nearest"
+    side: str = "front"  # 'front' (back faces culled) or 'double'
     name: str | None = None  # file name stem for keep_dir
 
 
@@ -351,6 +352,7 @@ def render_many(jobs: Sequence[RenderJob], *, timeout: float = 60.0, keep_dir=No
                     "width": w, "height": h,
                     "background": [int(c) for c in job.background],
                     "filter": job.filter,
+                    "side": job.side,
                     "camera": job.camera.to_json(),
                 },
             })
@@ -386,13 +388,14 @@ def render_many(jobs: Sequence[RenderJob], *, timeout: float = 60.0, keep_dir=No
 
 def render_in_browser(asset_path: str | os.PathLike, kind: str | None = None, size=256,
                       camera: Camera | None = None, background=(0, 0, 0),
-                      filter: str = "nearest", timeout: float = 60.0) -> np.ndarray:
+                      filter: str = "nearest", side: str = "front",
+                      timeout: float = 60.0) -> np.ndarray:
     """Render one .glb/.gltf/.obj unlit in headless Chromium; (H, W, 3) uint8 screenshot.
 
     ``kind`` defaults to the file extension; ``size`` is an int (square) or
     (width, height); ``camera`` a :class:`Camera` (default ``DEFAULT_CAMERA``).
     """
-    job = RenderJob(asset_path, kind, size, camera or DEFAULT_CAMERA, tuple(background), filter)
+    job = RenderJob(asset_path, kind, size, camera or DEFAULT_CAMERA, tuple(background), filter, side)
     return render_many([job], timeout=timeout)[0]
 
 
@@ -436,18 +439,19 @@ def nearest_texel(uv: np.ndarray, tex_shape) -> tuple[np.ndarray, np.ndarray]:
 
 
 def ray_triangle_hits(triangles: np.ndarray, origins: np.ndarray, dirs: np.ndarray,
-                      chunk_pairs: int = 4_000_000):
-    """Nearest hit of each ray on a triangle soup (Moller-Trumbore, double sides, numpy).
+                      cull_back: bool = False, chunk_pairs: int = 4_000_000):
+    """Nearest hit of each ray on a triangle soup (Moller-Trumbore, numpy).
 
-    ``triangles`` (F, 3, 3); ``origins``/``dirs`` (N, 3).  Returns (t (N,),
-    face (N,), bary (N, 3)), with t = inf and face = -1 for misses.  Brute
-    force over all rays x triangles, in chunks: fine for test meshes (a few
-    thousand triangles, a few thousand rays).  Used instead of
-    trimesh's ``mesh.ray`` (which needs the optional rtree or embree).
+    ``triangles`` (F, 3, 3); ``origins``/``dirs`` (N, 3).  With ``cull_back``
+    only front faces count (counter-clockwise seen from the ray's origin, as
+    three.js FrontSide).  Returns (t (N,), face (N,), bary (N, 3)), with
+    t = inf and face = -1 for misses.  Brute force over rays x triangles, in
+    chunks; :func:`raycast` first bins triangles by screen tile.  Used instead
+    of trimesh's ``mesh.ray``, which needs the optional rtree or embree.
     """
-    tri = np.asarray(triangles, dtype=np.float64)
-    o_all = np.asarray(origins, dtype=np.float64)
-    d_all = np.asarray(dirs, dtype=np.float64)
+    tri = np.asarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
+    o_all = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
+    d_all = np.asarray(dirs, dtype=np.float64).reshape(-1, 3)
     n, f = len(o_all), len(tri)
     t_best = np.full(n, np.inf)
     face = np.full(n, -1, dtype=np.int64)
@@ -457,14 +461,14 @@ def ray_triangle_hits(triangles: np.ndarray, origins: np.ndarray, dirs: np.ndarr
     v0 = tri[:, 0]
     e1 = tri[:, 1] - v0
     e2 = tri[:, 2] - v0
-    eps = 1e-12
+    eps = 1e-14
     step = max(1, chunk_pairs // f)
     for i in range(0, n, step):
         o = o_all[i:i + step, None, :]
         d = d_all[i:i + step, None, :]
         p = np.cross(d, e2[None])
-        det = np.einsum("rfk,fk->rf", p, e1)
-        ok = np.abs(det) > eps
+        det = np.einsum("rfk,fk->rf", p, e1)   # = -dot(d, e1 x e2): > 0 for a front face
+        ok = (det > eps) if cull_back else (np.abs(det) > eps)
         inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
         s = o - v0[None]
         u = np.einsum("rfk,rfk->rf", s, p) * inv
@@ -485,34 +489,90 @@ def ray_triangle_hits(triangles: np.ndarray, origins: np.ndarray, dirs: np.ndarr
     return t_best, face, bary
 
 
-def raycast_uv(mesh, camera: Camera, pixels, size):
+def raycast(mesh, camera: Camera, pixels, size, side: str = "front", tile: int = 16):
+    """Rays through screen ``pixels`` ((N, 2) as x, y; centres at +0.5) against ``mesh``.
+
+    ``side`` 'front' (back faces culled, as the browser render's default) or
+    'double'.  Returns (t (N,), face (N,), bary (N, 3)) like
+    :func:`ray_triangle_hits`; triangles are binned by ``tile``-pixel screen
+    tiles first, so meshes of many thousand triangles stay fast.
+    """
+    w, h = _size_of(size)
+    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+    origins, dirs = camera.rays(pixels, w, h)
+    verts = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces)
+    tris = verts[faces]
+    cull = {"front": True, "double": False}[side]
+    n = len(pixels)
+    t_all = np.full(n, np.inf)
+    face_all = np.full(n, -1, dtype=np.int64)
+    bary_all = np.zeros((n, 3))
+    if n == 0 or len(faces) == 0:
+        return t_all, face_all, bary_all
+
+    # Screen-space bounding boxes of the triangles (conservative: a triangle
+    # with a corner at or behind the camera plane covers the whole screen).
+    _, _, back = camera.basis()
+    depth = (np.asarray(camera.position) - verts) @ back  # > 0 in front of the camera
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sv = camera.project(verts, w, h)
+    fs = sv[faces]  # (F, 3, 2)
+    lo = fs.min(axis=1) - 1.0
+    hi = fs.max(axis=1) + 1.0
+    if camera.half_height is None:
+        unsafe = (depth[faces] <= 1e-9).any(axis=1) | ~np.isfinite(fs).all(axis=(1, 2))
+        lo[unsafe] = -np.inf
+        hi[unsafe] = np.inf
+
+    screen = pixels + 0.5
+    tx = np.floor(screen[:, 0] / tile).astype(np.int64)
+    ty = np.floor(screen[:, 1] / tile).astype(np.int64)
+    key = tx * 1_000_003 + ty
+    order = np.argsort(key, kind="stable")
+    uniq, starts = np.unique(key[order], return_index=True)
+    ends = np.append(starts[1:], n)
+    for s0, s1 in zip(starts, ends):
+        idx = order[s0:s1]
+        x0, y0 = screen[idx].min(axis=0)
+        x1, y1 = screen[idx].max(axis=0)
+        sel = np.nonzero((hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1))[0]
+        if len(sel) == 0:
+            continue
+        t, f, b = ray_triangle_hits(tris[sel], origins[idx], dirs[idx], cull_back=cull)
+        got = f >= 0
+        t_all[idx[got]] = t[got]
+        face_all[idx[got]] = sel[f[got]]
+        bary_all[idx[got]] = b[got]
+    return t_all, face_all, bary_all
+
+
+def raycast_uv(mesh, camera: Camera, pixels, size, side: str = "front"):
     """Cast rays through ``pixels`` (N, 2 as x, y); returns (hit mask (N,), uv (N, 2), face (N,)).
 
     ``mesh``: a trimesh.Trimesh whose ``visual.uv`` holds per-vertex UVs
     (V up, as trimesh keeps them).  Uses the nearest hit along each ray.
     """
-    w, h = _size_of(size)
     pixels = np.asarray(pixels).reshape(-1, 2)
-    origins, dirs = camera.rays(pixels, w, h)
-    faces = np.asarray(mesh.faces)
-    _, face, bary = ray_triangle_hits(np.asarray(mesh.vertices)[faces], origins, dirs)
+    _, face, bary = raycast(mesh, camera, pixels, size, side=side)
     hit = face >= 0
     uv = np.full((len(pixels), 2), np.nan)
     if hit.any():
+        faces = np.asarray(mesh.faces)
         vuv = np.asarray(mesh.visual.uv, dtype=np.float64)
         uv[hit] = np.einsum("ij,ijk->ik", bary[hit], vuv[faces[face[hit]]])
     return hit, uv, face
 
 
 def expected_colors(mesh, camera: Camera, pixels, size, texture: np.ndarray | None = None,
-                    background=(0, 0, 0)):
+                    background=(0, 0, 0), side: str = "front"):
     """Ground-truth colours of screen ``pixels`` for an unlit, nearest-sampled render.
 
     Returns (colors (N, 3) uint8, hit (N,) bool, uv (N, 2), face (N,)); pixels
     that miss the mesh get ``background``.
     """
     tex = texture_of(mesh) if texture is None else np.asarray(texture)[..., :3]
-    hit, uv, face = raycast_uv(mesh, camera, pixels, size)
+    hit, uv, face = raycast_uv(mesh, camera, pixels, size, side=side)
     colors = np.tile(np.asarray(background, dtype=np.uint8), (len(hit), 1))
     if hit.any():
         row, col = nearest_texel(uv[hit], tex.shape)
@@ -547,20 +607,46 @@ def grid_pixels(size, step: int = 8, offset: int | None = None) -> np.ndarray:
     return np.stack([xs.ravel(), ys.ravel()], axis=1)
 
 
-def interior_pixels(mesh, camera: Camera, pixels, size, margin: float = 1.5):
-    """Of ``pixels``, those whose whole neighbourhood (±margin px) hits the same face.
+def uv_charts(mesh) -> np.ndarray:
+    """Per-face chart label: faces joined by edges whose vertices (and so UVs) are shared.
 
-    Such pixels are clear of silhouettes and face edges, where rasterisation
-    and the ray cast may legitimately disagree.
+    trimesh keeps vertices apart where UVs differ, so on a loaded textured
+    mesh these components are the UV charts, bounded by the seams.
     """
+    import trimesh
+
+    return trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(mesh.faces))
+
+
+def interior_pixels(mesh, camera: Camera, pixels, size, margin: float = 1.5,
+                    depth_tol: float = 4.0, side: str = "front"):
+    """Of ``pixels``, those clear of silhouettes, occlusion edges and UV seams.
+
+    A pixel is kept when the rays through it and through 8 points ``margin``
+    pixels around it all hit the mesh, all in the same UV chart
+    (:func:`uv_charts`), at depths within ``depth_tol`` x margin pixel
+    footprints of each other.  There, rasterisation and the ray cast agree on
+    the texel (edges, where either may pick the other side, are left out).
+    """
+    w, h = _size_of(size)
     pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
     offs = np.array([[0, 0], [-margin, 0], [margin, 0], [0, -margin], [0, margin],
                      [-margin, -margin], [margin, margin], [-margin, margin], [margin, -margin]])
     allp = (pixels[:, None, :] + offs[None]).reshape(-1, 2)
-    hit, _, face = raycast_uv(mesh, camera, allp, size)
-    hit = hit.reshape(len(pixels), -1)
+    t, face, _ = raycast(mesh, camera, allp, (w, h), side=side)
+    t = t.reshape(len(pixels), -1)
     face = face.reshape(len(pixels), -1)
-    keep = hit.all(axis=1) & (face == face[:, :1]).all(axis=1)
+    hit = (face >= 0).all(axis=1)
+    charts = uv_charts(mesh)
+    chart = np.where(face >= 0, charts[np.maximum(face, 0)], -1)
+    same_chart = (chart == chart[:, :1]).all(axis=1)
+    if camera.half_height is None:
+        footprint = t[:, :1] * 2.0 * math.tan(math.radians(camera.fov) / 2.0) / h
+    else:
+        footprint = np.full((len(pixels), 1), 2.0 * camera.half_height / h)
+    with np.errstate(invalid="ignore"):
+        smooth = (np.abs(t - t[:, :1]) <= depth_tol * margin * footprint).all(axis=1)
+    keep = hit & same_chart & smooth
     return pixels[keep].astype(int)
 
 
@@ -652,7 +738,7 @@ def textured_box(texture: np.ndarray | None = None, margin: int = 6):
 __all__: Iterable[str] = [
     "Camera", "DEFAULT_CAMERA", "RenderJob", "validate_gltf", "assert_valid_gltf", "issue_summary",
     "render_in_browser", "render_many", "object_mask", "psnr", "expected_colors",
-    "raycast_uv", "ray_triangle_hits", "nearest_texel", "texture_of", "min_texel_distance", "grid_pixels",
-    "interior_pixels", "have_browser", "require_node_packages", "chromium_executable",
+    "raycast", "raycast_uv", "ray_triangle_hits", "nearest_texel", "texture_of", "min_texel_distance", "grid_pixels",
+    "interior_pixels", "uv_charts", "have_browser", "require_node_packages", "chromium_executable",
     "serve_directory", "make_test_texture", "textured_box",
 ]

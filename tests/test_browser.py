@@ -14,6 +14,8 @@ asset path (e.g. woodbake's own bakes).  Set WOODBAKE_KEEP_RENDERS=DIR to
 keep the screenshots.
 """
 
+import fcntl
+import json
 import os
 
 import numpy as np
@@ -49,27 +51,63 @@ def box(tmp_path_factory):
     mesh.export(glb)
     mesh.export(obj)
     assert any((root / "obj").glob("*.mtl")) and any((root / "obj").glob("*.png"))
-    return {"mesh": mesh, "texture": ext.make_test_texture(), "glb": glb, "obj": obj}
+    # The box without its +z side: from the "front" camera its inside shows,
+    # seen from behind, so back-face culling decides what is visible.
+    open_box = ext.textured_box()
+    open_box.update_faces(open_box.face_normals[:, 2] < 0.5)
+    (root / "open").mkdir()
+    open_glb = root / "open" / "open_box.glb"
+    open_box.export(open_glb)
+    return {"mesh": mesh, "texture": ext.make_test_texture(), "glb": glb, "obj": obj,
+            "open_mesh": open_box, "open_glb": open_glb}
 
 
-@pytest.fixture(scope="module")
-def renders(box):
-    """{(kind, camera name): (image, page info)}, all rendered in one browser launch."""
-    ext.require_node_packages("playwright-core", "three")
-    ext.chromium_executable()
+def _render_all(box):
     keys, jobs = [], []
     for name, cam in CAMERAS.items():
         for kind in ("glb", "obj"):
             keys.append((kind, name))
             jobs.append(ext.RenderJob(box[kind], kind=kind, size=SIZE, camera=cam,
                                       name=f"box_{kind}_{name}"))
+    for side in ("front", "double"):
+        keys.append(("open", side))
+        jobs.append(ext.RenderJob(box["open_glb"], size=SIZE, camera=CAMERAS["front"], side=side,
+                                  name=f"open_box_{side}"))
     results = ext.render_many(jobs, return_info=True,
                               keep_dir=os.environ.get("WOODBAKE_KEEP_RENDERS") or None)
-    return dict(zip(keys, results))
+    return keys, results
+
+
+@pytest.fixture(scope="module")
+def renders(box, tmp_path_factory, worker_id):
+    """{(kind, camera name): (image, page info)}, all rendered in one browser launch.
+
+    Under pytest-xdist the workers share one launch: the first renders and
+    leaves the results in the session's common temp folder, the others wait
+    on a lock and load them (the assets are deterministic).
+    """
+    ext.require_node_packages("playwright-core", "three")
+    ext.chromium_executable()
+    if worker_id == "master":
+        keys, results = _render_all(box)
+        return dict(zip(keys, results))
+    shared = tmp_path_factory.getbasetemp().parent
+    cache, meta = shared / "browser_renders.npz", shared / "browser_renders.json"
+    with open(shared / "browser_renders.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not meta.exists():
+            keys, results = _render_all(box)
+            np.savez(cache, *[img for img, _ in results])
+            meta.write_text(json.dumps({"keys": keys, "infos": [info for _, info in results]}))
+    m = json.loads(meta.read_text())
+    with np.load(cache) as data:
+        imgs = [data[f"arr_{i}"] for i in range(len(m["keys"]))]
+    return {tuple(k): (img, info) for k, img, info in zip(m["keys"], imgs, m["infos"])}
 
 
 def test_webgl_runs_and_loads_textured_meshes(renders):
     for key, (img, info) in renders.items():
+        assert info["glRenderer"], info
         assert img.shape == (SIZE, SIZE, 3), key
         assert info["meshes"] >= 1 and info["textured"] >= 1, (key, info)
         frac = ext.object_mask(img).mean()
@@ -156,3 +194,23 @@ def test_render_in_browser_white_background_non_square(box):
     expected, hit, uv, _ = ext.expected_colors(box["mesh"], CAMERAS["front"], px, (200, 120))
     got = img[px[:, 1], px[:, 0]].astype(int)
     assert _neighbourhood_match(box["texture"], uv, got, tol=2).all()
+
+
+@pytest.mark.parametrize("side", ["front", "double"])
+def test_back_face_culling_matches_raycast(renders, box, side):
+    """An open box: the ray cast's face culling ('front'/'double') is the renderer's."""
+    img, _ = renders[("open", side)]
+    cam, mesh, tex = CAMERAS["front"], box["open_mesh"], box["texture"]
+    grid = ext.grid_pixels(SIZE, step=4)
+    _, hit, _, face = ext.expected_colors(mesh, cam, grid, SIZE, side=side)
+    mask = ext.object_mask(img)[grid[:, 1], grid[:, 0]]
+    assert (mask != hit).sum() <= max(3, 0.01 * hit.sum()), int((mask != hit).sum())
+    px = ext.interior_pixels(mesh, cam, grid, SIZE, side=side)
+    expected, hit, uv, face = ext.expected_colors(mesh, cam, px, SIZE, side=side)
+    got = img[px[:, 1], px[:, 0]].astype(int)
+    assert _neighbourhood_match(tex, uv, got, tol=2).all()
+    # Culled: the inner (back) sides of -x/-y/-z are hidden, so fewer object pixels.
+    other = "double" if side == "front" else "front"
+    n_self = ext.object_mask(img).sum()
+    n_other = ext.object_mask(renders[("open", other)][0]).sum()
+    assert (n_self < n_other) == (side == "front")
