@@ -1,0 +1,41 @@
+"""woodbake's own exports checked by an independent tool: the Khronos glTF-Validator."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+try:
+    import external
+except ImportError:  # tests/ as a package
+    from tests import external
+
+from bake.pipeline import BakeOptions, bake_file
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("shape", ["box", "vase"])
+@pytest.mark.parametrize("suffix", [".glb", ".gltf"])
+def test_baked_gltf_validates(tmp_path, shape, suffix):
+    """A bake of an example mesh gives 0 errors and 0 warnings in glTF-Validator."""
+    out = tmp_path / f"{shape}{suffix}"
+    bake_file(ROOT / "examples" / f"{shape}.obj", out, BakeOptions(resolution=128, samples=1, padding=2))
+    report = external.assert_valid_gltf(out)
+    info = report.get("info", {})
+    assert info.get("drawCallCount", 1) >= 1
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0
+
+
+def test_cli_main_job_writes_valid_glb(tmp_path):
+    """`woodbake examples/vase.obj` (the quick start) writes vase_wood.glb in the current folder, valid."""
+    proc = subprocess.run([sys.executable, "-m", "bake.cli", str(ROOT / "examples" / "vase.obj"), "-r", "128",
+                           "--samples", "1", "-q"], cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == ""
+    out = tmp_path / "vase_wood.glb"
+    assert out.is_file()
+    external.assert_valid_gltf(out)
