@@ -115,13 +115,31 @@ def _progress_factory(quiet: bool):
 @click.option("--padding", type=int, default=8, show_default=True, help="Gutter width in texels, evaluated exactly.")
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
-@click.option("--json", "as_json", is_flag=True, help="Print the JSON summary on stdout (nothing else).")
+@click.option("--random-placement/--no-random-placement", default=False,
+              help="Add a per-asset offset, tilt and spin drawn from --seed and the asset's file name.")
+@click.option("--max-offset", type=float, default=0.25, show_default=True,
+              help="--random-placement offset bound, a fraction of the object's bounding radius.")
+@click.option("--max-tilt", type=float, default=10.0, show_default=True, help="--random-placement tilt bound, degrees.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --random-placement.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+              help="Assets baked in parallel (worker processes). Default: the CPU count.")
+@click.option("--format", "fmt", type=click.Choice(["glb", "gltf", "obj"]), default=None,
+              help="Output type for generated names (<stem>_wood.<format>). Default: glb.")
+@click.option("--skip-existing/--no-skip-existing", default=False,
+              help="Skip assets whose outputs are newer than their inputs and were baked with the same options.")
+@click.option("--report", type=click.Path(path_type=Path), default=None, help="Write the run report (JSON) to this file.")
+@click.option("--config", "config_file", type=click.Path(path_type=Path), default=None,
+              help="TOML settings file (default: [tool.woodbake] of the nearest pyproject.toml). Flags win.")
+@click.option("--preset", default=None, help="Apply the config's [presets.NAME] table.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the JSON summary (one mesh) or the run report (several, or a folder/pattern) on stdout.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress and no messages.")
 def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resolution, samples, mode, perturb,
-             axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, as_json, quiet):
+             axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, as_json, quiet, **prep):
     """Bake wood onto MESH files (OBJ, PLY, STL, OFF, GLB, glTF)."""
     from .pipeline import BakeOptions, bake_file
 
+    batch = {k: prep.pop(k) for k in BATCH_PARAMS}
     if perturb is not None and mode != "perturbed":
         raise UsageError(f"--perturb applies to --mode perturbed only, not {mode}")
     options = BakeOptions(
@@ -130,27 +148,110 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
         uv=uv_mode, unwrap_timeout=unwrap_timeout).validate()
-    if len(meshes) > 1:
-        folder = output or Path.cwd()
-        if folder.suffix and not folder.is_dir():
-            raise UsageError(f"-o {folder} must be a folder when baking {len(meshes)} meshes")
-        targets = [folder / f"{m.stem}_wood.glb" for m in meshes]
-    else:
-        targets = [output / f"{meshes[0].stem}_wood.glb" if output is not None and output.is_dir() else output]
-    summaries = []
-    for mesh_path, target in zip(meshes, targets):
-        progress, close = _progress_factory(quiet or as_json and not sys.stderr.isatty())
-        try:
-            summary = bake_file(mesh_path, target, options, progress=progress)
-        finally:
-            close()
-        summaries.append(summary)
-        if not quiet and not as_json:
-            t = summary["timings"]["total_s"]
-            click.echo(f"wrote {', '.join(summary['outputs'])} ({resolution}x{resolution}, {samples} samples/texel, "
-                       f"{t:.2f} s)", err=True)
+    _run_bake(meshes, output, options, as_json, quiet, batch)
+
+
+# ----------------------------------------------------------------------------- batches and presets
+
+BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "fmt", "skip_existing", "report",
+                "config_file", "preset")
+
+
+def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
+    """Apply the config, bake every asset with `bake.batch.bake_batch`, print, and set the exit status."""
+    import dataclasses
+
+    from .batch import bake_batch, expand_inputs
+    from .config import explicit_from_click, load_settings
+
+    ctx = click.get_current_context()
+    options = dataclasses.replace(options, **{k: batch[k] for k in ("random_placement", "max_offset", "max_tilt",
+                                                                   "seed")})
+    settings = load_settings(options, explicit_from_click(ctx), batch["config_file"], batch["preset"],
+                             batch={"jobs": batch["jobs"], "format": batch["fmt"],
+                                    "skip_existing": batch["skip_existing"]})
+    options = settings.options.validate()
+    files, is_batch = expand_inputs(meshes)
+    previews = _preview_targets(files, output, settings.format, batch["preview"], is_batch)
+    total = len(files)
+    show = not quiet and not as_json
+    tty = sys.stderr.isatty() and not quiet
+    texel, close_texel = _progress_factory(quiet or as_json and not sys.stderr.isatty()) if not is_batch else (None, None)
+    state = {"bar": None}
+    if is_batch and tty:
+        state["bar"] = click.progressbar(length=total, label=f"baking {total} assets", file=sys.stderr)
+        state["bar"].__enter__()
+
+    def say(line: str) -> None:
+        if state["bar"] is not None:
+            sys.stderr.write("\r\033[K")
+        click.echo(line, err=True)
+
+    def on_asset(rec, done, n):
+        where = f"[{done}/{n}] " if is_batch else ""
+        if rec["status"] == "failed":
+            if is_batch:
+                say(f"woodbake: error: {rec['input']}: {rec['error']}")
+        elif show and rec["status"] == "skipped":
+            say(f"{where}skipped {rec['input']}: {rec['outputs'][0]} is up to date")
+        elif show:
+            tex = rec["summary"]["texture"]
+            say(f"{where}wrote {', '.join(rec['outputs'])} ({tex['width']}x{tex['height']}, "
+                f"{rec['summary']['samples_per_texel']} samples/texel, {rec['seconds']:.2f} s)")
+        if state["bar"] is not None:
+            state["bar"].update(1)
+
+    try:
+        report = bake_batch(files, output, options, jobs=settings.jobs, fmt=settings.format,
+                            skip_existing=settings.skip_existing, report=batch["report"], on_asset=on_asset,
+                            texel_progress=texel)
+    finally:
+        if close_texel is not None:
+            close_texel()
+        if state["bar"] is not None:
+            state["bar"].__exit__(None, None, None)
+    _write_previews(report["assets"], previews, say if show else None)
+    totals = report["totals"]
+    if not is_batch:
+        rec = report["assets"][0]
+        if rec["status"] == "failed":
+            err = WoodbakeError(rec["error"])
+            err.exit_code = rec["exit_code"] or 1
+            raise err
+        if as_json:
+            click.echo(json.dumps(rec["summary"], indent=2))
+        return
     if as_json:
-        click.echo(json.dumps(summaries[0] if len(summaries) == 1 else summaries, indent=2))
+        click.echo(json.dumps(report, indent=2))
+    if not quiet:
+        click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
+                   f"{totals['assets']} assets in {totals['wall_s']:.1f} s (--jobs {report['jobs']})", err=True)
+    if totals["failed"]:
+        raise click.exceptions.Exit(1)
+
+
+@cli.group("config")
+def config_group():
+    """Presets: settings from TOML (--config FILE or [tool.woodbake] in pyproject.toml)."""
+
+
+@config_group.command("show")
+@click.option("--config", "config_file", type=click.Path(path_type=Path), default=None,
+              help="TOML settings file (default: [tool.woodbake] of the nearest pyproject.toml).")
+@click.option("--preset", default=None, help="Apply the config's [presets.NAME] table.")
+@click.option("--json", "as_json", is_flag=True, help="Print {settings, sources, files} as JSON.")
+def config_show(config_file, preset, as_json):
+    """Print the effective settings and where each comes from (a pasteable [tool.woodbake] table)."""
+    from .config import load_settings, to_toml
+
+    settings = load_settings(config=config_file, preset=preset)
+    settings.options.validate()
+    if as_json:
+        click.echo(json.dumps({"settings": settings.values(), "sources": settings.sources, "files": settings.files},
+                              indent=2))
+        return
+    click.echo(f"# config: {', '.join(settings.files) or 'none (defaults only)'}")
+    click.echo(to_toml(settings), nl=False)
 
 
 def main(argv=None) -> None:

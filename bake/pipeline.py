@@ -49,6 +49,10 @@ class BakeOptions:
     uv: str = "auto"
     unwrap_timeout: float = unwrap_mod.DEFAULT_TIMEOUT_S
     tile: int = 128
+    random_placement: bool = False       # add a per-asset offset/tilt/spin drawn from seed + asset name
+    max_offset: float = 0.25             # drawn offset bound: a fraction of the bounding radius
+    max_tilt: float = 10.0               # drawn tilt bound, degrees
+    seed: int = 0                        # seed of the drawn placement
 
     def validate(self) -> "BakeOptions":
         """Raise UsageError for an impossible option, before any work starts."""
@@ -83,6 +87,12 @@ class BakeOptions:
                 raise UsageError(f"--perturb term {a}:{f} is invalid: amplitudes must satisfy |A| < 1")
         if not (self.unwrap_timeout > 0):
             raise UsageError("--unwrap-timeout must be a positive number of seconds")
+        if not (0 <= self.max_offset <= 10):
+            raise UsageError(f"--max-offset {self.max_offset} is out of range: use 0 to 10 (fractions of the bounding radius)")
+        if not (0 <= self.max_tilt <= 90):
+            raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise UsageError(f"--seed {self.seed!r} must be an integer")
         return self
 
 
@@ -176,8 +186,11 @@ def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, s
 
 
 def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str = ".obj",
-              progress=None) -> BakeResult:
-    """Bake the wood solid texture of `options` onto `mesh`; pure arrays in, arrays out."""
+              progress=None, placement_key: str | None = None) -> BakeResult:
+    """Bake the wood solid texture of `options` onto `mesh`; pure arrays in, arrays out.
+
+    `placement_key` names the asset for `random_placement` (default: `mesh.name`).
+    """
     options.validate()
     t = {}
     t0 = time.perf_counter()
@@ -193,7 +206,12 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     bounds = mesh.bounds
     axis = auto_axis(bounds) if options.axis == "auto" else options.axis
     centre = tuple(float(c) for c in (bounds[0] + bounds[1]) / 2.0)
-    base = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin, 1.0)
+    offset, tilt, spin, drawn = tuple(options.offset), options.tilt, options.spin, None
+    if options.random_placement:
+        from .batch import draw_placement
+        drawn = draw_placement(options, placement_key or mesh.name, atlas.vertices, centre, axis)
+        offset, tilt, spin = tuple(drawn["offset"]), drawn["tilt"], drawn["spin"]
+    base = Placement(centre, axis, offset, tilt, spin, 1.0)
     unscaled = base.apply(atlas.vertices)
     s, scale_source, radius, half_h = choose_scale(unscaled, spec, options, mesh_units_m(options, source_suffix))
     c = enlargement(spec, s, radius, half_h)
@@ -204,7 +222,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
             spec.usable_radius / radius <= spec.height / 2 / max(half_h, 1e-300):
         notes.append(f"the centre line at u={spec.uc:g} px leaves a usable radius of {spec.usable_radius:g} px "
                      "(the shorter side), which limits the fit")
-    placement = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin, s)
+    placement = Placement(centre, axis, offset, tilt, spin, s)
     points = placement.apply(atlas.vertices)
     params = WoodParams(options.mode, tuple(options.perturb))
     amps, freqs = params.terms()
@@ -225,7 +243,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                      "height_px": int(round(spec.height / c)), "centre_u": spec.uc / c,
                      "px_per_unit": s / c, "scale_source": scale_source, "enlarge": c,
                      "enlarge_method": spec.enlarge_method, "width_m": spec.width_m, "kind": spec.kind},
-        "placement": {"axis": axis, "offset": list(options.offset), "tilt": options.tilt, "spin": options.spin,
+        "placement": {"axis": axis, "offset": list(offset), "tilt": tilt, "spin": spin, "random": drawn,
                       "mode": options.mode, "perturb": [list(p) for p in params.perturb] if options.mode == "perturbed" else [],
                       "centre": list(centre), "bounding_cylinder": {"radius": radius, "half_height": half_h}},
         "atlas": {"method": atlas.method, "utilization": atlas.utilization, "charts": atlas.charts,
@@ -272,7 +290,7 @@ def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = 
     t0 = time.perf_counter()
     mesh = mesh_mod.load(input_path)
     load_s = time.perf_counter() - t0
-    result = bake_mesh(mesh, options, input_path.suffix.lower(), progress=progress)
+    result = bake_mesh(mesh, options, input_path.suffix.lower(), progress=progress, placement_key=input_path.name)
     t1 = time.perf_counter()
     atlas = result.atlas
     tm = export_mod.textured_mesh(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture)

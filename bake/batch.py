@@ -1,0 +1,397 @@
+"""Many assets in one call: input expansion, output naming, parallel jobs, skip-existing, the run report.
+
+`bake_batch` is the library entry the CLI calls for every bake (one asset is a batch of one).
+Each asset is baked by `bake.pipeline.bake_file`, in this process (one job) or in a pool of
+'spawn' worker processes (numba's threads and fork do not mix); a failing asset becomes a
+`failed` record and the others still complete. Nothing here imports numba at module level, so
+a worker can size numba's thread pool before the kernels load.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import glob
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import time
+from collections import Counter, deque
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+from . import __version__
+from .errors import UsageError, WoodbakeError
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+OUTPUT_FORMATS = ("glb", "gltf", "obj")
+SIDECAR_SUFFIX = ".woodbake.json"
+REPORT_FORMAT = 1
+
+
+# ---------------------------------------------------------------- seeded per-asset placement
+
+def _unit(seed: int, key: str, i: int) -> float:
+    """A uniform number in [0, 1) from sha256(seed, key, i): stable across runs, processes, machines."""
+    digest = hashlib.sha256(f"woodbake-placement\0{seed}\0{key}\0{i}".encode()).digest()
+    return int.from_bytes(digest[:8], "big") / 2.0 ** 64
+
+
+def draw_placement(options, key: str, vertices, centre, axis: str) -> dict:
+    """The per-asset placement of `--random-placement`, added to the options' offset/tilt/spin.
+
+    tilt is uniform in [-max_tilt, max_tilt] degrees, spin uniform in [-180, 180) degrees, and
+    the offset uniform over the disc of radius `max_offset` x R, where R is the object's bounding
+    radius about the trunk axis after that tilt and spin (so the bound means the same on a
+    teacup and a table). Every number comes from sha256 of (seed, key, i), never Python's hash().
+    """
+    import numpy as np
+
+    from .wood import Placement
+
+    tilt_d = (2.0 * _unit(options.seed, key, 0) - 1.0) * options.max_tilt
+    spin_d = 360.0 * _unit(options.seed, key, 1) - 180.0
+    tilt = float(options.tilt + tilt_d)
+    spin = float(options.spin + spin_d)
+    pts = Placement(tuple(centre), axis, (0.0, 0.0), tilt, spin, 1.0).apply(vertices)
+    radius = float(np.hypot(pts[:, 0], pts[:, 1]).max()) if len(pts) else 0.0
+    rho = options.max_offset * radius * math.sqrt(_unit(options.seed, key, 2))
+    phi = 2.0 * math.pi * _unit(options.seed, key, 3)
+    dx, dy = rho * math.cos(phi), rho * math.sin(phi)
+    return {"seed": options.seed, "key": key, "max_offset": options.max_offset, "max_tilt": options.max_tilt,
+            "bounding_radius": radius, "drawn": {"offset": [dx, dy], "tilt": tilt_d, "spin": spin_d},
+            "offset": [float(options.offset[0] + dx), float(options.offset[1] + dy)], "tilt": tilt, "spin": spin}
+
+
+# ---------------------------------------------------------------- inputs and outputs
+
+def options_hash(options) -> str:
+    """sha256 of the options and the woodbake version: what --skip-existing compares."""
+    data = {"version": __version__, **dataclasses.asdict(options)}
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=list).encode()).hexdigest()
+
+
+def expand_inputs(paths) -> tuple[list[Path], bool]:
+    """Mesh files of `paths` (files, folders, glob patterns), in order, without duplicates.
+
+    A folder gives its mesh files (not recursive, sorted by name); a pattern that is not an
+    existing path is expanded as a glob. A missing file is kept: it fails as an asset.
+    Returns (files, batch) where batch tells whether a folder or pattern was given.
+    """
+    out, seen, batch = [], set(), False
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir():
+            batch = True
+            found = sorted((q for q in p.iterdir() if q.suffix.lower() in MESH_SUFFIXES and q.is_file()),
+                           key=lambda q: q.name)
+            if not found:
+                raise UsageError(f"folder {p} holds no meshes ({', '.join(MESH_SUFFIXES)})")
+        elif not p.exists() and glob.has_magic(str(raw)):
+            batch = True
+            found = sorted(Path(q) for q in glob.glob(str(raw), recursive=True)
+                           if Path(q).is_file() and Path(q).suffix.lower() in MESH_SUFFIXES)
+            if not found:
+                raise UsageError(f"pattern {raw} matches no meshes")
+        else:
+            found = [p]
+        for q in found:
+            k = os.path.abspath(q)
+            if k not in seen:
+                seen.add(k)
+                out.append(q)
+    if not out:
+        raise UsageError("no meshes given")
+    return out, batch or len(out) > 1
+
+
+def plan_outputs(inputs: list[Path], output=None, fmt: str | None = None) -> list[Path]:
+    """One output per input. `output`: a file (one input only), a folder (created if missing), or
+    None (the current folder). Names are `<stem>_wood.<fmt>`; stems that clash get the input's
+    type (`a_obj_wood.glb`, `a_ply_wood.glb`), then a counter (`a_wood_2.glb`) in input order."""
+    if fmt is not None and fmt not in OUTPUT_FORMATS:
+        raise UsageError(f"--format {fmt!r} is unknown: use glb, gltf or obj")
+    output = Path(output) if output is not None else None
+    if output is not None and output.suffix and not output.is_dir():   # a file name
+        if len(inputs) > 1:
+            raise UsageError(f"-o {output} must be a folder when baking {len(inputs)} meshes")
+        if fmt is not None and output.suffix.lower() != f".{fmt}":
+            raise UsageError(f"-o {output} and --format {fmt} disagree: give one of them")
+        return [output]
+    folder = output if output is not None else Path.cwd()
+    ext = fmt or "glb"
+    stems = [p.stem for p in inputs]
+    clash = Counter(s.lower() for s in stems)
+    names = [f"{s}_{p.suffix.lstrip('.').lower()}_wood" if clash[s.lower()] > 1 else f"{s}_wood"
+             for s, p in zip(stems, inputs)]
+    used, final = Counter(), []
+    for n in names:
+        used[n.lower()] += 1
+        final.append(n if used[n.lower()] == 1 else f"{n}_{used[n.lower()]}")
+    return [folder / f"{n}.{ext}" for n in final]
+
+
+def sidecar_path(output: Path) -> Path:
+    """`.<output name>.woodbake.json` beside the output: the options hash --skip-existing checks."""
+    output = Path(output)
+    return output.parent / f".{output.name}{SIDECAR_SUFFIX}"
+
+
+def _specimen_file(options) -> Path | None:
+    try:
+        from . import specimen as specimen_mod
+        p = specimen_mod.resolve(options.specimen).get("path")
+        return Path(p) if p and Path(p).is_file() else None
+    except WoodbakeError:
+        return None
+
+
+def up_to_date(input_path: Path, output: Path, digest: str, extra_inputs=()) -> dict | None:
+    """The stored summary when `output` (and its side files) is newer than the inputs and was
+    baked with the same options hash; else None."""
+    side = sidecar_path(output)
+    try:
+        data = json.loads(side.read_text())
+        if data.get("options_hash") != digest or data.get("woodbake") != __version__:
+            return None
+        outs = [Path(o) for o in data["outputs"]]
+        if not outs or os.path.abspath(outs[0]) != os.path.abspath(output):
+            return None
+        oldest = min(o.stat().st_mtime_ns for o in outs)
+        newest_in = max(Path(p).stat().st_mtime_ns for p in (input_path, *extra_inputs))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return data.get("summary") if oldest > newest_in else None
+
+
+def _write_sidecar(output: Path, digest: str, record: dict) -> None:
+    from .files import write_bytes_atomic
+
+    data = {"woodbake": __version__, "options_hash": digest, "input": record["input"],
+            "outputs": record["outputs"], "summary": record["summary"]}
+    write_bytes_atomic(sidecar_path(output), (json.dumps(data, indent=1) + "\n").encode())
+
+
+# ---------------------------------------------------------------- one asset, anywhere
+
+def _cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _run_asset(index: int, input_path: str, output: str, options, texel_progress=None) -> dict:
+    """Bake one asset; every failure becomes a record (one-line error and its exit code)."""
+    from .pipeline import bake_file
+
+    t0 = time.perf_counter()
+    rec = {"index": index, "input": input_path, "outputs": [], "status": "failed", "error": None,
+           "exit_code": 0, "seconds": 0.0, "summary": None}
+    try:
+        rec["summary"] = bake_file(input_path, output, options, progress=texel_progress)
+        rec["outputs"] = list(rec["summary"]["outputs"])
+        rec["status"] = "baked"
+    except WoodbakeError as exc:
+        rec["error"], rec["exit_code"] = str(exc), exc.exit_code
+    except MemoryError:
+        rec["error"], rec["exit_code"] = "out of memory: use a smaller --resolution or --samples, or fewer --jobs", 1
+    except OSError as exc:
+        rec["error"] = f"{exc.strerror or exc}{': ' + exc.filename if getattr(exc, 'filename', None) else ''}"
+        rec["exit_code"] = 1
+    except Exception as exc:  # a bug: still one line, the batch goes on
+        if os.environ.get("WOODBAKE_DEBUG") and multiprocessing.parent_process() is None:
+            raise
+        first = (str(exc).strip().splitlines() or [""])[0]
+        rec["error"] = f"internal error ({type(exc).__name__}: {first[:200]}); please report it"
+        rec["exit_code"] = 1
+    rec["seconds"] = round(time.perf_counter() - t0, 4)
+    return rec
+
+
+def _init_worker(threads: int) -> None:
+    """Pool worker start: size numba's (and BLAS's) thread pools so jobs x threads ~ cores.
+
+    Ctrl-C is the parent's to handle (it stops the workers), so workers ignore SIGINT.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[var] = str(threads)
+    try:
+        import numba
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    except Exception:  # numba missing or its pool already sized: correctness does not depend on it
+        pass
+
+
+@contextlib.contextmanager
+def _env(**values):
+    """Set environment variables for the children started inside the block (spawn copies os.environ)."""
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update({k: str(v) for k, v in values.items()})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+DIED = ("the worker process died while baking it (killed, out of memory or a crash): "
+        "try a smaller --resolution, fewer --jobs, or bake it alone to see more")
+
+
+def _run_pool(tasks: list[tuple], options, jobs: int, threads: int, finish) -> None:
+    """Run `tasks` (index, input, output) on `jobs` spawn workers, calling `finish(record)` per asset.
+
+    At most `jobs` assets are in flight. When a worker dies the pool breaks: the assets in
+    flight are retried one at a time in a fresh pool, and one that breaks it again fails.
+    """
+    ctx = multiprocessing.get_context("spawn")
+    pending = deque(tasks)
+    suspects: dict[int, int] = {}   # asset index -> pool breaks it was in flight for
+
+    def broke(task) -> None:
+        n = suspects[task[0]] = suspects.get(task[0], 0) + 1
+        if n > 1:
+            suspects.pop(task[0])
+            finish(_died(task))
+        else:
+            pending.appendleft(task)
+
+    pool = None
+    try:
+        while pending:
+            with _env(NUMBA_NUM_THREADS=threads, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads):
+                pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                                           initargs=(threads,))
+            inflight: dict = {}
+            broken = False
+            while (pending or inflight) and not broken:
+                limit = 1 if suspects else jobs   # after a break, suspects run alone
+                while pending and len(inflight) < limit:
+                    task = pending.popleft()
+                    with _env(NUMBA_NUM_THREADS=threads, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads):
+                        inflight[pool.submit(_run_asset, *task, options)] = task
+                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    task = inflight.pop(fut)
+                    try:
+                        rec = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        broke(task)
+                        continue
+                    suspects.pop(task[0], None)
+                    finish(rec)
+            for fut, task in inflight.items():   # the pool broke: the others in flight went with it
+                try:
+                    finish(fut.result())
+                except BrokenProcessPool:
+                    broke(task)
+            pool.shutdown(wait=True)
+            pool = None
+    except BaseException:
+        if pool is not None:
+            procs = list(getattr(pool, "_processes", {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in procs:   # an interrupted batch stops now, not after the assets in flight
+                with contextlib.suppress(Exception):
+                    proc.terminate()
+        raise
+
+
+def _died(task) -> dict:
+    return {"index": task[0], "input": task[1], "outputs": [], "status": "failed", "error": DIED,
+            "exit_code": 1, "seconds": 0.0, "summary": None}
+
+
+# ---------------------------------------------------------------- the batch
+
+def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fmt: str | None = None,
+               skip_existing: bool = False, report: str | os.PathLike | None = None,
+               on_asset=None, texel_progress=None) -> dict:
+    """Bake every mesh of `inputs` (files, folders, glob patterns) and return the run report.
+
+    output: a file (one input), a folder, or None (current folder); fmt: glb (default), gltf
+    or obj for generated names; jobs: worker processes (None = CPU count; 1 = this process);
+    skip_existing: keep assets whose outputs are newer than their inputs (mesh and specimen
+    file) and were baked with the same options; report: also write the report there (JSON);
+    on_asset(record, done, total): called as each asset finishes; texel_progress(done, total):
+    per-texel progress, only when the assets are baked in this process.
+
+    Failures never raise: each is a `failed` record with its one-line `error`. Bad options
+    and inputs raise UsageError before any work starts.
+    """
+    from .pipeline import BakeOptions
+
+    t_start = time.perf_counter()
+    options = (options or BakeOptions()).validate()
+    if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
+        raise UsageError(f"--jobs {jobs} must be a positive whole number")
+    files, _ = expand_inputs([inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs))
+    targets = plan_outputs(files, output, fmt)
+    if output is not None and targets[0].parent == Path(output):
+        Path(output).mkdir(parents=True, exist_ok=True)
+    digest = options_hash(options)
+    spec_file = _specimen_file(options)
+    extra = (spec_file,) if spec_file else ()
+    total = len(files)
+    records: list[dict | None] = [None] * total
+    done = 0
+
+    def finish(rec: dict) -> None:
+        nonlocal done
+        i = rec.pop("index")
+        target = targets[i]
+        if rec["status"] == "baked" and (skip_existing or sidecar_path(target).exists()):
+            try:
+                _write_sidecar(target, digest, rec)
+            except (OSError, WoodbakeError):
+                pass  # the bake stands; the next --skip-existing just bakes again
+        records[i] = rec
+        done += 1
+        if on_asset is not None:
+            on_asset(rec, done, total)
+
+    tasks = []
+    for i, (src, dst) in enumerate(zip(files, targets)):
+        summary = up_to_date(src, dst, digest, extra) if skip_existing else None
+        if summary is not None:
+            finish({"index": i, "input": str(src), "outputs": list(summary.get("outputs", [str(dst)])),
+                    "status": "skipped", "error": None, "exit_code": 0, "seconds": 0.0, "summary": summary})
+        else:
+            tasks.append((i, str(src), str(dst)))
+    cores = _cpu_count()
+    jobs = max(1, min(jobs or cores, len(tasks) or 1))
+    threads = max(1, cores // jobs)
+    if jobs == 1:
+        for task in tasks:
+            finish(_run_asset(*task, options, texel_progress))
+    else:
+        _run_pool(tasks, options, jobs, threads, finish)
+    status = Counter(r["status"] for r in records)
+    result = {
+        "woodbake": __version__,
+        "report_format": REPORT_FORMAT,
+        "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(options).items()},
+        "options_hash": digest,
+        "jobs": jobs,
+        "threads_per_job": threads if jobs > 1 else cores,
+        "assets": records,
+        "totals": {"assets": total, "baked": status["baked"], "skipped": status["skipped"],
+                   "failed": status["failed"], "ok": status["failed"] == 0,
+                   "asset_seconds": round(sum(r["seconds"] for r in records), 4),
+                   "wall_s": round(time.perf_counter() - t_start, 4)},
+    }
+    if report is not None:
+        from .files import write_bytes_atomic
+        write_bytes_atomic(report, (json.dumps(result, indent=2) + "\n").encode())
+    return result
