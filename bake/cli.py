@@ -134,12 +134,15 @@ def _progress_factory(quiet: bool):
 @click.option("--json", "as_json", is_flag=True,
               help="Print the JSON summary (one mesh) or the run report (several, or a folder/pattern) on stdout.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress and no messages.")
+@click.option("--preview", "preview_png", type=click.Path(path_type=Path), default=None,
+              help="Also render each baked asset (Phong-lit 3/4 view) to this PNG; a folder for several meshes.")
 def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resolution, samples, mode, perturb,
              axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, as_json, quiet, **prep):
     """Bake wood onto MESH files (OBJ, PLY, STL, OFF, GLB, glTF)."""
     from .pipeline import BakeOptions, bake_file
 
     batch = {k: prep.pop(k) for k in BATCH_PARAMS}
+    batch["preview"] = prep.pop("preview_png", None)
     if perturb is not None and mode != "perturbed":
         raise UsageError(f"--perturb applies to --mode perturbed only, not {mode}")
     options = BakeOptions(
@@ -252,6 +255,90 @@ def config_show(config_file, preset, as_json):
         return
     click.echo(f"# config: {', '.join(settings.files) or 'none (defaults only)'}")
     click.echo(to_toml(settings), nl=False)
+
+# ----------------------------------------------------------------------------- previews
+
+ASSET_SUFFIXES = (".glb", ".gltf", ".obj")
+
+
+def _check_png(png: Path, avoid: list[Path], label: str) -> None:
+    """A preview PNG must be a .png in an existing folder and none of the files in `avoid`."""
+    if png.suffix.lower() != ".png":
+        raise UsageError(f"{label} {png} must be a .png file or a folder")
+    for other in avoid:
+        if png.resolve() == Path(other).resolve():
+            raise UsageError(f"{label} {png} would overwrite {other}: choose another PNG")
+    folder = png.parent if str(png.parent) else Path(".")
+    if not folder.is_dir():
+        raise WoodbakeError(f"output folder {folder} does not exist: create it or choose another {label}")
+
+
+def _asset_files(asset: Path) -> list[Path]:
+    """An asset and the side files woodbake writes with it (an OBJ's .mtl and .png texture)."""
+    return [asset, asset.with_suffix(".mtl"), asset.with_suffix(".png")] if asset.suffix.lower() == ".obj" else [asset]
+
+
+def _preview_targets(files, output, fmt, preview: Path | None, is_batch: bool) -> list[Path | None]:
+    """The PNG each bake's --preview writes: the file itself for one mesh, else <asset stem>_preview.png
+    in the --preview folder. Checked before any baking starts."""
+    from .batch import plan_outputs
+    if preview is None:
+        return [None] * len(files)
+    if is_batch and not preview.is_dir():
+        raise UsageError(f"--preview {preview} must be an existing folder when baking several meshes")
+    pngs = []
+    for mesh_path, asset in zip(files, plan_outputs(files, output, fmt)):
+        png = preview / f"{asset.stem}_preview.png" if preview.is_dir() else preview
+        _check_png(png, [mesh_path, *_asset_files(asset)], "--preview")
+        pngs.append(png)
+    return pngs
+
+
+def _write_previews(records, pngs, say=None) -> None:
+    """Render each baked (or up-to-date) asset to its PNG; list the PNG among its outputs."""
+    from .preview import preview_file
+    for rec, png in zip(records, pngs):
+        if png is None or rec["status"] == "failed":
+            continue
+        asset = next(p for p in rec["outputs"] if Path(p).suffix.lower() in ASSET_SUFFIXES)
+        preview_file(asset, png)
+        for outputs in (rec["outputs"], rec["summary"]["outputs"]):
+            if str(png) not in outputs:
+                outputs.append(str(png))
+        if say is not None:
+            say(f"wrote {png} (preview of {asset})")
+
+
+@cli.command("preview")
+@click.argument("asset", type=click.Path(path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="PNG to write (or a folder). Default: <stem>_preview.png here.")
+@click.option("--size", type=int, default=800, show_default=True, help="Image size in px (square; per view with --turntable).")
+@click.option("--turntable", type=int, default=0, show_default=True,
+              help="N > 0: a contact sheet of N views at evenly spaced azimuths.")
+@click.option("-q", "--quiet", is_flag=True, help="No messages.")
+def preview_cmd(asset, output, size, turntable, quiet):
+    """Render a Phong-lit 3/4 view of a baked GLB / glTF / OBJ to a PNG (headless, CPU)."""
+    from .preview import preview_file
+    if asset.suffix.lower() not in ASSET_SUFFIXES:
+        raise UsageError(f"cannot preview {asset}: give a .glb, .gltf or .obj file")
+    if not 16 <= size <= 8192:
+        raise UsageError(f"--size {size} is out of range: use 16 to 8192 px")
+    if not 0 <= turntable <= 64:
+        raise UsageError(f"--turntable {turntable} is out of range: use 0 to 64 views")
+    columns = next(c for c in range(1, 9) if c * c >= max(turntable, 1))   # the sheet's grid (bake.preview)
+    if size * columns > 16384:
+        raise UsageError(f"--size {size} with --turntable {turntable} makes a sheet over 16384 px wide: "
+                         "use a smaller --size")
+    if output is None:
+        output = Path.cwd() / f"{asset.stem}_preview.png"
+    elif output.is_dir():
+        output = output / f"{asset.stem}_preview.png"
+    _check_png(output, _asset_files(asset), "-o")
+    preview_file(asset, output, size=size, turntable=turntable)
+    if not quiet:
+        views = f", {turntable} views" if turntable else ""
+        click.echo(f"wrote {output} ({size}x{size} px{views})", err=True)
 
 
 def main(argv=None) -> None:
