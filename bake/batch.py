@@ -351,6 +351,8 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
         nonlocal done
         i = rec.pop("index")
         target = targets[i]
+        if rec["summary"] is not None:   # plain JSON values (tuples as lists), the same from every path
+            rec["summary"] = json.loads(json.dumps(rec["summary"]))
         if rec["status"] == "baked" and (skip_existing or sidecar_path(target).exists()):
             try:
                 _write_sidecar(target, digest, rec)

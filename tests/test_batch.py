@@ -78,12 +78,16 @@ def test_batch_isolates_failures_and_is_byte_identical_across_runs_and_jobs(tmp_
     outs = {}
     for run, jobs in (("a", 2), ("b", 2), ("c", 1)):
         out = tmp_path / run
-        proc = _woodbake(src, "-o", out, *FAST, "--jobs", jobs, "--random-placement", "--seed", 3, "--max-tilt", 20,
-                         "--report", tmp_path / f"{run}.json")
-        assert proc.returncode == 1, proc.stderr
-        errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("woodbake: error:")]
-        assert len(errors) == 1 and "broken.glb" in errors[0], proc.stderr
-        report = json.loads((tmp_path / f"{run}.json").read_text())
+        if run == "c":   # the API the CLI calls, in this process
+            report = bake_batch([src], out, BakeOptions(**FAST_OPTS, random_placement=True, seed=3, max_tilt=20.0),
+                                jobs=1)
+        else:
+            proc = _woodbake(src, "-o", out, *FAST, "--jobs", jobs, "--random-placement", "--seed", 3,
+                             "--max-tilt", 20, "--report", tmp_path / f"{run}.json")
+            assert proc.returncode == 1, proc.stderr
+            errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("woodbake: error:")]
+            assert len(errors) == 1 and "broken.glb" in errors[0], proc.stderr
+            report = json.loads((tmp_path / f"{run}.json").read_text())
         assert report["totals"] == {**report["totals"], "assets": 3, "baked": 2, "failed": 1, "ok": False}
         assert report["jobs"] == jobs
         by_name = {Path(a["input"]).name: a for a in report["assets"]}
@@ -101,8 +105,9 @@ def test_batch_isolates_failures_and_is_byte_identical_across_runs_and_jobs(tmp_
     assert outs["a"] == outs["b"] == outs["c"]
     # Same geometry, different names: different placements, so different textures.
     assert outs["a"]["chair_wood.glb"] != outs["a"]["table_wood.glb"]
-    ra = json.loads((tmp_path / "a.json").read_text())["assets"]
-    assert ra[0]["summary"]["placement"]["random"]["drawn"] != ra[1]["summary"]["placement"]["random"]["drawn"]
+    drawn = [a["summary"]["placement"]["random"]["drawn"] for a in json.loads((tmp_path / "a.json").read_text())["assets"]
+             if a["summary"]]
+    assert len(drawn) == 2 and drawn[0] != drawn[1]
 
 
 def test_json_report_on_stdout_and_single_summary(tmp_path):
