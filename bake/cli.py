@@ -230,7 +230,7 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
         click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
                    f"{totals['assets']} assets in {totals['wall_s']:.1f} s (--jobs {report['jobs']})", err=True)
     if totals["failed"]:
-        raise click.exceptions.Exit(1)
+        sys.exit(1)   # each failure already has its line; click's Exit would be swallowed by standalone_mode=False
 
 
 @cli.group("config")
