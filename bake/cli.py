@@ -101,7 +101,13 @@ def _progress_factory(quiet: bool):
               help="Output file (.glb, .gltf or .obj) or, for several meshes, a folder. Default: <stem>_wood.glb here.")
 @click.option("-s", "--specimen", default=None, help="Specimen name (woodbake specimens list) or image path.")
 @click.option("--specimen-width", type=float, default=None, help="The specimen's width in mesh units (sets the scale).")
-@click.option("--centre-u", type=float, default=None, help="The specimen's centre line, px from the left.")
+@click.option("--centre-u", type=float, default=None, help="The specimen's centre line, px from the left (default: catalogue, else detected).")
+@click.option("--flatten", is_flag=True, help="Divide out low-frequency uneven lighting of the specimen photo.")
+@click.option("--specimen-kind", type=click.Choice(["radial", "disc"]), default=None,
+              help="radial (a cut through the pith) or disc (an end-grain cross-section). Default: catalogue, else radial.")
+@click.option("--pith", default=None, help="Disc pith X,Y in image px from the top-left (default: catalogue, else detected).")
+@click.option("--enlarge", type=click.Choice(["bspline", "synthesize"]), default="bspline", show_default=True,
+              help="Eq. 7 when the object outgrows the specimen: B-spline resize (rings grow) or quilting (ring scale kept).")
 @click.option("--units", default="auto", show_default=True,
               help="Mesh units, for specimens of known physical width: auto (glTF = m, others unknown), none, m, cm, mm, in, ft.")
 @click.option("-r", "--resolution", type=int, default=2048, show_default=True, help="Texture size in texels (square).")
@@ -150,8 +156,278 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         resolution=resolution, samples=samples, mode=mode,
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
-        uv=uv_mode, unwrap_timeout=unwrap_timeout).validate()
+        uv=uv_mode, unwrap_timeout=unwrap_timeout, **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
+
+
+# ----------------------------------------------------------------------------- batches and presets
+
+BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "fmt", "skip_existing", "report",
+                "config_file", "preset")
+
+
+def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
+    """Apply the config, bake every asset with `bake.batch.bake_batch`, print, and set the exit status."""
+    import dataclasses
+
+    from .batch import bake_batch, expand_inputs
+    from .config import explicit_from_click, load_settings
+
+    ctx = click.get_current_context()
+    options = dataclasses.replace(options, **{k: batch[k] for k in ("random_placement", "max_offset", "max_tilt",
+                                                                   "seed")})
+    settings = load_settings(options, explicit_from_click(ctx), batch["config_file"], batch["preset"],
+                             batch={"jobs": batch["jobs"], "format": batch["fmt"],
+                                    "skip_existing": batch["skip_existing"]})
+    options = settings.options.validate()
+    files, is_batch = expand_inputs(meshes)
+    previews = _preview_targets(files, output, settings.format, batch["preview"], is_batch)
+    total = len(files)
+    show = not quiet and not as_json
+    tty = sys.stderr.isatty() and not quiet
+    texel, close_texel = _progress_factory(quiet or as_json and not sys.stderr.isatty()) if not is_batch else (None, None)
+    state = {"bar": None}
+    if is_batch and tty:
+        state["bar"] = click.progressbar(length=total, label=f"baking {total} assets", file=sys.stderr)
+        state["bar"].__enter__()
+
+    def say(line: str) -> None:
+        if state["bar"] is not None:
+            sys.stderr.write("\r\033[K")
+        click.echo(line, err=True)
+
+    def on_asset(rec, done, n):
+        where = f"[{done}/{n}] " if is_batch else ""
+        if rec["status"] == "failed":
+            if is_batch:
+                say(f"woodbake: error: {rec['input']}: {rec['error']}")
+        elif show and rec["status"] == "skipped":
+            say(f"{where}skipped {rec['input']}: {rec['outputs'][0]} is up to date")
+        elif show:
+            tex = rec["summary"]["texture"]
+            say(f"{where}wrote {', '.join(rec['outputs'])} ({tex['width']}x{tex['height']}, "
+                f"{rec['summary']['samples_per_texel']} samples/texel, {rec['seconds']:.2f} s)")
+        if state["bar"] is not None:
+            state["bar"].update(1)
+
+    try:
+        report = bake_batch(files, output, options, jobs=settings.jobs, fmt=settings.format,
+                            skip_existing=settings.skip_existing, report=batch["report"], on_asset=on_asset,
+                            texel_progress=texel)
+    finally:
+        if close_texel is not None:
+            close_texel()
+        if state["bar"] is not None:
+            state["bar"].__exit__(None, None, None)
+    _write_previews(report["assets"], previews, say if show else None)
+    totals = report["totals"]
+    if not is_batch:
+        rec = report["assets"][0]
+        if rec["status"] == "failed":
+            err = WoodbakeError(rec["error"])
+            err.exit_code = rec["exit_code"] or 1
+            raise err
+        if as_json:
+            click.echo(json.dumps(rec["summary"], indent=2))
+        return
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    if not quiet:
+        click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
+                   f"{totals['assets']} assets in {totals['wall_s']:.1f} s (--jobs {report['jobs']})", err=True)
+    if totals["failed"]:
+        sys.exit(1)   # each failure already has its line; click's Exit would be swallowed by standalone_mode=False
+
+
+@cli.group("config")
+def config_group():
+    """Presets: settings from TOML (--config FILE or [tool.woodbake] in pyproject.toml)."""
+
+
+@config_group.command("show")
+@click.option("--config", "config_file", type=click.Path(path_type=Path), default=None,
+              help="TOML settings file (default: [tool.woodbake] of the nearest pyproject.toml).")
+@click.option("--preset", default=None, help="Apply the config's [presets.NAME] table.")
+@click.option("--json", "as_json", is_flag=True, help="Print {settings, sources, files} as JSON.")
+def config_show(config_file, preset, as_json):
+    """Print the effective settings and where each comes from (a pasteable [tool.woodbake] table)."""
+    from .config import load_settings, to_toml
+
+    settings = load_settings(config=config_file, preset=preset)
+    settings.options.validate()
+    if as_json:
+        click.echo(json.dumps({"settings": settings.values(), "sources": settings.sources, "files": settings.files},
+                              indent=2))
+        return
+    click.echo(f"# config: {', '.join(settings.files) or 'none (defaults only)'}")
+    click.echo(to_toml(settings), nl=False)
+
+# ----------------------------------------------------------------------------- previews
+
+ASSET_SUFFIXES = (".glb", ".gltf", ".obj")
+
+
+def _check_png(png: Path, avoid: list[Path], label: str) -> None:
+    """A preview PNG must be a .png in an existing folder and none of the files in `avoid`."""
+    if png.suffix.lower() != ".png":
+        raise UsageError(f"{label} {png} must be a .png file or a folder")
+    for other in avoid:
+        if png.resolve() == Path(other).resolve():
+            raise UsageError(f"{label} {png} would overwrite {other}: choose another PNG")
+    folder = png.parent if str(png.parent) else Path(".")
+    if not folder.is_dir():
+        raise WoodbakeError(f"output folder {folder} does not exist: create it or choose another {label}")
+
+
+def _asset_files(asset: Path) -> list[Path]:
+    """An asset and the side files woodbake writes with it (an OBJ's .mtl and .png texture)."""
+    return [asset, asset.with_suffix(".mtl"), asset.with_suffix(".png")] if asset.suffix.lower() == ".obj" else [asset]
+
+
+def _preview_targets(files, output, fmt, preview: Path | None, is_batch: bool) -> list[Path | None]:
+    """The PNG each bake's --preview writes: the file itself for one mesh, else <asset stem>_preview.png
+    in the --preview folder. Checked before any baking starts."""
+    from .batch import plan_outputs
+    if preview is None:
+        return [None] * len(files)
+    if is_batch and not preview.is_dir():
+        raise UsageError(f"--preview {preview} must be an existing folder when baking several meshes")
+    pngs = []
+    for mesh_path, asset in zip(files, plan_outputs(files, output, fmt)):
+        png = preview / f"{asset.stem}_preview.png" if preview.is_dir() else preview
+        _check_png(png, [mesh_path, *_asset_files(asset)], "--preview")
+        pngs.append(png)
+    return pngs
+
+
+def _write_previews(records, pngs, say=None) -> None:
+    """Render each baked (or up-to-date) asset to its PNG; list the PNG among its outputs."""
+    from .preview import preview_file
+    for rec, png in zip(records, pngs):
+        if png is None or rec["status"] == "failed":
+            continue
+        asset = next(p for p in rec["outputs"] if Path(p).suffix.lower() in ASSET_SUFFIXES)
+        preview_file(asset, png)
+        for outputs in (rec["outputs"], rec["summary"]["outputs"]):
+            if str(png) not in outputs:
+                outputs.append(str(png))
+        if say is not None:
+            say(f"wrote {png} (preview of {asset})")
+
+
+@cli.command("preview")
+@click.argument("asset", type=click.Path(path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="PNG to write (or a folder). Default: <stem>_preview.png here.")
+@click.option("--size", type=int, default=800, show_default=True, help="Image size in px (square; per view with --turntable).")
+@click.option("--turntable", type=int, default=0, show_default=True,
+              help="N > 0: a contact sheet of N views at evenly spaced azimuths.")
+@click.option("-q", "--quiet", is_flag=True, help="No messages.")
+def preview_cmd(asset, output, size, turntable, quiet):
+    """Render a Phong-lit 3/4 view of a baked GLB / glTF / OBJ to a PNG (headless, CPU)."""
+    from .preview import preview_file
+    if asset.suffix.lower() not in ASSET_SUFFIXES:
+        raise UsageError(f"cannot preview {asset}: give a .glb, .gltf or .obj file")
+    if not 16 <= size <= 8192:
+        raise UsageError(f"--size {size} is out of range: use 16 to 8192 px")
+    if not 0 <= turntable <= 64:
+        raise UsageError(f"--turntable {turntable} is out of range: use 0 to 64 views")
+    columns = next(c for c in range(1, 9) if c * c >= max(turntable, 1))   # the sheet's grid (bake.preview)
+    if size * columns > 16384:
+        raise UsageError(f"--size {size} with --turntable {turntable} makes a sheet over 16384 px wide: "
+                         "use a smaller --size")
+    if output is None:
+        output = Path.cwd() / f"{asset.stem}_preview.png"
+    elif output.is_dir():
+        output = output / f"{asset.stem}_preview.png"
+    _check_png(output, _asset_files(asset), "-o")
+    preview_file(asset, output, size=size, turntable=turntable)
+    if not quiet:
+        views = f", {turntable} views" if turntable else ""
+        click.echo(f"wrote {output} ({size}x{size} px{views})", err=True)
+
+
+def _specimen_prep(prep: dict) -> dict:
+    """BakeOptions fields of the specimen-preparation options (--flatten, --specimen-kind, --pith, --enlarge)."""
+    pith = prep.get("pith")
+    return {"flatten": bool(prep.get("flatten")), "specimen_kind": prep.get("specimen_kind"),
+            "pith": parse_pair(pith, "--pith") if pith is not None else None,
+            "enlarge": prep.get("enlarge") or "bspline"}
+
+
+# ----------------------------------------------------------------------------- specimen library
+
+@cli.group("specimens")
+def specimens_group():
+    """The specimen library: bundled specimens plus the user's own ($WOODBAKE_SPECIMENS)."""
+
+
+@specimens_group.command("list")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON list.")
+def specimens_list(as_json):
+    """List bundled and user specimens."""
+    from . import specimen as sp
+    rows = [sp.entry_summary(e) for e in sp.catalog()]
+    if as_json:
+        click.echo(json.dumps(rows, indent=2))
+        return
+    for r in rows:
+        size = f"{r['width_px']}x{r['height_px']}" if r["width_px"] else "missing"
+        cu = "-" if r["centre_u"] is None else f"{r['centre_u']:g}"
+        wm = "-" if r["width_m"] is None else f"{r['width_m']:g} m"
+        click.echo(f"{r['name']:<20} {r['kind']:<6} {size:>10}  centre_u {cu:>7}  width {wm:>7}  {r['source']}")
+
+
+@specimens_group.command("show")
+@click.argument("name")
+def specimens_show(name):
+    """Show one specimen's catalogue entry (JSON)."""
+    from . import specimen as sp
+    for e in sp.catalog():
+        if e["name"] == name:
+            click.echo(json.dumps(sp.entry_summary(e), indent=2))
+            return
+    names = ", ".join(e["name"] for e in sp.catalog()) or "none"
+    raise UsageError(f"unknown specimen {name!r}: use one of {names}")
+
+
+@specimens_group.command("add")
+@click.argument("path", type=click.Path(path_type=Path))
+@click.option("--name", required=True, help="Name to use with -s.")
+@click.option("--width-m", type=float, default=None, help="Physical width of the image in metres.")
+@click.option("--centre-u", type=float, default=None, help="Centre line, px from the left (radial; default: detected).")
+@click.option("--kind", type=click.Choice(["radial", "disc"]), default="radial", show_default=True)
+@click.option("--pith", default=None, help="Disc pith X,Y, image px from the top-left (default: detected).")
+@click.option("--label", default=None)
+@click.option("--description", default=None)
+def specimens_add(path, name, width_m, centre_u, kind, pith, label, description):
+    """Copy an image into the user library and add its catalogue entry."""
+    from . import specimen as sp
+    if pith is not None and kind != "disc":
+        raise UsageError("--pith applies to --kind disc only")
+    e = sp.add_specimen(path, name, width_m=width_m, centre_u=centre_u, kind=kind,
+                        pith=parse_pair(pith, "--pith") if pith else None, label=label, description=description)
+    extra = (f"centre_u {e['centre_u']:g}{' (detected)' if e.get('centre_detected') else ''}" if kind == "radial"
+             else f"pith {e['pith'][0]:g},{e['pith'][1]:g}{' (detected)' if e.get('pith_detected') else ''}")
+    click.echo(f"added {name} ({kind}, {extra}) -> {e['path']}", err=True)
+
+
+@specimens_group.command("synth")
+@click.option("--style", required=True, help="One of the synthesiser's styles (bake.synth.STYLES).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="PNG to write.")
+@click.option("--width", type=int, default=1024, show_default=True)
+@click.option("--height", type=int, default=2048, show_default=True)
+@click.option("--centre-u", type=float, default=None, help="Centre line, px (default: width / 2).")
+def specimens_synth(style, seed, output, width, height, centre_u):
+    """Synthesise a radial specimen; the same seed gives the same image."""
+    from . import synth
+    if style not in synth.STYLES:
+        raise UsageError(f"unknown --style {style!r}: use one of {', '.join(synth.STYLES)}")
+    if not (16 <= width <= 16384 and 16 <= height <= 16384):
+        raise UsageError("--width and --height must be 16 to 16384 px")
+    synth.write_png(output, synth.synthesize(style, seed, width, height, centre_u))
+    click.echo(f"wrote {output} ({style}, seed {seed}, {width}x{height})", err=True)
 
 
 # ----------------------------------------------------------------------------- batches and presets

@@ -53,6 +53,10 @@ class BakeOptions:
     max_offset: float = 0.25             # drawn offset bound: a fraction of the bounding radius
     max_tilt: float = 10.0               # drawn tilt bound, degrees
     seed: int = 0                        # seed of the drawn placement
+    flatten: bool = False                # divide out low-frequency uneven lighting of the specimen photo
+    specimen_kind: str | None = None     # radial | disc (end-grain photo); None = catalogue kind, else radial
+    pith: tuple[float, float] | None = None  # disc pith, image px from the top-left; None = catalogue or detected
+    enlarge: str = "bspline"             # eq. 7: bspline (rings grow) | synthesize (quilting, ring scale kept)
 
     def validate(self) -> "BakeOptions":
         """Raise UsageError for an impossible option, before any work starts."""
@@ -93,6 +97,12 @@ class BakeOptions:
             raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise UsageError(f"--seed {self.seed!r} must be an integer")
+        if self.specimen_kind not in (None, "radial", "disc"):
+            raise UsageError(f"--specimen-kind {self.specimen_kind!r} is unknown: use radial or disc")
+        if self.enlarge not in ("bspline", "synthesize"):
+            raise UsageError(f"--enlarge {self.enlarge!r} is unknown: use bspline or synthesize")
+        if self.pith is not None and self.specimen_kind not in (None, "disc"):
+            raise UsageError("--pith applies to --specimen-kind disc only")
         return self
 
 
@@ -194,7 +204,9 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     options.validate()
     t = {}
     t0 = time.perf_counter()
-    spec = specimen_mod.load(options.specimen, options.centre_u)
+    spec = specimen_mod.load(options.specimen, options.centre_u, kind=options.specimen_kind,
+                             pith=options.pith, flatten=options.flatten)
+    spec0 = spec
     mesh = mesh_mod.check(mesh)
     keep, uv_note = _uv_decision(mesh, options)
     if keep:
@@ -216,8 +228,11 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     s, scale_source, radius, half_h = choose_scale(unscaled, spec, options, mesh_units_m(options, source_suffix))
     c = enlargement(spec, s, radius, half_h)
     notes = []
-    if c > 1.0:
+    if c > 1.0 and options.enlarge == "synthesize":
+        spec = specimen_mod.enlarge_synthesize(spec, c, seed=getattr(options, "seed", 0))
+    elif c > 1.0:
         spec = specimen_mod.enlarge_bspline(spec, c)
+    px_unit = s if spec.enlarge_method == "synthesize" else s / c   # original px per mesh unit
     if scale_source == "auto-fit" and spec.usable_radius < spec.width / 2 - 0.5 and \
             spec.usable_radius / radius <= spec.height / 2 / max(half_h, 1e-300):
         notes.append(f"the centre line at u={spec.uc:g} px leaves a usable radius of {spec.usable_radius:g} px "
@@ -226,6 +241,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     points = placement.apply(atlas.vertices)
     params = WoodParams(options.mode, tuple(options.perturb))
     amps, freqs = params.terms()
+    if spec.shape is not None and options.mode == "perturbed":   # disc: the measured ring shape replaces eta
+        amps, freqs = np.asarray(spec.shape, np.float32), np.zeros(0, np.float32)
     t1 = time.perf_counter()
     plan = TexelPlan(atlas.uv, atlas.faces, points, options.resolution, options.tile, options.padding)
     t["raster_s"] = time.perf_counter() - t1
@@ -239,10 +256,18 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     summary = {
         "texture": {"width": options.resolution, "height": options.resolution,
                     "covered_texels": int((mask == 1).sum()), "gutter_texels": int((mask == 2).sum())},
-        "specimen": {"name": spec.name, "path": spec.path, "width_px": int(round(spec.width / c)),
-                     "height_px": int(round(spec.height / c)), "centre_u": spec.uc / c,
-                     "px_per_unit": s / c, "scale_source": scale_source, "enlarge": c,
-                     "enlarge_method": spec.enlarge_method, "width_m": spec.width_m, "kind": spec.kind},
+        "specimen": {"name": spec.name, "path": spec.path, "width_px": spec0.width,
+                     "height_px": spec0.height, "centre_u": spec0.uc,
+                     "px_per_unit": px_unit, "scale_source": scale_source, "enlarge": c,
+                     "enlarge_method": spec.enlarge_method, "width_m": spec.width_m, "kind": spec.kind,
+                     "centre_detected": spec0.centre_detected, "centre_confidence": spec0.centre_confidence,
+                     "flatten": spec0.flattened,
+                     **({"pith": list(spec0.pith), "pith_detected": spec0.pith_detected,
+                         "pith_confidence": spec0.pith_confidence,
+                         "ring_shape": "measured" if options.mode == "perturbed" else "circles (--mode)",
+                         "ring_stretch_range": [float((1 / (1 + spec0.shape)).min()),
+                                                float((1 / (1 + spec0.shape)).max())]}
+                        if spec0.kind == "disc" else {})},
         "placement": {"axis": axis, "offset": list(offset), "tilt": tilt, "spin": spin, "random": drawn,
                       "mode": options.mode, "perturb": [list(p) for p in params.perturb] if options.mode == "perturbed" else [],
                       "centre": list(centre), "bounding_cylinder": {"radius": radius, "half_height": half_h}},

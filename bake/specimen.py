@@ -7,6 +7,7 @@ library knows it, its physical width.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from dataclasses import dataclass, replace
@@ -36,6 +37,13 @@ class Specimen:
     kind: str = "radial"
     enlarge: float = 1.0
     enlarge_method: str = "none"
+    centre_detected: bool = False
+    centre_confidence: float | None = None
+    shape: np.ndarray | None = None      # disc: tabulated ring shape eta(phi) (bake.disc); None = sine sum
+    pith: tuple[float, float] | None = None
+    pith_detected: bool = False
+    pith_confidence: float | None = None
+    flattened: bool = False
 
     @property
     def width(self) -> int:
@@ -93,6 +101,23 @@ def default_specimen_name() -> str:
     return entries[0]["name"]
 
 
+@contextlib.contextmanager
+def _quiet_stderr():
+    """Silence C-level writes to stderr (fd 2) for the duration."""
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def read_image(path: str | os.PathLike) -> np.ndarray:
     """Read any image OpenImageIO reads as sRGB-or-linear float RGB, row 0 = TOP.
 
@@ -104,7 +129,8 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
         raise WoodbakeError(f"specimen {path} is a folder, not an image: pass an image file or a specimen name")
     if not os.path.isfile(path):
         raise WoodbakeError(f"specimen {path} not found: pass an image path or a name from `woodbake specimens list`")
-    inp = oiio.ImageInput.open(path)
+    with _quiet_stderr():
+        inp = oiio.ImageInput.open(path)
     if inp is None:
         raise WoodbakeError(f"specimen {path} is not a readable image ({oiio.geterror().strip() or 'unknown format'}): "
                             "use a JPEG, PNG, TIFF or EXR")
@@ -118,8 +144,10 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
         if spec.width < 2 or spec.height < 2:
             raise WoodbakeError(f"specimen {path} is {spec.width}x{spec.height} px: a specimen needs at least 2x2 px, "
                                 "and a few hundred to show rings")
-        # Ask for FLOAT: get_pixels/read_image with UNKNOWN segfaults in some builds.
-        px = inp.read_image(0, 0, 0, nch, oiio.FLOAT)
+        # Ask for FLOAT: get_pixels/read_image with UNKNOWN segfaults in some builds. Decoders
+        # (libpng, libjpeg) print to fd 2 on corrupt data: keep that off the user's one-line error.
+        with _quiet_stderr():
+            px = inp.read_image(0, 0, 0, nch, oiio.FLOAT)
         is_float = spec.format.basetype in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE)
     finally:
         inp.close()
@@ -156,18 +184,87 @@ def resolve(name_or_path: str | None) -> dict:
     raise UsageError(f"unknown specimen {name_or_path!r}: pass an image path or one of: {names}")
 
 
-def load(name_or_path: str | None = None, centre_u: float | None = None) -> Specimen:
-    """Load a specimen by name or path, linear and bottom-up, with its catalogue metadata."""
+KINDS = ("radial", "disc")
+
+
+def has_ring_texture(img: np.ndarray, min_crossings: int = 8) -> bool:
+    """Whether an image shows enough stripes across its width for a centre line to be detected:
+    the median row of the high-passed luminance changes sign at least `min_crossings` times.
+    (A plain or two-tone image has no mirror axis to find; it keeps the paper's w_s / 2.)"""
+    from scipy import ndimage
+
+    from .centreline import luminance
+    y = luminance(img)
+    step = max(1, y.shape[0] // 64)
+    rows = y[::step]
+    hp = rows - ndimage.gaussian_filter1d(rows, max(2.0, y.shape[1] / 48.0), axis=1, mode="reflect")
+    tol = 1e-3 * max(float(np.abs(rows).max()), 1e-6)
+    sg = np.where(hp > tol, 1, np.where(hp < -tol, -1, 0))
+    counts = [int(np.sum(np.diff(r[r != 0]) != 0)) for r in sg]
+    return bool(np.median(counts) >= min_crossings)
+
+
+def _linear_top(px: np.ndarray, is_linear: bool) -> np.ndarray:
+    return px if is_linear else srgb_to_linear(np.clip(px, 0.0, 1.0)).astype(np.float32)
+
+
+_DISC_CACHE: dict = {}
+
+
+def _prepare_disc(path: str, lin_top: np.ndarray, pith, flatten: bool):
+    """bake.disc.prepare_disc, cached per (file, mtime, pith, flatten) within the process."""
+    from .disc import prepare_disc
+    key = (path, os.path.getmtime(path), None if pith is None else tuple(pith), flatten)
+    if key not in _DISC_CACHE:
+        _DISC_CACHE.clear()
+        _DISC_CACHE[key] = prepare_disc(lin_top, pith)
+    return _DISC_CACHE[key]
+
+
+def load(name_or_path: str | None = None, centre_u: float | None = None, kind: str | None = None,
+         pith: tuple[float, float] | None = None, flatten: bool = False) -> Specimen:
+    """Load a specimen by name or path, linear and bottom-up, with its catalogue metadata.
+
+    Radial specimens: an unknown centre line (not in the catalogue, not given) is detected
+    (`bake.centreline.detect_centre_u`). Discs (`kind="disc"`, end-grain photos): the pith is the
+    given one, the catalogue's, or detected; the disc becomes an equivalent radial specimen plus
+    its measured ring shape (`bake.disc`). `flatten` divides out low-frequency uneven lighting.
+    """
+    from .centreline import detect_centre_u, flatten_lighting
+
     entry = resolve(name_or_path)
+    kind = kind or entry.get("kind") or "radial"
+    if kind not in KINDS:
+        raise UsageError(f"--specimen-kind {kind!r} is unknown: use radial or disc")
     px, is_linear = read_image(entry["path"])
+    lin = _linear_top(px, is_linear)
+    if flatten:
+        lin = flatten_lighting(lin, max(lin.shape[:2]) / 4.0).astype(np.float32)
+    if kind == "disc":
+        if pith is None and entry.get("pith") is not None:
+            pith = tuple(entry["pith"])
+        disc = _prepare_disc(str(entry["path"]), lin, pith, flatten)
+        spec = Specimen(
+            pixels=np.ascontiguousarray(disc.pixels[::-1]), path=str(entry["path"]), name=entry.get("name"),
+            centre_u=disc.pixels.shape[1] / 2.0, width_m=None, kind="disc", shape=disc.eta,
+            pith=tuple(disc.pith), pith_detected=disc.pith_detected and entry.get("pith") is None,
+            pith_confidence=disc.pith_confidence if disc.pith_detected else None, flattened=flatten)
+        return spec
     cu = centre_u if centre_u is not None else entry.get("centre_u")
+    detected, conf = bool(entry.get("centre_detected")) and centre_u is None, entry.get("centre_confidence")
+    if cu is None and has_ring_texture(lin):
+        cu, conf = detect_centre_u(np.sqrt(np.clip(lin, 0.0, None)))
+        detected = True
     spec = Specimen(
-        pixels=to_linear_bottom_up(px, is_linear),
+        pixels=np.ascontiguousarray(lin[::-1], dtype=np.float32),
         path=str(entry["path"]),
         name=entry.get("name"),
         centre_u=None if cu is None else float(cu),
         width_m=entry.get("width_m"),
-        kind=entry.get("kind", "radial"),
+        kind="radial",
+        centre_detected=detected,
+        centre_confidence=conf,
+        flattened=flatten,
     )
     if not 0.0 < spec.uc < spec.width:
         raise UsageError(f"centre line u={spec.uc:g} px lies outside the {spec.width} px wide specimen: "
@@ -195,3 +292,97 @@ def enlarge_bspline(spec: Specimen, factor: float) -> Specimen:
     sx = new_w / spec.width
     return replace(spec, pixels=np.ascontiguousarray(px[::-1]), centre_u=spec.uc * sx,
                    enlarge=float(factor), enlarge_method="bspline")
+
+
+def entry_summary(e: dict) -> dict:
+    """A catalogue entry as `woodbake specimens list --json` prints it (image size read from the file header)."""
+    w = h = None
+    inp = oiio.ImageInput.open(e["path"]) if os.path.isfile(e["path"]) else None
+    if inp is not None:
+        w, h = inp.spec().width, inp.spec().height
+        inp.close()
+    out = {"name": e["name"], "path": e["path"], "kind": e.get("kind", "radial"), "width_px": w, "height_px": h,
+           "centre_u": e.get("centre_u"), "width_m": e.get("width_m"), "label": e.get("label"),
+           "description": e.get("description"), "source": e.get("source")}
+    for k in ("centre_detected", "centre_confidence", "pith", "pith_detected"):
+        if k in e:
+            out[k] = e[k]
+    return out
+
+
+def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = None, centre_u: float | None = None,
+                 kind: str = "radial", pith: tuple[float, float] | None = None, label: str | None = None,
+                 description: str | None = None) -> dict:
+    """Copy an image into the user library (atomically) and add its catalogue entry; returns the entry.
+
+    A radial specimen without `centre_u` gets its centre line detected now, a disc without `pith` its pith.
+    """
+    import re
+    import shutil
+    import tempfile
+
+    if not name or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+        raise UsageError(f"specimen name {name!r} is not allowed: use letters, digits, '_', '-', '.'")
+    if kind not in KINDS:
+        raise UsageError(f"--kind {kind!r} is unknown: use radial or disc")
+    if width_m is not None and not (width_m > 0 and np.isfinite(width_m)):
+        raise UsageError(f"--width-m {width_m} must be a positive number of metres")
+    if any(e["name"] == name for e in catalog()):
+        raise UsageError(f"a specimen named {name!r} already exists: choose another --name")
+    px, is_linear = read_image(path)          # refuses unreadable / CMYK images with one line
+    h, w = px.shape[:2]
+    entry = {"name": name, "file": "", "label": label or name, "kind": kind,
+             "centre_u": None, "width_m": width_m, "description": description or f"added from {Path(path).name}"}
+    if kind == "radial":
+        if centre_u is None:
+            from .centreline import detect_centre_u
+            cu, conf = detect_centre_u(np.sqrt(np.clip(_linear_top(px, is_linear), 0, None)))
+            entry.update(centre_u=round(float(cu), 2), centre_detected=True, centre_confidence=round(conf, 3))
+        else:
+            if not 0 < centre_u < w:
+                raise UsageError(f"--centre-u {centre_u:g} lies outside the {w} px wide image")
+            entry["centre_u"] = float(centre_u)
+    else:
+        if pith is None:
+            from .disc import detect_pith
+            x, y, conf = detect_pith(px)
+            entry.update(pith=[round(x, 1), round(y, 1)], pith_detected=True)
+        else:
+            if not (0 <= pith[0] < w and 0 <= pith[1] < h):
+                raise UsageError(f"--pith {pith[0]:g},{pith[1]:g} lies outside the {w}x{h} px image")
+            entry["pith"] = [float(pith[0]), float(pith[1])]
+    folder = user_library_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    fname = name + Path(path).suffix.lower()
+    entry["file"] = fname
+    dst = folder / fname
+    entries = [{k: v for k, v in e.items() if k != "path"} for e in read_catalog(folder)]
+    entries.append(entry)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".add-", suffix=Path(path).suffix)
+    os.close(fd)
+    try:
+        shutil.copyfile(path, tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, dst)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".catalog-", suffix=".json")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(entries, fh, indent=2)
+            fh.write("\n")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, folder / CATALOG_NAME)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return dict(entry, path=str(dst.resolve()), source="user")
+
+
+def enlarge_synthesize(spec: Specimen, factor: float, seed: int = 0) -> Specimen:
+    """Eq. 7 by texture synthesis (bake.synthesis): extend the specimen by C in radius and height,
+    ring scale kept (image quilting along the grain, mirrored about the centre line)."""
+    from .synthesis import synthesize_enlarge
+    q = synthesize_enlarge(spec.pixels, spec.uc, factor, seed=seed, max_pixels=MAX_SPECIMEN_PIXELS)
+    return replace(spec, pixels=q.pixels, centre_u=q.centre_u, enlarge=float(factor), enlarge_method="synthesize")

@@ -112,7 +112,8 @@ def bilinear(spec: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return bot * (1 - fy) + top * fy
 
 
-def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: WoodParams) -> np.ndarray:
+def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: WoodParams,
+             shape: np.ndarray | None = None) -> np.ndarray:
     """Linear colour of the solid texture at texture-space points (N, 3), in plain numpy.
 
     This is the mapping contract written out directly; `spec` is linear, row 0 = bottom.
@@ -125,6 +126,9 @@ def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: Wood
     eta = np.zeros_like(r)
     for a, f in zip(amps, freqs):                        # eq. 4: eta = sum A_i sin(alpha_i theta)
         eta = eta + a * np.sin(f * theta)
+    if shape is not None and len(shape) and params.mode == "perturbed":   # disc: tabulated eta(atan2(y, x))
+        from .disc import shape_lookup
+        eta = shape_lookup(np.asarray(shape, np.float64), x.astype(np.float64), y.astype(np.float64)).astype(np.float32)
     rr = r * (np.float32(1) + eta)                       # eq. 5: r -> r (1 + eta)
     v = np.float32(spec.shape[0] / 2) + z                # eq. 1: v = hs/2 + z
     t1 = bilinear(spec, np.float32(centre_u) - rr, v)    # eq. 1: u1 = ws/2 - r
@@ -173,13 +177,33 @@ def _tap(spec, u, v):
 
 
 @njit(cache=True, inline="always")
+def shape_eta(x, y, tab):
+    """Tabulated ring shape (end-grain disc specimens, bake.disc): (eta, d eta / d phi) as float32 at
+    phi = atan2(y, x) in [-pi, pi], the periodic linear interpolation of tab[j] = eta(-pi + 2 pi j / n).
+
+    The one extension of the contract: when `freqs` is empty and `amps` is not, `amps` is this table
+    and eta(theta) of eq. 4 becomes eta(phi) (the full angle: a real log is not mirror-symmetric)."""
+    n = tab.shape[0]
+    t = (math.atan2(float(y), float(x)) + math.pi) * (n / (2.0 * math.pi))
+    j = int(math.floor(t))
+    f = t - j
+    i0 = j % n
+    i1 = (j + 1) % n
+    d = float(tab[i1]) - float(tab[i0])
+    return np.float32(tab[i0] + d * f), np.float32(d * (n / (2.0 * math.pi)))
+
+
+@njit(cache=True, inline="always")
 def wood_sample(x, y, z, spec, centre_u, mode, amps, freqs):
     """Compiled solid-texture colour (linear r, g, b) at texture-space point (x, y, z)."""
     r = math.sqrt(x * x + y * y)                         # eq. 1
     theta = math.atan2(abs(y), x)                        # eq. 3, arccos(x/r) as atan2(|y|, x)
     eta = np.float32(0.0)
-    for i in range(amps.shape[0]):                       # eq. 4
-        eta += amps[i] * math.sin(freqs[i] * theta)
+    if freqs.shape[0] == 0 and amps.shape[0] > 0:        # tabulated ring shape (disc): eta(atan2(y, x))
+        eta = shape_eta(x, y, amps)[0]
+    else:
+        for i in range(amps.shape[0]):                   # eq. 4
+            eta += amps[i] * math.sin(freqs[i] * theta)
     rr = r * (np.float32(1.0) + eta)                     # eq. 5
     v = np.float32(spec.shape[0] * 0.5) + z              # eq. 1
     r1, g1, b1 = _tap(spec, centre_u - rr, v)            # eq. 1-2: u1 = uc - r
