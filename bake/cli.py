@@ -121,6 +121,8 @@ def _progress_factory(quiet: bool):
 @click.option("--padding", type=int, default=8, show_default=True, help="Gutter width in texels, evaluated exactly.")
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
+@click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
+@click.option("--per-part", is_flag=True, help="Place the wood for each part (node / object) on its own, not once in world space.")
 @click.option("--random-placement/--no-random-placement", default=False,
               help="Add a per-asset offset, tilt and spin drawn from --seed and the asset's file name.")
 @click.option("--max-offset", type=float, default=0.25, show_default=True,
@@ -156,7 +158,9 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         resolution=resolution, samples=samples, mode=mode,
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
-        uv=uv_mode, unwrap_timeout=unwrap_timeout, **_specimen_prep(prep)).validate()
+        uv=uv_mode, unwrap_timeout=unwrap_timeout,
+        repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False),
+        **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
 
 
@@ -432,6 +436,9 @@ def specimens_synth(style, seed, output, width, height, centre_u):
 
 def main(argv=None) -> None:
     """Console entry: run the CLI and turn every expected failure into one line and an exit code."""
+    if not os.environ.get("WOODBAKE_DEBUG"):
+        import warnings
+        warnings.simplefilter("ignore")   # library warnings (numba, trimesh) are not the user's business
     try:
         cli.main(args=argv, prog_name="woodbake", standalone_mode=False)
     except click.exceptions.Exit as exc:

@@ -33,6 +33,48 @@ def textured_mesh(vertices, faces, normals, uv, texture: np.ndarray, name: str =
     return mesh
 
 
+def wood_material(texture: np.ndarray, name: str = "wood"):
+    """The one PBR material every part shares (trimesh writes it, and its image, once)."""
+    image = Image.fromarray(np.ascontiguousarray(texture), mode="RGB")
+    return trimesh.visual.material.PBRMaterial(
+        name=name, baseColorTexture=image, baseColorFactor=[255, 255, 255, 255],
+        metallicFactor=0.0, roughnessFactor=ROUGHNESS)
+
+
+def _submesh(vertices, faces, normals, uv, material, transform=None) -> trimesh.Trimesh:
+    """The used vertices of `faces` as one mesh, moved from world space into a node's frame."""
+    used, inverse = np.unique(faces.reshape(-1), return_inverse=True)
+    v = np.asarray(vertices, np.float64)[used]
+    n = np.asarray(normals, np.float64)[used]
+    if transform is not None and not np.allclose(transform, np.eye(4)):
+        inv = np.linalg.inv(transform)
+        v = v @ inv[:3, :3].T + inv[:3, 3]
+        n = n @ np.asarray(transform)[:3, :3]          # normals: (M^-T)^-1 = M^T
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    mesh = trimesh.Trimesh(vertices=v, faces=inverse.reshape(-1, 3), vertex_normals=n, process=False)
+    mesh.visual = trimesh.visual.TextureVisuals(uv=np.asarray(uv, np.float64)[used], material=material)
+    return mesh
+
+
+def asset_scene(vertices, faces, normals, uv, texture, parts, graph) -> trimesh.Scene:
+    """The baked asset as a scene with the input's node tree: each part back under its node, in its
+    node's local frame (the bake happened in world space), all parts sharing one material."""
+    material = wood_material(texture)
+    by_node = {p.node: p for p in parts if p.node is not None}
+    scene = trimesh.Scene(base_frame=graph.base_frame)
+    for parent, child, matrix in graph.edges:
+        part = by_node.pop(child, None)
+        if part is None:
+            scene.graph.update(frame_from=parent, frame_to=child, matrix=matrix)
+            continue
+        geom = _submesh(vertices, faces[part.face_start:part.face_stop], normals, uv, material, part.transform)
+        scene.add_geometry(geom, geom_name=child, node_name=child, parent_node_name=parent, transform=matrix)
+    for node, part in by_node.items():   # not reached by an edge (should not happen): world frame
+        geom = _submesh(vertices, faces[part.face_start:part.face_stop], normals, uv, material)
+        scene.add_geometry(geom, geom_name=node, node_name=node)
+    return scene
+
+
 def png_bytes(texture: np.ndarray) -> bytes:
     buf = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(texture), mode="RGB").save(buf, format="PNG", optimize=False)
@@ -46,8 +88,16 @@ def format_of(path: str | os.PathLike) -> str:
     return FORMATS[suffix]
 
 
-def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str | os.PathLike) -> list[str]:
-    """Write `mesh` to `path` in the format its suffix names; returns every file written."""
+def _obj_name(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name)) or "part"
+
+
+def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str | os.PathLike,
+           parts=None) -> list[str]:
+    """Write `mesh` to `path` in the format its suffix names; returns every file written.
+
+    `parts` (OBJ, one mesh): an `o NAME` line before each part's run of faces.
+    """
     path = Path(path)
     fmt = format_of(path)
     if fmt == "glb":
@@ -67,7 +117,19 @@ def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str
                                               mtl_name=mtl_name, write_texture=False)
     mtl = (f"# woodbake: baked wood, sRGB baseColor\nnewmtl wood\nKa 1.000 1.000 1.000\nKd 1.000 1.000 1.000\n"
            f"Ks 0.040 0.040 0.040\nNs 20\nillum 2\nmap_Kd {png_name}\n")
-    text = "\n".join(("usemtl wood" if ln.startswith("usemtl ") else ln) for ln in text.splitlines()) + "\n"
+    lines = [("usemtl wood" if ln.startswith("usemtl ") else ln) for ln in text.splitlines()
+             if not (parts and ln.startswith(("o ", "g ")))]
+    if parts and len(parts) > 1:
+        starts = {p.face_start: p.name for p in parts}
+        out, nface = [], 0
+        for ln in lines:
+            if ln.startswith("f ") and nface in starts:
+                out.append(f"o {_obj_name(starts[nface])}")
+            if ln.startswith("f "):
+                nface += 1
+            out.append(ln)
+        lines = out
+    text = "\n".join(lines) + "\n"
     write_bytes_atomic(path.parent / png_name, png_bytes(texture))
     write_bytes_atomic(path.parent / mtl_name, mtl.encode())
     write_bytes_atomic(path, text.encode())

@@ -22,7 +22,10 @@ def atomic_path(target: str | os.PathLike):
         raise WoodbakeError(f"output folder {folder} does not exist: create it or choose another -o")
     if not os.access(folder, os.W_OK):
         raise WoodbakeError(f"output folder {folder} is not writable: choose another -o")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part" + target.suffix, dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part" + target.suffix, dir=folder)
+    except OSError as exc:
+        raise WoodbakeError(f"output folder {folder} is not writable ({exc.strerror or exc}): choose another -o") from None
     os.close(fd)
     umask = os.umask(0)
     os.umask(umask)
@@ -34,6 +37,17 @@ def atomic_path(target: str | os.PathLike):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def probe_writable(folder: str | os.PathLike) -> None:
+    """Create and remove a temporary file in `folder`: refuse an unwritable output before any work."""
+    folder = Path(folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".woodbake-probe.", suffix=".part", dir=folder)
+    except OSError as exc:
+        raise WoodbakeError(f"output folder {folder} is not writable ({exc.strerror or exc}): choose another -o") from None
+    os.close(fd)
+    os.unlink(tmp)
 
 
 def write_bytes_atomic(target: str | os.PathLike, data: bytes) -> None:

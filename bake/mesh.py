@@ -7,6 +7,7 @@ face remembers the part it came from so exports can keep parts apart.
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,6 +26,8 @@ class Part:
     name: str
     face_start: int
     face_stop: int
+    node: str | None = None                         # scene node the part hangs under (glTF / scenes)
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # node -> world
 
 
 @dataclass
@@ -37,10 +40,28 @@ class MeshData:
     uv: np.ndarray | None = None    # (V, 2) float64, OBJ-style: v up
     name: str = "mesh"
     parts: list[Part] = field(default_factory=list)
+    topology: np.ndarray | None = None  # (V,) welded vertex id for the unwrapper (set by repair)
+    scene: "SceneGraph | None" = None   # node hierarchy of a scene input, for export
+
+    def with_faces(self, keep: np.ndarray) -> "MeshData":
+        """This mesh with only the faces `keep` (bool mask); parts follow."""
+        starts = np.cumsum(np.concatenate([[0], keep]))
+        parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop]), p.node, p.transform)
+                 for p in self.parts]
+        return MeshData(self.vertices, self.faces[keep], self.normals, self.uv, self.name,
+                        [p for p in parts if p.face_stop > p.face_start], self.topology, self.scene)
 
     @property
     def bounds(self) -> np.ndarray:
         return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+
+@dataclass
+class SceneGraph:
+    """A scene's node tree: edges (parent, child, local 4x4) in file order, and the root frame."""
+
+    base_frame: str
+    edges: list[tuple[str, str, np.ndarray]]
 
 
 def _uv_of(geom: trimesh.Trimesh) -> np.ndarray | None:
@@ -75,15 +96,40 @@ def load(path: str | os.PathLike) -> MeshData:
     if path.stat().st_size == 0:
         raise WoodbakeError(f"mesh {path} is empty (0 bytes): re-export it")
     try:
-        loaded = trimesh.load(str(path), process=False, maintain_order=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            loaded = trimesh.load(str(path), process=False, maintain_order=True)
     except Exception as exc:  # trimesh raises many kinds on corrupt files
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise WoodbakeError(f"mesh {path} could not be read ({msg[:120]}): the file is corrupt or truncated") from None
+    if path.suffix.lower() == ".ply":
+        _check_ply_counts(path, loaded)
     return from_trimesh(loaded, name=path.stem)
+
+
+def _check_ply_counts(path: Path, loaded) -> None:
+    """trimesh reads a truncated ASCII PLY silently: compare with the header's element counts."""
+    with open(path, "rb") as fh:
+        head = fh.read(65536)
+    end = head.find(b"end_header")
+    if end < 0:
+        raise WoodbakeError(f"mesh {path} has no PLY end_header line: the file is corrupt or truncated")
+    counts = {}
+    for line in head[:end].decode("ascii", errors="replace").splitlines():
+        bits = line.split()
+        if len(bits) == 3 and bits[0] == "element" and bits[2].isdigit():
+            counts[bits[1]] = int(bits[2])
+    geoms = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
+    nv = sum(len(getattr(g, "vertices", ())) for g in geoms)
+    nf = sum(len(getattr(g, "faces", ()) if getattr(g, "faces", None) is not None else ()) for g in geoms)
+    if nv < counts.get("vertex", 0) or nf < counts.get("face", 0):
+        raise WoodbakeError(f"mesh {path} is truncated: its header promises {counts.get('vertex', 0)} vertices and "
+                            f"{counts.get('face', 0)} faces, the file holds {nv} and {nf}: re-export it")
 
 
 def from_trimesh(loaded, name: str = "mesh") -> MeshData:
     """Flatten a trimesh Trimesh or Scene (node transforms applied) into `MeshData`."""
+    graph = None
     if isinstance(loaded, trimesh.Scene):
         items = []
         for node in loaded.graph.nodes_geometry:
@@ -91,6 +137,10 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
             geom = loaded.geometry[geom_name]
             if isinstance(geom, trimesh.Trimesh):
                 items.append((str(node), geom, np.asarray(transform, dtype=np.float64)))
+        edges = []
+        for parent, child, data in loaded.graph.to_edgelist():
+            edges.append((str(parent), str(child), np.asarray(data.get("matrix", np.eye(4)), np.float64)))
+        graph = SceneGraph(str(loaded.graph.base_frame), edges)
     elif isinstance(loaded, trimesh.Trimesh):
         items = [(name, loaded, np.eye(4))]
     else:
@@ -109,6 +159,8 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
             raise WoodbakeError(f"mesh {name} has faces that index past its {len(v)} vertices: the file is corrupt")
         if not np.all(np.isfinite(v)):
             raise WoodbakeError(f"mesh {name} has NaN or infinite vertex positions: fix the export")
+        if not np.all(np.isfinite(tf)) or abs(np.linalg.det(tf[:3, :3])) < 1e-300:
+            raise WoodbakeError(f"mesh {name}: node {node} has a singular or non-finite transform: fix the export")
         vw = v @ tf[:3, :3].T + tf[:3, 3]
         nrm = _normals_of(geom).astype(np.float64) @ np.linalg.inv(tf[:3, :3]).T
         nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
@@ -117,7 +169,7 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
         normals.append(nrm.astype(np.float32))
         if has_uv:
             uvs.append(_uv_of(geom))
-        parts.append(Part(node, nface, nface + len(f)))
+        parts.append(Part(node, nface, nface + len(f), node if graph is not None else None, tf))
         offset += len(v)
         nface += len(f)
     return MeshData(
@@ -127,6 +179,7 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
         uv=np.concatenate(uvs) if has_uv else None,
         name=name,
         parts=parts,
+        scene=graph,
     )
 
 
@@ -142,6 +195,4 @@ def check(mesh: MeshData) -> MeshData:
         raise WoodbakeError(f"mesh {mesh.name} has only degenerate (zero-area) faces: nothing to bake")
     if keep.all():
         return mesh
-    starts = np.cumsum(np.concatenate([[0], keep]))
-    parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop])) for p in mesh.parts]
-    return MeshData(v, f[keep], mesh.normals, mesh.uv, mesh.name, [p for p in parts if p.face_stop > p.face_start])
+    return mesh.with_faces(keep)

@@ -16,6 +16,7 @@ import numpy as np
 from . import __version__
 from . import export as export_mod
 from . import mesh as mesh_mod
+from . import repair as repair_mod
 from . import specimen as specimen_mod
 from . import unwrap as unwrap_mod
 from .baker import bake_texture
@@ -48,6 +49,8 @@ class BakeOptions:
     padding: int = 8
     uv: str = "auto"
     unwrap_timeout: float = unwrap_mod.DEFAULT_TIMEOUT_S
+    repair: bool = True                  # pymeshlab repair before unwrapping (--no-repair skips it)
+    per_part: bool = False               # each part its own placement (default: one world-space placement)
     tile: int = 128
     random_placement: bool = False       # add a per-asset offset/tilt/spin drawn from seed + asset name
     max_offset: float = 0.25             # drawn offset bound: a fraction of the bounding radius
@@ -83,14 +86,15 @@ class BakeOptions:
         for label, value in (("--tilt", self.tilt), ("--spin", self.spin), ("--offset", self.offset[0]),
                              ("--offset", self.offset[1])):
             if not math.isfinite(value):
-                raise UsageError(f"{label} must be a finite number")
+                raise UsageError(f"{label} must be a finite number: pass a plain number such as 0 or 8.5")
         if self.specimen_width is not None and not (self.specimen_width > 0 and math.isfinite(self.specimen_width)):
             raise UsageError(f"--specimen-width {self.specimen_width} must be a positive number of mesh units")
         for a, f in self.perturb:
             if not (math.isfinite(a) and math.isfinite(f)) or abs(a) >= 1:
                 raise UsageError(f"--perturb term {a}:{f} is invalid: amplitudes must satisfy |A| < 1")
         if not (self.unwrap_timeout > 0):
-            raise UsageError("--unwrap-timeout must be a positive number of seconds")
+            raise UsageError(f"--unwrap-timeout {self.unwrap_timeout} must be a positive number of seconds: "
+                             f"use e.g. --unwrap-timeout {unwrap_mod.DEFAULT_TIMEOUT_S:g}")
         if not (0 <= self.max_offset <= 10):
             raise UsageError(f"--max-offset {self.max_offset} is out of range: use 0 to 10 (fractions of the bounding radius)")
         if not (0 <= self.max_tilt <= 90):
@@ -172,10 +176,83 @@ class BakeResult:
     mask: np.ndarray
     atlas: unwrap_mod.Atlas
     summary: dict = field(default_factory=dict)
+    mesh: mesh_mod.MeshData | None = None   # the (repaired) mesh the atlas was made from: parts, scene
+
+
+def _uv_charts(mesh: mesh_mod.MeshData) -> np.ndarray:
+    """Chart id of each face: faces joined by corners that share both position and UV."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    key = np.concatenate([mesh.vertices, mesh.uv], axis=1)
+    _, vid = np.unique(key, axis=0, return_inverse=True)
+    fv = vid.reshape(-1)[mesh.faces]
+    nf, nv = len(fv), int(fv.max()) + 1
+    rows = np.repeat(np.arange(nf), 3)
+    g = sp.coo_matrix((np.ones(3 * nf), (rows, nf + fv.reshape(-1))), shape=(nf + nv, nf + nv))
+    return connected_components(g, directed=False)[1][:nf]
+
+
+def _chart_gap_texels(mesh: mesh_mod.MeshData, charts: np.ndarray, resolution: int) -> float:
+    """Smallest UV distance (texels) between two different charts, from points along their borders."""
+    from scipy.spatial import cKDTree
+
+    if charts.max() == 0:
+        return math.inf
+    f = mesh.faces
+    he = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    ch = np.tile(charts, 3)
+    q = mesh.uv[he]                                  # (E, 2, 2)
+    und = np.sort(np.round(q.reshape(len(q), 4) * 2**30).astype(np.int64).reshape(-1, 2, 2), axis=1)
+    _, inv, cnt = np.unique(und.reshape(len(q), 4), axis=0, return_inverse=True, return_counts=True)
+    border = cnt[inv.reshape(-1)] == 1
+    q, ch = q[border], ch[border]
+    length = np.linalg.norm(q[:, 1] - q[:, 0], axis=1) * resolution
+    steps = np.clip(np.ceil(length * 2), 1, 64).astype(int)
+    t = [np.linspace(0, 1, n + 1) for n in steps]
+    pts = np.concatenate([q[i, 0] + (q[i, 1] - q[i, 0]) * ti[:, None] for i, ti in enumerate(t)]) * resolution
+    ids = np.concatenate([np.full(len(ti), ch[i]) for i, ti in enumerate(t)])
+    tree = cKDTree(pts)
+    pairs = tree.query_pairs(1.0, output_type="ndarray")
+    pairs = pairs[ids[pairs[:, 0]] != ids[pairs[:, 1]]]
+    if not len(pairs):
+        return math.inf
+    return float(np.linalg.norm(pts[pairs[:, 0]] - pts[pairs[:, 1]], axis=1).min())
+
+
+def _overlapping_faces(mesh: mesh_mod.MeshData, limit: int = 3) -> list[tuple[int, int]]:
+    """Some face pairs whose UV triangles overlap (a face's UV centroid strictly inside another)."""
+    from scipy.spatial import cKDTree
+
+    q = mesh.uv[mesh.faces]
+    cen = q.mean(axis=1)
+    rad = np.linalg.norm(q - cen[:, None], axis=2).max(axis=1)
+    tree = cKDTree(cen)
+    found = []
+    for i in np.argsort(-rad)[:20000]:
+        a, b, c = q[i]
+        d = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
+        if abs(d) < 1e-18:
+            continue
+        for j in tree.query_ball_point(cen[i], rad[i]):
+            if j == i:
+                continue
+            p = cen[j]
+            l1 = ((b[1] - c[1]) * (p[0] - c[0]) + (c[0] - b[0]) * (p[1] - c[1])) / d
+            l2 = ((c[1] - a[1]) * (p[0] - c[0]) + (a[0] - c[0]) * (p[1] - c[1])) / d
+            if min(l1, l2, 1 - l1 - l2) > 1e-6:
+                found.append((int(min(i, j)), int(max(i, j))))
+                if len(found) >= limit:
+                    return sorted(set(found))
+    return sorted(set(found))
 
 
 def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, str]:
-    """Whether to keep the asset's UVs, and why (one line)."""
+    """Whether to keep the asset's UVs, and why (one line).
+
+    Kept when they lie in [0, 1], no UV triangle is degenerate or overlaps another (a texel
+    must have one 3D point) and different charts lie at least a texel apart (room for gutters).
+    """
     if options.uv == "unwrap":
         return False, "unwrapped (--uv unwrap)"
     if mesh.uv is None:
@@ -183,11 +260,26 @@ def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, s
             raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
         return False, "unwrapped: the mesh has no UVs"
     uv = mesh.uv[mesh.faces]
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    uv_area2 = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * options.resolution ** 2
+    reason = ""
     if not np.all(np.isfinite(uv)) or uv.min() < -1e-6 or uv.max() > 1 + 1e-6:
         reason = "its UVs leave the [0, 1] square"
+    elif np.any(uv_area2 < 1e-9):
+        bad = np.nonzero(uv_area2 < 1e-9)[0]
+        reason = (f"{len(bad)} of its UV triangles are degenerate (zero UV area, e.g. face {int(bad[0])}): "
+                  "a texel would stand for many surface points")
     else:
         n = uv_overlaps(mesh.uv, mesh.faces, options.resolution)
-        reason = f"its UVs overlap ({n} texels are covered twice)" if n else ""
+        if n:
+            pairs = _overlapping_faces(mesh)
+            named = ", ".join(f"{a} and {b}" for a, b in pairs)
+            reason = f"its UVs overlap ({n} texels are covered twice{', e.g. faces ' + named if named else ''})"
+        else:
+            gap = _chart_gap_texels(mesh, _uv_charts(mesh), options.resolution)
+            if gap < 1.0:
+                reason = (f"two of its UV charts are only {gap:.2f} texels apart at {options.resolution}x"
+                          f"{options.resolution}, leaving no room for gutters")
     if not reason:
         return True, "kept the mesh's own UVs"
     if options.uv == "keep":
@@ -207,7 +299,13 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     spec = specimen_mod.load(options.specimen, options.centre_u, kind=options.specimen_kind,
                              pith=options.pith, flatten=options.flatten)
     spec0 = spec
-    mesh = mesh_mod.check(mesh)
+    checked = mesh_mod.check(mesh)
+    dropped, mesh = len(mesh.faces) - len(checked.faces), checked
+    repair_report = {"skipped": True}
+    if options.repair:
+        mesh, repair_report = repair_mod.repair(mesh)
+        repair_report["zero_area_faces"] += dropped
+        mesh = mesh_mod.check(mesh)
     keep, uv_note = _uv_decision(mesh, options)
     if keep:
         atlas = unwrap_mod.keep_uvs(mesh)
@@ -239,6 +337,9 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                      "(the shorter side), which limits the fit")
     placement = Placement(centre, axis, offset, tilt, spin, s)
     points = placement.apply(atlas.vertices)
+    part_summaries = []
+    if options.per_part and len(mesh.parts) > 1:
+        points, part_summaries = _per_part_points(mesh, atlas, points, spec, options, scale_source, s, c)
     params = WoodParams(options.mode, tuple(options.perturb))
     amps, freqs = params.terms()
     if spec.shape is not None and options.mode == "perturbed":   # disc: the measured ring shape replaces eta
@@ -271,7 +372,9 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         "placement": {"axis": axis, "offset": list(offset), "tilt": tilt, "spin": spin, "random": drawn,
                       "mode": options.mode, "perturb": [list(p) for p in params.perturb] if options.mode == "perturbed" else [],
                       "centre": list(centre), "bounding_cylinder": {"radius": radius, "half_height": half_h}},
-        "atlas": {"method": atlas.method, "utilization": atlas.utilization, "charts": atlas.charts,
+        "repair": repair_report,
+        "parts": part_summaries or [p.name for p in mesh.parts],
+        "atlas": {"attempts": atlas.attempts, "method": atlas.method, "utilization": atlas.utilization, "charts": atlas.charts,
                   "gap_px": atlas.gap_px, "uv": uv_note, "vertices": int(len(atlas.vertices)),
                   "faces": int(len(atlas.faces))},
         "samples_per_texel": options.samples,
@@ -280,7 +383,39 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         "notes": notes,
         "timings": t,
     }
-    return BakeResult(texture, mask, atlas, summary)
+    return BakeResult(texture, mask, atlas, summary, mesh)
+
+
+def _per_part_points(mesh, atlas, points, spec, options, scale_source, s_global, c_global):
+    """--per-part: each part's atlas vertices placed by the part's own centre, axis and scale."""
+    points = points.copy()
+    face_part = np.zeros(len(atlas.faces), np.int64)
+    for i, p in enumerate(mesh.parts):
+        face_part[p.face_start:p.face_stop] = i
+    vpart = np.full(len(atlas.vertices), -1, np.int64)
+    vpart[atlas.faces.reshape(-1)] = np.repeat(face_part, 3)
+    out = []
+    for i, p in enumerate(mesh.parts):
+        sel = vpart == i
+        if not sel.any():
+            continue
+        pv = atlas.vertices[sel]
+        b = np.array([pv.min(axis=0), pv.max(axis=0)])
+        axis = auto_axis(b) if options.axis == "auto" else options.axis
+        centre = tuple(float(x) for x in (b[0] + b[1]) / 2.0)
+        base = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin, 1.0)
+        unscaled = base.apply(pv)
+        s = s_global   # --specimen-width or a physical width: the same px per unit for every part
+        if scale_source == "auto-fit":
+            # auto-fit on the specimen the whole bake uses
+            radius = float(np.hypot(unscaled[:, 0], unscaled[:, 1]).max())
+            half_h = float(np.abs(unscaled[:, 2]).max())
+            lim = [x for x in ((spec.usable_radius / radius) if radius > 0 else None,
+                               (spec.height / 2.0 / half_h) if half_h > 0 else None) if x]
+            s = min(lim) if lim else 1.0
+        points[sel] = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin, s).apply(pv)
+        out.append({"name": p.name, "axis": axis, "centre": list(centre), "px_per_unit": s / c_global})
+    return points, out
 
 
 def default_output(input_path: str | os.PathLike) -> Path:
@@ -303,6 +438,8 @@ def _check_output(input_path: Path, output: Path) -> None:
         raise WoodbakeError(f"output folder {folder} does not exist: create it or choose another -o")
     if not os.access(folder, os.W_OK):
         raise WoodbakeError(f"output folder {folder} is not writable: choose another -o")
+    from .files import probe_writable
+    probe_writable(folder)
 
 
 def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = None,
@@ -318,8 +455,13 @@ def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = 
     result = bake_mesh(mesh, options, input_path.suffix.lower(), progress=progress, placement_key=input_path.name)
     t1 = time.perf_counter()
     atlas = result.atlas
-    tm = export_mod.textured_mesh(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture)
-    outputs = export_mod.export(tm, result.texture, output)
+    baked = result.mesh
+    if baked is not None and baked.scene is not None and export_mod.format_of(output) in ("glb", "gltf"):
+        tm = export_mod.asset_scene(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture,
+                                    baked.parts, baked.scene)
+    else:
+        tm = export_mod.textured_mesh(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture)
+    outputs = export_mod.export(tm, result.texture, output, parts=baked.parts if baked is not None else None)
     summary = {"input": str(input_path), "outputs": outputs, "version": __version__, **result.summary}
     timings = summary["timings"]
     timings["load_s"] = load_s

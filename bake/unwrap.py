@@ -33,9 +33,13 @@ class Atlas:
     utilization: float
     gap_px: float
     method: str               # "xatlas" or "kept"
+    attempts: int = 1         # xatlas runs (> 1: it crashed and was retried with jitter)
 
 
 DEFAULT_TIMEOUT_S = 300.0
+# Relative jitter (of the mesh extent) of the retries after a crash; deterministic (seed 0).
+# xatlas's known segfault on icosphere(6) needs about 1e-4: smaller ones still crash.
+JITTERS = (1e-5, 1e-4, 5e-4)
 
 
 def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,14 +70,22 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
     On a crash the positions are jittered by a tiny deterministic amount and xatlas retried
     (a known upstream segfault is avoided so); a timeout stops with advice.
     """
-    welded, wfaces = weld(mesh.vertices, mesh.faces)
+    if mesh.topology is not None:   # the repair's welded topology (non-manifold vertices split)
+        ids, inverse = np.unique(mesh.topology, return_inverse=True)
+        first = np.zeros(len(ids), np.int64)
+        first[inverse[::-1]] = np.arange(len(inverse))[::-1]
+        welded, wfaces = mesh.vertices[first], inverse.reshape(-1)[mesh.faces]
+    else:
+        welded, wfaces = weld(mesh.vertices, mesh.faces)
     options = {"chart": dict(chart or {}), "pack": {"resolution": int(resolution), "padding": int(padding),
                                                     "bilinear": True, **(pack or {})}}
     extent = float(np.ptp(welded, axis=0).max()) or 1.0
-    rng = np.random.default_rng(0)
+    noise = np.random.default_rng(0).uniform(-1, 1, welded.shape)
     result = None
-    for attempt in range(3):
-        pos = welded if attempt == 0 else welded + rng.uniform(-1, 1, welded.shape) * extent * 1e-6 * attempt
+    attempts = 0
+    for jitter in (0.0, *JITTERS):
+        attempts += 1
+        pos = welded + noise * (extent * jitter)
         result = _run_child(pos.astype(np.float32), wfaces.astype(np.uint32), options, timeout)
         if result["status"] == "ok":
             break
@@ -81,8 +93,9 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
             raise WoodbakeError(f"unwrapping {mesh.name} with xatlas took longer than {timeout:g} s and was stopped: "
                                 "raise --unwrap-timeout, simplify the mesh, or bake its own UVs with --uv keep")
     if result["status"] != "ok":
-        raise WoodbakeError(f"xatlas crashed unwrapping {mesh.name} (exit {result.get('code')}), also after jitter: "
-                            "repair the mesh or bake its own UVs with --uv keep")
+        raise WoodbakeError(f"xatlas crashed unwrapping {mesh.name} (exit {result.get('code')}), also after "
+                            f"{attempts - 1} jittered retries: repair or simplify the mesh, or bake its own UVs "
+                            "with --uv keep")
     if int(result["atlas_count"]) != 1:
         raise WoodbakeError(f"xatlas made {int(result['atlas_count'])} atlases for {mesh.name}, not one: "
                             "raise --resolution or lower --padding")
@@ -105,6 +118,7 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
         utilization=float(result["utilization"]),
         gap_px=float(gap),
         method="xatlas",
+        attempts=attempts,
     )
 
 
