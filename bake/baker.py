@@ -1,30 +1,40 @@
 """The bake kernel: per tile, rasterise sub-samples, find gutter owners, evaluate the wood at
 every sub-sample, average in linear light and store 8-bit sRGB. Compiled, tiles in parallel.
 
-Tiles are independent (each rasterises its own window = tile + padding halo), so the output
-is identical whatever the tile size, and peak memory is bounded by the tile, not the atlas.
+Tiles are independent (each rasterises its own window = tile + padding halo), and every texel's
+value depends only on the texel and its owner triangles, so the output is identical whatever the
+tile size, and peak memory is bounded by the tile, not the atlas.
+
+Within a tile, texels are visited row by row in scan order. For each row the sub-sample
+positions of all its texels are generated into a small buffer (`_texel`), then the wood is
+evaluated over the whole buffer in two passes (`wood_coords`: vectorised arithmetic;
+`wood_gather_one`: bilinear taps, in scan order so consecutive samples hit the same specimen
+cache lines), and each texel's samples are averaged and encoded.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
 from .colour import encode_srgb8
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
-from .wood import wood_sample
+from .wood import prepare_specimen, wood_coords, wood_gather_one
 
 COVERED, GUTTER = 1, 2
 
 
 @njit(cache=True, inline="always")
-def _texel(geom, spec, centre_u, mode, amps, freqs, n, i, k, sid, sy0, sx0, owner, fixed):
-    """Average (linear) of the n x n sub-samples of texel (i, k); `fixed` forces `owner` for all."""
-    ar = 0.0
-    ag = 0.0
-    ab = 0.0
+def _texel(geom, n, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
+    """Texture-space positions of the n x n sub-samples of texel (i, k) into px/py/pz[o:o+n*n].
+
+    Sub-sample (a, b) sits at (i + (a+1/2)/n, k + (b+1/2)/n). It uses the triangle owning it in
+    `sid`, else (or always, when `fixed`) `owner`, extrapolated on that triangle's plane.
+    A per-sample footprint (for prefiltered lookups) is geom[t, 5:11] / n: the same owner's map.
+    """
     inv_n = 1.0 / n
     for b in range(n):
         sy = k + (b + 0.5) * inv_n
@@ -37,26 +47,65 @@ def _texel(geom, spec, centre_u, mode, amps, freqs, n, i, k, sid, sy0, sx0, owne
                     t = s
             dx = sx - geom[t, 0]
             dy = sy - geom[t, 1]
-            x = np.float32(geom[t, 2] + geom[t, 5] * dx + geom[t, 8] * dy)
-            y = np.float32(geom[t, 3] + geom[t, 6] * dx + geom[t, 9] * dy)
-            z = np.float32(geom[t, 4] + geom[t, 7] * dx + geom[t, 10] * dy)
-            r, g, bb = wood_sample(x, y, z, spec, centre_u, mode, amps, freqs)
-            ar += r
-            ag += g
-            ab += bb
-    s = 1.0 / (n * n)
-    return ar * s, ag * s, ab * s
+            px[o] = np.float32(geom[t, 2] + geom[t, 5] * dx + geom[t, 8] * dy)
+            py[o] = np.float32(geom[t, 3] + geom[t, 6] * dx + geom[t, 9] * dy)
+            pz[o] = np.float32(geom[t, 4] + geom[t, 7] * dx + geom[t, 10] * dy)
+            tri[o] = t
+            o += 1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, inline="always")
+def _encode(lut, thr, c):
+    """8-bit sRGB of linear c, equal to colour.encode_srgb8(c) (table + one threshold compare)."""
+    if not (c > 0.0):
+        return np.uint8(0)
+    if c >= 1.0:
+        return np.uint8(255)
+    e = lut[int(c * 4096.0)]
+    if e < 255 and c >= thr[e + 1]:
+        e += 1
+    return np.uint8(e)
+
+
+def srgb8_tables() -> tuple[np.ndarray, np.ndarray]:
+    """(lut, thr) for `_encode`: thr[e] = smallest float64 c with encode_srgb8(c) >= e (bisection
+    on encode_srgb8 itself), lut[j] = encode_srgb8(j / 4096)."""
+    lo = np.zeros(256)
+    hi = np.ones(256)
+    target = np.arange(256)
+    enc = np.vectorize(lambda c: int(encode_srgb8(c)))
+    for _ in range(64):
+        mid = (lo + hi) / 2
+        up = enc(mid) >= target
+        hi = np.where(up, mid, hi)
+        lo = np.where(up, lo, mid)
+    thr = hi
+    thr[0] = 0.0
+    lut = np.searchsorted(thr, np.arange(4097) / 4096.0, side="right") - 1
+    return lut.astype(np.int32), thr
+
+
+_TABLES = None
+
+
+def _tables():
+    global _TABLES
+    if _TABLES is None:
+        _TABLES = srgb8_tables()
+    return _TABLES
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec, centre_u, mode, amps, freqs, rgb, mask, tile_ids):
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids):
     """Bake the tiles listed in `tile_ids` into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8.
 
-    Returns the number of wood samples evaluated.
+    `spec4` is the specimen from wood.prepare_specimen. Returns the number of wood samples evaluated.
     """
     nt = (resolution + tile - 1) // tile
     counts = np.zeros(tile_ids.shape[0], np.int64)
+    nn = n * n
+    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
     for j in prange(tile_ids.shape[0]):
         tid = tile_ids[j]
         ty = tid // nt
@@ -69,51 +118,99 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
         wy0 = max(y0 - padding, 0)
         wx1 = min(x1 + padding, resolution)
         wy1 = min(y1 + padding, resolution)
+        if start[tid] == start[tid + 1]:
+            for k in range(y0, y1):
+                for i in range(x0, x1):
+                    mask[k, i] = 0
+            continue
         sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
         for it in range(start[tid], start[tid + 1]):
             raster_subsamples(q, items[it], sid, wx0, wy0, n)
         prim = primary_owners(sid, n, order)
         gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+        cap = (x1 - x0) * nn
+        px = np.empty(cap, np.float32)
+        py = np.empty(cap, np.float32)
+        pz = np.empty(cap, np.float32)
+        u1 = np.empty(cap, np.float32)
+        u2 = np.empty(cap, np.float32)
+        vv = np.empty(cap, np.float32)
+        wt = np.empty(cap, np.float32)
+        cols = np.empty(x1 - x0, np.int64)
+        tri = np.empty(cap, np.int32)
         cnt = 0
         for k in range(y0, y1):
+            m = 0
             for i in range(x0, x1):
                 owner = prim[k - wy0, i - wx0]
                 fixed = False
-                m = COVERED
+                mk = COVERED
                 if owner < 0:
                     owner = gut[k - y0, i - x0]
                     fixed = True
-                    m = GUTTER
+                    mk = GUTTER
                 if owner < 0:
                     mask[k, i] = 0
                     continue
-                r, g, b = _texel(geom, spec, centre_u, mode, amps, freqs, n, i, k, sid,
-                                 (k - wy0) * n, (i - wx0) * n, owner, fixed)
-                rgb[k, i, 0] = encode_srgb8(r)
-                rgb[k, i, 1] = encode_srgb8(g)
-                rgb[k, i, 2] = encode_srgb8(b)
-                mask[k, i] = m
-                cnt += n * n
+                mask[k, i] = mk
+                _texel(geom, n, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, m * nn, tri)
+                cols[m] = i
+                m += 1
+            if m == 0:
+                continue
+            ms = m * nn
+            wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
+            inv = np.float32(1.0 / nn)
+            for t in range(m):
+                ar = np.float32(0.0)
+                ag = np.float32(0.0)
+                ab = np.float32(0.0)
+                for s in range(t * nn, (t + 1) * nn):
+                    r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                    ar += r
+                    ag += g
+                    ab += b
+                i = cols[t]
+                rgb[k, i, 0] = _encode(lut, thr, ar * inv)
+                rgb[k, i, 1] = _encode(lut, thr, ag * inv)
+                rgb[k, i, 2] = _encode(lut, thr, ab * inv)
+            cnt += ms
         counts[j] = cnt
     return counts.sum()
 
 
+def tile_order(plan) -> np.ndarray:
+    """Tiles with triangles first, heaviest first (longest-processing-time order for the dynamic
+    schedule), then the empty ones; stable so the order is deterministic."""
+    load = np.diff(plan.start)
+    return np.argsort(-load, kind="stable").astype(np.int64)
+
+
 def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
-    samples evaluated). `samples` is N*N per texel; `progress(done, total)` is called between
-    batches of tiles.
+    samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
+    the bottom; `progress(done, total)` is called between batches of tiles.
     """
     n = int(round(math.sqrt(samples)))
     res, nt = plan.resolution, plan.tiles_per_side
     rgb = np.zeros((res, res, 3), np.uint8)
     mask = np.zeros((res, res), np.uint8)
     order = centre_order(n)
-    tiles = np.arange(nt * nt, dtype=np.int64)
-    batch = max(nt, 1) * 2
+    spec4 = prepare_specimen(spec)
+    lut, thr = _tables()
+    tiles = tile_order(plan)
+    batches = 8 if progress is not None else 1
+    batch = max(1, -(-len(tiles) // batches))
     total = 0
-    for b0 in range(0, len(tiles), batch):
-        total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
-                                spec, np.float32(centre_u), mode, amps, freqs, rgb, mask, tiles[b0:b0 + batch]))
-        if progress is not None:
-            progress(min(b0 + batch, len(tiles)), len(tiles))
+    old = numba.get_parallel_chunksize()
+    numba.set_parallel_chunksize(1)
+    try:
+        for b0 in range(0, len(tiles), batch):
+            total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
+                                    spec4, np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask,
+                                    tiles[b0:b0 + batch]))
+            if progress is not None:
+                progress(min(b0 + batch, len(tiles)), len(tiles))
+    finally:
+        numba.set_parallel_chunksize(old)
     return rgb, mask, total

@@ -213,3 +213,175 @@ def wood_sample(x, y, z, spec, centre_u, mode, amps, freqs):
     w = theta * np.float32(1.0 / math.pi)                # eq. 3 weights theta/pi, (pi - theta)/pi
     q = np.float32(1.0) - w
     return r1 * w + r2 * q, g1 * w + g2 * q, b1 * w + b2 * q
+
+
+# --- The batched compiled form used by the baker ------------------------------------------------
+#
+# The baker hands the wood a batch of texture-space points (all sub-samples of a row of texels) and
+# gets linear colours back. Two passes: `wood_coords` is pure arithmetic without gathers (branch-free,
+# so LLVM vectorises it: AVX2/AVX-512 where present) and turns each point into the two specimen
+# lookups (u1, u2, v) and the blend weight theta/pi; `wood_gather` then does the bilinear taps from
+# the specimen prepared once by `prepare_specimen`. `wood_sample` above is the same mapping for one
+# point. A prefiltered lookup (footprint per sample) slots in as an extra per-sample input to
+# `wood_gather`.
+
+_ATAN_C = (0.9999994161532377, -0.3333022301899926, 0.19951119254101682, -0.1393327518544935,
+           0.09709477935293026, -0.056882765989498464, 0.022568219028797385, -0.004257820308311106)
+_A0, _A1, _A2, _A3, _A4, _A5, _A6, _A7 = (np.float32(c) for c in _ATAN_C)
+_PI = np.float32(math.pi)
+_HALF_PI = np.float32(math.pi / 2)
+_INV_PI = np.float32(1.0 / math.pi)
+_PI_HI = np.float32(3.140625)                    # exact in float32: Cody-Waite split of pi
+_PI_LO = np.float32(math.pi - 3.140625)
+_F0, _F1, _F05 = np.float32(0.0), np.float32(1.0), np.float32(0.5)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def atan2_pos(y, x):
+    """float32 arctan2(y, x) for y >= 0 (result in [0, pi]), branch-free, |error| < 3e-7 rad; 0 at (0, 0)."""
+    ax = abs(x)
+    big = ax if ax > y else y
+    small = y if ax > y else ax
+    a = small / big if big > _F0 else _F0
+    s = a * a
+    p = _A7
+    p = p * s + _A6
+    p = p * s + _A5
+    p = p * s + _A4
+    p = p * s + _A3
+    p = p * s + _A2
+    p = p * s + _A1
+    p = p * s + _A0
+    t = a * p
+    t = _HALF_PI - t if y > ax else t
+    return _PI - t if x < _F0 else t
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sin32(phi):
+    """float32 sin, branch-free: reduce by multiples of pi (Cody-Waite), odd Taylor to degree 11 (|error| < 1e-7)."""
+    k = math.floor(phi * _INV_PI + _F05)
+    r = (phi - k * _PI_HI) - k * _PI_LO
+    s = r * r
+    p = np.float32(-2.5052108e-08)
+    p = p * s + np.float32(2.7557319e-06)
+    p = p * s + np.float32(-1.9841270e-04)
+    p = p * s + np.float32(8.3333333e-03)
+    p = p * s + np.float32(-1.6666667e-01)
+    v = r + r * s * p
+    odd = k - np.float32(2.0) * math.floor(k * _F05)
+    return -v if odd > _F05 else v
+
+
+def prepare_specimen(spec: np.ndarray) -> np.ndarray:
+    """The specimen as the kernels read it: linear float32 (H+3, W+3, 4), RGB + 0, edge-replicated
+    one pixel left/below and two right/above, so a bilinear tap needs no clamping of indices and
+    a pixel's four bytes-aligned channels share a cache line. Made once per bake."""
+    spec = np.asarray(spec, np.float32)
+    h, w = spec.shape[:2]
+    out = np.zeros((h + 3, w + 3, 4), np.float32)
+    out[1:h + 1, 1:w + 1, :3] = spec[..., :3]
+    out[0] = out[1]
+    out[h + 1:] = out[h]
+    out[:, 0] = out[:, 1]
+    out[:, w + 1:] = out[:, w:w + 1]
+    return out
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract", "nsz"})
+def wood_coords(px, py, pz, m, centre_u, half_h, mode, amps, freqs, u1, u2, v, wt):
+    """Pass 1 over points 0..m-1 (float32): u1, u2, v (specimen px) and the weight theta/pi of tex(u1).
+
+    Loops are split per equation term so each is a straight vector loop (u2 holds eta meanwhile).
+    """
+    for s in range(m):
+        x = px[s]
+        y = py[s]
+        u1[s] = math.sqrt(x * x + y * y)                 # eq. 1: r
+        wt[s] = atan2_pos(abs(y), x)                     # eq. 3: theta = arccos(x/r)
+        u2[s] = _F0
+        v[s] = half_h + pz[s]                            # eq. 1: v = hs/2 + z
+    if mode == 2 and freqs.shape[0] == 0:                # tabulated ring shape (disc): eta(atan2(y, x))
+        for s in range(m):
+            u2[s] = shape_eta(px[s], py[s], amps)[0]
+    elif mode == 2:
+        for i in range(amps.shape[0]):                   # eq. 4: eta = sum A_i sin(alpha_i theta)
+            a = amps[i]
+            f = freqs[i]
+            for s in range(m):
+                u2[s] += a * sin32(f * wt[s])
+    for s in range(m):
+        rr = u1[s] * (_F1 + u2[s])                       # eq. 5: r (1 + eta)
+        u1[s] = centre_u - rr
+        u2[s] = centre_u + rr
+        wt[s] = wt[s] * _INV_PI
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tap4(spec4, w, h, u, v):
+    """Bilinear tap of the prepared specimen at (u, v): clamped as the contract says, no index clamping."""
+    x = u - _F05
+    y = v - _F05
+    x = x if x > np.float32(-1.0) else np.float32(-1.0)   # NaN -> -1 too
+    x = x if x < w else w
+    y = y if y > np.float32(-1.0) else np.float32(-1.0)
+    y = y if y < h else h
+    x0 = math.floor(x)
+    y0 = math.floor(y)
+    fx = x - x0
+    fy = y - y0
+    i0 = int(x0) + 1
+    j0 = int(y0) + 1
+    gx = _F1 - fx
+    gy = _F1 - fy
+    w00 = gx * gy
+    w10 = fx * gy
+    w01 = gx * fy
+    w11 = fx * fy
+    r = spec4[j0, i0, 0] * w00 + spec4[j0, i0 + 1, 0] * w10 + spec4[j0 + 1, i0, 0] * w01 + spec4[j0 + 1, i0 + 1, 0] * w11
+    g = spec4[j0, i0, 1] * w00 + spec4[j0, i0 + 1, 1] * w10 + spec4[j0 + 1, i0, 1] * w01 + spec4[j0 + 1, i0 + 1, 1] * w11
+    b = spec4[j0, i0, 2] * w00 + spec4[j0, i0 + 1, 2] * w10 + spec4[j0 + 1, i0, 2] * w01 + spec4[j0 + 1, i0 + 1, 2] * w11
+    return r, g, b
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def wood_gather_one(spec4, mode, u1, u2, v, wt):
+    """Linear colour of one point from pass-1 values (prepared specimen)."""
+    w = np.float32(spec4.shape[1] - 3)
+    h = np.float32(spec4.shape[0] - 3)
+    r1, g1, b1 = _tap4(spec4, w, h, u1, v)               # eq. 1-2: u1 = uc - r
+    if mode == 0:
+        return r1, g1, b1
+    r2, g2, b2 = _tap4(spec4, w, h, u2, v)               # u2 = uc + r
+    q = _F1 - wt                                         # eq. 3
+    return r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q
+
+
+@njit(cache=True, error_model="numpy")
+def wood_points(points, spec4, centre_u, mode, amps, freqs):
+    """Linear colours (N, 3) float32 of texture-space points (N, 3): the batched kernel on a flat array
+    (what the tests and the benchmark call to compare with `evaluate`)."""
+    n = points.shape[0]
+    out = np.empty((n, 3), np.float32)
+    chunk = 4096
+    px = np.empty(chunk, np.float32)
+    py = np.empty(chunk, np.float32)
+    pz = np.empty(chunk, np.float32)
+    u1 = np.empty(chunk, np.float32)
+    u2 = np.empty(chunk, np.float32)
+    v = np.empty(chunk, np.float32)
+    wt = np.empty(chunk, np.float32)
+    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
+    for c0 in range(0, n, chunk):
+        m = min(chunk, n - c0)
+        for s in range(m):
+            px[s] = np.float32(points[c0 + s, 0])
+            py[s] = np.float32(points[c0 + s, 1])
+            pz[s] = np.float32(points[c0 + s, 2])
+        wood_coords(px, py, pz, m, centre_u, half_h, mode, amps, freqs, u1, u2, v, wt)
+        for s in range(m):
+            r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], v[s], wt[s])
+            out[c0 + s, 0] = r
+            out[c0 + s, 1] = g
+            out[c0 + s, 2] = b
+    return out
