@@ -22,6 +22,7 @@ from numba import njit, prange
 
 from .colour import encode_srgb8
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
+from .prefilter import footprint_row, gather_filtered, no_prefilter
 from .wood import prepare_specimen, wood_coords, wood_gather_one
 
 COVERED, GUTTER = 1, 2
@@ -97,11 +98,13 @@ def _tables():
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids):
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf):
     """Bake the tiles listed in `tile_ids` into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8.
 
-    `spec4` is the specimen from wood.prepare_specimen. Returns the number of wood samples evaluated.
+    `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.prefilter.Prefilter.args()
+    (filter 0 = point samples, the contract). Returns the number of wood samples evaluated.
     """
+    fid, pyr, levels, scales, sat, pfp = pf
     nt = (resolution + tile - 1) // tile
     counts = np.zeros(tile_ids.shape[0], np.int64)
     nn = n * n
@@ -138,6 +141,7 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
         wt = np.empty(cap, np.float32)
         cols = np.empty(x1 - x0, np.int64)
         tri = np.empty(cap, np.int32)
+        fp = np.empty((cap if fid != 0 else 1, 4), np.float32)
         cnt = 0
         for k in range(y0, y1):
             m = 0
@@ -160,13 +164,19 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
                 continue
             ms = m * nn
             wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
+            if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter)
+                footprint_row(px, py, tri, ms, geom, n, centre_u, mode, amps, freqs, u1, u2, wt, fp)
             inv = np.float32(1.0 / nn)
             for t in range(m):
                 ar = np.float32(0.0)
                 ag = np.float32(0.0)
                 ab = np.float32(0.0)
                 for s in range(t * nn, (t + 1) * nn):
-                    r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                    if fid == 0:
+                        r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                    else:
+                        r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
+                                                  wt[s], fp[s, 0], fp[s, 1], fp[s, 2], fp[s, 3])
                     ar += r
                     ag += g
                     ab += b
@@ -186,11 +196,13 @@ def tile_order(plan) -> np.ndarray:
     return np.argsort(-load, kind="stable").astype(np.int64)
 
 
-def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None):
+def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
     samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
-    the bottom; `progress(done, total)` is called between batches of tiles.
+    the bottom; `progress(done, total)` is called between batches of tiles; `prefilter` is a
+    bake.prefilter.Prefilter (None: point samples, the contract).
     """
+    pf = (prefilter or no_prefilter()).args()
     n = int(round(math.sqrt(samples)))
     res, nt = plan.resolution, plan.tiles_per_side
     rgb = np.zeros((res, res, 3), np.uint8)
@@ -208,7 +220,7 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
         for b0 in range(0, len(tiles), batch):
             total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
                                     spec4, np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask,
-                                    tiles[b0:b0 + batch]))
+                                    tiles[b0:b0 + batch], pf))
             if progress is not None:
                 progress(min(b0 + batch, len(tiles)), len(tiles))
     finally:

@@ -112,6 +112,9 @@ def _progress_factory(quiet: bool):
               help="Mesh units, for specimens of known physical width: auto (glTF = m, others unknown), none, m, cm, mm, in, ft.")
 @click.option("-r", "--resolution", type=int, default=2048, show_default=True, help="Texture size in texels (square).")
 @click.option("--samples", type=int, default=16, show_default=True, help="Samples per texel, a square number; 1 = texel centre.")
+@click.option("--filter", "filt", default="sat", show_default=True,
+              help="Area sampling prefilter of the specimen per sub-sample footprint: sat, aniso, trilinear, or none "
+                   "(point samples). See README, Area sampling.")
 @click.option("--mode", default="perturbed", show_default=True, help=f"Solid texture mode: {', '.join(MODES)}.")
 @click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... or none (mode perturbed). Default: the paper's.")
 @click.option("--axis", default="auto", show_default=True, help="Mesh axis that becomes the trunk axis: x, y, z or auto.")
@@ -155,7 +158,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         raise UsageError(f"--perturb applies to --mode perturbed only, not {mode}")
     options = BakeOptions(
         specimen=specimen, specimen_width=specimen_width, centre_u=centre_u, units=units,
-        resolution=resolution, samples=samples, mode=mode,
+        resolution=resolution, samples=samples, mode=mode, filter=prep.pop("filt"),
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
         uv=uv_mode, unwrap_timeout=unwrap_timeout,

@@ -22,6 +22,8 @@ from . import unwrap as unwrap_mod
 from .baker import bake_texture
 from .errors import UsageError, WoodbakeError
 from .pad import fill_empty
+from .prefilter import DEFAULT_FILTER, FILTERS
+from .prefilter import prepare as prepare_prefilter
 from .raster import TexelPlan, uv_overlaps
 from .wood import MODES, PAPER_PERTURB, Placement, WoodParams
 
@@ -52,6 +54,7 @@ class BakeOptions:
     repair: bool = True                  # pymeshlab repair before unwrapping (--no-repair skips it)
     per_part: bool = False               # each part its own placement (default: one world-space placement)
     tile: int = 128
+    filter: str = DEFAULT_FILTER         # area sampling prefilter (bake.prefilter.FILTERS); none = point samples
     random_placement: bool = False       # add a per-asset offset/tilt/spin drawn from seed + asset name
     max_offset: float = 0.25             # drawn offset bound: a fraction of the bounding radius
     max_tilt: float = 10.0               # drawn tilt bound, degrees
@@ -95,18 +98,20 @@ class BakeOptions:
         if not (self.unwrap_timeout > 0):
             raise UsageError(f"--unwrap-timeout {self.unwrap_timeout} must be a positive number of seconds: "
                              f"use e.g. --unwrap-timeout {unwrap_mod.DEFAULT_TIMEOUT_S:g}")
-        if not (0 <= self.max_offset <= 10):
-            raise UsageError(f"--max-offset {self.max_offset} is out of range: use 0 to 10 (fractions of the bounding radius)")
-        if not (0 <= self.max_tilt <= 90):
-            raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
-            raise UsageError(f"--seed {self.seed!r} must be an integer")
         if self.specimen_kind not in (None, "radial", "disc"):
             raise UsageError(f"--specimen-kind {self.specimen_kind!r} is unknown: use radial or disc")
         if self.enlarge not in ("bspline", "synthesize"):
             raise UsageError(f"--enlarge {self.enlarge!r} is unknown: use bspline or synthesize")
         if self.pith is not None and self.specimen_kind not in (None, "disc"):
             raise UsageError("--pith applies to --specimen-kind disc only")
+        if self.filter not in FILTERS:
+            raise UsageError(f"--filter {self.filter!r} is unknown: use one of {', '.join(FILTERS)}")
+        if not (0 <= self.max_offset <= 10):
+            raise UsageError(f"--max-offset {self.max_offset} is out of range: use 0 to 10 (fractions of the bounding radius)")
+        if not (0 <= self.max_tilt <= 90):
+            raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise UsageError(f"--seed {self.seed!r} must be an integer")
         return self
 
 
@@ -348,8 +353,9 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     plan = TexelPlan(atlas.uv, atlas.faces, points, options.resolution, options.tile, options.padding)
     t["raster_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
+    prefilter = prepare_prefilter(options.filter, spec.pixels)   # pyramid / SAT build counts as bake time
     rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
-                                        amps, freqs, progress=progress)
+                                        amps, freqs, progress=progress, prefilter=prefilter)
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)
@@ -378,6 +384,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                   "gap_px": atlas.gap_px, "uv": uv_note, "vertices": int(len(atlas.vertices)),
                   "faces": int(len(atlas.faces))},
         "samples_per_texel": options.samples,
+        "filter": prefilter.name,
         "samples_evaluated": int(evaluated),
         "padding": options.padding,
         "notes": notes,

@@ -1,0 +1,531 @@
+"""Area sampling (the paper's section 4.2): footprint-aware prefiltered specimen lookups.
+
+Each of a texel's N x N sub-samples stands for its cell (1/N x 1/N texel). `footprint` carries
+that cell's extent in texture space (the triangle's texel->3D Jacobian dX/dx, dX/dy, halved and
+scaled by 1/N) through the derivatives of the mapping (eq. 1-6) to the two half-lookups
+(u1, v), (u2, v): a parallelogram in specimen pixels, given by two half-axis vectors, plus a
+corrected ring radius. `wood_sample_filtered` then returns the solid-texture colour with each
+half-lookup replaced by the average of the specimen over its footprint, found from
+
+- ``trilinear``: a mip pyramid of the linear specimen and trilinear selection by the footprint's
+  major width;
+- ``aniso``: the same pyramid, up to `MAX_ANISO` trilinear taps spread along the major axis, each
+  selected by the width left per tap (the minor width or major / taps);
+- ``sat``: a summed-area table (float64), the exact average over the footprint's bounding
+  rectangle, widened to at least 1 px (a 1 px box over the pixel image *is* the contract's
+  bilinear lookup, so small footprints reproduce the contract).
+
+``none`` is the contract's point sample, bit for bit (the baker does not call this module then).
+The baker uses `footprint_row` after its pass 1 (`wood.wood_coords`) and `gather_filtered` in
+place of `wood.wood_gather_one`.
+
+Mapping derivatives. rho = r (1 + eta(theta)); with c = (x, y) / r and sg = sign(y),
+d rho / dx = (1 + eta) c_x - eta'(theta) sg c_y, d rho / dy = (1 + eta) c_y + eta' sg c_x
+(r dtheta is bounded, so this gradient is bounded everywhere, even where the perturbation bends
+rings; it jumps across y = 0 where theta = atan2(|y|, x) folds). What is unbounded near r = 0
+is the curvature of the rings, so the radial extent is taken as an interval, not a linearisation:
+r is convex, so rho_c - e (e = |grad . hx| + |grad . hy|) bounds it from below and it is folded
+at 0 (a cell over the pith reads [0, rho_c + e], not a patch across the centre line); the rings'
+bending adds up to (1 + eta) min(t^2 / 2r, t) above (t = the cell's tangential half extent),
+which is the exact second-order growth far from the pith and the exact bound at it. The lookup
+uses the interval's midpoint and half width (clamped to `MAX_HALF_PX`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .wood import shape_eta
+
+
+FILTERS = ("none", "trilinear", "aniso", "sat")
+DEFAULT_FILTER = "sat"       # best PSNR at 4-64 samples of the measured filters, and the cheapest (benchmarks/aliasing.py)
+FILTER_NONE, FILTER_TRILINEAR, FILTER_ANISO, FILTER_SAT = 0, 1, 2, 3
+MAX_ANISO = 8          # taps along the major axis (filter aniso)
+SAT_MARGIN = 64        # edge-replicated border of the summed-area table, px
+MAX_HALF_PX = 4096.0   # footprint half-widths are clamped to this (specimen px)
+LOD_BIAS = 0.0         # added to log2(width) when picking mip levels (measured: see benchmarks/aliasing.py)
+DOWNSAMPLE = "tent"    # pyramid filter: "tent" = area average of the bilinear reconstruction, "box" = of the pixels
+
+
+SAT_MAX_PIXELS = 40 * 1024 * 1024   # larger specimens (eq. 7 enlargements) use aniso instead: 32 bytes/px
+
+# ----------------------------------------------------------------------------- construction
+
+def _weights_1d(n_src: int, n_dst: int, kernel: str) -> tuple[np.ndarray, np.ndarray]:
+    """Separable resampling weights: output pixel i covers [i s, (i+1) s) of the source (s = n_src/n_dst),
+    and gets the exact area average of the source's reconstruction there: the pixels themselves
+    ("box") or their bilinear interpolant ("tent"), clamped at the borders. Returns (index (n_dst, K), weight)."""
+    s = n_src / n_dst
+    k_extra = 1 if kernel == "tent" else 0
+    taps = int(math.ceil(s)) + 2 + 2 * k_extra
+    idx = np.zeros((n_dst, taps), np.int64)
+    wts = np.zeros((n_dst, taps), np.float64)
+    for i in range(n_dst):
+        a, b = i * s, (i + 1) * s
+        first = int(math.floor(a)) - 1 - k_extra
+        for t in range(taps):
+            k = first + t
+            if kernel == "box":       # pixel k covers [k, k+1)
+                w = max(0.0, min(b, k + 1.0) - max(a, float(k)))
+            else:                     # tent centred at k + 1/2, half width 1: integral over [a, b]
+                w = _tent_integral(b - (k + 0.5)) - _tent_integral(a - (k + 0.5))
+            idx[i, t] = min(max(k, 0), n_src - 1)
+            wts[i, t] = w
+        wts[i] /= wts[i].sum()
+    return idx, wts
+
+
+def _tent_integral(x: float) -> float:
+    """Antiderivative of the unit tent max(0, 1 - |x|), zero at x = -inf."""
+    if x <= -1.0:
+        return 0.0
+    if x <= 0.0:
+        return 0.5 * (1.0 + x) ** 2
+    if x <= 1.0:
+        return 1.0 - 0.5 * (1.0 - x) ** 2
+    return 1.0
+
+
+@njit(cache=True)
+def _apply_weights(img, iy, wy, ix, wx):
+    """out[j, i] = sum_a sum_b wy[j, a] wx[i, b] img[iy[j, a], ix[i, b]] (separable, rows first)."""
+    h = img.shape[0]
+    tmp = np.zeros((h, ix.shape[0], 3), np.float32)
+    for j in range(h):
+        for i in range(ix.shape[0]):
+            r = 0.0
+            g = 0.0
+            b = 0.0
+            for t in range(ix.shape[1]):
+                w = wx[i, t]
+                if w != 0.0:
+                    k = ix[i, t]
+                    r += w * img[j, k, 0]
+                    g += w * img[j, k, 1]
+                    b += w * img[j, k, 2]
+            tmp[j, i, 0] = r
+            tmp[j, i, 1] = g
+            tmp[j, i, 2] = b
+    out = np.zeros((iy.shape[0], ix.shape[0], 3), np.float32)
+    for j in range(iy.shape[0]):
+        for t in range(iy.shape[1]):
+            w = np.float32(wy[j, t])
+            if w != 0.0:
+                k = iy[j, t]
+                for i in range(ix.shape[0]):
+                    out[j, i, 0] += w * tmp[k, i, 0]
+                    out[j, i, 1] += w * tmp[k, i, 1]
+                    out[j, i, 2] += w * tmp[k, i, 2]
+    return out
+
+
+def _resample(img: np.ndarray, w_dst: int, h_dst: int, kernel: str) -> np.ndarray:
+    ix, wx = _weights_1d(img.shape[1], w_dst, kernel)
+    iy, wy = _weights_1d(img.shape[0], h_dst, kernel)
+    return _apply_weights(img, iy, wy, ix, wx)
+
+
+def build_pyramid(spec: np.ndarray, kernel: str = DOWNSAMPLE):
+    """Mip pyramid of the linear specimen (H, W, 3), row 0 = bottom, down to 1 x 1.
+
+    Each level halves (rounding up, so no pixel is dropped at odd sizes) and holds the exact
+    area average over its pixels of the level below's reconstruction. Returns (pixels (P, 3)
+    float32, all levels packed, levels (L, 3) int64 rows (offset, width, height), scales (L, 2)
+    float64: level px per level-0 px in u and v).
+    """
+    spec = np.ascontiguousarray(spec, dtype=np.float32)
+    lv = [spec]
+    while lv[-1].shape[0] > 1 or lv[-1].shape[1] > 1:
+        h, w = lv[-1].shape[:2]
+        lv.append(_resample(lv[-1], (w + 1) // 2, (h + 1) // 2, kernel))
+    h0, w0 = spec.shape[:2]
+    levels = np.zeros((len(lv), 3), np.int64)
+    scales = np.zeros((len(lv), 2), np.float64)
+    off = 0
+    for i, img in enumerate(lv):
+        levels[i] = (off, img.shape[1], img.shape[0])
+        scales[i] = (img.shape[1] / w0, img.shape[0] / h0)
+        off += img.shape[0] * img.shape[1]
+    pyr = np.concatenate([img.reshape(-1, 3) for img in lv], axis=0)
+    return np.ascontiguousarray(pyr), levels, scales
+
+
+def build_sat(spec: np.ndarray, margin: int = SAT_MARGIN) -> np.ndarray:
+    """Summed-area table (float64) of the specimen padded by `margin` edge-replicated px:
+    S[j, i] = sum of padded pixels [0, i) x [0, j); shape (H + 2m + 1, W + 2m + 1, 4), channel 3 unused."""
+    return _sat(np.ascontiguousarray(spec, dtype=np.float32), margin)
+
+
+@njit(cache=True)
+def _sat(spec, m):
+    h, w = spec.shape[:2]
+    s = np.zeros((h + 2 * m + 1, w + 2 * m + 1, 4), np.float64)
+    for j in range(h + 2 * m):
+        jj = min(max(j - m, 0), h - 1)
+        for c in range(3):
+            run = 0.0
+            for i in range(w + 2 * m):
+                ii = min(max(i - m, 0), w - 1)
+                run += spec[jj, ii, c]
+                s[j + 1, i + 1, c] = s[j, i + 1, c] + run
+    return s
+
+
+@dataclass
+class Prefilter:
+    """Everything the kernel needs for one filter: id, packed pyramid, level table, SAT, params."""
+
+    name: str
+    fid: int
+    pyr: np.ndarray
+    levels: np.ndarray
+    scales: np.ndarray
+    sat: np.ndarray
+    params: np.ndarray    # (lod bias, max aniso taps, SAT margin)
+
+    def args(self) -> tuple:
+        return self.fid, self.pyr, self.levels, self.scales, self.sat, self.params
+
+
+def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: int = MAX_ANISO,
+            downsample: str = DOWNSAMPLE) -> Prefilter:
+    """Build the tables filter `name` needs from the linear specimen (dummies for the others)."""
+    if name not in FILTERS:
+        raise ValueError(f"unknown filter {name!r}: use one of {', '.join(FILTERS)}")
+    h, w = spec.shape[:2]
+    if name == "sat" and (h + 2 * SAT_MARGIN + 1) * (w + 2 * SAT_MARGIN + 1) > SAT_MAX_PIXELS:
+        name = "aniso"      # a float64 table of 32 bytes/px would not fit comfortably; the pyramid takes 16
+    fid = FILTERS.index(name)
+    pyr = np.zeros((1, 3), np.float32)
+    levels = np.zeros((1, 3), np.int64)
+    levels[0] = (0, 1, 1)
+    scales = np.ones((1, 2), np.float64)
+    sat = np.zeros((2, 2, 4), np.float64)
+    if fid in (FILTER_TRILINEAR, FILTER_ANISO):
+        pyr, levels, scales = build_pyramid(spec, downsample)
+    elif fid == FILTER_SAT:
+        sat = build_sat(spec)
+    params = np.array([lod_bias, max_aniso, SAT_MARGIN], np.float64)
+    return Prefilter(name, fid, pyr, levels, scales, sat, params)
+
+
+def no_prefilter() -> Prefilter:
+    return prepare("none", np.zeros((1, 1, 3), np.float32))
+
+
+# ----------------------------------------------------------------------------- compiled lookups
+
+@njit(cache=True, inline="always")
+def footprint(x, y, hx0, hx1, hx2, hy0, hy1, hy2, amps, freqs, nterm):
+    """Footprint of a sub-sample cell at texture point (x, y, .) with half-extent vectors hx, hy.
+
+    Returns (rho_m, du_x, du_y, dv_x, dv_y): the ring radius to look up (the midpoint of the
+    cell's radius interval) and the half-axis vectors (du, dv) of the footprint of (u2, v)
+    (those of (u1, v) have du negated).
+    """
+    r = math.sqrt(x * x + y * y)
+    theta = math.atan2(abs(y), x)
+    eta = 0.0
+    deta = 0.0
+    if nterm > 0 and freqs.shape[0] == 0:   # tabulated ring shape (disc, wood.shape_eta): eta(phi), phi =
+        e, de = shape_eta(x, y, amps)        # atan2(y, x); deta * sg below then gives d eta / d phi
+        eta = float(e)
+        deta = float(de) * (1.0 if y >= 0.0 else -1.0)
+    else:
+        for i in range(nterm):
+            eta += amps[i] * math.sin(freqs[i] * theta)
+            deta += amps[i] * freqs[i] * math.cos(freqs[i] * theta)
+    k1 = 1.0 + eta
+    rho = r * k1
+    if r > 1e-9:
+        cx = x / r
+        cy = y / r
+        sg = 1.0 if y >= 0.0 else -1.0
+        gx = k1 * cx - deta * sg * cy
+        gy = k1 * cy + deta * sg * cx
+        dux = gx * hx0 + gy * hx1
+        duy = gx * hy0 + gy * hy1
+        t = abs(cx * hx1 - cy * hx0) + abs(cx * hy1 - cy * hy0)
+        bend = k1 * min(t * t / (2.0 * r), t)
+    else:                                   # on the pith: every direction is radial
+        dux = k1 * math.sqrt(hx0 * hx0 + hx1 * hx1)
+        duy = k1 * math.sqrt(hy0 * hy0 + hy1 * hy1)
+        bend = 0.0
+    e = abs(dux) + abs(duy)
+    lo = max(rho - e, 0.0)
+    hi = rho + e + bend
+    rho_m = 0.5 * (lo + hi)
+    hw = min(0.5 * (hi - lo), MAX_HALF_PX)
+    if e > 1e-12:
+        s = hw / e
+        dux *= s
+        duy *= s
+    else:
+        dux = hw
+        duy = 0.0
+    dvx = max(min(hx2, MAX_HALF_PX), -MAX_HALF_PX)
+    dvy = max(min(hy2, MAX_HALF_PX), -MAX_HALF_PX)
+    return rho_m, dux, duy, dvx, dvy
+
+
+@njit(cache=True, inline="always")
+def _tap_level(pyr, levels, scales, lv, u, v):
+    """Bilinear tap (contract convention: pixel centres at i + 1/2, clamped) of pyramid level `lv`
+    at level-0 coordinates (u, v)."""
+    off = levels[lv, 0]
+    w = levels[lv, 1]
+    h = levels[lv, 2]
+    x = u * scales[lv, 0] - 0.5
+    y = v * scales[lv, 1] - 0.5
+    if not (x > -1.0):
+        x = -1.0
+    elif x > w:
+        x = float(w)
+    if not (y > -1.0):
+        y = -1.0
+    elif y > h:
+        y = float(h)
+    x0 = math.floor(x)
+    y0 = math.floor(y)
+    fx = np.float32(x - x0)
+    fy = np.float32(y - y0)
+    i0 = int(x0)
+    j0 = int(y0)
+    i1 = min(max(i0 + 1, 0), w - 1)
+    j1 = min(max(j0 + 1, 0), h - 1)
+    i0 = min(max(i0, 0), w - 1)
+    j0 = min(max(j0, 0), h - 1)
+    gx = np.float32(1.0) - fx
+    gy = np.float32(1.0) - fy
+    w00 = gx * gy
+    w10 = fx * gy
+    w01 = gx * fy
+    w11 = fx * fy
+    a = off + j0 * w + i0
+    b = off + j0 * w + i1
+    c = off + j1 * w + i0
+    d = off + j1 * w + i1
+    r = pyr[a, 0] * w00 + pyr[b, 0] * w10 + pyr[c, 0] * w01 + pyr[d, 0] * w11
+    g = pyr[a, 1] * w00 + pyr[b, 1] * w10 + pyr[c, 1] * w01 + pyr[d, 1] * w11
+    bb = pyr[a, 2] * w00 + pyr[b, 2] * w10 + pyr[c, 2] * w01 + pyr[d, 2] * w11
+    return r, g, bb
+
+
+@njit(cache=True, inline="always")
+def tap_trilinear(pyr, levels, scales, u, v, width, bias):
+    """Mip lookup of a footprint `width` level-0 px wide: level log2(width) + bias, trilinear;
+    below level 0 it is the contract's bilinear tap of the specimen itself."""
+    lod = bias
+    if width > 1e-30:
+        lod = math.log2(width) + bias
+    else:
+        lod = -1.0
+    if lod <= 0.0:
+        return _tap_level(pyr, levels, scales, 0, u, v)
+    top = levels.shape[0] - 1
+    l0 = int(math.floor(lod))
+    if l0 >= top:
+        return _tap_level(pyr, levels, scales, top, u, v)
+    f = np.float32(lod - l0)
+    r0, g0, b0 = _tap_level(pyr, levels, scales, l0, u, v)
+    r1, g1, b1 = _tap_level(pyr, levels, scales, l0 + 1, u, v)
+    q = np.float32(1.0) - f
+    return r0 * q + r1 * f, g0 * q + g1 * f, b0 * q + b1 * f
+
+
+@njit(cache=True, inline="always")
+def tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, bias, max_taps):
+    """Anisotropic mip lookup of the parallelogram centre (u, v) + s a + t b, |s|, |t| <= 1: up to
+    `max_taps` trilinear taps spread evenly along the major axis, each as wide as what is left."""
+    la = math.sqrt(au * au + av * av)
+    lb = math.sqrt(bu * bu + bv * bv)
+    if lb > la:
+        au, av, bu, bv = bu, bv, au, av
+        la, lb = lb, la
+    major = 2.0 * la
+    if major <= 1.0:                       # the whole footprint fits in a pixel: a bilinear tap
+        return _tap_level(pyr, levels, scales, 0, u, v)
+    minor = 4.0 * abs(au * bv - av * bu) / major     # the parallelogram's width across the major axis
+    n = int(math.ceil(major / max(minor, 1.0)))
+    if n > max_taps:
+        n = max_taps
+    if n < 1:
+        n = 1
+    width = max(major / n, minor)
+    r = np.float32(0.0)
+    g = np.float32(0.0)
+    b = np.float32(0.0)
+    for k in range(n):
+        s = 2.0 * ((k + 0.5) / n - 0.5)
+        tr, tg, tb = tap_trilinear(pyr, levels, scales, u + s * au, v + s * av, width, bias)
+        r += tr
+        g += tg
+        b += tb
+    inv = np.float32(1.0 / n)
+    return r * inv, g * inv, b * inv
+
+
+@njit(cache=True, inline="always")
+def _sat_at(sat, x, y):
+    """Bilinear interpolation of the SAT at corner coordinates (x, y): the exact integral of the
+    pixel image over [0, x) x [0, y) (padded coordinates, already inside the table). The table's
+    4th channel is padding so each read is one aligned 4-wide vector."""
+    x0 = math.floor(x)
+    y0 = math.floor(y)
+    i0 = int(x0)
+    j0 = int(y0)
+    i1 = min(i0 + 1, sat.shape[1] - 1)
+    j1 = min(j0 + 1, sat.shape[0] - 1)
+    fx = x - x0
+    fy = y - y0
+    w00 = (1.0 - fx) * (1.0 - fy)
+    w10 = fx * (1.0 - fy)
+    w01 = (1.0 - fx) * fy
+    w11 = fx * fy
+    a = sat[j0, i0]
+    b = sat[j0, i1]
+    c = sat[j1, i0]
+    d = sat[j1, i1]
+    return (a[0] * w00 + b[0] * w10 + c[0] * w01 + d[0] * w11,
+            a[1] * w00 + b[1] * w10 + c[1] * w01 + d[1] * w11,
+            a[2] * w00 + b[2] * w10 + c[2] * w01 + d[2] * w11)
+
+
+@njit(cache=True, inline="always")
+def tap_sat(sat, margin, u, v, hu, hv):
+    """Average of the specimen over [u - hu, u + hu] x [v - hv, v + hv], half widths >= 1/2 px,
+    borders clamped as the contract clamps (edge pixels extend outwards)."""
+    w = sat.shape[1] - 1 - 2 * margin
+    h = sat.shape[0] - 1 - 2 * margin
+    lim = margin - 1.0
+    hu = min(max(hu, 0.5), lim)
+    hv = min(max(hv, 0.5), lim)
+    if not (u > -0.5):
+        u = -0.5
+    elif u > w + 0.5:
+        u = w + 0.5
+    if not (v > -0.5):
+        v = -0.5
+    elif v > h + 0.5:
+        v = h + 0.5
+    xa = u - hu + margin
+    xb = u + hu + margin
+    ya = v - hv + margin
+    yb = v + hv + margin
+    r11, g11, b11 = _sat_at(sat, xb, yb)
+    r01, g01, b01 = _sat_at(sat, xa, yb)
+    r10, g10, b10 = _sat_at(sat, xb, ya)
+    r00, g00, b00 = _sat_at(sat, xa, ya)
+    inv = 1.0 / ((xb - xa) * (yb - ya))
+    return (np.float32((r11 - r01 - r10 + r00) * inv), np.float32((g11 - g01 - g10 + g00) * inv),
+            np.float32((b11 - b01 - b10 + b00) * inv))
+
+
+@njit(cache=True, inline="always")
+def _filtered_tap(fid, pyr, levels, scales, sat, params, u, v, au, av, bu, bv):
+    if fid == FILTER_TRILINEAR:
+        la = au * au + av * av
+        lb = bu * bu + bv * bv
+        return tap_trilinear(pyr, levels, scales, u, v, 2.0 * math.sqrt(max(la, lb)), params[0])
+    if fid == FILTER_ANISO:
+        return tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, params[0], int(params[1]))
+    return tap_sat(sat, int(params[2]), u, v, abs(au) + abs(bu), abs(av) + abs(bv))
+
+
+_F0, _F05, _F1, _F2 = np.float32(0.0), np.float32(0.5), np.float32(1.0), np.float32(2.0)
+_PI32 = np.float32(math.pi)
+_INV_PI32 = np.float32(1.0 / math.pi)
+_PI_HI = np.float32(3.140625)                 # Cody-Waite split of pi, exact in float32
+_PI_LO = np.float32(math.pi - 3.140625)
+_HALF_PI32 = np.float32(math.pi / 2)
+_TINY = np.float32(1e-6)
+_MAXH = np.float32(MAX_HALF_PX)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cos32(phi):
+    """float32 cos, branch-free (sin of phi + pi/2: reduction by pi, odd polynomial), |error| < 2e-7."""
+    phi = phi + _HALF_PI32
+    k = math.floor(phi * _INV_PI32 + _F05)
+    r = (phi - k * _PI_HI) - k * _PI_LO
+    q = r * r
+    p = np.float32(-2.5052108e-08)
+    p = p * q + np.float32(2.7557319e-06)
+    p = p * q + np.float32(-1.9841270e-04)
+    p = p * q + np.float32(8.3333333e-03)
+    p = p * q + np.float32(-1.6666667e-01)
+    v = r + r * q * p
+    odd = k - _F2 * math.floor(k * _F05)
+    return -v if odd > _F05 else v
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract", "nsz"})
+def footprint_row(px, py, tri, m, geom, n, centre_u, mode, amps, freqs, u1, u2, wt, fp):
+    """Pass 1b of the baker, for prefiltered bakes (float32, the same mathematics as `footprint`):
+    for sub-samples 0..m-1 at texture points (px, py, .) owned by triangles `tri`, with pass 1's
+    u1, u2 and wt = theta / pi, move u1, u2 to the footprint-corrected lookups uc -/+ rho_m and
+    write the footprint half-axes (du_x, du_y, dv_x, dv_y) of (u2, v) into fp. The cell's half
+    extents are dX/dx / 2n and dX/dy / 2n of its own triangle (geom[t, 5:11])."""
+    hh = 0.5 / n
+    table = mode == 2 and freqs.shape[0] == 0 and amps.shape[0] > 0   # tabulated ring shape (disc)
+    nterm = freqs.shape[0] if mode == 2 else 0
+    for s in range(m):
+        t = tri[s]
+        x = px[s]
+        y = py[s]
+        hx0 = np.float32(geom[t, 5] * hh)
+        hx1 = np.float32(geom[t, 6] * hh)
+        hy0 = np.float32(geom[t, 8] * hh)
+        hy1 = np.float32(geom[t, 9] * hh)
+        rho = _F05 * (u2[s] - u1[s])                      # r (1 + eta), from pass 1
+        r = math.sqrt(x * x + y * y)
+        theta = wt[s] * _PI32
+        deta = _F0
+        if table:     # disc (wood.shape_eta): d eta / d phi at phi = atan2(y, x); * sg undoes the fold below
+            deta = shape_eta(x, y, amps)[1] * (_F1 if y >= _F0 else -_F1)
+        else:
+            for i in range(nterm):
+                deta += amps[i] * freqs[i] * _cos32(freqs[i] * theta)
+        rs = r if r > _TINY else _TINY
+        k1 = rho / rs if r > _TINY else _F1
+        cx = x / rs
+        cy = y / rs
+        sg = _F1 if y >= _F0 else -_F1
+        gx = k1 * cx - deta * sg * cy
+        gy = k1 * cy + deta * sg * cx
+        dux = gx * hx0 + gy * hx1
+        duy = gx * hy0 + gy * hy1
+        tt = abs(cx * hx1 - cy * hx0) + abs(cx * hy1 - cy * hy0)
+        bend = k1 * min(tt * tt / (_F2 * rs), tt)
+        if not (r > _TINY):                               # on the pith: every direction is radial
+            dux = math.sqrt(hx0 * hx0 + hx1 * hx1)
+            duy = math.sqrt(hy0 * hy0 + hy1 * hy1)
+            bend = _F0
+        e = abs(dux) + abs(duy)
+        lo = max(rho - e, _F0)
+        hw = min(_F05 * (rho + e + bend - lo), _MAXH)
+        delta = _F05 * (bend + max(e - rho, _F0))         # rho_m - rho
+        u1[s] = u1[s] - delta
+        u2[s] = u2[s] + delta
+        sc = hw / e if e > np.float32(1e-12) else _F0
+        fp[s, 0] = dux * sc if e > np.float32(1e-12) else hw
+        fp[s, 1] = duy * sc
+        fp[s, 2] = max(min(np.float32(geom[t, 7] * hh), _MAXH), -_MAXH)
+        fp[s, 3] = max(min(np.float32(geom[t, 10] * hh), _MAXH), -_MAXH)
+
+
+@njit(cache=True, inline="always")
+def gather_filtered(fid, pyr, levels, scales, sat, params, mode, u1, u2, v, wt, dux, duy, dvx, dvy):
+    """Pass 2 for prefiltered bakes: eq. 3 of the two footprint-averaged half-lookups (float32 rgb).
+    The footprint of (u1, v) is that of (u2, v) mirrored in u."""
+    r1, g1, b1 = _filtered_tap(fid, pyr, levels, scales, sat, params, u1, v, -dux, dvx, -duy, dvy)
+    if mode == 0:
+        return np.float32(r1), np.float32(g1), np.float32(b1)
+    r2, g2, b2 = _filtered_tap(fid, pyr, levels, scales, sat, params, u2, v, dux, dvx, duy, dvy)
+    q = np.float32(1.0) - wt
+    return np.float32(r1 * wt + r2 * q), np.float32(g1 * wt + g2 * q), np.float32(b1 * wt + b2 * q)

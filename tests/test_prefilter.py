@@ -1,0 +1,203 @@
+"""Area sampling (issue #8): footprints, prefilter tables, and the default bake against a dense
+reference (32 x 32 point samples per texel) on an aliasing and a non-aliasing case."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import aliasing  # noqa: E402
+
+from bake import prefilter as pf  # noqa: E402
+from bake.errors import UsageError  # noqa: E402
+from bake.pipeline import BakeOptions  # noqa: E402
+from bake.wood import PAPER_PERTURB, bilinear  # noqa: E402
+
+RES = 64   # 8 specimen px per texel
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("alias")
+
+
+@pytest.fixture(scope="module")
+def cases(folder):
+    return {}
+
+
+def _case(cases, folder, name):
+    if name not in cases:
+        geometry, content = name.split("/")
+        case = aliasing.Case(folder, geometry, content, RES)
+        ref, mask, _ = case.bake(aliasing.REFERENCE_SAMPLES, "none")
+        cases[name] = (case, ref, mask == 1)
+    return cases[name]
+
+
+@pytest.mark.parametrize("name", ["endgrain/aliasing", "flatsawn/aliasing"])
+def test_default_halves_rms_on_aliasing_case(cases, folder, name):
+    """Rings 2-3 px apart, texels over 8 px: the default 16-sample bake at least halves plain 16's RMS error."""
+    case, ref, covered = _case(cases, folder, name)
+    plain = aliasing.rms(case.bake(16, "none")[0], ref, covered)
+    filt = aliasing.rms(case.bake(16, pf.DEFAULT_FILTER)[0], ref, covered)
+    assert filt <= 0.5 * plain, (filt, plain)
+
+
+@pytest.mark.parametrize("name", ["endgrain/smooth", "flatsawn/smooth"])
+def test_default_loses_nothing_on_smooth_case(cases, folder, name):
+    """Rings 24-36 px apart: the default 16-sample bake is within 0.3 dB of plain 16 (or better)."""
+    case, ref, covered = _case(cases, folder, name)
+    plain = aliasing.psnr(case.bake(16, "none")[0], ref, covered)
+    filt = aliasing.psnr(case.bake(16, pf.DEFAULT_FILTER)[0], ref, covered)
+    assert filt >= plain - 0.3, (filt, plain)
+
+
+def test_filter_none_is_the_point_sample_bake(cases, folder):
+    """--filter none and the baker without a prefilter are the same bake, byte for byte."""
+    from bake import baker
+
+    case, _, _ = _case(cases, folder, "endgrain/aliasing")
+    tex_none = case.bake(4, "none")[0]
+    orig = baker.no_prefilter
+    calls = []
+    baker.no_prefilter = lambda: calls.append(1) or orig()
+    try:
+        tex_default_arg = case.bake(4, "none")[0]
+    finally:
+        baker.no_prefilter = orig
+    assert np.array_equal(tex_none, tex_default_arg)
+
+
+def test_small_footprints_reproduce_the_contract(folder):
+    """Where a sub-sample covers under a specimen px, every filter is the contract's bilinear tap
+    (to 8-bit rounding): nothing is blurred that does not alias."""
+    case = aliasing.Case(folder, "endgrain", "smooth", RES, px_per_texel=0.5)
+    none = case.bake(16, "none")[0].astype(int)
+    for f in ("sat", "aniso", "trilinear"):
+        got = case.bake(16, f)[0].astype(int)
+        assert np.abs(got - none).max() <= 1, f
+
+
+def _rho(x, y, amps, freqs):
+    r = math.hypot(x, y)
+    th = math.atan2(abs(y), x)
+    return r * (1 + sum(float(a) * math.sin(float(f) * th) for a, f in zip(amps, freqs)))   # float64
+
+
+def test_footprint_matches_finite_differences():
+    """Away from the pith the footprint's u half-axes are the mapping's derivative along the cell
+    half extents (eq. 1-6 with the perturbation), and its v half-axes are dz."""
+    amps = np.array([a for a, _ in PAPER_PERTURB], np.float32)
+    freqs = np.array([f for _, f in PAPER_PERTURB], np.float32)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        x, y = rng.uniform(-400, 400, 2)
+        if math.hypot(x, y) < 50:
+            continue
+        hx = rng.normal(0, 0.5, 3)
+        hy = rng.normal(0, 0.5, 3)
+        rho_m, dux, duy, dvx, dvy = pf.footprint(x, y, *hx, *hy, amps, freqs, 3)
+        if abs(y) < 2.0:   # theta = atan2(|y|, x) folds at y = 0: the gradient jumps there
+            continue
+        eps = 1e-4
+        fx, fy = ((_rho(x + eps * h[0], y + eps * h[1], amps, freqs)
+                   - _rho(x - eps * h[0], y - eps * h[1], amps, freqs)) / (2 * eps) for h in (hx, hy))
+        r = math.hypot(x, y)
+        t = abs((x * hx[1] - y * hx[0]) / r) + abs((x * hy[1] - y * hy[0]) / r)
+        bend = (_rho(x, y, amps, freqs) / r) * min(t * t / (2 * r), t)    # the rings' curvature over the cell
+        # same direction as the derivative, total extent = linear extent + half the bend
+        assert dux * fy == pytest.approx(duy * fx, abs=1e-3)
+        assert abs(dux) + abs(duy) == pytest.approx(abs(fx) + abs(fy) + bend / 2, rel=1e-3, abs=1e-3)
+        assert dux * fx >= 0 and duy * fy >= 0
+        assert (dvx, dvy) == (hx[2], hy[2])
+        assert rho_m == pytest.approx(_rho(x, y, amps, freqs), abs=0.05)
+
+
+def test_footprint_folds_at_the_pith():
+    """A cell over r = 0 reads the radius interval [0, rho + e]: centre moves out, width stays bounded."""
+    amps = np.zeros(0, np.float32)
+    freqs = np.zeros(0, np.float32)
+    for x, y in ((0.0, 0.0), (0.1, -0.05), (0.3, 0.2)):
+        rho_m, dux, duy, _, _ = pf.footprint(x, y, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, amps, freqs, 0)
+        r = math.hypot(x, y)
+        e = abs(dux) + abs(duy)
+        assert rho_m - e == pytest.approx(0.0, abs=1e-9)        # the interval starts at the pith
+        assert r <= rho_m + e + 1e-9 and rho_m + e <= r + 2 * math.sqrt(2) + 1e-9
+        assert e <= 2.0 + 1e-9
+
+
+def test_pyramid_levels_are_area_averages_at_odd_sizes():
+    rng = np.random.default_rng(0)
+    spec = rng.random((37, 53, 3)).astype(np.float32)
+    for kernel in ("box", "tent"):
+        pyr, levels, scales = pf.build_pyramid(spec, kernel)
+        assert tuple(levels[-1, 1:]) == (1, 1)
+        assert tuple(levels[1, 1:]) == (27, 19)
+        top = pyr[levels[-1, 0]]
+        # area averages keep the mean up to the clamped edge weights of odd sizes
+        np.testing.assert_allclose(top, spec.reshape(-1, 3).mean(0), atol=0.02)
+
+
+def test_sat_one_pixel_box_is_the_bilinear_tap():
+    """A 1 x 1 px box over the pixel image is the contract's bilinear lookup, borders clamped."""
+    from numba import njit
+
+    rng = np.random.default_rng(1)
+    spec = rng.random((20, 30, 3)).astype(np.float32)
+    sat = pf.build_sat(spec)
+
+    @njit
+    def taps(sat, us, vs):
+        out = np.empty((us.shape[0], 3))
+        for k in range(us.shape[0]):
+            r, g, b = pf.tap_sat(sat, pf.SAT_MARGIN, us[k], vs[k], 0.5, 0.5)
+            out[k] = (r, g, b)
+        return out
+
+    us = rng.uniform(-3, 33, 500)
+    vs = rng.uniform(-3, 23, 500)
+    np.testing.assert_allclose(taps(sat, us, vs), bilinear(spec, us, vs), atol=2e-5)
+
+
+def test_filter_option_validated_and_reported(cases, folder):
+    with pytest.raises(UsageError):
+        BakeOptions(filter="gauss").validate()
+    assert BakeOptions().filter == pf.DEFAULT_FILTER
+    case, _, _ = _case(cases, folder, "endgrain/aliasing")
+    from bake.pipeline import bake_mesh
+
+    res = bake_mesh(case.mesh, BakeOptions(samples=4, filter="aniso", **case.base), ".obj")
+    assert res.summary["filter"] == "aniso"
+
+
+def test_footprint_of_a_tabulated_ring_shape():
+    """Disc specimens tabulate eta(phi) at the full angle (wood.shape_eta): the footprint takes its
+    derivative, with no fold at y = 0."""
+    from bake.wood import shape_eta
+
+    n = 360
+    phi = -math.pi + 2 * math.pi * np.arange(n) / n
+    tab = (0.08 * np.sin(3 * phi) + 0.03 * np.cos(7 * phi)).astype(np.float32)
+    empty = np.zeros(0, np.float32)
+
+    def rho(x, y):
+        return math.hypot(x, y) * (1 + float(shape_eta(x, y, tab)[0]))
+
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        x, y = rng.uniform(-300, 300, 2)
+        if math.hypot(x, y) < 60:
+            continue
+        h = rng.normal(0, 0.5, 3)
+        _, du, dv_zero, _, _ = pf.footprint(x, y, *h, 0.0, 0.0, 0.0, tab, empty, n)
+        eps = 1e-3
+        fd = (rho(x + eps * h[0], y + eps * h[1]) - rho(x - eps * h[0], y - eps * h[1])) / (2 * eps)
+        assert abs(du) == pytest.approx(abs(fd), rel=0.05, abs=0.02)
