@@ -437,6 +437,25 @@ def specimens_synth(style, seed, output, width, height, centre_u):
     click.echo(f"wrote {output} ({style}, seed {seed}, {width}x{height})", err=True)
 
 
+@cli.command("bench")
+@click.option("--full", is_flag=True, help="The whole grid: 1k/20k/100k faces x 1024/2048/4096 x 1/16/64 samples.")
+@click.option("--repeats", type=int, default=3, show_default=True, help="Runs per configuration (medians are shown).")
+@click.option("--big", is_flag=True, help="Also bake 8192² at 16 samples (peak RSS check).")
+@click.option("--unwrap", "unwrap_only", is_flag=True, help="Only the xatlas chart/pack option trade-off table.")
+@click.option("--json", "as_json", type=click.Path(path_type=Path), default=None, help="Also write all figures as JSON here.")
+def bench_cmd(full, repeats, big, unwrap_only, as_json):
+    """Benchmark: kernel samples/s vs plain numpy, stage times, peak RSS, cold vs warm compile cache."""
+    from . import bench
+
+    if unwrap_only:
+        click.echo("| mesh | xatlas options | seconds | utilisation | charts |\n|---|---|---|---|---|")
+        result = bench.unwrap_tradeoffs(repeats=repeats, echo=click.echo)
+    else:
+        result = bench.run(full=full, repeats=repeats, big=big, echo=click.echo)
+    if as_json:
+        as_json.write_text(json.dumps(result, indent=1, default=str))
+
+
 def main(argv=None) -> None:
     """Console entry: run the CLI and turn every expected failure into one line and an exit code."""
     if not os.environ.get("WOODBAKE_DEBUG"):

@@ -37,6 +37,13 @@ class Atlas:
 
 
 DEFAULT_TIMEOUT_S = 300.0
+# xatlas option defaults (README "Performance", measured with `woodbake bench --unwrap`): pack at
+# resolution / PACK_SCALE with the padding scaled alike (the UVs are stretched onto the requested
+# square afterwards, so the gap in final texels stays ~padding); packing time falls ~2x on small
+# meshes with no loss of utilisation. Chart options are xatlas's own (max_iterations 1 already).
+PACK_SCALE = 2
+DEFAULT_CHART: dict = {}
+DEFAULT_PACK: dict = {"bruteForce": False, "blockAlign": False}
 # Relative jitter (of the mesh extent) of the retries after a crash; deterministic (seed 0).
 # xatlas's known segfault on icosphere(6) needs about 1e-4: smaller ones still crash.
 JITTERS = (1e-5, 1e-4, 5e-4)
@@ -77,8 +84,10 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
         welded, wfaces = mesh.vertices[first], inverse.reshape(-1)[mesh.faces]
     else:
         welded, wfaces = weld(mesh.vertices, mesh.faces)
-    options = {"chart": dict(chart or {}), "pack": {"resolution": int(resolution), "padding": int(padding),
-                                                    "bilinear": True, **(pack or {})}}
+    pack_res, pack_pad = max(16, int(resolution) // PACK_SCALE), -(-int(padding) // PACK_SCALE)
+    options = {"chart": {**DEFAULT_CHART, **(chart or {})},
+               "pack": {"resolution": pack_res, "padding": pack_pad, "bilinear": True, **DEFAULT_PACK, **(pack or {})}}
+    pack_pad = int(options["pack"]["padding"])
     extent = float(np.ptp(welded, axis=0).max()) or 1.0
     noise = np.random.default_rng(0).uniform(-1, 1, welded.shape)
     result = None
@@ -107,7 +116,7 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
     xv = uniq // len(mesh.vertices)
     sv = uniq % len(mesh.vertices)
     width, height = int(result["width"]), int(result["height"])
-    gap = padding * min(resolution / max(width, 1), resolution / max(height, 1))
+    gap = pack_pad * min(resolution / max(width, 1), resolution / max(height, 1))
     return Atlas(
         vertices=mesh.vertices[sv],
         faces=inverse.reshape(-1, 3).astype(np.int64),
