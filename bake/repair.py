@@ -133,9 +133,9 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     vpart = vpart[vsel]
     faces = remap[f]
 
-    # 2. Topology copy: coincident positions welded (across parts too: a face doubled in two
-    # objects is a duplicate).
-    tfirst, topo = _unique_rows(verts)
+    # 2. Topology copy: coincident positions of one part welded. Parts stay apart: two parts that
+    # touch along a face keep both faces (each part is its own closed object).
+    tfirst, topo = _unique_rows(np.concatenate([vpart[:, None].astype(np.float64), verts], axis=1))
     tverts = verts[tfirst]
     tfaces = topo[faces]
 
@@ -158,7 +158,12 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     nv0 = ms.current_mesh().vertex_number()
     ms.meshing_repair_non_manifold_vertices()
     report["non_manifold_vertices_split"] = ms.current_mesh().vertex_number() - nv0
-    ms.meshing_re_orient_faces_coherently()
+    # Re-orient only when some edge is walked the same way by two faces: pymeshlab re-orients every
+    # component from its first face and would otherwise turn consistent regions around.
+    cur = np.asarray(ms.current_mesh().face_matrix(), np.int64)
+    he = np.concatenate([cur[:, [0, 1]], cur[:, [1, 2]], cur[:, [2, 0]]])
+    if len(np.unique(he, axis=0)) < len(he):
+        ms.meshing_re_orient_faces_coherently()
     cm = ms.current_mesh()
     out_f = np.asarray(cm.face_matrix(), np.int64)
     src = np.rint(np.asarray(cm.face_scalar_array())).astype(np.int64)

@@ -45,8 +45,8 @@ PACK_SCALE = 2
 DEFAULT_CHART: dict = {}
 DEFAULT_PACK: dict = {"bruteForce": False, "blockAlign": False}
 # Relative jitter (of the mesh extent) of the retries after a crash; deterministic (seed 0).
-# xatlas's known segfault on icosphere(6) needs about 1e-4: smaller ones still crash.
-JITTERS = (1e-5, 1e-4, 5e-4)
+# xatlas's known segfault on icosphere(6) needs about 1e-4: smaller ones still crash or run for minutes.
+JITTERS = (1e-4, 1e-3)
 
 
 def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
