@@ -17,6 +17,7 @@ import json
 import math
 import multiprocessing
 import os
+import random
 import time
 from collections import Counter, deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -177,6 +178,13 @@ def _write_sidecar(output: Path, digest: str, record: dict) -> None:
 
 # ---------------------------------------------------------------- one asset, anywhere
 
+def _size(path: str) -> int:
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return 0
+
+
 def _cpu_count() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -191,6 +199,10 @@ def _run_asset(index: int, input_path: str, output: str, options, texel_progress
     t0 = time.perf_counter()
     rec = {"index": index, "input": input_path, "outputs": [], "status": "failed", "error": None,
            "exit_code": 0, "seconds": 0.0, "summary": None}
+    state = random.getstate()
+    # trimesh names unnamed nodes (e.g. Duck.glb's camera) with random.getrandbits: seed it from the
+    # asset's name so those names, and so the output bytes, are the same on every run and in any worker.
+    random.seed(hashlib.sha256(f"woodbake-names\0{Path(input_path).name}".encode()).digest())
     try:
         rec["summary"] = bake_file(input_path, output, options, progress=texel_progress)
         rec["outputs"] = list(rec["summary"]["outputs"])
@@ -208,6 +220,8 @@ def _run_asset(index: int, input_path: str, output: str, options, texel_progress
         first = (str(exc).strip().splitlines() or [""])[0]
         rec["error"] = f"internal error ({type(exc).__name__}: {first[:200]}); please report it"
         rec["exit_code"] = 1
+    finally:
+        random.setstate(state)
     rec["seconds"] = round(time.perf_counter() - t0, 4)
     return rec
 
@@ -377,8 +391,8 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     if jobs == 1:
         for task in tasks:
             finish(_run_asset(*task, options, texel_progress))
-    else:
-        _run_pool(tasks, options, jobs, threads, finish)
+    else:   # biggest files first, so one large asset does not start last and finish alone (records keep input order)
+        _run_pool(sorted(tasks, key=lambda t: -_size(t[1])), options, jobs, threads, finish)
     status = Counter(r["status"] for r in records)
     result = {
         "woodbake": __version__,

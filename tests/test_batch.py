@@ -158,3 +158,6 @@ def test_shared_meshes_batch_with_a_corrupt_file(tmp_path):
     status = {Path(a["input"]).name: a["status"] for a in report["assets"]}
     assert status == {"spot.obj": "baked", "Duck.glb": "baked", "truncated.obj": "failed"}, report["assets"]
     assert json.loads((tmp_path / "r.json").read_text())["totals"]["failed"] == 1
+    # Duck.glb holds an unnamed camera node, which trimesh names at random: still the same bytes.
+    again = bake_batch([duck], tmp_path / "again", BakeOptions(**FAST_OPTS, random_placement=True), jobs=1)
+    assert Path(again["assets"][0]["outputs"][0]).read_bytes() == (tmp_path / "out" / "Duck_wood.glb").read_bytes()
