@@ -9,6 +9,44 @@ UV atlas so any viewer shows it.
 
 __version__ = "0.1.0"
 
+
+def _numba_cache_dir() -> None:
+    """Key numba's on-disk cache on the whole package's source.
+
+    numba checks only the defining file's timestamp, but our kernels inline functions from
+    other modules (wood, raster, prefilter, colour): an edit there would silently reuse a
+    stale compiled kernel. One cache folder per source hash makes any edit recompile.
+    """
+    import hashlib
+    import os
+    import sys
+    from pathlib import Path
+
+    if os.environ.get("WOODBAKE_NUMBA_CACHE") == "off":
+        return
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for src in sorted(here.glob("*.py")):
+        digest.update(src.name.encode())
+        digest.update(src.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "woodbake" / "numba"
+    folder = base / digest.hexdigest()[:16]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for old in base.iterdir():  # caches of other source versions are dead weight
+            if old != folder and old.is_dir() and len(old.name) == 16:
+                import shutil
+
+                shutil.rmtree(old, ignore_errors=True)
+    except OSError:
+        return  # unwritable home: numba's default (__pycache__ beside the sources) applies
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    if "numba" in sys.modules:  # numba already configured itself: tell it directly
+        sys.modules["numba"].config.CACHE_DIR = str(folder)
+
+
+_numba_cache_dir()
+
 # The Python API (see README "Pipelines"), imported on first use so `import bake` stays light
 # and pool workers can size numba's threads before the kernels load.
 _API = {
