@@ -43,8 +43,11 @@ def _child_bake(mesh: str, res: int, samples: int, out: str) -> dict:
     """One bake in this (child) process: the pipeline's timings, plus CPU time and peak RSS."""
     from .pipeline import BakeOptions, bake_file
 
+    opts = BakeOptions(resolution=res, samples=samples, uv="unwrap")
+    if hasattr(opts, "filter"):          # the contract's point samples (issue 3), not area sampling
+        opts.filter = os.environ.get("WOODBAKE_BENCH_FILTER", "none")
     c0 = time.process_time()
-    s = bake_file(mesh, out, BakeOptions(resolution=res, samples=samples, uv="unwrap"))
+    s = bake_file(mesh, out, opts)
     cpu = time.process_time() - c0
     return {"timings": s["timings"], "samples": s["samples_evaluated"], "cpu_s": cpu,
             "utilization": s["atlas"]["utilization"],
