@@ -17,7 +17,6 @@ import json
 import math
 import multiprocessing
 import os
-import random
 import time
 from collections import Counter, deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -199,10 +198,6 @@ def _run_asset(index: int, input_path: str, output: str, options, texel_progress
     t0 = time.perf_counter()
     rec = {"index": index, "input": input_path, "outputs": [], "status": "failed", "error": None,
            "exit_code": 0, "seconds": 0.0, "summary": None}
-    state = random.getstate()
-    # trimesh names unnamed nodes (e.g. Duck.glb's camera) with random.getrandbits: seed it from the
-    # asset's name so those names, and so the output bytes, are the same on every run and in any worker.
-    random.seed(hashlib.sha256(f"woodbake-names\0{Path(input_path).name}".encode()).digest())
     try:
         rec["summary"] = bake_file(input_path, output, options, progress=texel_progress)
         rec["outputs"] = list(rec["summary"]["outputs"])
@@ -220,8 +215,6 @@ def _run_asset(index: int, input_path: str, output: str, options, texel_progress
         first = (str(exc).strip().splitlines() or [""])[0]
         rec["error"] = f"internal error ({type(exc).__name__}: {first[:200]}); please report it"
         rec["exit_code"] = 1
-    finally:
-        random.setstate(state)
     rec["seconds"] = round(time.perf_counter() - t0, 4)
     return rec
 

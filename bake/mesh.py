@@ -6,7 +6,10 @@ face remembers the part it came from so exports can keep parts apart.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import os
+import random
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -81,6 +84,21 @@ def _normals_of(geom: trimesh.Trimesh) -> np.ndarray:
     length = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), [0.0, 0.0, 1.0])
     return n.astype(np.float32)
+
+
+@contextlib.contextmanager
+def deterministic_names(key: str):
+    """Seed Python's `random` from `key` while trimesh runs, restoring it afterwards.
+
+    trimesh names unnamed scene nodes (e.g. Duck.glb's camera) with random bits on load and
+    export; seeding from the asset's name makes those names, and so the output bytes, repeatable.
+    """
+    state = random.getstate()
+    random.seed(hashlib.sha256(f"woodbake-names\0{key}".encode()).digest())
+    try:
+        yield
+    finally:
+        random.setstate(state)
 
 
 def load(path: str | os.PathLike) -> MeshData:

@@ -456,6 +456,11 @@ def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = 
     input_path = Path(input_path)
     output = Path(output) if output is not None else default_output(input_path)
     _check_output(input_path, output)
+    with mesh_mod.deterministic_names(input_path.name):
+        return _bake_file(input_path, output, options, progress)
+
+
+def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -> dict:
     t0 = time.perf_counter()
     mesh = mesh_mod.load(input_path)
     load_s = time.perf_counter() - t0
