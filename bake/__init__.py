@@ -29,15 +29,21 @@ def _numba_cache_dir() -> None:
     for src in sorted(here.glob("*.py")):
         digest.update(src.name.encode())
         digest.update(src.read_bytes())
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "woodbake" / "numba"
+    # Under the user's NUMBA_CACHE_DIR when set (remembered, so re-imports do not nest), else ~/.cache.
+    base_env = os.environ.get("WOODBAKE_NUMBA_BASE") or os.environ.get("NUMBA_CACHE_DIR")
+    base = Path(base_env) if base_env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "woodbake" / "numba"
+    os.environ["WOODBAKE_NUMBA_BASE"] = str(base)
     folder = base / digest.hexdigest()[:16]
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        for old in base.iterdir():  # caches of other source versions are dead weight
-            if old != folder and old.is_dir() and len(old.name) == 16:
+        import time
+
+        for old in base.iterdir():  # caches of other source versions unused for a week are dead weight
+            if old != folder and old.is_dir() and len(old.name) == 16 and time.time() - old.stat().st_mtime > 7 * 86400:
                 import shutil
 
                 shutil.rmtree(old, ignore_errors=True)
+        os.utime(folder)
     except OSError:
         return  # unwritable home: numba's default (__pycache__ beside the sources) applies
     os.environ["NUMBA_CACHE_DIR"] = str(folder)

@@ -304,6 +304,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     spec = specimen_mod.load(options.specimen, options.centre_u, kind=options.specimen_kind,
                              pith=options.pith, flatten=options.flatten)
     spec0 = spec
+    t["specimen_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     checked = mesh_mod.check(mesh)
     dropped, mesh = len(mesh.faces) - len(checked.faces), checked
     repair_report = {"skipped": True}
@@ -311,6 +313,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         mesh, repair_report = repair_mod.repair(mesh)
         repair_report["zero_area_faces"] += dropped
         mesh = mesh_mod.check(mesh)
+    t["repair_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     keep, uv_note = _uv_decision(mesh, options)
     if keep:
         atlas = unwrap_mod.keep_uvs(mesh)
@@ -480,6 +484,7 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
     timings["export_s"] = time.perf_counter() - t1
     timings["total_s"] = time.perf_counter() - t0
     summary["timings"] = {k: round(timings.get(k, 0.0), 4) for k in
-                          ("load_s", "unwrap_s", "raster_s", "bake_s", "pad_s", "export_s", "total_s")}
+                          ("load_s", "specimen_s", "repair_s", "unwrap_s", "raster_s", "bake_s", "pad_s", "export_s",
+                           "total_s")}
     summary["options"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(options).items()}
     return summary
