@@ -173,6 +173,12 @@ BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "f
                 "config_file", "preset")
 
 
+def _kernels_cached() -> bool:
+    """Whether numba's cache for this source version already holds the bake kernel."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    return not folder or any(Path(folder).rglob("baker.bake_tiles*.nbi"))
+
+
 def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
     """Apply the config, bake every asset with `bake.batch.bake_batch`, print, and set the exit status."""
     import dataclasses
@@ -194,6 +200,9 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
     tty = sys.stderr.isatty() and not quiet
     texel, close_texel = _progress_factory(quiet or as_json and not sys.stderr.isatty()) if not is_batch else (None, None)
     state = {"bar": None}
+    if tty and not _kernels_cached():
+        click.echo("woodbake: compiling the bake kernels for this machine (first run only, about 1-2 minutes)",
+                   err=True)
     if is_batch and tty:
         state["bar"] = click.progressbar(length=total, label=f"baking {total} assets", file=sys.stderr)
         state["bar"].__enter__()
@@ -205,6 +214,8 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
 
     def on_asset(rec, done, n):
         where = f"[{done}/{n}] " if is_batch else ""
+        if close_texel is not None:
+            close_texel()  # end the single asset's texel bar before its line
         if rec["status"] == "failed":
             if is_batch:
                 say(f"woodbake: error: {rec['input']}: {rec['error']}")
