@@ -43,6 +43,7 @@ def test_identity_quad_reproduces_specimen(tmp_path, smooth_specimen):
     from contract import tex
     want = tex(spec, ws / 2 + pts[:, 0] * s, hs / 2 + pts[:, 2] * s)
     value = psnr(srgb_encode(got), srgb_encode(want))
+    print(f"identity quad: {value:.1f} dB")
     assert value >= 40.0, value
 
 
@@ -86,6 +87,7 @@ def test_lookups_match_contract(tmp_path, smooth_specimen, make, mode, placement
     want = solid(tpts, spec, mode, PAPER_PERTURB)
     got = texture_lookup(texture, uv)
     value = psnr(srgb_encode(got), srgb_encode(want))
+    print(f"contract {make.__name__[1:]} {mode} {'placed' if placement else 'plain'}: {value:.1f} dB")
     assert value >= 38.0, value
 
 
