@@ -22,10 +22,11 @@ from numba import njit, prange
 
 from .colour import encode_srgb8
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
-from .prefilter import footprint_row, gather_filtered, no_prefilter
+from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter
 from .wood import prepare_specimen, wood_coords, wood_gather_one
 
 COVERED, GUTTER = 1, 2
+_HALF = np.float32(0.5)
 
 
 @njit(cache=True, inline="always")
@@ -98,7 +99,7 @@ def _tables():
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf):
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, nw):
     """Bake the tiles listed in `tile_ids` into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8.
 
     `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.prefilter.Prefilter.args()
@@ -109,89 +110,96 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
     counts = np.zeros(tile_ids.shape[0], np.int64)
     nn = n * n
     half_h = np.float32((spec4.shape[0] - 3) * 0.5)
-    for j in prange(tile_ids.shape[0]):
-        tid = tile_ids[j]
-        ty = tid // nt
-        tx = tid % nt
-        x0 = tx * tile
-        y0 = ty * tile
-        x1 = min(x0 + tile, resolution)
-        y1 = min(y0 + tile, resolution)
-        wx0 = max(x0 - padding, 0)
-        wy0 = max(y0 - padding, 0)
-        wx1 = min(x1 + padding, resolution)
-        wy1 = min(y1 + padding, resolution)
-        if start[tid] == start[tid + 1]:
-            for k in range(y0, y1):
-                for i in range(x0, x1):
-                    mask[k, i] = 0
-            continue
-        sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
-        for it in range(start[tid], start[tid + 1]):
-            raster_subsamples(q, items[it], sid, wx0, wy0, n)
-        prim = primary_owners(sid, n, order)
-        gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
-        cap = (x1 - x0) * nn
-        px = np.empty(cap, np.float32)
-        py = np.empty(cap, np.float32)
-        pz = np.empty(cap, np.float32)
-        u1 = np.empty(cap, np.float32)
-        u2 = np.empty(cap, np.float32)
-        vv = np.empty(cap, np.float32)
-        wt = np.empty(cap, np.float32)
-        cols = np.empty(x1 - x0, np.int64)
-        tri = np.empty(cap, np.int32)
-        fp = np.empty((cap if fid != 0 else 1, 4), np.float32)
-        cnt = 0
-        for k in range(y0, y1):
-            m = 0
-            for i in range(x0, x1):
-                owner = prim[k - wy0, i - wx0]
-                fixed = False
-                mk = COVERED
-                if owner < 0:
-                    owner = gut[k - y0, i - x0]
-                    fixed = True
-                    mk = GUTTER
-                if owner < 0:
-                    mask[k, i] = 0
-                    continue
-                mask[k, i] = mk
-                _texel(geom, n, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, m * nn, tri)
-                cols[m] = i
-                m += 1
-            if m == 0:
+    # Static round-robin: worker w bakes tiles w, w + nw, ... of the heaviest-first list. numba's
+    # OpenMP backend splits a prange into contiguous blocks even with parallel_chunksize(1), which
+    # gave one thread all the heavy tiles (measured: 1.6 of 2 cores busy).
+    for w in prange(nw):
+        for j in range(w, tile_ids.shape[0], nw):
+            tid = tile_ids[j]
+            ty = tid // nt
+            tx = tid % nt
+            x0 = tx * tile
+            y0 = ty * tile
+            x1 = min(x0 + tile, resolution)
+            y1 = min(y0 + tile, resolution)
+            wx0 = max(x0 - padding, 0)
+            wy0 = max(y0 - padding, 0)
+            wx1 = min(x1 + padding, resolution)
+            wy1 = min(y1 + padding, resolution)
+            if start[tid] == start[tid + 1]:
+                for k in range(y0, y1):
+                    for i in range(x0, x1):
+                        mask[k, i] = 0
                 continue
-            ms = m * nn
-            wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
-            if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter)
-                footprint_row(px, py, tri, ms, geom, n, centre_u, mode, amps, freqs, u1, u2, wt, fp)
-            inv = np.float32(1.0 / nn)
-            for t in range(m):
-                ar = np.float32(0.0)
-                ag = np.float32(0.0)
-                ab = np.float32(0.0)
-                for s in range(t * nn, (t + 1) * nn):
-                    if fid == 0:
-                        r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                    else:
-                        r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
-                                                  wt[s], fp[s, 0], fp[s, 1], fp[s, 2], fp[s, 3])
-                    ar += r
-                    ag += g
-                    ab += b
-                i = cols[t]
-                rgb[k, i, 0] = _encode(lut, thr, ar * inv)
-                rgb[k, i, 1] = _encode(lut, thr, ag * inv)
-                rgb[k, i, 2] = _encode(lut, thr, ab * inv)
-            cnt += ms
-        counts[j] = cnt
+            sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
+            for it in range(start[tid], start[tid + 1]):
+                raster_subsamples(q, items[it], sid, wx0, wy0, n)
+            prim = primary_owners(sid, n, order)
+            gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+            cap = (x1 - x0) * nn
+            px = np.empty(cap, np.float32)
+            py = np.empty(cap, np.float32)
+            pz = np.empty(cap, np.float32)
+            u1 = np.empty(cap, np.float32)
+            u2 = np.empty(cap, np.float32)
+            vv = np.empty(cap, np.float32)
+            wt = np.empty(cap, np.float32)
+            cols = np.empty(x1 - x0, np.int64)
+            tri = np.empty(cap, np.int32)
+            fp = np.empty((5, cap if fid != 0 else 1), np.float32)
+            cnt = 0
+            for k in range(y0, y1):
+                m = 0
+                for i in range(x0, x1):
+                    owner = prim[k - wy0, i - wx0]
+                    fixed = False
+                    mk = COVERED
+                    if owner < 0:
+                        owner = gut[k - y0, i - x0]
+                        fixed = True
+                        mk = GUTTER
+                    if owner < 0:
+                        mask[k, i] = 0
+                        continue
+                    mask[k, i] = mk
+                    _texel(geom, n, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, m * nn, tri)
+                    cols[m] = i
+                    m += 1
+                if m == 0:
+                    continue
+                ms = m * nn
+                wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
+                if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter)
+                    footprint_row(px, py, tri, ms, geom, n, centre_u, mode, amps, freqs, u1, u2, wt, fp)
+                inv = np.float32(1.0 / nn)
+                for t in range(m):
+                    ar = np.float32(0.0)
+                    ag = np.float32(0.0)
+                    ab = np.float32(0.0)
+                    for s in range(t * nn, (t + 1) * nn):
+                        if fid == 0 or (fid == FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
+                                        and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
+                            # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
+                            # same bilinear tap (prefilter.tap_sat), only cheaper
+                            r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                        else:
+                            r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
+                                                      wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s])
+                        ar += r
+                        ag += g
+                        ab += b
+                    i = cols[t]
+                    rgb[k, i, 0] = _encode(lut, thr, ar * inv)
+                    rgb[k, i, 1] = _encode(lut, thr, ag * inv)
+                    rgb[k, i, 2] = _encode(lut, thr, ab * inv)
+                cnt += ms
+            counts[j] = cnt
     return counts.sum()
 
 
 def tile_order(plan) -> np.ndarray:
-    """Tiles with triangles first, heaviest first (longest-processing-time order for the dynamic
-    schedule), then the empty ones; stable so the order is deterministic."""
+    """Tiles with triangles first, heaviest first (longest-processing-time order, dealt round-robin
+    to the workers by `bake_tiles`), then the empty ones; stable so the order is deterministic."""
     load = np.diff(plan.start)
     return np.argsort(-load, kind="stable").astype(np.int64)
 
@@ -214,15 +222,10 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     batches = 8 if progress is not None else 1
     batch = max(1, -(-len(tiles) // batches))
     total = 0
-    old = numba.get_parallel_chunksize()
-    numba.set_parallel_chunksize(1)
-    try:
-        for b0 in range(0, len(tiles), batch):
-            total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
-                                    spec4, np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask,
-                                    tiles[b0:b0 + batch], pf))
-            if progress is not None:
-                progress(min(b0 + batch, len(tiles)), len(tiles))
-    finally:
-        numba.set_parallel_chunksize(old)
+    for b0 in range(0, len(tiles), batch):
+        total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
+                                spec4, np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask,
+                                tiles[b0:b0 + batch], pf, max(1, numba.get_num_threads())))
+        if progress is not None:
+            progress(min(b0 + batch, len(tiles)), len(tiles))
     return rgb, mask, total

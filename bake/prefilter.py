@@ -371,29 +371,26 @@ def tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, bias, max_taps):
 
 
 @njit(cache=True, inline="always")
-def _sat_at(sat, x, y):
-    """Bilinear interpolation of the SAT at corner coordinates (x, y): the exact integral of the
-    pixel image over [0, x) x [0, y) (padded coordinates, already inside the table). The table's
-    4th channel is padding so each read is one aligned 4-wide vector."""
+def _sat_corner(x, last):
+    """Corner coordinate x of the SAT (padded, inside the table) as (lower index, upper index
+    clamped to `last`, fraction); unsigned indices, so reads need no wrap-around checks."""
     x0 = math.floor(x)
-    y0 = math.floor(y)
     i0 = int(x0)
-    j0 = int(y0)
-    i1 = min(i0 + 1, sat.shape[1] - 1)
-    j1 = min(j0 + 1, sat.shape[0] - 1)
-    fx = x - x0
-    fy = y - y0
-    w00 = (1.0 - fx) * (1.0 - fy)
-    w10 = fx * (1.0 - fy)
-    w01 = (1.0 - fx) * fy
-    w11 = fx * fy
-    a = sat[j0, i0]
-    b = sat[j0, i1]
-    c = sat[j1, i0]
-    d = sat[j1, i1]
-    return (a[0] * w00 + b[0] * w10 + c[0] * w01 + d[0] * w11,
-            a[1] * w00 + b[1] * w10 + c[1] * w01 + d[1] * w11,
-            a[2] * w00 + b[2] * w10 + c[2] * w01 + d[2] * w11)
+    return np.uint64(i0), np.uint64(min(i0 + 1, last)), x - x0
+
+
+@njit(cache=True, inline="always")
+def _sat_box(sat, c, ia, ia1, fa, ib, ib1, fb, ja, ja1, ga, jb, jb1, gb):
+    """Channel c of the integral over [xa, xb) x [ya, yb) of the pixel image: the SAT bilinearly
+    interpolated at the four corners, i.e. per table row the difference of the x-interpolations
+    at xb and xa, then the same in y (16 reads; equal to four bilinear corner lookups)."""
+    qa = 1.0 - fa
+    qb = 1.0 - fb
+    h_ja = (sat[ja, ib, c] * qb + sat[ja, ib1, c] * fb) - (sat[ja, ia, c] * qa + sat[ja, ia1, c] * fa)
+    h_ja1 = (sat[ja1, ib, c] * qb + sat[ja1, ib1, c] * fb) - (sat[ja1, ia, c] * qa + sat[ja1, ia1, c] * fa)
+    h_jb = (sat[jb, ib, c] * qb + sat[jb, ib1, c] * fb) - (sat[jb, ia, c] * qa + sat[jb, ia1, c] * fa)
+    h_jb1 = (sat[jb1, ib, c] * qb + sat[jb1, ib1, c] * fb) - (sat[jb1, ia, c] * qa + sat[jb1, ia1, c] * fa)
+    return (h_jb * (1.0 - gb) + h_jb1 * gb) - (h_ja * (1.0 - ga) + h_ja1 * ga)
 
 
 @njit(cache=True, inline="always")
@@ -417,13 +414,16 @@ def tap_sat(sat, margin, u, v, hu, hv):
     xb = u + hu + margin
     ya = v - hv + margin
     yb = v + hv + margin
-    r11, g11, b11 = _sat_at(sat, xb, yb)
-    r01, g01, b01 = _sat_at(sat, xa, yb)
-    r10, g10, b10 = _sat_at(sat, xb, ya)
-    r00, g00, b00 = _sat_at(sat, xa, ya)
+    lx = sat.shape[1] - 1
+    ly = sat.shape[0] - 1
+    ia, ia1, fa = _sat_corner(xa, lx)
+    ib, ib1, fb = _sat_corner(xb, lx)
+    ja, ja1, ga = _sat_corner(ya, ly)
+    jb, jb1, gb = _sat_corner(yb, ly)
     inv = 1.0 / ((xb - xa) * (yb - ya))
-    return (np.float32((r11 - r01 - r10 + r00) * inv), np.float32((g11 - g01 - g10 + g00) * inv),
-            np.float32((b11 - b01 - b10 + b00) * inv))
+    return (np.float32(_sat_box(sat, 0, ia, ia1, fa, ib, ib1, fb, ja, ja1, ga, jb, jb1, gb) * inv),
+            np.float32(_sat_box(sat, 1, ia, ia1, fa, ib, ib1, fb, ja, ja1, ga, jb, jb1, gb) * inv),
+            np.float32(_sat_box(sat, 2, ia, ia1, fa, ib, ib1, fb, ja, ja1, ga, jb, jb1, gb) * inv))
 
 
 @njit(cache=True, inline="always")
@@ -469,13 +469,26 @@ def footprint_row(px, py, tri, m, geom, n, centre_u, mode, amps, freqs, u1, u2, 
     """Pass 1b of the baker, for prefiltered bakes (float32, the same mathematics as `footprint`):
     for sub-samples 0..m-1 at texture points (px, py, .) owned by triangles `tri`, with pass 1's
     u1, u2 and wt = theta / pi, move u1, u2 to the footprint-corrected lookups uc -/+ rho_m and
-    write the footprint half-axes (du_x, du_y, dv_x, dv_y) of (u2, v) into fp. The cell's half
-    extents are dX/dx / 2n and dX/dy / 2n of its own triangle (geom[t, 5:11])."""
+    write the footprint half-axes du_x, du_y, dv_x, dv_y of (u2, v) into fp[0:4, s] (fp[4] is
+    scratch). The cell's half extents are dX/dx / 2n and dX/dy / 2n of its own triangle
+    (geom[t, 5:11]). Split into straight loops (eta' per term, then the rest) so LLVM vectorises."""
     hh = 0.5 / n
     table = mode == 2 and freqs.shape[0] == 0 and amps.shape[0] > 0   # tabulated ring shape (disc)
     nterm = freqs.shape[0] if mode == 2 else 0
+    deta = fp[4]
     for s in range(m):
-        t = tri[s]
+        deta[s] = _F0
+    if table:     # disc (wood.shape_eta): d eta / d phi at phi = atan2(y, x); * sg undoes the fold below
+        for s in range(m):
+            deta[s] = shape_eta(px[s], py[s], amps)[1] * (_F1 if py[s] >= _F0 else -_F1)
+    else:
+        for i in range(nterm):
+            af = amps[i] * freqs[i]
+            f = freqs[i] * _PI32
+            for s in range(m):
+                deta[s] += af * _cos32(f * wt[s])
+    for s in range(m):
+        t = np.uint64(tri[s])
         x = px[s]
         y = py[s]
         hx0 = np.float32(geom[t, 5] * hh)
@@ -484,39 +497,34 @@ def footprint_row(px, py, tri, m, geom, n, centre_u, mode, amps, freqs, u1, u2, 
         hy1 = np.float32(geom[t, 9] * hh)
         rho = _F05 * (u2[s] - u1[s])                      # r (1 + eta), from pass 1
         r = math.sqrt(x * x + y * y)
-        theta = wt[s] * _PI32
-        deta = _F0
-        if table:     # disc (wood.shape_eta): d eta / d phi at phi = atan2(y, x); * sg undoes the fold below
-            deta = shape_eta(x, y, amps)[1] * (_F1 if y >= _F0 else -_F1)
-        else:
-            for i in range(nterm):
-                deta += amps[i] * freqs[i] * _cos32(freqs[i] * theta)
-        rs = r if r > _TINY else _TINY
-        k1 = rho / rs if r > _TINY else _F1
+        de = deta[s]
+        near = not (r > _TINY)
+        rs = _TINY if near else r
+        k1 = _F1 if near else rho / rs
         cx = x / rs
         cy = y / rs
         sg = _F1 if y >= _F0 else -_F1
-        gx = k1 * cx - deta * sg * cy
-        gy = k1 * cy + deta * sg * cx
+        gx = k1 * cx - de * sg * cy
+        gy = k1 * cy + de * sg * cx
         dux = gx * hx0 + gy * hx1
         duy = gx * hy0 + gy * hy1
         tt = abs(cx * hx1 - cy * hx0) + abs(cx * hy1 - cy * hy0)
         bend = k1 * min(tt * tt / (_F2 * rs), tt)
-        if not (r > _TINY):                               # on the pith: every direction is radial
-            dux = math.sqrt(hx0 * hx0 + hx1 * hx1)
-            duy = math.sqrt(hy0 * hy0 + hy1 * hy1)
-            bend = _F0
+        dux = math.sqrt(hx0 * hx0 + hx1 * hx1) if near else dux   # on the pith: every direction is radial
+        duy = math.sqrt(hy0 * hy0 + hy1 * hy1) if near else duy
+        bend = _F0 if near else bend
         e = abs(dux) + abs(duy)
         lo = max(rho - e, _F0)
         hw = min(_F05 * (rho + e + bend - lo), _MAXH)
         delta = _F05 * (bend + max(e - rho, _F0))         # rho_m - rho
         u1[s] = u1[s] - delta
         u2[s] = u2[s] + delta
-        sc = hw / e if e > np.float32(1e-12) else _F0
-        fp[s, 0] = dux * sc if e > np.float32(1e-12) else hw
-        fp[s, 1] = duy * sc
-        fp[s, 2] = max(min(np.float32(geom[t, 7] * hh), _MAXH), -_MAXH)
-        fp[s, 3] = max(min(np.float32(geom[t, 10] * hh), _MAXH), -_MAXH)
+        big = e > np.float32(1e-12)
+        sc = hw / (e if big else _F1)
+        fp[0, s] = dux * sc if big else hw
+        fp[1, s] = duy * sc if big else _F0
+        fp[2, s] = max(min(np.float32(geom[t, 7] * hh), _MAXH), -_MAXH)
+        fp[3, s] = max(min(np.float32(geom[t, 10] * hh), _MAXH), -_MAXH)
 
 
 @njit(cache=True, inline="always")

@@ -317,42 +317,56 @@ def wood_coords(px, py, pz, m, centre_u, half_h, mode, amps, freqs, u1, u2, v, w
         wt[s] = wt[s] * _INV_PI
 
 
+_U1 = np.uint64(1)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def _tap4(spec4, w, h, u, v):
-    """Bilinear tap of the prepared specimen at (u, v): clamped as the contract says, no index clamping."""
+def _axis(u, lim):
+    """One axis of a bilinear tap of the prepared specimen: coordinate u (pixel centres at i + 1/2)
+    clamped as the contract clamps (u - 1/2 in [-1, lim]; NaN -> -1), as (index of the lower
+    neighbour in the edge-replicated array, fraction). Unsigned indices: no wrap-around checks."""
     x = u - _F05
-    y = v - _F05
     x = x if x > np.float32(-1.0) else np.float32(-1.0)   # NaN -> -1 too
-    x = x if x < w else w
-    y = y if y > np.float32(-1.0) else np.float32(-1.0)
-    y = y if y < h else h
-    x0 = math.floor(x)
-    y0 = math.floor(y)
-    fx = x - x0
-    fy = y - y0
-    i0 = int(x0) + 1
-    j0 = int(y0) + 1
+    x = x if x < lim else lim
+    x = x + _F1                                           # >= 0, so truncation is floor
+    i = int(x)
+    return np.uint64(i), x - np.float32(i)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tap4_at(spec4, i0, fx, j0, fy):
+    """Bilinear tap from `_axis` indices and fractions, in the numpy statement's order (float32)."""
+    i1 = i0 + _U1
+    j1 = j0 + _U1
     gx = _F1 - fx
     gy = _F1 - fy
-    w00 = gx * gy
-    w10 = fx * gy
-    w01 = gx * fy
-    w11 = fx * fy
-    r = spec4[j0, i0, 0] * w00 + spec4[j0, i0 + 1, 0] * w10 + spec4[j0 + 1, i0, 0] * w01 + spec4[j0 + 1, i0 + 1, 0] * w11
-    g = spec4[j0, i0, 1] * w00 + spec4[j0, i0 + 1, 1] * w10 + spec4[j0 + 1, i0, 1] * w01 + spec4[j0 + 1, i0 + 1, 1] * w11
-    b = spec4[j0, i0, 2] * w00 + spec4[j0, i0 + 1, 2] * w10 + spec4[j0 + 1, i0, 2] * w01 + spec4[j0 + 1, i0 + 1, 2] * w11
+    r = (spec4[j0, i0, 0] * gx + spec4[j0, i1, 0] * fx) * gy + (spec4[j1, i0, 0] * gx + spec4[j1, i1, 0] * fx) * fy
+    g = (spec4[j0, i0, 1] * gx + spec4[j0, i1, 1] * fx) * gy + (spec4[j1, i0, 1] * gx + spec4[j1, i1, 1] * fx) * fy
+    b = (spec4[j0, i0, 2] * gx + spec4[j0, i1, 2] * fx) * gy + (spec4[j1, i0, 2] * gx + spec4[j1, i1, 2] * fx) * fy
     return r, g, b
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _tap4(spec4, w, h, u, v):
+    """Bilinear tap of the prepared specimen at (u, v): clamped as the contract says, no index clamping."""
+    i0, fx = _axis(u, w)
+    j0, fy = _axis(v, h)
+    return _tap4_at(spec4, i0, fx, j0, fy)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def wood_gather_one(spec4, mode, u1, u2, v, wt):
-    """Linear colour of one point from pass-1 values (prepared specimen)."""
+    """Linear colour (float32) of one point from pass-1 values (prepared specimen); the two
+    half-lookups share their row (same v)."""
     w = np.float32(spec4.shape[1] - 3)
     h = np.float32(spec4.shape[0] - 3)
-    r1, g1, b1 = _tap4(spec4, w, h, u1, v)               # eq. 1-2: u1 = uc - r
+    j0, fy = _axis(v, h)
+    i0, fx = _axis(u1, w)
+    r1, g1, b1 = _tap4_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
     if mode == 0:
         return r1, g1, b1
-    r2, g2, b2 = _tap4(spec4, w, h, u2, v)               # u2 = uc + r
+    i2, fx2 = _axis(u2, w)
+    r2, g2, b2 = _tap4_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
     q = _F1 - wt                                         # eq. 3
     return r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q
 
