@@ -438,6 +438,18 @@ def nearest_texel(uv: np.ndarray, tex_shape) -> tuple[np.ndarray, np.ndarray]:
     return row, col
 
 
+def neighbourhood_match(tex: np.ndarray, uv: np.ndarray, got: np.ndarray, tol: int) -> np.ndarray:
+    """Whether each colour of `got` equals (within tol) a texel of the 3x3 around the nearest texel of `uv`."""
+    row, col = nearest_texel(uv, tex.shape)
+    h, w = tex.shape[:2]
+    ok = np.zeros(len(uv), dtype=bool)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            t = tex[np.clip(row + dr, 0, h - 1), np.clip(col + dc, 0, w - 1)].astype(int)
+            ok |= np.abs(t - got).max(axis=1) <= tol
+    return ok
+
+
 def ray_triangle_hits(triangles: np.ndarray, origins: np.ndarray, dirs: np.ndarray,
                       cull_back: bool = False, chunk_pairs: int = 4_000_000):
     """Nearest hit of each ray on a triangle soup (Moller-Trumbore, numpy).

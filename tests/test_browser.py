@@ -135,17 +135,6 @@ def test_glb_and_obj_renders_agree(renders):
         assert p >= 40.0, (name, p)
 
 
-def _neighbourhood_match(tex, uv, got, tol):
-    """Whether ``got`` equals (within tol) a texel in the 3x3 around the nearest texel of ``uv``."""
-    row, col = ext.nearest_texel(uv, tex.shape)
-    h, w = tex.shape[:2]
-    ok = np.zeros(len(uv), dtype=bool)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            t = tex[np.clip(row + dr, 0, h - 1), np.clip(col + dc, 0, w - 1)].astype(int)
-            ok |= np.abs(t - got).max(axis=1) <= tol
-    return ok
-
 
 @pytest.mark.parametrize("kind", ["glb", "obj"])
 @pytest.mark.parametrize("cam_name", list(CAMERAS))
@@ -169,14 +158,14 @@ def test_matches_raycast_ground_truth(renders, box, kind, cam_name):
     assert len(np.unique(face)) >= 5  # three box sides, two triangles each (some may hide)
     got = img[px[:, 1], px[:, 0]].astype(int)
     exact = np.abs(got - expected.astype(int)).max(axis=1) <= 2
-    near = _neighbourhood_match(tex, uv, got, tol=2)
+    near = ext.neighbourhood_match(tex, uv, got, tol=2)
     assert near.all(), (px[~near][:5], uv[~near][:5], got[~near][:5], expected[~near][:5])
     assert exact.mean() >= 0.97, exact.mean()
 
     # The check is sensitive: a V flip (row = v * H) would not pass.
     flipped = uv.copy()
     flipped[:, 1] = 1.0 - flipped[:, 1]
-    assert _neighbourhood_match(tex, flipped, got, tol=2).mean() < 0.5
+    assert ext.neighbourhood_match(tex, flipped, got, tol=2).mean() < 0.5
 
 
 def test_render_in_browser_white_background_non_square(box):
@@ -193,7 +182,7 @@ def test_render_in_browser_white_background_non_square(box):
     px = ext.interior_pixels(box["mesh"], CAMERAS["front"], grid, (200, 120))
     expected, hit, uv, _ = ext.expected_colors(box["mesh"], CAMERAS["front"], px, (200, 120))
     got = img[px[:, 1], px[:, 0]].astype(int)
-    assert _neighbourhood_match(box["texture"], uv, got, tol=2).all()
+    assert ext.neighbourhood_match(box["texture"], uv, got, tol=2).all()
 
 
 @pytest.mark.parametrize("side", ["front", "double"])
@@ -208,7 +197,7 @@ def test_back_face_culling_matches_raycast(renders, box, side):
     px = ext.interior_pixels(mesh, cam, grid, SIZE, side=side)
     expected, hit, uv, face = ext.expected_colors(mesh, cam, px, SIZE, side=side)
     got = img[px[:, 1], px[:, 0]].astype(int)
-    assert _neighbourhood_match(tex, uv, got, tol=2).all()
+    assert ext.neighbourhood_match(tex, uv, got, tol=2).all()
     # Culled: the inner (back) sides of -x/-y/-z are hidden, so fewer object pixels.
     other = "double" if side == "front" else "front"
     n_self = ext.object_mask(img).sum()

@@ -135,17 +135,6 @@ def test_object_pixels_are_baked_texture_colours(baked):
         assert np.percentile(d, 99.5) <= 3.0, (key, np.percentile(d, [50, 99, 99.5, 100]))
 
 
-def _neighbourhood_match(tex, uv, got, tol):
-    """Whether `got` equals (within tol) a texel of the 3x3 around the nearest texel of `uv`."""
-    row, col = ext.nearest_texel(uv, tex.shape)
-    h, w = tex.shape[:2]
-    ok = np.zeros(len(uv), dtype=bool)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            t = tex[np.clip(row + dr, 0, h - 1), np.clip(col + dc, 0, w - 1)].astype(int)
-            ok |= np.abs(t - got).max(axis=1) <= tol
-    return ok
-
 
 @pytest.mark.parametrize("kind", ["glb", "obj"])
 @pytest.mark.parametrize("name", MESHES)
@@ -166,13 +155,13 @@ def test_matches_raycast_ground_truth(baked, name, kind):
         assert hit.all()
         got = img[px[:, 1], px[:, 0]].astype(int)
         exact = np.abs(got - expected.astype(int)).max(axis=1) <= 2
-        near = _neighbourhood_match(tex, uv, got, tol=2)
+        near = ext.neighbourhood_match(tex, uv, got, tol=2)
         assert near.mean() >= 0.995, (view, near.mean(), px[~near][:5], got[~near][:5], expected[~near][:5])
         assert exact.mean() >= 0.95, (view, exact.mean())
         # sensitive: the texture read upside down (a V flip) does not match
         flipped = uv.copy()
         flipped[:, 1] = 1.0 - flipped[:, 1]
-        assert _neighbourhood_match(tex, flipped, got, tol=2).mean() < 0.6, view
+        assert ext.neighbourhood_match(tex, flipped, got, tol=2).mean() < 0.6, view
 
 
 @pytest.mark.parametrize("name", MESHES)
