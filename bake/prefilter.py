@@ -4,8 +4,8 @@ Each of a texel's N x N sub-samples stands for its cell (1/N x 1/N texel). `foot
 that cell's extent in texture space (the triangle's texel->3D Jacobian dX/dx, dX/dy, halved and
 scaled by 1/N) through the derivatives of the mapping (eq. 1-6) to the two half-lookups
 (u1, v), (u2, v): a parallelogram in specimen pixels, given by two half-axis vectors, plus a
-corrected ring radius. `wood_sample_filtered` then returns the solid-texture colour with each
-half-lookup replaced by the average of the specimen over its footprint, found from
+corrected ring radius (`footprint_row` is the kernel's batched float32 form). `gather_filtered`
+then returns the solid-texture colour with each half-lookup replaced by the average of the specimen over its footprint, found from
 
 - ``trilinear``: a mip pyramid of the linear specimen and trilinear selection by the footprint's
   major width;

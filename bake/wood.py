@@ -7,7 +7,8 @@ profile about the centre line (eq. 1-2), blending the two halves by angle (eq. 3
 perturbing the ring radius by a sine sum (eq. 4-5).
 
 `evaluate` is the plain numpy statement of the contract (the reference the tests and the
-benchmark baseline use); `wood_sample` is the compiled per-sample form used by the baker.
+benchmark baseline use); `wood_coords` + `wood_gather_one` are the compiled, batched form
+the baker uses, and `wood_points` runs them on a flat array of points (tests, benchmark).
 """
 
 from __future__ import annotations
@@ -140,43 +141,6 @@ def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: Wood
 
 
 @njit(cache=True, inline="always")
-def _tap(spec, u, v):
-    """Compiled tex(u, v) for one point: bilinear, clamped; returns r, g, b."""
-    h = spec.shape[0]
-    w = spec.shape[1]
-    x = u - np.float32(0.5)
-    y = v - np.float32(0.5)
-    if not (x > -1.0):  # also catches NaN
-        x = np.float32(-1.0)
-    elif x > w:
-        x = np.float32(w)
-    if not (y > -1.0):
-        y = np.float32(-1.0)
-    elif y > h:
-        y = np.float32(h)
-    x0 = math.floor(x)
-    y0 = math.floor(y)
-    fx = x - x0
-    fy = y - y0
-    i0 = int(x0)
-    j0 = int(y0)
-    i1 = min(max(i0 + 1, 0), w - 1)
-    j1 = min(max(j0 + 1, 0), h - 1)
-    i0 = min(max(i0, 0), w - 1)
-    j0 = min(max(j0, 0), h - 1)
-    gx = np.float32(1.0) - fx
-    gy = np.float32(1.0) - fy
-    w00 = gx * gy
-    w10 = fx * gy
-    w01 = gx * fy
-    w11 = fx * fy
-    r = spec[j0, i0, 0] * w00 + spec[j0, i1, 0] * w10 + spec[j1, i0, 0] * w01 + spec[j1, i1, 0] * w11
-    g = spec[j0, i0, 1] * w00 + spec[j0, i1, 1] * w10 + spec[j1, i0, 1] * w01 + spec[j1, i1, 1] * w11
-    b = spec[j0, i0, 2] * w00 + spec[j0, i1, 2] * w10 + spec[j1, i0, 2] * w01 + spec[j1, i1, 2] * w11
-    return r, g, b
-
-
-@njit(cache=True, inline="always")
 def shape_eta(x, y, tab):
     """Tabulated ring shape (end-grain disc specimens, bake.disc): (eta, d eta / d phi) as float32 at
     phi = atan2(y, x) in [-pi, pi], the periodic linear interpolation of tab[j] = eta(-pi + 2 pi j / n).
@@ -193,36 +157,13 @@ def shape_eta(x, y, tab):
     return np.float32(tab[i0] + d * f), np.float32(d * (n / (2.0 * math.pi)))
 
 
-@njit(cache=True, inline="always")
-def wood_sample(x, y, z, spec, centre_u, mode, amps, freqs):
-    """Compiled solid-texture colour (linear r, g, b) at texture-space point (x, y, z)."""
-    r = math.sqrt(x * x + y * y)                         # eq. 1
-    theta = math.atan2(abs(y), x)                        # eq. 3, arccos(x/r) as atan2(|y|, x)
-    eta = np.float32(0.0)
-    if freqs.shape[0] == 0 and amps.shape[0] > 0:        # tabulated ring shape (disc): eta(atan2(y, x))
-        eta = shape_eta(x, y, amps)[0]
-    else:
-        for i in range(amps.shape[0]):                   # eq. 4
-            eta += amps[i] * math.sin(freqs[i] * theta)
-    rr = r * (np.float32(1.0) + eta)                     # eq. 5
-    v = np.float32(spec.shape[0] * 0.5) + z              # eq. 1
-    r1, g1, b1 = _tap(spec, centre_u - rr, v)            # eq. 1-2: u1 = uc - r
-    if mode == 0:
-        return r1, g1, b1
-    r2, g2, b2 = _tap(spec, centre_u + rr, v)            # u2 = uc + r
-    w = theta * np.float32(1.0 / math.pi)                # eq. 3 weights theta/pi, (pi - theta)/pi
-    q = np.float32(1.0) - w
-    return r1 * w + r2 * q, g1 * w + g2 * q, b1 * w + b2 * q
-
-
 # --- The batched compiled form used by the baker ------------------------------------------------
 #
 # The baker hands the wood a batch of texture-space points (all sub-samples of a row of texels) and
 # gets linear colours back. Two passes: `wood_coords` is pure arithmetic without gathers (branch-free,
 # so LLVM vectorises it: AVX2/AVX-512 where present) and turns each point into the two specimen
 # lookups (u1, u2, v) and the blend weight theta/pi; `wood_gather` then does the bilinear taps from
-# the specimen prepared once by `prepare_specimen`. `wood_sample` above is the same mapping for one
-# point. A prefiltered lookup (footprint per sample) slots in as an extra per-sample input to
+# the specimen prepared once by `prepare_specimen`. A prefiltered lookup (footprint per sample) slots in as an extra per-sample input to
 # `wood_gather`.
 
 _ATAN_C = (0.9999994161532377, -0.3333022301899926, 0.19951119254101682, -0.1393327518544935,

@@ -11,7 +11,7 @@ from bake import disc
 from bake import specimen as sp
 from bake.pipeline import BakeOptions, bake_file
 from bake import wood
-from bake.wood import WoodParams, evaluate, wood_sample
+from bake.wood import WoodParams, evaluate
 from conftest import ROOT, shared_path
 
 PITHS = {"douglasfir_C08d_crosssection.jpeg": (974, 846),               # estimated (+-10 px) in SOURCES.md
@@ -54,13 +54,10 @@ def test_tabulated_shape_kernel_matches_reference():
     eta = (0.1 * np.sin(np.linspace(-np.pi, np.pi, 360, endpoint=False) * 2 + 0.3)).astype(np.float32)
     pts = (rng.random((500, 3)) - 0.5) * np.array([80, 80, 60])
     ref = evaluate(pts, spec, 48.0, WoodParams("perturbed", ()), shape=eta)
-    got = np.array([wood_sample(np.float32(p[0]), np.float32(p[1]), np.float32(p[2]), spec, np.float32(48.0), 2,
-                                eta, np.zeros(0, np.float32)) for p in pts])
+    # the baker's compiled kernel (pass 1 + gather) on the same points
+    got = wood.wood_points(pts.astype(np.float32), wood.prepare_specimen(spec), np.float32(48.0), 2, eta,
+                           np.zeros(0, np.float32))
     assert np.abs(got - ref).max() < 1e-4
-    if hasattr(wood, "wood_points"):   # the batched kernel (pass 1 + gather), where present
-        got2 = wood.wood_points(pts.astype(np.float32), wood.prepare_specimen(spec), np.float32(48.0), 2, eta,
-                                np.zeros(0, np.float32))
-        assert np.abs(got2 - ref).max() < 1e-4
     # an asymmetric shape: the full angle is used (y and -y differ)
     a = evaluate(np.array([[20.0, 15.0, 0.0]]), spec, 48.0, WoodParams("perturbed", ()), shape=eta)
     b = evaluate(np.array([[20.0, -15.0, 0.0]]), spec, 48.0, WoodParams("perturbed", ()), shape=eta)
