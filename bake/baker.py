@@ -30,21 +30,23 @@ _HALF = np.float32(0.5)
 
 
 @njit(cache=True, inline="always")
-def _texel(geom, n, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
-    """Texture-space positions of the n x n sub-samples of texel (i, k) into px/py/pz[o:o+n*n].
+def _texel(geom, n, ns, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
+    """Texture-space positions of the ns x ns sub-samples of texel (i, k) into px/py/pz[o:o+ns*ns]
+    (ns <= n; `sid` holds the owners of its n x n raster).
 
-    Sub-sample (a, b) sits at (i + (a+1/2)/n, k + (b+1/2)/n). It uses the triangle owning it in
-    `sid`, else (or always, when `fixed`) `owner`, extrapolated on that triangle's plane.
-    A per-sample footprint (for prefiltered lookups) is geom[t, 5:11] / n: the same owner's map.
+    Sub-sample (a, b) sits at (i + (a+1/2)/ns, k + (b+1/2)/ns). It uses the triangle owning the raster
+    sub-sample there in `sid`, else (or always, when `fixed`) `owner`, extrapolated on that triangle's
+    plane. A per-sample footprint (for prefiltered lookups) is geom[t, 5:11] / ns: the same owner's map.
     """
-    inv_n = 1.0 / n
-    for b in range(n):
+    inv_n = 1.0 / ns
+    for b in range(ns):
         sy = k + (b + 0.5) * inv_n
-        for a in range(n):
+        rb = (2 * b + 1) * n // (2 * ns)
+        for a in range(ns):
             sx = i + (a + 0.5) * inv_n
             t = owner
             if not fixed:
-                s = sid[sy0 + b, sx0 + a]
+                s = sid[sy0 + rb, sx0 + (2 * a + 1) * n // (2 * ns)]
                 if s >= 0:
                     t = s
             dx = sx - geom[t, 0]
@@ -54,6 +56,19 @@ def _texel(geom, n, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
             pz[o] = np.float32(geom[t, 4] + geom[t, 7] * dx + geom[t, 10] * dy)
             tri[o] = t
             o += 1
+
+
+@njit(cache=True, inline="always")
+def sub_count(geom, t, n, min_cell, max_n):
+    """Sub-samples per axis for a texel owned by triangle t under the box prefilter: n x n cells, or
+    (n+1)//2 per axis when n <= max_n and the cells already span >= min_cell texture px. The boxes
+    then integrate each merged cell whole, which the finer cells only repeated at 4x the cost
+    (measured in benchmarks/aliasing.py: merging wins at 4 x 4, loses to plain 8 x 8)."""
+    if n > max_n:
+        return n
+    jx = math.sqrt(geom[t, 5] ** 2 + geom[t, 6] ** 2 + geom[t, 7] ** 2)
+    jy = math.sqrt(geom[t, 8] ** 2 + geom[t, 9] ** 2 + geom[t, 10] ** 2)
+    return (n + 1) // 2 if min(jx, jy) >= min_cell * n else n
 
 
 @njit(cache=True, inline="always")
@@ -106,6 +121,9 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
     (filter 0 = point samples, the contract). Returns the number of wood samples evaluated.
     """
     fid, pyr, levels, scales, sat, pfp = pf
+    merge = pfp[3]     # filter box: sub-sample cells of at least this (px) merge 2 x 2 ...
+    merge_n = int(pfp[5])   # ... on grids of up to this many per axis (bake.baker.sub_count)
+    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
     nt = (resolution + tile - 1) // tile
     counts = np.zeros(tile_ids.shape[0], np.int64)
     nn = n * n
@@ -146,10 +164,12 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
             wt = np.empty(cap, np.float32)
             cols = np.empty(x1 - x0, np.int64)
             tri = np.empty(cap, np.int32)
-            fp = np.empty((5, cap if fid != 0 else 1), np.float32)
+            fp = np.empty((6, cap if fid != 0 else 1), np.float32)
+            beg = np.empty(x1 - x0 + 1, np.int64)
             cnt = 0
             for k in range(y0, y1):
                 m = 0
+                ms = 0
                 for i in range(x0, x1):
                     owner = prim[k - wy0, i - wx0]
                     fixed = False
@@ -162,29 +182,35 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
                         mask[k, i] = 0
                         continue
                     mask[k, i] = mk
-                    _texel(geom, n, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, m * nn, tri)
+                    nsub = n if merge <= 0.0 else sub_count(geom, owner, n, merge, merge_n)
+                    _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
+                    if fid != 0:
+                        for s in range(ms, ms + nsub * nsub):
+                            fp[5, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
+                    beg[m] = ms
                     cols[m] = i
                     m += 1
+                    ms += nsub * nsub
                 if m == 0:
                     continue
-                ms = m * nn
+                beg[m] = ms
                 wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
                 if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter)
-                    footprint_row(px, py, tri, ms, geom, n, centre_u, mode, amps, freqs, u1, u2, wt, fp)
-                inv = np.float32(1.0 / nn)
+                    footprint_row(px, py, tri, ms, geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
                 for t in range(m):
                     ar = np.float32(0.0)
                     ag = np.float32(0.0)
                     ab = np.float32(0.0)
-                    for s in range(t * nn, (t + 1) * nn):
-                        if fid == 0 or (fid == FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
+                    inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
+                    for s in range(beg[t], beg[t + 1]):
+                        if fid == 0 or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
                                         and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
                             # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
                             # same bilinear tap (prefilter.tap_sat), only cheaper
                             r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
                         else:
                             r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
-                                                      wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s])
+                                                      wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
                         ar += r
                         ag += g
                         ab += b

@@ -15,6 +15,7 @@ import click
 
 from . import __version__
 from .errors import UsageError, WoodbakeError
+from .prefilter import DEFAULT_FILTER
 from .wood import MODES, PAPER_PERTURB
 
 
@@ -112,8 +113,8 @@ def _progress_factory(quiet: bool):
               help="Mesh units, for specimens of known physical width: auto (glTF = m, others unknown), none, m, cm, mm, in, ft.")
 @click.option("-r", "--resolution", type=int, default=2048, show_default=True, help="Texture size in texels (square).")
 @click.option("--samples", type=int, default=16, show_default=True, help="Samples per texel, a square number; 1 = texel centre.")
-@click.option("--filter", "filt", default="sat", show_default=True,
-              help="Area sampling prefilter of the specimen per sub-sample footprint: sat, aniso, trilinear, or none "
+@click.option("--filter", "filt", default=DEFAULT_FILTER, show_default=True,
+              help="Area sampling prefilter of the specimen per sub-sample footprint: box, sat, aniso, trilinear, or none "
                    "(point samples). See README, Area sampling.")
 @click.option("--mode", default="perturbed", show_default=True, help=f"Solid texture mode: {', '.join(MODES)}.")
 @click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... or none (mode perturbed). Default: the paper's.")

@@ -22,7 +22,7 @@ from . import unwrap as unwrap_mod
 from .baker import bake_texture
 from .errors import UsageError, WoodbakeError
 from .pad import fill_empty
-from .prefilter import DEFAULT_FILTER, FILTERS
+from .prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound
 from .prefilter import prepare as prepare_prefilter
 from .raster import TexelPlan, uv_overlaps
 from .wood import MODES, PAPER_PERTURB, Placement, WoodParams
@@ -357,7 +357,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     plan = TexelPlan(atlas.uv, atlas.faces, points, options.resolution, options.tile, options.padding)
     t["raster_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    prefilter = prepare_prefilter(options.filter, spec.pixels)   # pyramid / SAT build counts as bake time
+    bound = footprint_bound(plan.geom, options.samples, amps, freqs) if options.filter == "box" else MAX_HALF_PX
+    prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound)   # table builds count as bake time
     rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
                                         amps, freqs, progress=progress, prefilter=prefilter)
     t["bake_s"] = time.perf_counter() - t1

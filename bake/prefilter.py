@@ -13,7 +13,13 @@ then returns the solid-texture colour with each half-lookup replaced by the aver
   selected by the width left per tap (the minor width or major / taps);
 - ``sat``: a summed-area table (float64), the exact average over the footprint's bounding
   rectangle, widened to at least 1 px (a 1 px box over the pixel image *is* the contract's
-  bilinear lookup, so small footprints reproduce the contract).
+  bilinear lookup, so small footprints reproduce the contract);
+- ``box`` (the default): a box with the footprint parallelogram's second moments (half widths
+  sqrt(a^2 + b^2) per axis), integrated straight from the pixels while it spans <= BOX_SPAN px
+  (the same sum the SAT gives, without building a table), else on a 2 x 2 box pyramid level,
+  built only as deep as `footprint_bound` says the bake needs. Because these boxes integrate a
+  cell whole, grids of up to 4 x 4 sub-samples whose cells span >= 1 px are merged 2 x 2
+  (`baker.sub_count`): the same area at a quarter of the lookups.
 
 ``none`` is the contract's point sample, bit for bit (the baker does not call this module then).
 The baker uses `footprint_row` after its pass 1 (`wood.wood_coords`) and `gather_filtered` in
@@ -42,9 +48,12 @@ from numba import njit
 from .wood import shape_eta
 
 
-FILTERS = ("none", "trilinear", "aniso", "sat")
-DEFAULT_FILTER = "sat"       # best PSNR at 4-64 samples of the measured filters, and the cheapest (benchmarks/aliasing.py)
-FILTER_NONE, FILTER_TRILINEAR, FILTER_ANISO, FILTER_SAT = 0, 1, 2, 3
+FILTERS = ("none", "trilinear", "aniso", "sat", "box")
+DEFAULT_FILTER = "box"       # best PSNR at 1-64 samples of the measured filters, and the cheapest (benchmarks/aliasing.py)
+FILTER_NONE, FILTER_TRILINEAR, FILTER_ANISO, FILTER_SAT, FILTER_BOX = 0, 1, 2, 3, 4
+BOX_CELL_PX = 1.0      # filter box: sub-sample cells of at least this (texture px) merge 2 x 2; 0 = never
+BOX_MERGE_N = 4        # ... on grids of up to this many sub-samples per axis
+BOX_SPAN = 8.0         # filter box: the widest box (px, either axis) integrated on a level before the next coarser
 MAX_ANISO = 8          # taps along the major axis (filter aniso)
 SAT_MARGIN = 64        # edge-replicated border of the summed-area table, px
 MAX_HALF_PX = 4096.0   # footprint half-widths are clamped to this (specimen px)
@@ -176,6 +185,78 @@ def _sat(spec, m):
     return s
 
 
+def box_levels_needed(max_half: float) -> int:
+    """Coarse levels filter box needs so a box of half width `max_half` spans <= BOX_SPAN px on one."""
+    span = 2.0 * min(max(float(max_half), 0.0), MAX_HALF_PX)
+    return max(0, int(math.ceil(math.log2(span / BOX_SPAN)))) if span > BOX_SPAN else 0
+
+
+def build_box_levels(spec: np.ndarray, nlev: int):
+    """Levels 1..nlev of a 2 x 2 box pyramid of the linear specimen (H, W, 3): level l pixel (i, j)
+    is the mean of level l-1 pixels 2i, 2i+1 x 2j, 2j+1 (clamped at the far edge), so it covers
+    exactly [i 2^l, (i+1) 2^l) x [j 2^l, (j+1) 2^l) of level 0 with edges replicated. Returns
+    (pixels (P, 4) float32 packed, rows (nlev + 1, 3) int64 (offset, width, height); row 0 is
+    level 0, which the kernel reads from the prepared specimen itself)."""
+    spec = np.ascontiguousarray(spec[..., :3], dtype=np.float32)
+    h, w = spec.shape[:2]
+    rows = np.zeros((nlev + 1, 3), np.int64)
+    rows[0] = (0, w, h)
+    off = 0
+    for lv in range(1, nlev + 1):
+        w, h = (w + 1) // 2, (h + 1) // 2
+        rows[lv] = (off, w, h)
+        off += w * h
+    pyr = np.zeros((max(off, 1), 4), np.float32)
+    if nlev > 0:
+        _box_levels(spec, pyr, rows)
+    return pyr, rows
+
+
+@njit(cache=True)
+def _box_levels(spec, pyr, rows):
+    for lv in range(1, rows.shape[0]):
+        off, w, h = rows[lv, 0], rows[lv, 1], rows[lv, 2]
+        poff, pw, ph = rows[lv - 1, 0], rows[lv - 1, 1], rows[lv - 1, 2]
+        for j in range(h):
+            ja = 2 * j
+            jb = min(2 * j + 1, ph - 1)
+            for i in range(w):
+                ia = 2 * i
+                ib = min(2 * i + 1, pw - 1)
+                for c in range(3):
+                    if lv == 1:
+                        t = spec[ja, ia, c] + spec[ja, ib, c] + spec[jb, ia, c] + spec[jb, ib, c]
+                    else:
+                        t = (pyr[poff + ja * pw + ia, c] + pyr[poff + ja * pw + ib, c]
+                             + pyr[poff + jb * pw + ia, c] + pyr[poff + jb * pw + ib, c])
+                    pyr[off + j * w + i, c] = np.float32(0.25) * t
+
+
+def footprint_bound(geom: np.ndarray, samples: int, amps: np.ndarray, freqs: np.ndarray) -> float:
+    """An upper bound (px) of every sub-sample footprint half width `footprint_row` can produce for
+    triangles `geom` (raster.triangle_setup) at `samples` per texel with eq. 4 terms (amps, freqs):
+    |grad rho| <= 1 + sum|A| + sum|A alpha| (tabulated disc shapes: max |eta| + max |eta'|), the
+    radial half width <= e + bend / 2 with bend <= (1 + eta) t, and t, e <= |hx| + |hy|."""
+    if len(geom) == 0:
+        return 0.0
+    n = max(1, int(round(math.sqrt(samples))))
+    hx = np.linalg.norm(geom[:, 5:8], axis=1)
+    hy = np.linalg.norm(geom[:, 8:11], axis=1)
+    nt = np.full(len(geom), n)
+    if BOX_CELL_PX > 0 and n <= BOX_MERGE_N:     # cells merged as the baker's sub_count merges them
+        nt = np.where(np.minimum(hx, hy) >= BOX_CELL_PX * n, (n + 1) // 2, n)
+    cell = float(np.max((hx + hy) / (2.0 * nt)))
+    amps = np.asarray(amps, np.float64)
+    freqs = np.asarray(freqs, np.float64)
+    if len(freqs) == 0 and len(amps) > 0:       # disc table: eta(phi) at len(amps) steps over 2 pi
+        k1 = 1.0 + float(np.max(np.abs(amps)))
+        slope = float(np.max(np.abs(np.diff(np.append(amps, amps[:1]))))) * len(amps) / (2.0 * math.pi)
+    else:
+        k1 = 1.0 + float(np.sum(np.abs(amps[:len(freqs)])))
+        slope = float(np.sum(np.abs(amps[:len(freqs)] * freqs)))
+    return cell * (k1 + slope + 0.5 * k1) * 1.01 + 1.0
+
+
 @dataclass
 class Prefilter:
     """Everything the kernel needs for one filter: id, packed pyramid, level table, SAT, params."""
@@ -193,8 +274,10 @@ class Prefilter:
 
 
 def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: int = MAX_ANISO,
-            downsample: str = DOWNSAMPLE) -> Prefilter:
-    """Build the tables filter `name` needs from the linear specimen (dummies for the others)."""
+            downsample: str = DOWNSAMPLE, max_half: float = MAX_HALF_PX) -> Prefilter:
+    """Build the tables filter `name` needs from the linear specimen (dummies for the others).
+    `max_half` bounds the footprints' half widths in px (`footprint_bound`): filter box builds
+    only the coarse levels such boxes need, so a bake of small footprints builds no table at all."""
     if name not in FILTERS:
         raise ValueError(f"unknown filter {name!r}: use one of {', '.join(FILTERS)}")
     h, w = spec.shape[:2]
@@ -210,7 +293,10 @@ def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: 
         pyr, levels, scales = build_pyramid(spec, downsample)
     elif fid == FILTER_SAT:
         sat = build_sat(spec)
-    params = np.array([lod_bias, max_aniso, SAT_MARGIN], np.float64)
+    elif fid == FILTER_BOX:
+        pyr, levels = build_box_levels(spec, box_levels_needed(max_half))
+    merge = BOX_CELL_PX if fid == FILTER_BOX else 0.0
+    params = np.array([lod_bias, max_aniso, SAT_MARGIN, merge, 0.0, BOX_MERGE_N], np.float64)
     return Prefilter(name, fid, pyr, levels, scales, sat, params)
 
 
@@ -427,13 +513,118 @@ def tap_sat(sat, margin, u, v, hu, hv):
 
 
 @njit(cache=True, inline="always")
-def _filtered_tap(fid, pyr, levels, scales, sat, params, u, v, au, av, bu, bv):
+def _box_sum(src, off, stride, w, h, xa, xb, ya, yb):
+    """Integral over [xa, xb) x [ya, yb) of the pixel image src[off + j stride + i] (pixel (i, j)
+    covers [i, i+1) x [j, j+1); indices clamped, so edges extend outwards), rgb float32. Each row
+    is the plain sum of its pixels less the cut-off parts of the first and last, and the same for
+    the rows, so the inner loop is a straight sum (one set of weights per box, not per pixel)."""
+    i0 = int(math.floor(xa))
+    i1 = int(math.ceil(xb))
+    j0 = int(math.floor(ya))
+    j1 = int(math.ceil(yb))
+    ca = np.float32(xa - i0)          # parts of the first / last column (row) outside the box
+    cb = np.float32(i1 - xb)
+    da = np.float32(ya - j0)
+    db = np.float32(j1 - yb)
+    inside = i0 >= 0 and i1 <= w and j0 >= 0 and j1 <= h
+    r = np.float32(0.0)
+    g = np.float32(0.0)
+    b = np.float32(0.0)
+    fr = np.float32(0.0)
+    fg = np.float32(0.0)
+    fb = np.float32(0.0)
+    rr = np.float32(0.0)
+    gg = np.float32(0.0)
+    bb = np.float32(0.0)
+    for j in range(j0, j1):
+        row = off + (j if inside else min(max(j, 0), h - 1)) * stride
+        rr = np.float32(0.0)
+        gg = np.float32(0.0)
+        bb = np.float32(0.0)
+        if inside:
+            for i in range(row + i0, row + i1):
+                rr += src[i, 0]
+                gg += src[i, 1]
+                bb += src[i, 2]
+            pa = row + i0
+            pb = row + i1 - 1
+        else:
+            for i in range(i0, i1):
+                p = row + min(max(i, 0), w - 1)
+                rr += src[p, 0]
+                gg += src[p, 1]
+                bb += src[p, 2]
+            pa = row + min(max(i0, 0), w - 1)
+            pb = row + min(max(i1 - 1, 0), w - 1)
+        rr -= ca * src[pa, 0] + cb * src[pb, 0]
+        gg -= ca * src[pa, 1] + cb * src[pb, 1]
+        bb -= ca * src[pa, 2] + cb * src[pb, 2]
+        if j == j0:
+            fr, fg, fb = rr, gg, bb
+        r += rr
+        g += gg
+        b += bb
+    # the last row's sums are still in rr, gg, bb
+    r -= da * fr + db * rr
+    g -= da * fg + db * gg
+    b -= da * fb + db * bb
+    return r, g, b
+
+
+@njit(cache=True, inline="always")
+def tap_box(base, pyr, rows, u, v, hu, hv):
+    """Average of the specimen over [u - hu, u + hu] x [v - hv, v + hv] (half widths >= 1/2 px), the
+    box integrated straight from the pixels (equal to `tap_sat`) while it spans <= BOX_SPAN px,
+    else on the first 2 x 2 box level where it does (exact on the level's pixels; only its partly
+    covered border pixels are averages). `base` = the prepared specimen (wood.prepare_specimen) as
+    (P, 4) rows; `pyr`, `rows` from `build_box_levels`; boxes past the last level are clamped."""
+    hu = max(hu, 0.5)
+    hv = max(hv, 0.5)
+    top = rows.shape[0] - 1
+    lv = 0
+    span = 2.0 * max(hu, hv)
+    while span > BOX_SPAN and lv < top:
+        span *= 0.5
+        lv += 1
+    sc = np.float32(0.5 ** lv)
+    lim = np.float32(0.5 * BOX_SPAN) / sc
+    hu = min(hu, lim)
+    hv = min(hv, lim)
+    w = rows[lv, 1]
+    h = rows[lv, 2]
+    if lv == 0:   # prepared specimen: pixel (i, j) at row (j + 1) (W + 3) + i + 1
+        stride = w + 3
+        off = stride + 1
+        src = base
+    else:
+        stride = w
+        off = rows[lv, 0]
+        src = pyr
+    w0 = rows[0, 1]
+    h0 = rows[0, 2]
+    u = min(max(u, np.float32(-0.5)), np.float32(w0 + 0.5))   # the clamp of tap_sat: far outside, edges repeat
+    v = min(max(v, np.float32(-0.5)), np.float32(h0 + 0.5))
+    xa = (u - hu) * sc
+    xb = (u + hu) * sc
+    ya = (v - hv) * sc
+    yb = (v + hv) * sc
+    r, g, b = _box_sum(src, off, stride, w, h, xa, xb, ya, yb)
+    inv = np.float32(1.0 / ((xb - xa) * (yb - ya)))
+    return r * inv, g * inv, b * inv
+
+
+@njit(cache=True, inline="always")
+def _filtered_tap(fid, pyr, levels, scales, sat, params, u, v, au, av, bu, bv, base):
     if fid == FILTER_TRILINEAR:
         la = au * au + av * av
         lb = bu * bu + bv * bv
         return tap_trilinear(pyr, levels, scales, u, v, 2.0 * math.sqrt(max(la, lb)), params[0])
     if fid == FILTER_ANISO:
         return tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, params[0], int(params[1]))
+    if fid == FILTER_BOX:
+        # a box of the parallelogram's second moments: half widths sqrt(a^2 + b^2) per axis (its
+        # bounding box, as sat takes, has up to twice the variance: measured 3-9 dB worse at 4 x 4)
+        return tap_box(base, pyr, levels, u, v, math.sqrt(au * au + bu * bu), math.sqrt(av * av + bv * bv))
     return tap_sat(sat, int(params[2]), u, v, abs(au) + abs(bu), abs(av) + abs(bv))
 
 
@@ -465,14 +656,13 @@ def _cos32(phi):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "nsz"})
-def footprint_row(px, py, tri, m, geom, n, centre_u, mode, amps, freqs, u1, u2, wt, fp):
+def footprint_row(px, py, tri, m, geom, centre_u, mode, amps, freqs, u1, u2, wt, fp):
     """Pass 1b of the baker, for prefiltered bakes (float32, the same mathematics as `footprint`):
     for sub-samples 0..m-1 at texture points (px, py, .) owned by triangles `tri`, with pass 1's
     u1, u2 and wt = theta / pi, move u1, u2 to the footprint-corrected lookups uc -/+ rho_m and
     write the footprint half-axes du_x, du_y, dv_x, dv_y of (u2, v) into fp[0:4, s] (fp[4] is
-    scratch). The cell's half extents are dX/dx / 2n and dX/dy / 2n of its own triangle
-    (geom[t, 5:11]). Split into straight loops (eta' per term, then the rest) so LLVM vectorises."""
-    hh = 0.5 / n
+    scratch). The cell's half extents are fp[5, s] (= 1 / 2n for n x n cells per texel) times
+    dX/dx and dX/dy of its own triangle (geom[t, 5:11]). Split into straight loops (eta' per term, then the rest) so LLVM vectorises."""
     table = mode == 2 and freqs.shape[0] == 0 and amps.shape[0] > 0   # tabulated ring shape (disc)
     nterm = freqs.shape[0] if mode == 2 else 0
     deta = fp[4]
@@ -489,6 +679,7 @@ def footprint_row(px, py, tri, m, geom, n, centre_u, mode, amps, freqs, u1, u2, 
                 deta[s] += af * _cos32(f * wt[s])
     for s in range(m):
         t = np.uint64(tri[s])
+        hh = fp[5, s]
         x = px[s]
         y = py[s]
         hx0 = np.float32(geom[t, 5] * hh)
@@ -528,12 +719,12 @@ def footprint_row(px, py, tri, m, geom, n, centre_u, mode, amps, freqs, u1, u2, 
 
 
 @njit(cache=True, inline="always")
-def gather_filtered(fid, pyr, levels, scales, sat, params, mode, u1, u2, v, wt, dux, duy, dvx, dvy):
+def gather_filtered(fid, pyr, levels, scales, sat, params, mode, u1, u2, v, wt, dux, duy, dvx, dvy, base):
     """Pass 2 for prefiltered bakes: eq. 3 of the two footprint-averaged half-lookups (float32 rgb).
     The footprint of (u1, v) is that of (u2, v) mirrored in u."""
-    r1, g1, b1 = _filtered_tap(fid, pyr, levels, scales, sat, params, u1, v, -dux, dvx, -duy, dvy)
+    r1, g1, b1 = _filtered_tap(fid, pyr, levels, scales, sat, params, u1, v, -dux, dvx, -duy, dvy, base)
     if mode == 0:
         return np.float32(r1), np.float32(g1), np.float32(b1)
-    r2, g2, b2 = _filtered_tap(fid, pyr, levels, scales, sat, params, u2, v, dux, dvx, duy, dvy)
+    r2, g2, b2 = _filtered_tap(fid, pyr, levels, scales, sat, params, u2, v, dux, dvx, duy, dvy, base)
     q = np.float32(1.0) - wt
     return np.float32(r1 * wt + r2 * q), np.float32(g1 * wt + g2 * q), np.float32(b1 * wt + b2 * q)

@@ -60,6 +60,17 @@ def test_default_loses_nothing_on_smooth_case(cases, folder, name):
     assert filt >= plain - 0.3, (filt, plain)
 
 
+@pytest.mark.parametrize("samples", [1, 4, 64])
+@pytest.mark.parametrize("name", ["endgrain/aliasing", "endgrain/smooth", "flatsawn/aliasing", "flatsawn/smooth"])
+def test_default_is_never_worse_than_plain(cases, folder, name, samples):
+    """At the other sample counts too the default filter is at least as close to the dense reference
+    as plain point sampling (the merged 2 x 2 cells of filter box included)."""
+    case, ref, covered = _case(cases, folder, name)
+    plain = aliasing.psnr(case.bake(samples, "none")[0], ref, covered)
+    filt = aliasing.psnr(case.bake(samples, pf.DEFAULT_FILTER)[0], ref, covered)
+    assert filt >= plain - 0.3, (filt, plain)
+
+
 def test_filter_none_is_the_point_sample_bake(cases, folder):
     """--filter none and the baker without a prefilter are the same bake, byte for byte."""
     from bake import baker
@@ -81,7 +92,7 @@ def test_small_footprints_reproduce_the_contract(folder):
     (to 8-bit rounding): nothing is blurred that does not alias."""
     case = aliasing.Case(folder, "endgrain", "smooth", RES, px_per_texel=0.5)
     none = case.bake(16, "none")[0].astype(int)
-    for f in ("sat", "aniso", "trilinear"):
+    for f in ("box", "sat", "aniso", "trilinear"):
         got = case.bake(16, f)[0].astype(int)
         assert np.abs(got - none).max() <= 1, f
 
@@ -201,3 +212,105 @@ def test_footprint_of_a_tabulated_ring_shape():
         eps = 1e-3
         fd = (rho(x + eps * h[0], y + eps * h[1]) - rho(x - eps * h[0], y - eps * h[1])) / (2 * eps)
         assert abs(du) == pytest.approx(abs(fd), rel=0.05, abs=0.02)
+
+
+def _box_reference(spec, xa, xb, ya, yb):
+    """Integral of the pixel image (pixel (i, j) = [i, i+1) x [j, j+1), edges extended) over a box,
+    by exact 1-D overlaps on a grid wide enough to hold it (numpy, float64)."""
+    h, w = spec.shape[:2]
+    i = np.arange(int(np.floor(xa)) - 1, int(np.ceil(xb)) + 1)
+    j = np.arange(int(np.floor(ya)) - 1, int(np.ceil(yb)) + 1)
+    wx = np.clip(np.minimum(xb, i + 1) - np.maximum(xa, i), 0, None)
+    wy = np.clip(np.minimum(yb, j + 1) - np.maximum(ya, j), 0, None)
+    pix = spec[np.clip(j, 0, h - 1)][:, np.clip(i, 0, w - 1)].astype(np.float64)
+    return np.einsum("j,i,jic->c", wy, wx, pix)
+
+
+def _box_taps(spec, max_half, us, vs, hus, hvs):
+    from numba import njit
+    from bake.wood import prepare_specimen
+
+    spec4 = prepare_specimen(spec)
+    base = spec4.reshape(-1, 4)
+    pyr, rows = pf.build_box_levels(spec, pf.box_levels_needed(max_half))
+
+    @njit
+    def taps(base, pyr, rows, us, vs, hus, hvs):
+        out = np.empty((us.shape[0], 3))
+        for k in range(us.shape[0]):
+            r, g, b = pf.tap_box(base, pyr, rows, np.float32(us[k]), np.float32(vs[k]),
+                                 np.float32(hus[k]), np.float32(hvs[k]))
+            out[k] = (r, g, b)
+        return out
+
+    return taps(base, pyr, rows, us, vs, hus, hvs), rows
+
+
+def test_box_is_the_exact_pixel_integral_up_to_its_span():
+    """Filter box below BOX_SPAN: the exact average of the pixel image over the box (what the SAT
+    gives), edges extended, at any position, near borders and past them."""
+    rng = np.random.default_rng(2)
+    spec = rng.random((40, 50, 3)).astype(np.float32)
+    n = 400
+    us = rng.uniform(-6, 56, n)
+    vs = rng.uniform(-6, 46, n)
+    hus = rng.uniform(0.5, pf.BOX_SPAN / 2, n)
+    hvs = rng.uniform(0.5, pf.BOX_SPAN / 2, n)
+    got, rows = _box_taps(spec, pf.BOX_SPAN / 2, us, vs, hus, hvs)
+    assert rows.shape[0] == 1          # nothing that wide needs a coarse level: no table is built
+    for k in range(n):
+        u = min(max(us[k], -0.5), 50.5)
+        v = min(max(vs[k], -0.5), 40.5)
+        ref = _box_reference(spec, u - hus[k], u + hus[k], v - hvs[k], v + hvs[k]) / (4 * hus[k] * hvs[k])
+        np.testing.assert_allclose(got[k], ref, atol=2e-5)
+    # a 1 x 1 px box is the contract's bilinear tap
+    one, _ = _box_taps(spec, 1.0, us, vs, np.full(n, 0.5), np.full(n, 0.5))
+    np.testing.assert_allclose(one, bilinear(spec, us, vs), atol=2e-5)
+
+
+def test_box_on_coarse_levels():
+    """Boxes wider than BOX_SPAN use the 2 x 2 box pyramid: exact where the box's edges fall on the
+    level's pixel edges, and close to the exact integral elsewhere."""
+    rng = np.random.default_rng(4)
+    spec = rng.random((96, 128, 3)).astype(np.float32)
+    # aligned: level 2 pixels are 4 px; a 24 x 16 px box on multiples of 4 is read on level 2
+    us = np.array([40.0, 64.0, 100.0])
+    vs = np.array([24.0, 48.0, 72.0])
+    got, rows = _box_taps(spec, 16.0, us, vs, np.full(3, 12.0), np.full(3, 8.0))
+    assert rows.shape[0] == 3
+    for k in range(3):
+        ref = _box_reference(spec, us[k] - 12, us[k] + 12, vs[k] - 8, vs[k] + 8) / (24 * 16)
+        np.testing.assert_allclose(got[k], ref, atol=2e-5)
+    # unaligned: only the part-covered border pixels of the level are averages
+    n = 200
+    us = rng.uniform(20, 108, n)
+    vs = rng.uniform(20, 76, n)
+    hus = rng.uniform(5, 16, n)
+    hvs = rng.uniform(5, 16, n)
+    got, _ = _box_taps(spec, 16.0, us, vs, hus, hvs)
+    ref = np.array([_box_reference(spec, u - a, u + a, v - b, v + b) / (4 * a * b)
+                    for u, v, a, b in zip(us, vs, hus, hvs)])
+    assert np.abs(got - ref).max() < 0.03         # the pixels are uniform in [0, 1]: sd 0.29
+
+
+def test_footprint_bound_holds():
+    """footprint_bound is >= every half width the footprint gives for the triangles' cells."""
+    rng = np.random.default_rng(6)
+    amps = np.array([a for a, _ in PAPER_PERTURB], np.float32)
+    freqs = np.array([f for _, f in PAPER_PERTURB], np.float32)
+    geom = np.zeros((50, 11))
+    geom[:, 5:11] = rng.normal(0, 6, (50, 6))
+    for samples in (1, 16, 64):
+        n = int(round(math.sqrt(samples)))
+        bound = pf.footprint_bound(geom, samples, amps, freqs)
+        worst = 0.0
+        for t in range(50):
+            nt = n
+            jx, jy = np.linalg.norm(geom[t, 5:8]), np.linalg.norm(geom[t, 8:11])
+            if n <= pf.BOX_MERGE_N and min(jx, jy) >= pf.BOX_CELL_PX * n:
+                nt = (n + 1) // 2
+            h = geom[t, 5:11] / (2 * nt)
+            for x, y in rng.uniform(-30, 30, (40, 2)):
+                _, dux, duy, dvx, dvy = pf.footprint(x, y, *h, amps, freqs, 3)
+                worst = max(worst, math.hypot(dux, duy), abs(dux) + abs(duy), abs(dvx) + abs(dvy))
+        assert worst <= bound, (samples, worst, bound)
