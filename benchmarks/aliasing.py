@@ -198,7 +198,7 @@ def main(argv=None) -> int:
     ap.add_argument("--filters", default=",".join(FILTERS))
     ap.add_argument("--cases", default="endgrain/aliasing,endgrain/smooth,flatsawn/aliasing,flatsawn/smooth")
     ap.add_argument("--time-resolution", type=int, default=None,
-                    help="resolution of the timing bake (endgrain/aliasing, 8 specimen px per texel)")
+                    help="resolution of the timing bakes (the aliasing cases, 8 specimen px per texel)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--picture", type=Path, default=None, help="write the README picture here and stop")
     args = ap.parse_args(argv)
@@ -219,10 +219,13 @@ def main(argv=None) -> int:
             if not args.json:
                 print(table(results[-1:]), flush=True)
         tres = args.time_resolution or (256 if args.quick else 512)
-        t = timing(Case(Path(tmp), "endgrain", "aliasing", tres), filters, repeats)
-        if not args.json:
-            print(f"\nbake time at 16 samples, endgrain/aliasing at {tres}^2 (median of {repeats}, ratio to none): "
-                  + ", ".join(f"{f} {t['time_s'][f]:.3f} s ({t['ratio'][f]:.2f}x)" for f in filters))
+        t = []
+        for geometry in ("endgrain", "flatsawn"):
+            t.append(timing(Case(Path(tmp), geometry, "aliasing", tres), filters, repeats))
+            if not args.json:
+                print(f"\nbake time at 16 samples, {geometry}/aliasing at {tres}^2 (median of {repeats}, "
+                      "ratio to none): " + ", ".join(f"{f} {t[-1]['time_s'][f]:.3f} s ({t[-1]['ratio'][f]:.2f}x)"
+                                                    for f in filters), flush=True)
     if args.json:
         print(json.dumps({"quality": results, "timing": t}, indent=1))
     return 0
