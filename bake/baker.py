@@ -72,6 +72,20 @@ def sub_count(geom, t, n, min_cell, max_n):
 
 
 @njit(cache=True, inline="always")
+def _row_needs_footprints(geom, tri, fp, m, gain):
+    """False when every sub-sample 0..m-1 of a row has a footprint certain to stay within the 1 x 1 px
+    box that equals the plain bilinear tap (half widths <= gain (|hx| + |hy|) <= 1/2): then the
+    footprint pass is skipped and the row is baked as plain point samples, the same result."""
+    for s in range(m):
+        t = tri[s]
+        jx = math.sqrt(geom[t, 5] ** 2 + geom[t, 6] ** 2 + geom[t, 7] ** 2)
+        jy = math.sqrt(geom[t, 8] ** 2 + geom[t, 9] ** 2 + geom[t, 10] ** 2)
+        if (jx + jy) * fp[5, s] * gain > 0.5:
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
 def _encode(lut, thr, c):
     """8-bit sRGB of linear c, equal to colour.encode_srgb8(c) (table + one threshold compare)."""
     if not (c > 0.0):
@@ -123,6 +137,7 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
     fid, pyr, levels, scales, sat, pfp = pf
     merge = pfp[3]     # filter box: sub-sample cells of at least this (px) merge 2 x 2 ...
     merge_n = int(pfp[5])   # ... on grids of up to this many per axis (bake.baker.sub_count)
+    gain = pfp[4]           # footprint half width <= gain (|hx| + |hy|) (prefilter.footprint_gain); 0 = unknown
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
     nt = (resolution + tile - 1) // tile
     counts = np.zeros(tile_ids.shape[0], np.int64)
@@ -195,7 +210,8 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
                     continue
                 beg[m] = ms
                 wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
-                if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter)
+                filt = fid != 0 and (gain <= 0.0 or _row_needs_footprints(geom, tri, fp, ms, gain))
+                if filt:   # area sampling: footprint of each sub-sample cell (bake.prefilter)
                     footprint_row(px, py, tri, ms, geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
                 for t in range(m):
                     ar = np.float32(0.0)
@@ -203,7 +219,7 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
                     ab = np.float32(0.0)
                     inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
                     for s in range(beg[t], beg[t + 1]):
-                        if fid == 0 or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
+                        if not filt or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
                                         and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
                             # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
                             # same bilinear tap (prefilter.tap_sat), only cheaper

@@ -22,7 +22,7 @@ from . import unwrap as unwrap_mod
 from .baker import bake_texture
 from .errors import UsageError, WoodbakeError
 from .pad import fill_empty
-from .prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound
+from .prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound, footprint_gain
 from .prefilter import prepare as prepare_prefilter
 from .raster import TexelPlan, uv_overlaps
 from .wood import MODES, PAPER_PERTURB, Placement, WoodParams
@@ -358,7 +358,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     t["raster_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
     bound = footprint_bound(plan.geom, options.samples, amps, freqs) if options.filter == "box" else MAX_HALF_PX
-    prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound)   # table builds count as bake time
+    prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound,   # table builds count as bake time
+                                  gain=footprint_gain(amps, freqs))
     rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
                                         amps, freqs, progress=progress, prefilter=prefilter)
     t["bake_s"] = time.perf_counter() - t1

@@ -232,11 +232,24 @@ def _box_levels(spec, pyr, rows):
                     pyr[off + j * w + i, c] = np.float32(0.25) * t
 
 
+def footprint_gain(amps: np.ndarray, freqs: np.ndarray) -> float:
+    """g with every footprint half width `footprint_row` gives <= g (|hx| + |hy|) for cell half extents
+    hx, hy: |grad rho| <= 1 + sum|A| + sum|A alpha| (tabulated disc shapes: max |eta| + max |eta'|),
+    the radial half width <= e + bend / 2 with bend <= (1 + eta) t, and t, e <= |hx| + |hy|."""
+    amps = np.asarray(amps, np.float64)
+    freqs = np.asarray(freqs, np.float64)
+    if len(freqs) == 0 and len(amps) > 0:       # disc table: eta(phi) at len(amps) steps over 2 pi
+        k1 = 1.0 + float(np.max(np.abs(amps)))
+        slope = float(np.max(np.abs(np.diff(np.append(amps, amps[:1]))))) * len(amps) / (2.0 * math.pi)
+    else:
+        k1 = 1.0 + float(np.sum(np.abs(amps[:len(freqs)])))
+        slope = float(np.sum(np.abs(amps[:len(freqs)] * freqs)))
+    return (k1 + slope + 0.5 * k1) * 1.01
+
+
 def footprint_bound(geom: np.ndarray, samples: int, amps: np.ndarray, freqs: np.ndarray) -> float:
-    """An upper bound (px) of every sub-sample footprint half width `footprint_row` can produce for
-    triangles `geom` (raster.triangle_setup) at `samples` per texel with eq. 4 terms (amps, freqs):
-    |grad rho| <= 1 + sum|A| + sum|A alpha| (tabulated disc shapes: max |eta| + max |eta'|), the
-    radial half width <= e + bend / 2 with bend <= (1 + eta) t, and t, e <= |hx| + |hy|."""
+    """An upper bound (px) of every sub-sample footprint half width for triangles `geom`
+    (raster.triangle_setup) at `samples` per texel (cells merged as filter box merges them)."""
     if len(geom) == 0:
         return 0.0
     n = max(1, int(round(math.sqrt(samples))))
@@ -246,15 +259,7 @@ def footprint_bound(geom: np.ndarray, samples: int, amps: np.ndarray, freqs: np.
     if BOX_CELL_PX > 0 and n <= BOX_MERGE_N:     # cells merged as the baker's sub_count merges them
         nt = np.where(np.minimum(hx, hy) >= BOX_CELL_PX * n, (n + 1) // 2, n)
     cell = float(np.max((hx + hy) / (2.0 * nt)))
-    amps = np.asarray(amps, np.float64)
-    freqs = np.asarray(freqs, np.float64)
-    if len(freqs) == 0 and len(amps) > 0:       # disc table: eta(phi) at len(amps) steps over 2 pi
-        k1 = 1.0 + float(np.max(np.abs(amps)))
-        slope = float(np.max(np.abs(np.diff(np.append(amps, amps[:1]))))) * len(amps) / (2.0 * math.pi)
-    else:
-        k1 = 1.0 + float(np.sum(np.abs(amps[:len(freqs)])))
-        slope = float(np.sum(np.abs(amps[:len(freqs)] * freqs)))
-    return cell * (k1 + slope + 0.5 * k1) * 1.01 + 1.0
+    return cell * footprint_gain(amps, freqs) + 1.0
 
 
 @dataclass
@@ -274,10 +279,12 @@ class Prefilter:
 
 
 def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: int = MAX_ANISO,
-            downsample: str = DOWNSAMPLE, max_half: float = MAX_HALF_PX) -> Prefilter:
+            downsample: str = DOWNSAMPLE, max_half: float = MAX_HALF_PX, gain: float = 0.0) -> Prefilter:
     """Build the tables filter `name` needs from the linear specimen (dummies for the others).
     `max_half` bounds the footprints' half widths in px (`footprint_bound`): filter box builds
-    only the coarse levels such boxes need, so a bake of small footprints builds no table at all."""
+    only the coarse levels such boxes need, so a bake of small footprints builds no table at all.
+    `gain` (`footprint_gain`, 0 = unknown) lets the baker skip the footprint pass for rows whose
+    cells are all certain to stay under the 1 px box that equals the plain tap (sat, box)."""
     if name not in FILTERS:
         raise ValueError(f"unknown filter {name!r}: use one of {', '.join(FILTERS)}")
     h, w = spec.shape[:2]
@@ -296,7 +303,8 @@ def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: 
     elif fid == FILTER_BOX:
         pyr, levels = build_box_levels(spec, box_levels_needed(max_half))
     merge = BOX_CELL_PX if fid == FILTER_BOX else 0.0
-    params = np.array([lod_bias, max_aniso, SAT_MARGIN, merge, 0.0, BOX_MERGE_N], np.float64)
+    skip = gain if fid in (FILTER_SAT, FILTER_BOX) else 0.0
+    params = np.array([lod_bias, max_aniso, SAT_MARGIN, merge, skip, BOX_MERGE_N], np.float64)
     return Prefilter(name, fid, pyr, levels, scales, sat, params)
 
 
