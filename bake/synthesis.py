@@ -4,9 +4,11 @@ The paper enlarges a too-small specimen by interpolation (rings grow with it: `s
 This is the other way: image quilting (Efros and Freeman 2001) along the grain, so the rings keep
 their width in pixels and the object simply sees more of the log.
 
-1. **Radius.** The detail (minus a slow radial trend, which beyond the rim holds the rim's colour) of the half profiles right of the centre line and left of it (mirrored, so the radius
+1. **Radius.** The half profiles right of the centre line and left of it (mirrored, so the radius
    grows to the right in both) are grown outward by strips as tall as the specimen: each new strip
-   is cut from the outer half of either half profile (so the extension has the rim's ring spacing),
+   is cut from the stationary rim zone of either half profile (`stationary_rim`: outside the
+   heartwood/sapwood boundary and within the outer half, so the extension has the rim's colour
+   and ring spacing and repeats no boundary as a band),
    chosen among the candidates whose overlap with *both* current halves is within 10 % of the
    least squared error (seeded choice), and joined to each half along its own minimum-error
    vertical cut through the overlap. Both halves get the same strip, so the rings of the extension
@@ -42,6 +44,29 @@ class Quilt:
     radius_out: int
     vseams: list = field(default_factory=list)   # radial growth: (side, column offset of the overlap, cut (H,) int)
     hseams: list = field(default_factory=list)   # trunk growth: (row offset of the overlap in the output, cut (W,) int)
+    source: tuple = (0, 0)              # radii [lo, hi) of the input the radial strips are cut from
+
+
+STATIONARY = 0.25  # the rim zone ends inwards where the radial mean departs from the rim's by this x its range
+
+
+def stationary_rim(right: np.ndarray, left: np.ndarray, min_zone: int = 24) -> int:
+    """Inner radius of the rim zone of two half profiles (rows, radii, 3), radius growing to the right:
+    the outermost radius past which the row-mean luminance (smoothed over r/32, wider than rings)
+    stays within STATIONARY x its range (and at least 5 %) of the rim's value in both halves. Rings out there have the rim's
+    spacing and no heartwood/sapwood boundary runs through them, so strips cut from it can be
+    repeated outwards. The zone lies within the outer half and keeps at least `min_zone` px."""
+    r = right.shape[1]
+    lo = r // 2
+    w = np.array([0.2126, 0.7152, 0.0722], np.float32)
+    for half in (right, left):
+        prof = ndimage.gaussian_filter1d((half @ w).mean(axis=0).astype(np.float64), max(2.0, r / 32), mode="nearest")
+        rim = prof[-max(4, r // 32):].mean()
+        thr = max(STATIONARY * (prof.max() - prof.min()), 0.05 * abs(rim))   # changes under 5 % are no boundary
+        off = np.nonzero(np.abs(prof - rim) > thr)[0]
+        if off.size:
+            lo = max(lo, int(off.max()) + 1)
+    return int(min(lo, r - min_zone))
 
 
 def _min_cut(err: np.ndarray) -> np.ndarray:
@@ -97,21 +122,16 @@ def synthesize_enlarge(pixels: np.ndarray, centre_u: float, factor: float, seed:
         raise WoodbakeError(f"the object needs the specimen synthesised {factor:.1f}x to {2 * r_out}x{h_out} px, more "
                             "than memory allows: pass --specimen-width W large enough, or a bigger specimen")
     rng = np.random.default_rng(seed)
-    right_full = img[:, uc:uc + r_in]
-    left_full = img[:, uc - r_in:uc][:, ::-1]
-    # quilt the detail only: the slow radial colour trend (heartwood -> sapwood) would otherwise come
-    # back in every strip as a sawtooth; beyond the rim the trend holds the rim's colour
-    bw = int(np.clip(r_in // 4, 8, 96))
-    sig_r = float(bw)
-    trend_r = ndimage.gaussian_filter1d(right_full, sig_r, axis=1, mode="nearest")
-    trend_l = ndimage.gaussian_filter1d(left_full, sig_r, axis=1, mode="nearest")
-    right = right_full - trend_r
-    left = left_full - trend_l
+    right = img[:, uc:uc + r_in]
+    left = img[:, uc - r_in:uc][:, ::-1]
+    lo = stationary_rim(right, left)
+    zone = r_in - lo
+    bw = int(np.clip(min(r_in // 4, zone // 2), 8, 96))
     q = Quilt(np.empty(0), 0.0, r_in, r_out)
+    q.source = (lo, r_in)
 
-    # 1. radius: full-height strips from the outer half of either half profile
-    ov = max(4, bw // 3)
-    lo = r_in // 2
+    # 1. radius: full-height strips from the stationary rim zone of either half profile
+    ov = max(4, bw // 2)
     starts = np.arange(lo, r_in - bw - ov + 1, 1)
     if starts.size == 0:
         starts = np.array([max(0, r_in - bw - ov)])
@@ -145,9 +165,8 @@ def synthesize_enlarge(pixels: np.ndarray, centre_u: float, factor: float, seed:
             grown.append(np.concatenate([canvas[:, :n - ov], blend, strip[:, ov:]], axis=1))
             q.vseams.append((side, n - ov, cut))
         right, left = grown
-    pad = ((0, 0), (0, r_out - r_in), (0, 0))
-    right = right[:, :r_out] + np.pad(trend_r, pad, mode="edge")
-    left = left[:, :r_out] + np.pad(trend_l, pad, mode="edge")
+    right = right[:, :r_out]
+    left = left[:, :r_out]
     wide = np.concatenate([left[:, ::-1], right], axis=1)     # centre line at r_out; the original middle
 
     # 2. trunk: full-width strips from other heights, alternately on top and at the bottom
@@ -219,41 +238,45 @@ def dominant_ring_period(half: np.ndarray) -> float:
     return float(1.0 / (f[k] + d * (f[1] - f[0])))
 
 
-def seam_ratio(q: Quilt) -> tuple[float, float]:
+def seam_ratio(q: Quilt, near: tuple[int, int] = (3, 8)) -> tuple[float, float]:
     """(vertical seams, horizontal seams): mean |luminance step| across the seam lines divided by the
-    mean step across the same direction in the whole image (1 = invisible; a hard seam >> 1)."""
+    mean step across the same direction in the interior beside them (the same rows / columns, 3-8 px
+    either side of the cut: the same wood), 1 = invisible, a hard seam >> 1."""
     lum = np.asarray(q.pixels, np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     dx = np.abs(np.diff(lum, axis=1))
     dy = np.abs(np.diff(lum, axis=0))
     r_out = int(q.centre_u)
+    offs = np.array([o for o in range(near[0], near[1] + 1)] + [-o for o in range(near[0], near[1] + 1)])
+
+    def ratio(d, idx, line):      # d: steps along the seam's normal; line (L,) positions; idx (L,) along
+        at = d[idx, np.clip(line, 0, d.shape[1] - 1)].mean()
+        beside = np.mean([d[idx, np.clip(line + o, 0, d.shape[1] - 1)].mean() for o in offs])
+        return at / max(beside, 1e-12)
+
     vals = []
     for side, off, cut in q.vseams:
-        rows = np.arange(lum.shape[0])
-        if side == 0:   # right half: radius off + cut is the first new pixel, at column r_out + off + cut
-            col = r_out + off + cut - 1
-        else:           # left half, mirrored: radius ri at column r_out - 1 - ri
-            col = r_out - 1 - (off + cut)
-        rows = rows[: min(len(rows), len(cut))]
-        col = np.clip(col[: rows.size], 0, dx.shape[1] - 1)
-        vals.append(dx[rows, col].mean())
-    v_ratio = float(np.mean(vals) / dx.mean()) if vals else 1.0
+        rows = np.arange(min(lum.shape[0], len(cut)))
+        # right half: radius off + cut is the first new pixel, at column r_out + off + cut; left half
+        # mirrored: radius ri at column r_out - 1 - ri
+        col = (r_out + off + cut - 1) if side == 0 else (r_out - 1 - (off + cut))
+        vals.append(ratio(dx, rows, col[: rows.size]))
     hv = []
     for off, cut, _ in q.hseams:
         cols = np.arange(min(len(cut), dy.shape[1]))
-        row = np.clip(off + cut[cols] - 1, 0, dy.shape[0] - 1)
-        hv.append(dy[row, cols].mean())
-    h_ratio = float(np.mean(hv) / dy.mean()) if hv else 1.0
-    return v_ratio, h_ratio
+        hv.append(ratio(dy.T, cols, off + cut[cols] - 1))
+    return (float(np.mean(vals)) if vals else 1.0), (float(np.mean(hv)) if hv else 1.0)
 
 
-def ring_frequency(half: np.ndarray, smooth_px: float = 1.5) -> float:
+def ring_frequency(half: np.ndarray, smooth_px: float = 1.5, highpass_px: float | None = None) -> float:
     """Mean ring frequency (rings per px) of a half profile (rows, radii[, 3]): the rate of upward
     zero crossings of the row-wise high-passed luminance (smoothed below pore scale), averaged over rows.
-    Robust where a growth series gives a broad spectrum with no single peak."""
+    Robust where a growth series gives a broad spectrum with no single peak. Compare two profiles
+    with the same `highpass_px` (default: an eighth of the width, at least 8 px)."""
     a = np.asarray(half, np.float64)
     if a.ndim == 3:
         a = a @ np.array([0.2126, 0.7152, 0.0722])
     a = ndimage.gaussian_filter(a, (4.0, smooth_px), mode="nearest")
-    a = a - ndimage.gaussian_filter1d(a, max(8.0, a.shape[1] / 8), axis=1, mode="nearest")
+    hp = highpass_px if highpass_px is not None else max(8.0, a.shape[1] / 8)
+    a = a - ndimage.gaussian_filter1d(a, hp, axis=1, mode="nearest")
     up = (a[:, :-1] < 0) & (a[:, 1:] >= 0)
     return float(up.sum(axis=1).mean() / (a.shape[1] - 1))
