@@ -8,7 +8,7 @@ offset and a tilt (eq. 6), each from two opposite corners so all six faces and t
 Fig. 4: every bundled specimen on the box, sphere, torus and vase of `examples/`.
 
 Every tile is a real bake: `bake.pipeline.bake_file` writes a GLB, which is loaded back and drawn
-with `bake.preview.render` (Phong, mip-mapped texture). Meshes are shown Z-up (the vase stands).
+with `bake.preview.render` (Phong, mip-mapped texture). The meshes are Y up, as glTF is (the vase stands).
 Deterministic: the same woodbake gives the same images. About 20 bakes: a few minutes on 2 cores.
 """
 
@@ -45,7 +45,6 @@ FIG3_MODES = (   # (label, BakeOptions fields)
 # Views (azimuth, elevation) of the display frame (Y up): corners where three faces meet.
 FIG3_VIEWS = ((38.0, 30.0), (218.0, -28.0))
 FIG4_VIEW = (38.0, 30.0)
-Z_UP_TO_Y_UP = trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0])
 
 TEXT = (40, 40, 40)
 BAND = (236, 236, 236)
@@ -59,7 +58,7 @@ def font(size: int):
 
 
 def bake(mesh: str, specimen: str, fields: dict, args, cache: Path) -> trimesh.Scene:
-    """Bake examples/<mesh>.obj to a GLB (reused from the cache when present) and load it, Z up."""
+    """Bake examples/<mesh>.obj to a GLB (reused from the cache when present) and load it."""
     tag = "_".join(f"{k}{v}" for k, v in sorted(fields.items())).replace(" ", "").replace(",", "_")
     glb = cache / f"{mesh}_{Path(specimen).stem}_{tag}_{args.resolution}_{args.samples}.glb"
     if not glb.exists():
@@ -67,9 +66,7 @@ def bake(mesh: str, specimen: str, fields: dict, args, cache: Path) -> trimesh.S
         options = BakeOptions(specimen=specimen, resolution=args.resolution, samples=args.samples, **fields)
         bake_file(HERE / f"{mesh}.obj", glb, options)
         print(f"  baked {glb.name} ({time.perf_counter() - t:.1f} s)", file=sys.stderr)
-    scene = trimesh.load_scene(glb)
-    scene.apply_transform(Z_UP_TO_Y_UP)
-    return scene
+    return trimesh.load_scene(glb)
 
 
 def tile(scene, size, view: tuple[float, float], ssaa: int, margin: float = 0.05) -> Image.Image:
