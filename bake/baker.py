@@ -72,15 +72,18 @@ def sub_count(geom, t, n, min_cell, max_n):
 
 
 @njit(cache=True, inline="always")
-def _row_needs_footprints(geom, tri, fp, m, gain):
-    """False when every sub-sample 0..m-1 of a row has a footprint certain to stay within the 1 x 1 px
-    box that equals the plain bilinear tap (half widths <= gain (|hx| + |hy|) <= 1/2): then the
-    footprint pass is skipped and the row is baked as plain point samples, the same result."""
-    for s in range(m):
-        t = tri[s]
-        jx = math.sqrt(geom[t, 5] ** 2 + geom[t, 6] ** 2 + geom[t, 7] ** 2)
-        jy = math.sqrt(geom[t, 8] ** 2 + geom[t, 9] ** 2 + geom[t, 10] ** 2)
-        if (jx + jy) * fp[5, s] * gain > 0.5:
+def _needs_footprints(cj, tri, fp, px, py, a, m, gain, k1):
+    """False when every sub-sample a..m-1 (a texel's) has a footprint certain to stay within the 1 x 1 px
+    box that equals the plain bilinear tap (by the bounds of prefilter.footprint_gain: radial half
+    width <= gain c + k1 min(c^2 / 2r, c) / 2, v half width <= c, c = |hx| + |hy| = cj[t] fp[5]):
+    then the footprint pass is skipped and the texel is baked as plain point samples, the same result."""
+    for s in range(a, m):
+        c = cj[tri[s]] * fp[5, s]
+        if c * (gain + 0.5 * k1) <= 0.5:      # even at the pith's full bend
+            continue
+        r = math.sqrt(px[s] * px[s] + py[s] * py[s])
+        bend = k1 * (min(c * c / (2.0 * r), c) if r > 1e-6 else c)
+        if c > 0.5 or gain * c + 0.5 * bend > 0.5:
             return True
     return False
 
@@ -128,16 +131,18 @@ def _tables():
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, nw):
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, nw, cj):
     """Bake the tiles listed in `tile_ids` into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8.
 
     `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.prefilter.Prefilter.args()
-    (filter 0 = point samples, the contract). Returns the number of wood samples evaluated.
+    (filter 0 = point samples, the contract); cj[t] = |dX/dx| + |dX/dy| of triangle t (float32).
+    Returns the number of wood samples evaluated.
     """
     fid, pyr, levels, scales, sat, pfp = pf
     merge = pfp[3]     # filter box: sub-sample cells of at least this (px) merge 2 x 2 ...
     merge_n = int(pfp[5])   # ... on grids of up to this many per axis (bake.baker.sub_count)
-    gain = pfp[4]           # footprint half width <= gain (|hx| + |hy|) (prefilter.footprint_gain); 0 = unknown
+    gain = pfp[4]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
+    bend_k = pfp[6]
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
     nt = (resolution + tile - 1) // tile
     counts = np.zeros(tile_ids.shape[0], np.int64)
@@ -181,6 +186,7 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
             tri = np.empty(cap, np.int32)
             fp = np.empty((6, cap if fid != 0 else 1), np.float32)
             beg = np.empty(x1 - x0 + 1, np.int64)
+            need = np.zeros(x1 - x0, np.bool_)
             cnt = 0
             for k in range(y0, y1):
                 m = 0
@@ -210,16 +216,26 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
                     continue
                 beg[m] = ms
                 wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
-                filt = fid != 0 and (gain <= 0.0 or _row_needs_footprints(geom, tri, fp, ms, gain))
-                if filt:   # area sampling: footprint of each sub-sample cell (bake.prefilter)
-                    footprint_row(px, py, tri, ms, geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
+                if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter), by runs
+                    t = 0      # of texels not certain to stay under the plain tap's 1 px box
+                    while t < m:
+                        t0 = t
+                        while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, px, py, beg[t], beg[t + 1],
+                                                                          gain, bend_k)):
+                            need[t] = True
+                            t += 1
+                        if t > t0:
+                            footprint_row(px, py, tri, beg[t0], beg[t], geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
+                        if t < m:
+                            need[t] = False
+                            t += 1
                 for t in range(m):
                     ar = np.float32(0.0)
                     ag = np.float32(0.0)
                     ab = np.float32(0.0)
                     inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
                     for s in range(beg[t], beg[t + 1]):
-                        if not filt or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
+                        if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
                                         and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
                             # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
                             # same bilinear tap (prefilter.tap_sat), only cheaper
@@ -261,13 +277,15 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     spec4 = prepare_specimen(spec)
     lut, thr = _tables()
     tiles = tile_order(plan)
+    g = plan.geom
+    cj = (np.linalg.norm(g[:, 5:8], axis=1) + np.linalg.norm(g[:, 8:11], axis=1)).astype(np.float32)
     batches = 8 if progress is not None else 1
     batch = max(1, -(-len(tiles) // batches))
     total = 0
     for b0 in range(0, len(tiles), batch):
         total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
                                 spec4, np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask,
-                                tiles[b0:b0 + batch], pf, max(1, numba.get_num_threads())))
+                                tiles[b0:b0 + batch], pf, max(1, numba.get_num_threads()), cj))
         if progress is not None:
             progress(min(b0 + batch, len(tiles)), len(tiles))
     return rgb, mask, total

@@ -232,10 +232,11 @@ def _box_levels(spec, pyr, rows):
                     pyr[off + j * w + i, c] = np.float32(0.25) * t
 
 
-def footprint_gain(amps: np.ndarray, freqs: np.ndarray) -> float:
-    """g with every footprint half width `footprint_row` gives <= g (|hx| + |hy|) for cell half extents
-    hx, hy: |grad rho| <= 1 + sum|A| + sum|A alpha| (tabulated disc shapes: max |eta| + max |eta'|),
-    the radial half width <= e + bend / 2 with bend <= (1 + eta) t, and t, e <= |hx| + |hy|."""
+def footprint_gain(amps: np.ndarray, freqs: np.ndarray) -> tuple[float, float]:
+    """(G, K): bounds of the mapping for `footprint_row`'s half widths. |grad rho| <= G = 1 + sum|A|
+    + sum|A alpha| (tabulated disc shapes: max |eta| + max |eta'|) and 1 + eta <= K, so a cell with
+    half extents hx, hy (c = |hx| + |hy|) at radius r has a radial half width <= G c + bend / 2,
+    bend <= K min(c^2 / 2r, c) (the rings' bending), and a v half width <= c."""
     amps = np.asarray(amps, np.float64)
     freqs = np.asarray(freqs, np.float64)
     if len(freqs) == 0 and len(amps) > 0:       # disc table: eta(phi) at len(amps) steps over 2 pi
@@ -244,7 +245,7 @@ def footprint_gain(amps: np.ndarray, freqs: np.ndarray) -> float:
     else:
         k1 = 1.0 + float(np.sum(np.abs(amps[:len(freqs)])))
         slope = float(np.sum(np.abs(amps[:len(freqs)] * freqs)))
-    return (k1 + slope + 0.5 * k1) * 1.01
+    return (k1 + slope) * 1.01, k1 * 1.01
 
 
 def footprint_bound(geom: np.ndarray, samples: int, amps: np.ndarray, freqs: np.ndarray) -> float:
@@ -259,7 +260,8 @@ def footprint_bound(geom: np.ndarray, samples: int, amps: np.ndarray, freqs: np.
     if BOX_CELL_PX > 0 and n <= BOX_MERGE_N:     # cells merged as the baker's sub_count merges them
         nt = np.where(np.minimum(hx, hy) >= BOX_CELL_PX * n, (n + 1) // 2, n)
     cell = float(np.max((hx + hy) / (2.0 * nt)))
-    return cell * footprint_gain(amps, freqs) + 1.0
+    g, k = footprint_gain(amps, freqs)
+    return cell * (g + 0.5 * k) + 1.0
 
 
 @dataclass
@@ -279,7 +281,8 @@ class Prefilter:
 
 
 def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: int = MAX_ANISO,
-            downsample: str = DOWNSAMPLE, max_half: float = MAX_HALF_PX, gain: float = 0.0) -> Prefilter:
+            downsample: str = DOWNSAMPLE, max_half: float = MAX_HALF_PX,
+            gain: tuple[float, float] = (0.0, 0.0)) -> Prefilter:
     """Build the tables filter `name` needs from the linear specimen (dummies for the others).
     `max_half` bounds the footprints' half widths in px (`footprint_bound`): filter box builds
     only the coarse levels such boxes need, so a bake of small footprints builds no table at all.
@@ -303,8 +306,8 @@ def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: 
     elif fid == FILTER_BOX:
         pyr, levels = build_box_levels(spec, box_levels_needed(max_half))
     merge = BOX_CELL_PX if fid == FILTER_BOX else 0.0
-    skip = gain if fid in (FILTER_SAT, FILTER_BOX) else 0.0
-    params = np.array([lod_bias, max_aniso, SAT_MARGIN, merge, skip, BOX_MERGE_N], np.float64)
+    g, k = gain if fid in (FILTER_SAT, FILTER_BOX) else (0.0, 0.0)
+    params = np.array([lod_bias, max_aniso, SAT_MARGIN, merge, g, BOX_MERGE_N, k], np.float64)
     return Prefilter(name, fid, pyr, levels, scales, sat, params)
 
 
@@ -664,9 +667,9 @@ def _cos32(phi):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "nsz"})
-def footprint_row(px, py, tri, m, geom, centre_u, mode, amps, freqs, u1, u2, wt, fp):
+def footprint_row(px, py, tri, a, m, geom, centre_u, mode, amps, freqs, u1, u2, wt, fp):
     """Pass 1b of the baker, for prefiltered bakes (float32, the same mathematics as `footprint`):
-    for sub-samples 0..m-1 at texture points (px, py, .) owned by triangles `tri`, with pass 1's
+    for sub-samples a..m-1 at texture points (px, py, .) owned by triangles `tri`, with pass 1's
     u1, u2 and wt = theta / pi, move u1, u2 to the footprint-corrected lookups uc -/+ rho_m and
     write the footprint half-axes du_x, du_y, dv_x, dv_y of (u2, v) into fp[0:4, s] (fp[4] is
     scratch). The cell's half extents are fp[5, s] (= 1 / 2n for n x n cells per texel) times
@@ -674,18 +677,18 @@ def footprint_row(px, py, tri, m, geom, centre_u, mode, amps, freqs, u1, u2, wt,
     table = mode == 2 and freqs.shape[0] == 0 and amps.shape[0] > 0   # tabulated ring shape (disc)
     nterm = freqs.shape[0] if mode == 2 else 0
     deta = fp[4]
-    for s in range(m):
+    for s in range(a, m):
         deta[s] = _F0
     if table:     # disc (wood.shape_eta): d eta / d phi at phi = atan2(y, x); * sg undoes the fold below
-        for s in range(m):
+        for s in range(a, m):
             deta[s] = shape_eta(px[s], py[s], amps)[1] * (_F1 if py[s] >= _F0 else -_F1)
     else:
         for i in range(nterm):
             af = amps[i] * freqs[i]
             f = freqs[i] * _PI32
-            for s in range(m):
+            for s in range(a, m):
                 deta[s] += af * _cos32(f * wt[s])
-    for s in range(m):
+    for s in range(a, m):
         t = np.uint64(tri[s])
         hh = fp[5, s]
         x = px[s]

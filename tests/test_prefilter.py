@@ -314,3 +314,30 @@ def test_footprint_bound_holds():
                 _, dux, duy, dvx, dvy = pf.footprint(x, y, *h, amps, freqs, 3)
                 worst = max(worst, math.hypot(dux, duy), abs(dux) + abs(duy), abs(dvx) + abs(dvy))
         assert worst <= bound, (samples, worst, bound)
+
+
+def test_footprint_skip_bound_holds():
+    """Where the baker skips the footprint pass (baker._needs_footprints is False), the footprint
+    really is within the 1 px box that equals the plain tap: every half width <= 1/2."""
+    from bake.baker import _needs_footprints
+
+    rng = np.random.default_rng(7)
+    amps = np.array([a for a, _ in PAPER_PERTURB], np.float32)
+    freqs = np.array([f for _, f in PAPER_PERTURB], np.float32)
+    g, k = pf.footprint_gain(amps, freqs)
+    skipped = 0
+    for _ in range(3000):
+        x, y = rng.uniform(-3, 3, 2) * 10.0 ** rng.uniform(-2, 2)
+        geom = np.zeros((1, 11))
+        geom[0, 5:11] = rng.normal(0, 1.0, 6) * 10.0 ** rng.uniform(-1, 0.5)
+        fp = np.zeros((6, 1), np.float32)
+        fp[5, 0] = 0.125                                   # 4 x 4 cells
+        px, py = np.array([x], np.float32), np.array([y], np.float32)
+        cj = np.array([np.linalg.norm(geom[0, 5:8]) + np.linalg.norm(geom[0, 8:11])], np.float32)
+        if _needs_footprints(cj, np.zeros(1, np.int32), fp, px, py, 0, 1, g, k):
+            continue
+        skipped += 1
+        h = geom[0, 5:11] * 0.125
+        _, dux, duy, dvx, dvy = pf.footprint(float(px[0]), float(py[0]), *h, amps, freqs, 3)
+        assert abs(dux) + abs(duy) <= 0.5 + 1e-6 and abs(dvx) + abs(dvy) <= 0.5 + 1e-6
+    assert skipped > 300          # the bound is not vacuous
