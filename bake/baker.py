@@ -22,8 +22,8 @@ from numba import njit, prange
 
 from .colour import encode_srgb8
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
-from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter
-from .wood import prepare_specimen, wood_coords, wood_gather_one
+from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
+from .wood import batch_buffers, prepare_specimen, wood_coords, wood_gather_one
 
 COVERED, GUTTER = 1, 2
 _HALF = np.float32(0.5)
@@ -56,19 +56,6 @@ def _texel(geom, n, ns, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
             pz[o] = np.float32(geom[t, 4] + geom[t, 7] * dx + geom[t, 10] * dy)
             tri[o] = t
             o += 1
-
-
-@njit(cache=True, inline="always")
-def sub_count(geom, t, n, min_cell, max_n):
-    """Sub-samples per axis for a texel owned by triangle t under the box prefilter: n x n cells, or
-    (n+1)//2 per axis when n <= max_n and the cells already span >= min_cell texture px. The boxes
-    then integrate each merged cell whole, which the finer cells only repeated at 4x the cost
-    (measured in benchmarks/aliasing.py: merging wins at 4 x 4, loses to plain 8 x 8)."""
-    if n > max_n:
-        return n
-    jx = math.sqrt(geom[t, 5] ** 2 + geom[t, 6] ** 2 + geom[t, 7] ** 2)
-    jy = math.sqrt(geom[t, 8] ** 2 + geom[t, 9] ** 2 + geom[t, 10] ** 2)
-    return (n + 1) // 2 if min(jx, jy) >= min_cell * n else n
 
 
 @njit(cache=True, inline="always")
@@ -131,18 +118,17 @@ def _tables():
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, nw, cj):
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, nw, sub, cj):
     """Bake the tiles listed in `tile_ids` into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8.
 
     `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.prefilter.Prefilter.args()
-    (filter 0 = point samples, the contract); cj[t] = |dX/dx| + |dX/dy| of triangle t (float32).
+    (filter 0 = point samples, the contract); per triangle t, a texel it owns takes sub[t] x sub[t]
+    sub-samples (prefilter.sub_grid; <= n) and cj[t] = |dX/dx| + |dX/dy| (float32).
     Returns the number of wood samples evaluated.
     """
     fid, pyr, levels, scales, sat, pfp = pf
-    merge = pfp[3]     # filter box: sub-sample cells of at least this (px) merge 2 x 2 ...
-    merge_n = int(pfp[5])   # ... on grids of up to this many per axis (bake.baker.sub_count)
-    gain = pfp[4]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
-    bend_k = pfp[6]
+    gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
+    bend_k = pfp[4]
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
     nt = (resolution + tile - 1) // tile
     counts = np.zeros(tile_ids.shape[0], np.int64)
@@ -175,13 +161,7 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
             prim = primary_owners(sid, n, order)
             gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
             cap = (x1 - x0) * nn
-            px = np.empty(cap, np.float32)
-            py = np.empty(cap, np.float32)
-            pz = np.empty(cap, np.float32)
-            u1 = np.empty(cap, np.float32)
-            u2 = np.empty(cap, np.float32)
-            vv = np.empty(cap, np.float32)
-            wt = np.empty(cap, np.float32)
+            px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
             cols = np.empty(x1 - x0, np.int64)
             tri = np.empty(cap, np.int32)
             fp = np.empty((6, cap if fid != 0 else 1), np.float32)
@@ -203,7 +183,7 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
                         mask[k, i] = 0
                         continue
                     mask[k, i] = mk
-                    nsub = n if merge <= 0.0 else sub_count(geom, owner, n, merge, merge_n)
+                    nsub = sub[owner]
                     _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
                     if fid != 0:
                         for s in range(ms, ms + nsub * nsub):
@@ -262,14 +242,18 @@ def tile_order(plan) -> np.ndarray:
     return np.argsort(-load, kind="stable").astype(np.int64)
 
 
-def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None):
+def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None, sub=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
     samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
     the bottom; `progress(done, total)` is called between batches of tiles; `prefilter` is a
-    bake.prefilter.Prefilter (None: point samples, the contract).
+    bake.prefilter.Prefilter (None: point samples, the contract); `sub` its per-triangle sub-sample
+    grid (prefilter.sub_grid, made here when not given).
     """
-    pf = (prefilter or no_prefilter()).args()
+    prefilter = prefilter or no_prefilter()
+    pf = prefilter.args()
     n = int(round(math.sqrt(samples)))
+    if sub is None:
+        sub = sub_grid(plan.geom, n, prefilter.name)
     res, nt = plan.resolution, plan.tiles_per_side
     rgb = np.zeros((res, res, 3), np.uint8)
     mask = np.zeros((res, res), np.uint8)
@@ -285,7 +269,7 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     for b0 in range(0, len(tiles), batch):
         total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
                                 spec4, np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask,
-                                tiles[b0:b0 + batch], pf, max(1, numba.get_num_threads()), cj))
+                                tiles[b0:b0 + batch], pf, max(1, numba.get_num_threads()), sub, cj))
         if progress is not None:
             progress(min(b0 + batch, len(tiles)), len(tiles))
     return rgb, mask, total

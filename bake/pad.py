@@ -14,49 +14,30 @@ bilinear interpolation (texel centres aligned, clamped) of the already filled le
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 from .baker import _encode, _tables
 from .colour import srgb_to_linear
 
 
-@njit(cache=True, parallel=True)
-def _push0(rgb, mask, dec, out, flag):
-    """Level 1 from the 8-bit level 0 (`mask` > 0 = covered)."""
-    h, w = mask.shape
-    h1, w1 = flag.shape
-    for y in prange(h1):
-        for x in range(w1):
-            c = 0
-            r = np.float32(0.0)
-            g = np.float32(0.0)
-            b = np.float32(0.0)
-            for dy in range(2):
-                yy = 2 * y + dy
-                if yy >= h:
-                    continue
-                for dx in range(2):
-                    xx = 2 * x + dx
-                    if xx < w and mask[yy, xx] != 0:
-                        r += dec[rgb[yy, xx, 0]]
-                        g += dec[rgb[yy, xx, 1]]
-                        b += dec[rgb[yy, xx, 2]]
-                        c += 1
-            if c > 0:
-                inv = np.float32(1.0) / np.float32(c)
-                out[y, x, 0] = r * inv
-                out[y, x, 1] = g * inv
-                out[y, x, 2] = b * inv
-                flag[y, x] = 1
-            else:
-                out[y, x, 0] = 0.0
-                out[y, x, 1] = 0.0
-                out[y, x, 2] = 0.0
-                flag[y, x] = 0
+def _linear(src, dec, y, x, c):
+    """Linear value of channel c of texel (y, x): `dec[src]` for the 8-bit sRGB level 0, `src` itself
+    for the float levels (resolved per array type when compiled, see the overload below)."""
+
+
+@overload(_linear, inline="always")
+def _linear_impl(src, dec, y, x, c):
+    if isinstance(src.dtype, types.Integer):
+        return lambda src, dec, y, x, c: dec[src[y, x, c]]
+    return lambda src, dec, y, x, c: src[y, x, c]
 
 
 @njit(cache=True, parallel=True)
-def _push(src, sflag, out, flag):
+def _push(src, sflag, dec, out, flag):
+    """One push step: level l+1 (`out`, `flag`) from level l (`src`, covered where `sflag` != 0):
+    the mean in linear light of the covered children. Level 0 is the 8-bit texture (decoded by
+    `dec`), the others float."""
     h, w = sflag.shape
     h1, w1 = flag.shape
     for y in prange(h1):
@@ -72,9 +53,9 @@ def _push(src, sflag, out, flag):
                 for dx in range(2):
                     xx = 2 * x + dx
                     if xx < w and sflag[yy, xx] != 0:
-                        r += src[yy, xx, 0]
-                        g += src[yy, xx, 1]
-                        b += src[yy, xx, 2]
+                        r += _linear(src, dec, yy, xx, 0)
+                        g += _linear(src, dec, yy, xx, 1)
+                        b += _linear(src, dec, yy, xx, 2)
                         c += 1
             if c > 0:
                 inv = np.float32(1.0) / np.float32(c)
@@ -111,28 +92,35 @@ def _up(src, x, y):
     return r, g, b
 
 
+def _put(dst, lut, thr, y, x, c, v):
+    """Store linear v in channel c of texel (y, x): 8-bit sRGB (`baker._encode`) into the level-0
+    texture, as it is into the float levels (resolved per array type, as `_linear`)."""
+
+
+@overload(_put, inline="always")
+def _put_impl(dst, lut, thr, y, x, c, v):
+    if isinstance(dst.dtype, types.Integer):
+        def put8(dst, lut, thr, y, x, c, v):
+            dst[y, x, c] = _encode(lut, thr, v)
+        return put8
+
+    def put(dst, lut, thr, y, x, c, v):
+        dst[y, x, c] = v
+    return put
+
+
 @njit(cache=True, parallel=True)
-def _pull(dst, flag, src):
+def _pull(dst, flag, src, lut, thr):
+    """One pull step: every texel of `dst` not covered (`flag` == 0) takes the bilinear value of the
+    filled coarser level `src`."""
     h, w = flag.shape
     for y in prange(h):
         for x in range(w):
             if flag[y, x] == 0:
                 r, g, b = _up(src, x, y)
-                dst[y, x, 0] = r
-                dst[y, x, 1] = g
-                dst[y, x, 2] = b
-
-
-@njit(cache=True, parallel=True)
-def _pull0(rgb, mask, src, lut, thr):
-    h, w = mask.shape
-    for y in prange(h):
-        for x in range(w):
-            if mask[y, x] == 0:
-                r, g, b = _up(src, x, y)
-                rgb[y, x, 0] = _encode(lut, thr, r)
-                rgb[y, x, 1] = _encode(lut, thr, g)
-                rgb[y, x, 2] = _encode(lut, thr, b)
+                _put(dst, lut, thr, y, x, 0, r)
+                _put(dst, lut, thr, y, x, 1, g)
+                _put(dst, lut, thr, y, x, 2, b)
 
 
 def fill_empty(rgb: np.ndarray, mask: np.ndarray, inplace: bool = False) -> np.ndarray:
@@ -147,20 +135,14 @@ def fill_empty(rgb: np.ndarray, mask: np.ndarray, inplace: bool = False) -> np.n
     mask = np.ascontiguousarray(mask)
     dec = srgb_to_linear(np.arange(256, dtype=np.float32) / np.float32(255.0)).astype(np.float32)
     lut, thr = _tables()
-    levels = []
+    levels = [(out, mask)]            # level 0: the 8-bit texture itself
     h, w = mask.shape
-    while True:
+    while h > 1 or w > 1:
         h, w = (h + 1) // 2, (w + 1) // 2
         lvl = np.empty((h, w, 3), np.float32)
         flag = np.empty((h, w), np.uint8)
-        if not levels:
-            _push0(out, mask, dec, lvl, flag)
-        else:
-            _push(levels[-1][0], levels[-1][1], lvl, flag)
+        _push(levels[-1][0], levels[-1][1], dec, lvl, flag)
         levels.append((lvl, flag))
-        if h == 1 and w == 1:
-            break
     for i in range(len(levels) - 2, -1, -1):
-        _pull(levels[i][0], levels[i][1], levels[i + 1][0])
-    _pull0(out, mask, levels[0][0], lut, thr)
+        _pull(levels[i][0], levels[i][1], levels[i + 1][0], lut, thr)
     return out

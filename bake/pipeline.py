@@ -22,7 +22,7 @@ from . import unwrap as unwrap_mod
 from .baker import bake_texture
 from .errors import UsageError, WoodbakeError
 from .pad import fill_empty
-from .prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound, footprint_gain
+from .prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
 from .prefilter import prepare as prepare_prefilter
 from .raster import TexelPlan, uv_overlaps
 from .wood import MODES, PAPER_PERTURB, Placement, WoodParams
@@ -357,11 +357,12 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     plan = TexelPlan(atlas.uv, atlas.faces, points, options.resolution, options.tile, options.padding)
     t["raster_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    bound = footprint_bound(plan.geom, options.samples, amps, freqs) if options.filter == "box" else MAX_HALF_PX
+    sub = sub_grid(plan.geom, int(round(math.sqrt(options.samples))), options.filter)
+    bound = footprint_bound(plan.geom, sub, amps, freqs) if options.filter == "box" else MAX_HALF_PX
     prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound,   # table builds count as bake time
                                   gain=footprint_gain(amps, freqs))
     rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
-                                        amps, freqs, progress=progress, prefilter=prefilter)
+                                        amps, freqs, progress=progress, prefilter=prefilter, sub=sub)
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)

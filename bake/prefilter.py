@@ -19,7 +19,7 @@ then returns the solid-texture colour with each half-lookup replaced by the aver
   (the same sum the SAT gives, without building a table), else on a 2 x 2 box pyramid level,
   built only as deep as `footprint_bound` says the bake needs. Because these boxes integrate a
   cell whole, grids of up to 4 x 4 sub-samples whose cells span >= 1 px are merged 2 x 2
-  (`baker.sub_count`): the same area at a quarter of the lookups.
+  (`sub_grid`): the same area at a quarter of the lookups.
 
 ``none`` is the contract's point sample, bit for bit (the baker does not call this module then).
 The baker uses `footprint_row` after its pass 1 (`wood.wood_coords`) and `gather_filtered` in
@@ -45,13 +45,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .wood import shape_eta
+from .wood import shape_eta, sin32
 
 
 FILTERS = ("none", "trilinear", "aniso", "sat", "box")
 DEFAULT_FILTER = "box"       # best PSNR at 1-64 samples of the measured filters, and the cheapest (benchmarks/aliasing.py)
 FILTER_NONE, FILTER_TRILINEAR, FILTER_ANISO, FILTER_SAT, FILTER_BOX = 0, 1, 2, 3, 4
-BOX_CELL_PX = 1.0      # filter box: sub-sample cells of at least this (texture px) merge 2 x 2; 0 = never
+BOX_CELL_PX = 1.0      # filter box: sub-sample cells of at least this (texture px) merge 2 x 2
 BOX_MERGE_N = 4        # ... on grids of up to this many sub-samples per axis
 BOX_SPAN = 8.0         # filter box: the widest box (px, either axis) integrated on a level before the next coarser
 MAX_ANISO = 8          # taps along the major axis (filter aniso)
@@ -248,18 +248,28 @@ def footprint_gain(amps: np.ndarray, freqs: np.ndarray) -> tuple[float, float]:
     return (k1 + slope) * 1.01, k1 * 1.01
 
 
-def footprint_bound(geom: np.ndarray, samples: int, amps: np.ndarray, freqs: np.ndarray) -> float:
+def sub_grid(geom: np.ndarray, n: int, name: str) -> np.ndarray:
+    """Sub-samples per axis of a texel owned by each triangle of `geom` (raster.triangle_setup),
+    (F,) int32: n, except under filter box, where grids of up to BOX_MERGE_N per axis whose cells
+    already span >= BOX_CELL_PX texture px take (n+1)//2. The boxes integrate each merged cell
+    whole, which the finer cells only repeated at 4x the lookups (benchmarks/aliasing.py: box at
+    16 samples merges to 2 x 2 and still beats plain 16; 8 x 8 grids are kept, because merged
+    they fell below plain 64)."""
+    sub = np.full(len(geom), n, np.int32)
+    if name == "box" and n <= BOX_MERGE_N:
+        j = np.minimum(np.linalg.norm(geom[:, 5:8], axis=1), np.linalg.norm(geom[:, 8:11], axis=1))
+        sub[j >= BOX_CELL_PX * n] = (n + 1) // 2
+    return sub
+
+
+def footprint_bound(geom: np.ndarray, sub: np.ndarray, amps: np.ndarray, freqs: np.ndarray) -> float:
     """An upper bound (px) of every sub-sample footprint half width for triangles `geom`
-    (raster.triangle_setup) at `samples` per texel (cells merged as filter box merges them)."""
+    (raster.triangle_setup) cut into `sub` x `sub` cells per texel (`sub_grid`)."""
     if len(geom) == 0:
         return 0.0
-    n = max(1, int(round(math.sqrt(samples))))
     hx = np.linalg.norm(geom[:, 5:8], axis=1)
     hy = np.linalg.norm(geom[:, 8:11], axis=1)
-    nt = np.full(len(geom), n)
-    if BOX_CELL_PX > 0 and n <= BOX_MERGE_N:     # cells merged as the baker's sub_count merges them
-        nt = np.where(np.minimum(hx, hy) >= BOX_CELL_PX * n, (n + 1) // 2, n)
-    cell = float(np.max((hx + hy) / (2.0 * nt)))
+    cell = float(np.max((hx + hy) / (2.0 * np.asarray(sub))))
     g, k = footprint_gain(amps, freqs)
     return cell * (g + 0.5 * k) + 1.0
 
@@ -274,7 +284,7 @@ class Prefilter:
     levels: np.ndarray
     scales: np.ndarray
     sat: np.ndarray
-    params: np.ndarray    # (lod bias, max aniso taps, SAT margin)
+    params: np.ndarray    # (lod bias, max aniso taps, SAT margin, footprint_gain G, K)
 
     def args(self) -> tuple:
         return self.fid, self.pyr, self.levels, self.scales, self.sat, self.params
@@ -305,9 +315,8 @@ def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: 
         sat = build_sat(spec)
     elif fid == FILTER_BOX:
         pyr, levels = build_box_levels(spec, box_levels_needed(max_half))
-    merge = BOX_CELL_PX if fid == FILTER_BOX else 0.0
     g, k = gain if fid in (FILTER_SAT, FILTER_BOX) else (0.0, 0.0)
-    params = np.array([lod_bias, max_aniso, SAT_MARGIN, merge, g, BOX_MERGE_N, k], np.float64)
+    params = np.array([lod_bias, max_aniso, SAT_MARGIN, g, k], np.float64)
     return Prefilter(name, fid, pyr, levels, scales, sat, params)
 
 
@@ -634,16 +643,13 @@ def _filtered_tap(fid, pyr, levels, scales, sat, params, u, v, au, av, bu, bv, b
         return tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, params[0], int(params[1]))
     if fid == FILTER_BOX:
         # a box of the parallelogram's second moments: half widths sqrt(a^2 + b^2) per axis (its
-        # bounding box, as sat takes, has up to twice the variance: measured 3-9 dB worse at 4 x 4)
+        # bounding box, as sat takes, has up to twice the variance; README, Area sampling compares them)
         return tap_box(base, pyr, levels, u, v, math.sqrt(au * au + bu * bu), math.sqrt(av * av + bv * bv))
     return tap_sat(sat, int(params[2]), u, v, abs(au) + abs(bu), abs(av) + abs(bv))
 
 
 _F0, _F05, _F1, _F2 = np.float32(0.0), np.float32(0.5), np.float32(1.0), np.float32(2.0)
 _PI32 = np.float32(math.pi)
-_INV_PI32 = np.float32(1.0 / math.pi)
-_PI_HI = np.float32(3.140625)                 # Cody-Waite split of pi, exact in float32
-_PI_LO = np.float32(math.pi - 3.140625)
 _HALF_PI32 = np.float32(math.pi / 2)
 _TINY = np.float32(1e-6)
 _MAXH = np.float32(MAX_HALF_PX)
@@ -651,19 +657,8 @@ _MAXH = np.float32(MAX_HALF_PX)
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _cos32(phi):
-    """float32 cos, branch-free (sin of phi + pi/2: reduction by pi, odd polynomial), |error| < 2e-7."""
-    phi = phi + _HALF_PI32
-    k = math.floor(phi * _INV_PI32 + _F05)
-    r = (phi - k * _PI_HI) - k * _PI_LO
-    q = r * r
-    p = np.float32(-2.5052108e-08)
-    p = p * q + np.float32(2.7557319e-06)
-    p = p * q + np.float32(-1.9841270e-04)
-    p = p * q + np.float32(8.3333333e-03)
-    p = p * q + np.float32(-1.6666667e-01)
-    v = r + r * q * p
-    odd = k - _F2 * math.floor(k * _F05)
-    return -v if odd > _F05 else v
+    """float32 cos as wood.sin32 of phi + pi/2 (branch-free, vectorises)."""
+    return sin32(phi + _HALF_PI32)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "nsz"})

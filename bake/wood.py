@@ -312,6 +312,15 @@ def wood_gather_one(spec4, mode, u1, u2, v, wt):
     return r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q
 
 
+@njit(cache=True, inline="always")
+def batch_buffers(cap):
+    """float32 scratch for a batch of up to `cap` points: px, py, pz (the input of `wood_coords`)
+    and u1, u2, v, wt (its output)."""
+    return (np.empty(cap, np.float32), np.empty(cap, np.float32), np.empty(cap, np.float32),
+            np.empty(cap, np.float32), np.empty(cap, np.float32), np.empty(cap, np.float32),
+            np.empty(cap, np.float32))
+
+
 @njit(cache=True, error_model="numpy")
 def wood_points(points, spec4, centre_u, mode, amps, freqs):
     """Linear colours (N, 3) float32 of texture-space points (N, 3): the batched kernel on a flat array
@@ -319,13 +328,7 @@ def wood_points(points, spec4, centre_u, mode, amps, freqs):
     n = points.shape[0]
     out = np.empty((n, 3), np.float32)
     chunk = 4096
-    px = np.empty(chunk, np.float32)
-    py = np.empty(chunk, np.float32)
-    pz = np.empty(chunk, np.float32)
-    u1 = np.empty(chunk, np.float32)
-    u2 = np.empty(chunk, np.float32)
-    v = np.empty(chunk, np.float32)
-    wt = np.empty(chunk, np.float32)
+    px, py, pz, u1, u2, v, wt = batch_buffers(chunk)
     half_h = np.float32((spec4.shape[0] - 3) * 0.5)
     for c0 in range(0, n, chunk):
         m = min(chunk, n - c0)

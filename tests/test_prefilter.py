@@ -97,6 +97,16 @@ def test_small_footprints_reproduce_the_contract(folder):
         assert np.abs(got - none).max() <= 1, f
 
 
+def _paper_terms():
+    """The paper's eq. 4 terms as float32 (amps, freqs)."""
+    return (np.array([a for a, _ in PAPER_PERTURB], np.float32), np.array([f for _, f in PAPER_PERTURB], np.float32))
+
+
+def _along(f, x, y, h, eps):
+    """Central difference of f(x, y) along the 2-D direction h[:2]."""
+    return (f(x + eps * h[0], y + eps * h[1]) - f(x - eps * h[0], y - eps * h[1])) / (2 * eps)
+
+
 def _rho(x, y, amps, freqs):
     r = math.hypot(x, y)
     th = math.atan2(abs(y), x)
@@ -106,8 +116,7 @@ def _rho(x, y, amps, freqs):
 def test_footprint_matches_finite_differences():
     """Away from the pith the footprint's u half-axes are the mapping's derivative along the cell
     half extents (eq. 1-6 with the perturbation), and its v half-axes are dz."""
-    amps = np.array([a for a, _ in PAPER_PERTURB], np.float32)
-    freqs = np.array([f for _, f in PAPER_PERTURB], np.float32)
+    amps, freqs = _paper_terms()
     rng = np.random.default_rng(3)
     for _ in range(200):
         x, y = rng.uniform(-400, 400, 2)
@@ -119,8 +128,7 @@ def test_footprint_matches_finite_differences():
         if abs(y) < 2.0:   # theta = atan2(|y|, x) folds at y = 0: the gradient jumps there
             continue
         eps = 1e-4
-        fx, fy = ((_rho(x + eps * h[0], y + eps * h[1], amps, freqs)
-                   - _rho(x - eps * h[0], y - eps * h[1], amps, freqs)) / (2 * eps) for h in (hx, hy))
+        fx, fy = (_along(lambda a, b: _rho(a, b, amps, freqs), x, y, h, eps) for h in (hx, hy))
         r = math.hypot(x, y)
         t = abs((x * hx[1] - y * hx[0]) / r) + abs((x * hy[1] - y * hy[0]) / r)
         bend = (_rho(x, y, amps, freqs) / r) * min(t * t / (2 * r), t)    # the rings' curvature over the cell
@@ -210,7 +218,7 @@ def test_footprint_of_a_tabulated_ring_shape():
         h = rng.normal(0, 0.5, 3)
         _, du, dv_zero, _, _ = pf.footprint(x, y, *h, 0.0, 0.0, 0.0, tab, empty, n)
         eps = 1e-3
-        fd = (rho(x + eps * h[0], y + eps * h[1]) - rho(x - eps * h[0], y - eps * h[1])) / (2 * eps)
+        fd = _along(rho, x, y, h, eps)
         assert abs(du) == pytest.approx(abs(fd), rel=0.05, abs=0.02)
 
 
@@ -293,23 +301,31 @@ def test_box_on_coarse_levels():
     assert np.abs(got - ref).max() < 0.03         # the pixels are uniform in [0, 1]: sd 0.29
 
 
+def test_sub_grid_merges_only_box_grids_of_large_cells():
+    """Filter box merges 4 x 4 grids of >= 1 px cells to 2 x 2; finer grids, smaller cells and other
+    filters keep n x n."""
+    geom = np.zeros((2, 11))
+    geom[0, 5], geom[0, 9] = 8.0, 6.0          # cells of 2 x 1.5 px at n = 4
+    geom[1, 5], geom[1, 9] = 8.0, 3.0          # 0.75 px along y: not merged
+    np.testing.assert_array_equal(pf.sub_grid(geom, 4, "box"), [2, 4])
+    np.testing.assert_array_equal(pf.sub_grid(geom, 8, "box"), [8, 8])
+    np.testing.assert_array_equal(pf.sub_grid(geom, 4, "sat"), [4, 4])
+    np.testing.assert_array_equal(pf.sub_grid(geom, 1, "box"), [1, 1])
+
+
 def test_footprint_bound_holds():
     """footprint_bound is >= every half width the footprint gives for the triangles' cells."""
     rng = np.random.default_rng(6)
-    amps = np.array([a for a, _ in PAPER_PERTURB], np.float32)
-    freqs = np.array([f for _, f in PAPER_PERTURB], np.float32)
+    amps, freqs = _paper_terms()
     geom = np.zeros((50, 11))
     geom[:, 5:11] = rng.normal(0, 6, (50, 6))
     for samples in (1, 16, 64):
         n = int(round(math.sqrt(samples)))
-        bound = pf.footprint_bound(geom, samples, amps, freqs)
+        sub = pf.sub_grid(geom, n, "box")
+        bound = pf.footprint_bound(geom, sub, amps, freqs)
         worst = 0.0
         for t in range(50):
-            nt = n
-            jx, jy = np.linalg.norm(geom[t, 5:8]), np.linalg.norm(geom[t, 8:11])
-            if n <= pf.BOX_MERGE_N and min(jx, jy) >= pf.BOX_CELL_PX * n:
-                nt = (n + 1) // 2
-            h = geom[t, 5:11] / (2 * nt)
+            h = geom[t, 5:11] / (2 * sub[t])
             for x, y in rng.uniform(-30, 30, (40, 2)):
                 _, dux, duy, dvx, dvy = pf.footprint(x, y, *h, amps, freqs, 3)
                 worst = max(worst, math.hypot(dux, duy), abs(dux) + abs(duy), abs(dvx) + abs(dvy))
@@ -322,8 +338,7 @@ def test_footprint_skip_bound_holds():
     from bake.baker import _needs_footprints
 
     rng = np.random.default_rng(7)
-    amps = np.array([a for a, _ in PAPER_PERTURB], np.float32)
-    freqs = np.array([f for _, f in PAPER_PERTURB], np.float32)
+    amps, freqs = _paper_terms()
     g, k = pf.footprint_gain(amps, freqs)
     skipped = 0
     for _ in range(3000):
