@@ -107,6 +107,13 @@ def _along(f, x, y, h, eps):
     return (f(x + eps * h[0], y + eps * h[1]) - f(x - eps * h[0], y - eps * h[1])) / (2 * eps)
 
 
+def _off_pith(rng, count, reach, min_r):
+    """Up to `count` random (x, y) in [-reach, reach]^2 at least `min_r` from the pith."""
+    for x, y in rng.uniform(-reach, reach, (count, 2)):
+        if math.hypot(x, y) >= min_r:
+            yield x, y
+
+
 def _rho(x, y, amps, freqs):
     r = math.hypot(x, y)
     th = math.atan2(abs(y), x)
@@ -118,10 +125,7 @@ def test_footprint_matches_finite_differences():
     half extents (eq. 1-6 with the perturbation), and its v half-axes are dz."""
     amps, freqs = _paper_terms()
     rng = np.random.default_rng(3)
-    for _ in range(200):
-        x, y = rng.uniform(-400, 400, 2)
-        if math.hypot(x, y) < 50:
-            continue
+    for x, y in _off_pith(rng, 200, 400, 50):
         hx = rng.normal(0, 0.5, 3)
         hy = rng.normal(0, 0.5, 3)
         rho_m, dux, duy, dvx, dvy = pf.footprint(x, y, *hx, *hy, amps, freqs, 3)
@@ -211,10 +215,7 @@ def test_footprint_of_a_tabulated_ring_shape():
         return math.hypot(x, y) * (1 + float(shape_eta(x, y, tab)[0]))
 
     rng = np.random.default_rng(5)
-    for _ in range(100):
-        x, y = rng.uniform(-300, 300, 2)
-        if math.hypot(x, y) < 60:
-            continue
+    for x, y in _off_pith(rng, 100, 300, 60):
         h = rng.normal(0, 0.5, 3)
         _, du, dv_zero, _, _ = pf.footprint(x, y, *h, 0.0, 0.0, 0.0, tab, empty, n)
         eps = 1e-3
