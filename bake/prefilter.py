@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .wood import shape_eta, sin32
+from .wood import ring_table, shape_eta, sin32
 
 
 FILTERS = ("none", "trilinear", "aniso", "sat", "box")
@@ -338,7 +338,7 @@ def footprint(x, y, hx0, hx1, hx2, hy0, hy1, hy2, amps, freqs, nterm):
     theta = math.atan2(abs(y), x)
     eta = 0.0
     deta = 0.0
-    if nterm > 0 and freqs.shape[0] == 0:   # tabulated ring shape (disc, wood.shape_eta): eta(phi), phi =
+    if nterm > 0 and ring_table(amps, freqs):   # tabulated ring shape (disc, wood.shape_eta): eta(phi), phi =
         e, de = shape_eta(x, y, amps)        # atan2(y, x); deta * sg below then gives d eta / d phi
         eta = float(e)
         deta = float(de) * (1.0 if y >= 0.0 else -1.0)
@@ -669,7 +669,7 @@ def footprint_row(px, py, tri, a, m, geom, centre_u, mode, amps, freqs, u1, u2, 
     write the footprint half-axes du_x, du_y, dv_x, dv_y of (u2, v) into fp[0:4, s] (fp[4] is
     scratch). The cell's half extents are fp[5, s] (= 1 / 2n for n x n cells per texel) times
     dX/dx and dX/dy of its own triangle (geom[t, 5:11]). Split into straight loops (eta' per term, then the rest) so LLVM vectorises."""
-    table = mode == 2 and freqs.shape[0] == 0 and amps.shape[0] > 0   # tabulated ring shape (disc)
+    table = mode == 2 and ring_table(amps, freqs)   # tabulated ring shape (disc)
     nterm = freqs.shape[0] if mode == 2 else 0
     deta = fp[4]
     for s in range(a, m):

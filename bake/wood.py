@@ -141,6 +141,13 @@ def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: Wood
 
 
 @njit(cache=True, inline="always")
+def ring_table(amps, freqs):
+    """The one rule for tabulated ring shapes (disc specimens): amplitudes without frequencies are
+    eta(phi) at len(amps) angles (`shape_eta`); no amplitudes at all is no perturbation."""
+    return freqs.shape[0] == 0 and amps.shape[0] > 0
+
+
+@njit(cache=True, inline="always")
 def shape_eta(x, y, tab):
     """Tabulated ring shape (end-grain disc specimens, bake.disc): (eta, d eta / d phi) as float32 at
     phi = atan2(y, x) in [-pi, pi], the periodic linear interpolation of tab[j] = eta(-pi + 2 pi j / n).
@@ -242,7 +249,7 @@ def wood_coords(px, py, pz, m, centre_u, half_h, mode, amps, freqs, u1, u2, v, w
         wt[s] = atan2_pos(abs(y), x)                     # eq. 3: theta = arccos(x/r)
         u2[s] = _F0
         v[s] = half_h + pz[s]                            # eq. 1: v = hs/2 + z
-    if mode == 2 and freqs.shape[0] == 0:                # tabulated ring shape (disc): eta(atan2(y, x))
+    if mode == 2 and ring_table(amps, freqs):           # tabulated ring shape (disc): eta(atan2(y, x))
         for s in range(m):
             u2[s] = shape_eta(px[s], py[s], amps)[0]
     elif mode == 2:

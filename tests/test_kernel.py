@@ -26,9 +26,11 @@ def _specimen(h=512, w=256, seed=0):
     return np.clip(img, 0, 1).astype(np.float32)
 
 
-@pytest.mark.parametrize("mode", MODES)
-def test_kernel_matches_contract(mode):
-    """>= 1 M random points, inside and beyond the specimen, through the pith: |sRGB diff| <= 1/255."""
+@pytest.mark.parametrize("mode,perturb", [(m, PAPER_PERTURB) for m in MODES] + [("perturbed", ())])
+def test_kernel_matches_contract(mode, perturb):
+    """>= 1 M random points, inside and beyond the specimen, through the pith: |sRGB diff| <= 1/255.
+
+    ("perturbed", no terms) is eq. 3 with eta = 0: it once read an empty disc table instead."""
     spec = _specimen()
     h, w = spec.shape[:2]
     centre_u = 117.25
@@ -39,10 +41,10 @@ def test_kernel_matches_contract(mode):
     pts[:1000, :2] *= 1e-3                       # near r = 0
     pts[1000:1100, :2] = 0.0                     # at r = 0
     pts[1100:1200, 1] = 0.0                      # on y = 0, where theta folds
-    params = WoodParams(mode, PAPER_PERTURB)
+    params = WoodParams(mode, perturb)
     amps, freqs = params.terms()
     got = wood_points(pts, prepare_specimen(spec), np.float32(centre_u), params.mode_id, amps, freqs)
-    want = solid(pts.astype(np.float64), spec.astype(np.float64), mode, PAPER_PERTURB, centre_u=centre_u)
+    want = solid(pts.astype(np.float64), spec.astype(np.float64), mode, perturb, centre_u=centre_u)
     diff = np.abs(srgb_encode(got) - srgb_encode(want)).max()
     assert diff <= 1 / 255, diff
 
