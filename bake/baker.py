@@ -116,6 +116,113 @@ def _tables():
     return _TABLES
 
 
+@njit(cache=True, error_model="numpy")
+def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
+               freqs, lut, thr, rgb, mask, pf, sub, cj):
+    """Bake one tile into `rgb` and `mask`; returns the wood samples evaluated. A function of its own,
+    not the body of `bake_tiles`' prange: numba's parallel passes then see a one-call loop, which
+    compiles in a fraction of the time (the tile body compiled inside the prange took ~3 minutes)."""
+    fid, pyr, levels, scales, sat, pfp = pf
+    gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
+    bend_k = pfp[4]
+    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
+    nt = (resolution + tile - 1) // tile
+    nn = n * n
+    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
+    ty = tid // nt
+    tx = tid % nt
+    x0 = tx * tile
+    y0 = ty * tile
+    x1 = min(x0 + tile, resolution)
+    y1 = min(y0 + tile, resolution)
+    wx0 = max(x0 - padding, 0)
+    wy0 = max(y0 - padding, 0)
+    wx1 = min(x1 + padding, resolution)
+    wy1 = min(y1 + padding, resolution)
+    if start[tid] == start[tid + 1]:
+        for k in range(y0, y1):
+            for i in range(x0, x1):
+                mask[k, i] = 0
+        return 0
+    sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
+    for it in range(start[tid], start[tid + 1]):
+        raster_subsamples(q, items[it], sid, wx0, wy0, n)
+    prim = primary_owners(sid, n, order)
+    gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+    cap = (x1 - x0) * nn
+    px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
+    cols = np.empty(x1 - x0, np.int64)
+    tri = np.empty(cap, np.int32)
+    fp = np.empty((6, cap if fid != 0 else 1), np.float32)
+    beg = np.empty(x1 - x0 + 1, np.int64)
+    need = np.zeros(x1 - x0, np.bool_)
+    cnt = 0
+    for k in range(y0, y1):
+        m = 0
+        ms = 0
+        for i in range(x0, x1):
+            owner = prim[k - wy0, i - wx0]
+            fixed = False
+            mk = COVERED
+            if owner < 0:
+                owner = gut[k - y0, i - x0]
+                fixed = True
+                mk = GUTTER
+            if owner < 0:
+                mask[k, i] = 0
+                continue
+            mask[k, i] = mk
+            nsub = sub[owner]
+            _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
+            if fid != 0:
+                for s in range(ms, ms + nsub * nsub):
+                    fp[5, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
+            beg[m] = ms
+            cols[m] = i
+            m += 1
+            ms += nsub * nsub
+        if m == 0:
+            continue
+        beg[m] = ms
+        wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
+        if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter), by runs
+            t = 0      # of texels not certain to stay under the plain tap's 1 px box
+            while t < m:
+                t0 = t
+                while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, px, py, beg[t], beg[t + 1],
+                                                                  gain, bend_k)):
+                    need[t] = True
+                    t += 1
+                if t > t0:
+                    footprint_row(px, py, tri, beg[t0], beg[t], geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
+                if t < m:
+                    need[t] = False
+                    t += 1
+        for t in range(m):
+            ar = np.float32(0.0)
+            ag = np.float32(0.0)
+            ab = np.float32(0.0)
+            inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
+            for s in range(beg[t], beg[t + 1]):
+                if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
+                                and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
+                    # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
+                    # same bilinear tap (prefilter.tap_sat), only cheaper
+                    r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                else:
+                    r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
+                                              wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
+                ar += r
+                ag += g
+                ab += b
+            i = cols[t]
+            rgb[k, i, 0] = _encode(lut, thr, ar * inv)
+            rgb[k, i, 1] = _encode(lut, thr, ag * inv)
+            rgb[k, i, 2] = _encode(lut, thr, ab * inv)
+        cnt += ms
+    return cnt
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
                spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, nw, sub, cj):
@@ -126,112 +233,14 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
     sub-samples (prefilter.sub_grid; <= n) and cj[t] = |dX/dx| + |dX/dy| (float32).
     Returns the number of wood samples evaluated.
     """
-    fid, pyr, levels, scales, sat, pfp = pf
-    gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
-    bend_k = pfp[4]
-    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
-    nt = (resolution + tile - 1) // tile
     counts = np.zeros(tile_ids.shape[0], np.int64)
-    nn = n * n
-    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
     # Static round-robin: worker w bakes tiles w, w + nw, ... of the heaviest-first list. numba's
     # OpenMP backend splits a prange into contiguous blocks even with parallel_chunksize(1), which
     # gave one thread all the heavy tiles (measured: 1.6 of 2 cores busy).
     for w in prange(nw):
         for j in range(w, tile_ids.shape[0], nw):
-            tid = tile_ids[j]
-            ty = tid // nt
-            tx = tid % nt
-            x0 = tx * tile
-            y0 = ty * tile
-            x1 = min(x0 + tile, resolution)
-            y1 = min(y0 + tile, resolution)
-            wx0 = max(x0 - padding, 0)
-            wy0 = max(y0 - padding, 0)
-            wx1 = min(x1 + padding, resolution)
-            wy1 = min(y1 + padding, resolution)
-            if start[tid] == start[tid + 1]:
-                for k in range(y0, y1):
-                    for i in range(x0, x1):
-                        mask[k, i] = 0
-                continue
-            sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
-            for it in range(start[tid], start[tid + 1]):
-                raster_subsamples(q, items[it], sid, wx0, wy0, n)
-            prim = primary_owners(sid, n, order)
-            gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
-            cap = (x1 - x0) * nn
-            px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
-            cols = np.empty(x1 - x0, np.int64)
-            tri = np.empty(cap, np.int32)
-            fp = np.empty((6, cap if fid != 0 else 1), np.float32)
-            beg = np.empty(x1 - x0 + 1, np.int64)
-            need = np.zeros(x1 - x0, np.bool_)
-            cnt = 0
-            for k in range(y0, y1):
-                m = 0
-                ms = 0
-                for i in range(x0, x1):
-                    owner = prim[k - wy0, i - wx0]
-                    fixed = False
-                    mk = COVERED
-                    if owner < 0:
-                        owner = gut[k - y0, i - x0]
-                        fixed = True
-                        mk = GUTTER
-                    if owner < 0:
-                        mask[k, i] = 0
-                        continue
-                    mask[k, i] = mk
-                    nsub = sub[owner]
-                    _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
-                    if fid != 0:
-                        for s in range(ms, ms + nsub * nsub):
-                            fp[5, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
-                    beg[m] = ms
-                    cols[m] = i
-                    m += 1
-                    ms += nsub * nsub
-                if m == 0:
-                    continue
-                beg[m] = ms
-                wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
-                if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter), by runs
-                    t = 0      # of texels not certain to stay under the plain tap's 1 px box
-                    while t < m:
-                        t0 = t
-                        while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, px, py, beg[t], beg[t + 1],
-                                                                          gain, bend_k)):
-                            need[t] = True
-                            t += 1
-                        if t > t0:
-                            footprint_row(px, py, tri, beg[t0], beg[t], geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
-                        if t < m:
-                            need[t] = False
-                            t += 1
-                for t in range(m):
-                    ar = np.float32(0.0)
-                    ag = np.float32(0.0)
-                    ab = np.float32(0.0)
-                    inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
-                    for s in range(beg[t], beg[t + 1]):
-                        if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
-                                        and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
-                            # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
-                            # same bilinear tap (prefilter.tap_sat), only cheaper
-                            r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                        else:
-                            r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
-                                                      wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
-                        ar += r
-                        ag += g
-                        ab += b
-                    i = cols[t]
-                    rgb[k, i, 0] = _encode(lut, thr, ar * inv)
-                    rgb[k, i, 1] = _encode(lut, thr, ag * inv)
-                    rgb[k, i, 2] = _encode(lut, thr, ab * inv)
-                cnt += ms
-            counts[j] = cnt
+            counts[j] = _bake_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
+                                   centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj)
     return counts.sum()
 
 

@@ -633,7 +633,7 @@ def tap_box(base, pyr, rows, u, v, hu, hv):
     return r * inv, g * inv, b * inv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _filtered_tap(fid, pyr, levels, scales, sat, params, u, v, au, av, bu, bv, base):
     if fid == FILTER_TRILINEAR:
         la = au * au + av * av
@@ -724,7 +724,7 @@ def footprint_row(px, py, tri, a, m, geom, centre_u, mode, amps, freqs, u1, u2, 
         fp[3, s] = max(min(np.float32(geom[t, 10] * hh), _MAXH), -_MAXH)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def gather_filtered(fid, pyr, levels, scales, sat, params, mode, u1, u2, v, wt, dux, duy, dvx, dvy, base):
     """Pass 2 for prefiltered bakes: eq. 3 of the two footprint-averaged half-lookups (float32 rgb).
     The footprint of (u1, v) is that of (u2, v) mirrored in u."""
