@@ -15,10 +15,11 @@ cache lines), and each texel's samples are averaged and encoded.
 from __future__ import annotations
 
 import math
+import threading
 
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .colour import encode_srgb8
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
@@ -119,9 +120,9 @@ def _tables():
 @njit(cache=True, error_model="numpy")
 def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
                freqs, lut, thr, rgb, mask, pf, sub, cj):
-    """Bake one tile into `rgb` and `mask`; returns the wood samples evaluated. A function of its own,
-    not the body of `bake_tiles`' prange: numba's parallel passes then see a one-call loop, which
-    compiles in a fraction of the time (the tile body compiled inside the prange took ~3 minutes)."""
+    """Bake one tile into `rgb` and `mask`; returns the wood samples evaluated. Tiles run on plain
+    threads (`bake_texture`), not in a numba prange: the tile body compiled under numba's parallel
+    passes took ~3 minutes on the first run; as an ordinary function it takes seconds."""
     fid, pyr, levels, scales, sat, pfp = pf
     gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
     bend_k = pfp[4]
@@ -223,25 +224,20 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
     return cnt
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, nw, sub, cj):
-    """Bake the tiles listed in `tile_ids` into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8.
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, counts):
+    """Bake tiles tile_ids[w], tile_ids[w + nw], ... into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8,
+    their sample counts into `counts`. Worker w of nw (`bake_texture` runs one thread per worker:
+    nogil, so they run in parallel, and no parallel compiler pass is needed).
 
     `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.prefilter.Prefilter.args()
     (filter 0 = point samples, the contract); per triangle t, a texel it owns takes sub[t] x sub[t]
     sub-samples (prefilter.sub_grid; <= n) and cj[t] = |dX/dx| + |dX/dy| (float32).
-    Returns the number of wood samples evaluated.
     """
-    counts = np.zeros(tile_ids.shape[0], np.int64)
-    # Static round-robin: worker w bakes tiles w, w + nw, ... of the heaviest-first list. numba's
-    # OpenMP backend splits a prange into contiguous blocks even with parallel_chunksize(1), which
-    # gave one thread all the heavy tiles (measured: 1.6 of 2 cores busy).
-    for w in prange(nw):
-        for j in range(w, tile_ids.shape[0], nw):
-            counts[j] = _bake_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
-                                   centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj)
-    return counts.sum()
+    for j in range(w, tile_ids.shape[0], nw):
+        counts[j] = _bake_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
+                               centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj)
 
 
 def tile_order(plan) -> np.ndarray:
@@ -275,10 +271,20 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     batches = 8 if progress is not None else 1
     batch = max(1, -(-len(tiles) // batches))
     total = 0
+    nw = max(1, numba.get_num_threads())
     for b0 in range(0, len(tiles), batch):
-        total += int(bake_tiles(plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order,
-                                spec4, np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask,
-                                tiles[b0:b0 + batch], pf, max(1, numba.get_num_threads()), sub, cj))
+        ids = tiles[b0:b0 + batch]
+        counts = np.zeros(len(ids), np.int64)
+        args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
+                np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask, ids, pf)
+        # Static round-robin over the heaviest-first list: worker w bakes tiles w, w + nw, ...
+        workers = [threading.Thread(target=bake_tiles, args=(*args, w, nw, sub, cj, counts)) for w in range(1, nw)]
+        for t in workers:
+            t.start()
+        bake_tiles(*args, 0, nw, sub, cj, counts)
+        for t in workers:
+            t.join()
+        total += int(counts.sum())
         if progress is not None:
             progress(min(b0 + batch, len(tiles)), len(tiles))
     return rgb, mask, total

@@ -422,7 +422,7 @@ def _tap_level(pyr, levels, scales, lv, u, v):
     return r, g, bb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def tap_trilinear(pyr, levels, scales, u, v, width, bias):
     """Mip lookup of a footprint `width` level-0 px wide: level log2(width) + bias, trilinear;
     below level 0 it is the contract's bilinear tap of the specimen itself."""
@@ -444,7 +444,7 @@ def tap_trilinear(pyr, levels, scales, u, v, width, bias):
     return r0 * q + r1 * f, g0 * q + g1 * f, b0 * q + b1 * f
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, bias, max_taps):
     """Anisotropic mip lookup of the parallelogram centre (u, v) + s a + t b, |s|, |t| <= 1: up to
     `max_taps` trilinear taps spread evenly along the major axis, each as wide as what is left."""
@@ -499,7 +499,7 @@ def _sat_box(sat, c, ia, ia1, fa, ib, ib1, fb, ja, ja1, ga, jb, jb1, gb):
     return (h_jb * (1.0 - gb) + h_jb1 * gb) - (h_ja * (1.0 - ga) + h_ja1 * ga)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def tap_sat(sat, margin, u, v, hu, hv):
     """Average of the specimen over [u - hu, u + hu] x [v - hv, v + hv], half widths >= 1/2 px,
     borders clamped as the contract clamps (edge pixels extend outwards)."""
@@ -591,7 +591,7 @@ def _box_sum(src, off, stride, w, h, xa, xb, ya, yb):
     return r, g, b
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def tap_box(base, pyr, rows, u, v, hu, hv):
     """Average of the specimen over [u - hu, u + hu] x [v - hv, v + hv] (half widths >= 1/2 px), the
     box integrated straight from the pixels (equal to `tap_sat`) while it spans <= BOX_SPAN px,
