@@ -75,13 +75,26 @@ def cli():
     """
 
 
+COMPILE_NOTICE = "woodbake: compiling the bake kernels for this machine (first run only, about half a minute)"
+
+
 def _progress_factory(quiet: bool):
-    """A progress callback drawing a bar on a terminal, or None in pipelines / --quiet."""
-    if quiet or not sys.stderr.isatty():
+    """A progress callback drawing a bar on a terminal (and, terminal or not, one line saying so when the
+    bake is about to compile its kernels), or None with --quiet."""
+    if quiet:
         return None, lambda: None
     state = {}
+    tty = sys.stderr.isatty()
 
     def progress(done, total):
+        if done == 0:              # the bake is about to start (bake.baker.bake_texture)
+            if not state.get("checked"):
+                state["checked"] = True
+                if not _kernels_cached():
+                    click.echo(COMPILE_NOTICE, err=True)
+            return
+        if not tty:
+            return
         bar = state.get("bar")
         if bar is None:
             bar = click.progressbar(length=total, label="baking", file=sys.stderr)
@@ -199,11 +212,10 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
     total = len(files)
     show = not quiet and not as_json
     tty = sys.stderr.isatty() and not quiet
-    texel, close_texel = _progress_factory(quiet or as_json and not sys.stderr.isatty()) if not is_batch else (None, None)
+    texel, close_texel = _progress_factory(quiet) if not is_batch else (None, None)
     state = {"bar": None}
-    if tty and not _kernels_cached():
-        click.echo("woodbake: compiling the bake kernels for this machine (first run only, about 1-2 minutes)",
-                   err=True)
+    if is_batch and tty and not _kernels_cached():
+        click.echo(COMPILE_NOTICE, err=True)
     if is_batch and tty:
         state["bar"] = click.progressbar(length=total, label=f"baking {total} assets", file=sys.stderr)
         state["bar"].__enter__()

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -335,11 +335,18 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     s, scale_source, radius, half_h = choose_scale(unscaled, spec, options, mesh_units_m(options, source_suffix))
     c = enlargement(spec, s, radius, half_h)
     notes = []
+    t1 = time.perf_counter()
+    bspline = c > 1.0 and options.enlarge != "synthesize"
     if c > 1.0 and options.enlarge == "synthesize":
         spec = specimen_mod.enlarge_synthesize(spec, c, seed=getattr(options, "seed", 0))
-    elif c > 1.0:
-        spec = specimen_mod.enlarge_bspline(spec, c)
-    px_unit = s if spec.enlarge_method == "synthesize" else s / c   # original px per mesh unit
+    elif bspline:
+        # eq. 7 by B-spline at lookup time: the specimen resized C times is its cubic B-spline at
+        # (u / C, v / C), so texture space is divided by C and nothing is built (memory and time
+        # do not grow with C).
+        spec = replace(spec, enlarge=float(c), enlarge_method="bspline")
+        s = s / c
+    t["enlarge_s"] = time.perf_counter() - t1
+    px_unit = s   # original px per mesh unit (synthesis keeps the ring scale; B-spline divided s by C)
     if scale_source == "auto-fit" and spec.usable_radius < spec.width / 2 - 0.5 and \
             spec.usable_radius / radius <= spec.height / 2 / max(half_h, 1e-300):
         notes.append(f"the centre line at u={spec.uc:g} px leaves a usable radius of {spec.usable_radius:g} px "
@@ -348,7 +355,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     points = placement.apply(atlas.vertices)
     part_summaries = []
     if options.per_part and len(mesh.parts) > 1:
-        points, part_summaries = _per_part_points(mesh, atlas, points, spec, options, scale_source, s, c)
+        points, part_summaries = _per_part_points(mesh, atlas, points, spec, options, scale_source, s,
+                                                  1.0 if bspline else c)
     params = WoodParams(options.mode, tuple(options.perturb))
     amps, freqs = params.terms()
     if spec.shape is not None and options.mode == "perturbed":   # disc: the measured ring shape replaces eta
@@ -362,7 +370,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound,   # table builds count as bake time
                                   gain=footprint_gain(amps, freqs))
     rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
-                                        amps, freqs, progress=progress, prefilter=prefilter, sub=sub)
+                                        amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
+                                        bspline=bspline)
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)

@@ -182,6 +182,7 @@ _INV_PI = np.float32(1.0 / math.pi)
 _PI_HI = np.float32(3.140625)                    # exact in float32: Cody-Waite split of pi
 _PI_LO = np.float32(math.pi - 3.140625)
 _F0, _F1, _F05 = np.float32(0.0), np.float32(1.0), np.float32(0.5)
+_SIXTH = np.float32(1.0 / 6.0)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -315,6 +316,61 @@ def wood_gather_one(spec4, mode, u1, u2, v, wt):
         return r1, g1, b1
     i2, fx2 = _axis(u2, w)
     r2, g2, b2 = _tap4_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
+    q = _F1 - wt                                         # eq. 3
+    return r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _bspline_axis(u, lim):
+    """One axis of a cubic B-spline tap (`wood_gather_bspline`): the index in the edge-replicated array
+    of the first of the four pixels and their weights (pixel centres at i + 1/2, clamped like `_axis`)."""
+    x = u - _F05
+    x = x if x > np.float32(-2.0) else np.float32(-2.0)   # NaN -> -2 too
+    x = x if x < lim + _F1 else lim + _F1
+    fl = math.floor(x)
+    f = np.float32(x - fl)
+    g = _F1 - f
+    f2 = f * f
+    w0 = g * g * g * _SIXTH
+    w1 = (np.float32(3.0) * f2 * f - np.float32(6.0) * f2 + np.float32(4.0)) * _SIXTH
+    w3 = f2 * f * _SIXTH
+    w2 = _F1 - w0 - w1 - w3
+    return int(fl), w0, w1, w2, w3
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tap_bspline(spec4, u, v):
+    """tex(u, v) of the specimen's cubic B-spline (the kernel of OpenImageIO's "bspline" resize):
+    the 4 x 4 pixels round (u, v) weighted by the B-spline basis, indices clamped to the image."""
+    w = spec4.shape[1] - 3
+    h = spec4.shape[0] - 3
+    i, a0, a1, a2, a3 = _bspline_axis(u, np.float32(w))
+    j, b0, b1, b2, b3 = _bspline_axis(v, np.float32(h))
+    r = np.float32(0.0)
+    g = np.float32(0.0)
+    b = np.float32(0.0)
+    for dj in range(4):
+        wy = b0 if dj == 0 else (b1 if dj == 1 else (b2 if dj == 2 else b3))
+        jj = min(max(j + dj, 0), h + 1)       # pixel j + dj - 1 at row j + dj; rows 0, h+1.. replicate
+        for di in range(4):
+            wx = a0 if di == 0 else (a1 if di == 1 else (a2 if di == 2 else a3))
+            ii = min(max(i + di, 0), w + 1)
+            ww = wx * wy
+            r += spec4[jj, ii, 0] * ww
+            g += spec4[jj, ii, 1] * ww
+            b += spec4[jj, ii, 2] * ww
+    return r, g, b
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def wood_gather_bspline(spec4, mode, u1, u2, v, wt):
+    """`wood_gather_one` with the specimen's cubic B-spline instead of its bilinear reconstruction:
+    eq. 7 by B-spline interpolation at lookup time. With u, v in original pixels divided by C, this
+    is the lookup of the specimen resized C times with the B-spline filter, without building it."""
+    r1, g1, b1 = _tap_bspline(spec4, u1, v)
+    if mode == 0:
+        return r1, g1, b1
+    r2, g2, b2 = _tap_bspline(spec4, u2, v)
     q = _F1 - wt                                         # eq. 3
     return r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q
 
