@@ -36,18 +36,34 @@ def _face_parts(mesh: MeshData) -> np.ndarray:
 
 
 def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(first index of each unique row, inverse) with rows compared bit for bit."""
+    """(first index of each unique row, inverse) with rows compared bit for bit.
+
+    A stable lexsort of the rows' 64-bit patterns (a void-view np.unique compares rows with memcmp
+    and took seconds on 100k-vertex scans)."""
     a = np.ascontiguousarray(a)
-    view = a.view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).reshape(-1)
-    _, first, inverse = np.unique(view, return_index=True, return_inverse=True)
-    return first, inverse.reshape(-1)
+    if len(a) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    bits = a.view(np.int64) if a.dtype.itemsize == 8 else a.astype(np.int64)
+    order = np.lexsort(bits.T[::-1])
+    srt = bits[order]
+    new = np.ones(len(a), bool)
+    new[1:] = np.any(srt[1:] != srt[:-1], axis=1)
+    inverse = np.empty(len(a), np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return order[new], inverse
+
+
+def _edge_keys(und: np.ndarray) -> np.ndarray:
+    """One int64 per undirected edge (rows (a, b), a <= b), ordered as the rows are lexicographically."""
+    n = int(und.max()) + 1 if len(und) else 1
+    return und[:, 0].astype(np.int64) * n + und[:, 1]
 
 
 def _boundary_halfedges(faces: np.ndarray) -> np.ndarray:
     """Directed edges (a, b) of `faces` whose twin (b, a) and whose copies are absent: the boundary."""
     he = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     und = np.sort(he, axis=1)
-    _, inv, cnt = np.unique(und, axis=0, return_inverse=True, return_counts=True)
+    _, inv, cnt = np.unique(_edge_keys(und), return_inverse=True, return_counts=True)
     return he[cnt[inv.reshape(-1)] == 1]
 
 
@@ -93,7 +109,7 @@ def _components(faces: np.ndarray, nverts: int) -> np.ndarray:
 
     he = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     und = np.sort(he, axis=1)
-    _, inv = np.unique(und, axis=0, return_inverse=True)
+    _, inv = np.unique(_edge_keys(und), return_inverse=True)
     inv = inv.reshape(-1)
     fid = np.tile(np.arange(len(faces)), 3)
     # faces sharing an edge: connect each face to a node per edge
@@ -162,7 +178,9 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     # component from its first face and would otherwise turn consistent regions around.
     cur = np.asarray(ms.current_mesh().face_matrix(), np.int64)
     he = np.concatenate([cur[:, [0, 1]], cur[:, [1, 2]], cur[:, [2, 0]]])
-    if len(np.unique(he, axis=0)) < len(he):
+    n_v = int(cur.max()) + 1 if len(cur) else 1
+    walked = np.sort(he[:, 0] * n_v + he[:, 1])
+    if np.any(walked[1:] == walked[:-1]):
         ms.meshing_re_orient_faces_coherently()
     cm = ms.current_mesh()
     out_f = np.asarray(cm.face_matrix(), np.int64)
