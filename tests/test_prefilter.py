@@ -71,20 +71,49 @@ def test_default_is_never_worse_than_plain(cases, folder, name, samples):
     assert filt >= plain - 0.3, (filt, plain)
 
 
-def test_filter_none_is_the_point_sample_bake(cases, folder):
-    """--filter none and the baker without a prefilter are the same bake, byte for byte."""
-    from bake import baker
+def _contract_point_bake(case, samples):
+    """The contract's point-sample bake of an aliasing.Case quad, computed here: each texel the
+    linear-light mean of the contract at its n x n cell centres, encoded to 8-bit sRGB."""
+    from PIL import Image
 
+    from contract import solid, srgb_decode, srgb_encode, to_texture_space
+
+    res, n = case.resolution, int(round(math.sqrt(samples)))
+    spec = srgb_decode(np.asarray(Image.open(case.specimen).convert("RGB"), float)[::-1] / 255.0)
+    s = spec.shape[1] / case.base["specimen_width"]
+    plane = aliasing.CASES[case.name.split("/")[0]][0]
+    place = {k: case.base[k] for k in ("offset", "tilt", "spin") if k in case.base}
+    half = aliasing.QUAD_UNITS / 2
+    bounds = np.array([[-half, -half, 0.0], [half, half, 0.0]]) if plane == "xy" else \
+        np.array([[-half, 0.0, -half], [half, 0.0, half]])
+    j, i = np.mgrid[0:res, 0:res]
+    acc = 0.0
+    for sj in range(n):
+        for si in range(n):
+            u = (i + (si + 0.5) / n) / res                   # texel row 0 is the top: v = 1 there
+            v = 1.0 - (j + (sj + 0.5) / n) / res
+            a, b = (2 * u - 1).ravel() * half, (2 * v - 1).ravel() * half
+            p = np.column_stack([a, b, 0 * a]) if plane == "xy" else np.column_stack([a, 0 * a, b])
+            tp = to_texture_space(p, bounds, case.base["axis"], s, **place)
+            acc = acc + solid(tp, spec, "perturbed", PAPER_PERTURB)
+    return np.round(srgb_encode(acc / (n * n)) * 255).reshape(res, res, 3).astype(int)
+
+
+@pytest.mark.parametrize("samples", [1, 4])
+def test_filter_none_is_the_point_sample_bake(cases, folder, samples):
+    """--filter none is the contract's point sample, to 8-bit rounding, where the prefilter
+    measurably differs (rings 2-3 px apart, 8 specimen px per texel): a `none` that still
+    filtered, or a contract point sample that drifted, fails here."""
     case, _, _ = _case(cases, folder, "endgrain/aliasing")
-    tex_none = case.bake(4, "none")[0]
-    orig = baker.no_prefilter
-    calls = []
-    baker.no_prefilter = lambda: calls.append(1) or orig()
-    try:
-        tex_default_arg = case.bake(4, "none")[0]
-    finally:
-        baker.no_prefilter = orig
-    assert np.array_equal(tex_none, tex_default_arg)
+    want = _contract_point_bake(case, samples)
+    tex, mask, _ = case.bake(samples, "none")
+    covered = mask == 1
+    assert covered.mean() > 0.99                             # the quad fills the texture
+    diff = np.abs(tex.astype(int) - want)[covered]
+    assert diff.max() <= 1, (diff.max(), (diff > 1).mean())
+    # the same texels prefiltered are far from the point sample: the check above can tell them apart
+    boxed = np.abs(case.bake(samples, pf.DEFAULT_FILTER)[0].astype(int) - want)[covered]
+    assert boxed.mean() > 5 and (boxed > 1).mean() > 0.5, (boxed.mean(), (boxed > 1).mean())
 
 
 def test_small_footprints_reproduce_the_contract(folder):
