@@ -23,11 +23,19 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_baked_gltf_validates(tmp_path, shape, suffix):
     """A bake of an example mesh gives 0 errors and 0 warnings in glTF-Validator."""
     out = tmp_path / f"{shape}{suffix}"
-    bake_file(ROOT / "examples" / f"{shape}.obj", out, BakeOptions(resolution=128, samples=1, padding=2))
+    summary = bake_file(ROOT / "examples" / f"{shape}.obj", out, BakeOptions(resolution=128, samples=1, padding=2))
     report = external.assert_valid_gltf(out)
-    info = report.get("info", {})
-    assert info.get("drawCallCount", 1) >= 1
     assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0
+    info = report["info"]                      # a report without its info block is a broken validator run
+    # one mesh, one material, one textured primitive: exactly one draw call
+    assert info["drawCallCount"] == 1, info
+    assert info["materialCount"] == 1 and info["hasTextures"] is True and info["maxUVs"] == 1, info
+    assert info["totalTriangleCount"] == summary["atlas"]["faces"], info
+    assert info["totalVertexCount"] == summary["atlas"]["vertices"], info
+    images = [r["image"] for r in info["resources"] if r["pointer"].startswith("/images/")]
+    assert len(images) == 1, info["resources"]
+    assert (images[0]["width"], images[0]["height"]) == (128, 128), images
+    assert (images[0]["format"], images[0]["transfer"], images[0]["bits"]) == ("rgb", "srgb", 8), images
 
 
 def test_cli_main_job_writes_valid_glb(tmp_path):
