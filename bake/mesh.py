@@ -119,7 +119,7 @@ def load(path: str | os.PathLike) -> MeshData:
             loaded = trimesh.load(str(path), process=False, maintain_order=True)
     except Exception as exc:  # trimesh raises many kinds on corrupt files
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise WoodbakeError(f"mesh {path} could not be read ({msg[:120]}): the file is corrupt or truncated") from None
+        raise WoodbakeError(f"mesh {path} could not be read ({msg[:120]}): the file is corrupt or truncated: re-export it") from None
     if path.suffix.lower() == ".ply":
         _check_ply_counts(path, loaded)
     return from_trimesh(loaded, name=path.stem)
@@ -131,7 +131,7 @@ def _check_ply_counts(path: Path, loaded) -> None:
         head = fh.read(65536)
     end = head.find(b"end_header")
     if end < 0:
-        raise WoodbakeError(f"mesh {path} has no PLY end_header line: the file is corrupt or truncated")
+        raise WoodbakeError(f"mesh {path} has no PLY end_header line: the file is corrupt or truncated: re-export it")
     counts = {}
     for line in head[:end].decode("ascii", errors="replace").splitlines():
         bits = line.split()
@@ -174,7 +174,7 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
         v = np.asarray(geom.vertices, dtype=np.float64)
         f = np.asarray(geom.faces, dtype=np.int64)
         if f.size and (f.min() < 0 or f.max() >= len(v)):
-            raise WoodbakeError(f"mesh {name} has faces that index past its {len(v)} vertices: the file is corrupt")
+            raise WoodbakeError(f"mesh {name} has faces that index past its {len(v)} vertices: the file is corrupt: re-export it")
         if not np.all(np.isfinite(v)):
             raise WoodbakeError(f"mesh {name} has NaN or infinite vertex positions: fix the export")
         if not np.all(np.isfinite(tf)) or abs(np.linalg.det(tf[:3, :3])) < 1e-300:
@@ -210,7 +210,7 @@ def check(mesh: MeshData) -> MeshData:
     scale = float(np.ptp(v, axis=0).max()) if len(v) else 0.0
     keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]) & (area2 > (scale * 1e-9) ** 2)
     if not keep.any():
-        raise WoodbakeError(f"mesh {mesh.name} has only degenerate (zero-area) faces: nothing to bake")
+        raise WoodbakeError(f"mesh {mesh.name} has only degenerate (zero-area) faces: nothing to bake: export it with faces of non-zero area")
     if keep.all():
         return mesh
     return mesh.with_faces(keep)

@@ -157,7 +157,7 @@ def choose_scale(points_unscaled: np.ndarray, spec: specimen_mod.Specimen, optio
     if half_h > 0:
         limits.append(spec.height / 2.0 / half_h)
     if not limits:
-        raise WoodbakeError("the mesh has zero extent: nothing to bake")
+        raise WoodbakeError("the mesh has zero extent: nothing to bake: export it with faces of non-zero area")
     return min(limits), "auto-fit", radius, half_h
 
 
