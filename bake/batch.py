@@ -89,13 +89,15 @@ def expand_inputs(paths) -> tuple[list[Path], bool]:
             found = sorted((q for q in p.iterdir() if q.suffix.lower() in MESH_SUFFIXES and q.is_file()),
                            key=lambda q: q.name)
             if not found:
-                raise UsageError(f"folder {p} holds no meshes ({', '.join(MESH_SUFFIXES)})")
+                raise UsageError(f"folder {p} holds no meshes ({', '.join(MESH_SUFFIXES)}): pass mesh files "
+                                 "or a folder of them (folders are not searched recursively; use 'DIR/**/*.obj')")
         elif not p.exists() and glob.has_magic(str(raw)):
             batch = True
             found = sorted(Path(q) for q in glob.glob(str(raw), recursive=True)
                            if Path(q).is_file() and Path(q).suffix.lower() in MESH_SUFFIXES)
             if not found:
-                raise UsageError(f"pattern {raw} matches no meshes")
+                raise UsageError(f"pattern {raw} matches no meshes: check the pattern (quote it so the shell "
+                                 "does not expand it)")
         else:
             found = [p]
         for q in found:
