@@ -129,8 +129,12 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
         raise WoodbakeError(f"specimen {path} is a folder, not an image: pass an image file or a specimen name")
     if not os.path.isfile(path):
         raise WoodbakeError(f"specimen {path} not found: pass an image path or a name from `woodbake specimens list`")
+    # Alpha is dropped, so ask for the colours as stored: OpenImageIO otherwise associates (multiplies in)
+    # the alpha of PNG and TIFF files, darkening the wood wherever the photo is not opaque.
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
     with _quiet_stderr():
-        inp = oiio.ImageInput.open(path)
+        inp = oiio.ImageInput.open(path, config)
     if inp is None:
         raise WoodbakeError(f"specimen {path} is not a readable image ({oiio.geterror().strip() or 'unknown format'}): "
                             "use a JPEG, PNG, TIFF or EXR")
