@@ -8,6 +8,7 @@ file behind (no temporary `.part` file either). A few inputs that look odd but a
 
 from __future__ import annotations
 
+import json
 import os
 import struct
 import subprocess
@@ -39,19 +40,23 @@ def leftovers(folder: Path, keep=()) -> list[str]:
                   p.name not in ("spec.png",))
 
 
-def assert_one_line_error(proc, code=None, contains=()):
+def assert_one_line_error(proc, code, problem=(), fix=None):
+    """One `woodbake: error:` line, exit status exactly `code`, naming the problem (every phrase of
+    `problem`) and then what to do (`fix`, a phrase that must come after the problem)."""
     err = proc.stderr.strip()
     lines = err.splitlines()
-    assert proc.returncode != 0, (proc.returncode, proc.stderr)
-    if code is not None:
-        assert proc.returncode == code, (proc.returncode, proc.stderr)
+    assert proc.returncode == code, (proc.returncode, proc.stderr)
     assert "Traceback" not in proc.stderr, proc.stderr
     assert len(lines) == 1, proc.stderr
     line = lines[0]
     assert line.startswith("woodbake: error: "), line
-    assert ":" in line[len("woodbake: error: "):] or "use" in line or "(see woodbake --help)" in line, line
-    for c in contains:
-        assert c.lower() in line.lower(), (c, line)
+    low = line.lower()
+    for c in problem:
+        assert c.lower() in low, (c, line)
+    assert fix, "every error case names the fix it expects"
+    assert fix.lower() in low, (fix, line)
+    if problem:
+        assert low.rindex(fix.lower()) > low.index(problem[0].lower()), ("the fix comes after the problem", line)
     assert proc.stdout.strip() == "", proc.stdout
     return line
 
@@ -88,57 +93,68 @@ def _ply_ascii(nv=8, nf=12, faces=None, verts=None):
 
 
 MESH_CASES = {
-    # name: (file name, content maker or None for "do not create", expected words in the line)
-    "missing_path": ("nothere.obj", None, ["not found"]),
-    "unsupported_type": ("mesh.txt", lambda: CUBE_OBJ, ["unsupported type"]),
-    "empty_obj": ("empty.obj", lambda: "", ["empty"]),
-    "empty_glb": ("empty.glb", lambda: b"", ["empty"]),
-    "obj_only_comments": ("comments.obj", lambda: "# nothing here\n", ["no triangles"]),
-    "obj_garbage": ("garbage.obj", lambda: bytes(range(256)) * 8, []),
-    "obj_truncated": ("trunc.obj", lambda: CUBE_OBJ[: len(CUBE_OBJ) * 2 // 3] + "f 1 2", []),
-    "obj_face_past_vertices": ("past.obj", lambda: "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99\n", []),
-    "obj_nan": ("nan.obj", lambda: "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", []),
-    "obj_inf": ("inf.obj", lambda: "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n", []),
+    # name: (file name, content maker or None for "do not create", problem phrases, fix phrase)
+    "missing_path": ("nothere.obj", None, ["nothere.obj not found"], "check the path"),
+    "unsupported_type": ("mesh.txt", lambda: CUBE_OBJ, ["unsupported type .txt"], "use OBJ, PLY, STL, OFF, GLB or glTF"),
+    "empty_obj": ("empty.obj", lambda: "", ["is empty (0 bytes)"], "re-export it"),
+    "empty_glb": ("empty.glb", lambda: b"", ["is empty (0 bytes)"], "re-export it"),
+    "obj_only_comments": ("comments.obj", lambda: "# nothing here\n", ["no triangles"], "export it with faces"),
+    "obj_garbage": ("garbage.obj", lambda: bytes(range(256)) * 8, ["no triangles"], "export it with faces"),
+    "obj_truncated": ("trunc.obj", lambda: CUBE_OBJ[: len(CUBE_OBJ) * 2 // 3] + "f 1 2", ["could not be read"],
+                      "re-export it"),
+    "obj_face_past_vertices": ("past.obj", lambda: "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99\n", ["could not be read"],
+                               "re-export it"),
+    "obj_nan": ("nan.obj", lambda: "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", ["NaN or infinite vertex"],
+                "fix the export"),
+    "obj_inf": ("inf.obj", lambda: "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n", ["NaN or infinite vertex"],
+                "fix the export"),
     "obj_only_degenerate": ("degen.obj", lambda: "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n",
-                            ["degenerate"]),
-    "obj_points_only": ("points.obj", lambda: "v 0 0 0\nv 1 0 0\nv 0 1 0\n", ["no triangles"]),
-    "ply_point_cloud": ("cloud.ply", lambda: _ply_ascii(nf=None), ["no triangles"]),
-    "ply_truncated": ("trunc.ply", lambda: _ply_ascii()[:-60], []),
-    "ply_bad_header": ("bad.ply", lambda: "ply\nformat ascii 9.9\nelement vertex x\nend_header\n1 2 3\n", []),
+                            ["only degenerate"], "export it with faces of non-zero area"),
+    "obj_points_only": ("points.obj", lambda: "v 0 0 0\nv 1 0 0\nv 0 1 0\n", ["no triangles"], "export it with faces"),
+    "ply_point_cloud": ("cloud.ply", lambda: _ply_ascii(nf=None), ["no triangles"], "export it with faces"),
+    "ply_truncated": ("trunc.ply", lambda: _ply_ascii()[:-60], ["is truncated", "promises 8 vertices and 12 faces"],
+                      "re-export it"),
+    "ply_bad_header": ("bad.ply", lambda: "ply\nformat ascii 9.9\nelement vertex x\nend_header\n1 2 3\n",
+                       ["could not be read"], "re-export it"),
     "ply_face_past_vertices": ("past.ply", lambda: _ply_ascii(faces=np.array([[0, 1, 2]] * 11 + [[0, 1, 50]])),
-                               []),
+                               ["index past its 8 vertices"], "re-export it"),
     "ply_nan": ("nan.ply", lambda: _ply_ascii(verts=np.where(np.arange(24).reshape(8, 3) == 4, np.nan,
-                                                             trimesh.creation.box().vertices)), []),
-    "stl_truncated": ("trunc.stl", lambda: _stl_bytes()[:200], []),
-    "stl_garbage": ("garbage.stl", lambda: b"solid x\n facet what\n" + bytes(range(200)), []),
-    "glb_bad_magic": ("bad.glb", lambda: b"XXXX" + _glb_bytes()[4:], []),
-    "glb_truncated": ("trunc.glb", lambda: _glb_bytes()[:300], []),
-    "gltf_not_json": ("bad.gltf", lambda: "{ this is not json", []),
+                                                             trimesh.creation.box().vertices)),
+                ["NaN or infinite vertex"], "fix the export"),
+    "stl_truncated": ("trunc.stl", lambda: _stl_bytes()[:200], ["no triangles"], "export it with faces"),
+    "stl_garbage": ("garbage.stl", lambda: b"solid x\n facet what\n" + bytes(range(200)), ["no triangles"],
+                    "export it with faces"),
+    "glb_bad_magic": ("bad.glb", lambda: b"XXXX" + _glb_bytes()[4:], ["could not be read"], "re-export it"),
+    "glb_truncated": ("trunc.glb", lambda: _glb_bytes()[:300], ["could not be read"], "re-export it"),
+    "gltf_not_json": ("bad.gltf", lambda: "{ this is not json", ["could not be read"], "re-export it"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(MESH_CASES))
 def test_bad_mesh(tmp_path, case):
-    name, make, words = MESH_CASES[case]
+    name, make, words, fix = MESH_CASES[case]
     src = tmp_path / name
     if make is not None:
         _write(src, make())
     out = tmp_path / "out.glb"
     proc = run_cli(src, "-o", out, *FAST)
-    line = assert_one_line_error(proc, contains=words)
-    assert proc.returncode == 1, line
+    assert_one_line_error(proc, 1, words, fix)
     assert leftovers(tmp_path) == [] or leftovers(tmp_path) == [name], leftovers(tmp_path)
     assert not out.exists()
 
 
 def test_mesh_is_a_folder(tmp_path):
+    """A folder named like a mesh is a batch input with nothing in it: a usage error saying so."""
     folder = tmp_path / "dir.obj"
     folder.mkdir()
     proc = run_cli(folder, "-o", tmp_path / "out.glb", *FAST)
-    line = proc.stderr.strip()
-    assert proc.returncode != 0 and "Traceback" not in line and len(line.splitlines()) == 1, proc.stderr
-    assert "folder" in line, line
+    assert_one_line_error(proc, 2, ["folder", "dir.obj holds no meshes"], "pass mesh files")
     assert leftovers(tmp_path) == []
+
+
+def test_pattern_matching_nothing(tmp_path):
+    proc = run_cli(str(tmp_path / "*.ply"), "-o", tmp_path / "out", *FAST)
+    assert_one_line_error(proc, 2, ["matches no meshes"], "check the pattern")
 
 
 # ---------------------------------------------------------------- specimens
@@ -155,12 +171,17 @@ def _spec_rgb(h=64, w=64):
 
 
 SPECIMEN_BAD = {
-    "one_pixel": (lambda p: Image.new("RGB", (1, 1), (120, 80, 40)).save(p), "spec.png", ["1x1"]),
-    "cmyk_jpeg": (lambda p: Image.fromarray(_spec_rgb()).convert("CMYK").save(p), "spec.jpg", ["cmyk"]),
-    "truncated_png": (lambda p: p.write_bytes(_png_bytes()[:120]), "spec.png", []),
-    "text_as_png": (lambda p: p.write_text("not an image at all\n"), "spec.png", []),
-    "empty_png": (lambda p: p.write_bytes(b""), "spec.png", []),
-    "missing_file": (None, "nothere.png", ["not found"]),
+    # name: (maker, file name, problem phrases, fix phrase); all exit 1 (the file is bad, not the call)
+    "one_pixel": (lambda p: Image.new("RGB", (1, 1), (120, 80, 40)).save(p), "spec.png", ["is 1x1 px"],
+                  "needs at least 2x2 px"),
+    "cmyk_jpeg": (lambda p: Image.fromarray(_spec_rgb()).convert("CMYK").save(p), "spec.jpg", ["is cmyk"],
+                  "convert it to RGB"),
+    "truncated_png": (lambda p: p.write_bytes(_png_bytes()[:120]), "spec.png", ["could not be decoded"],
+                      "re-export the image"),
+    "text_as_png": (lambda p: p.write_text("not an image at all\n"), "spec.png", ["not a readable image"],
+                    "use a JPEG, PNG, TIFF or EXR"),
+    "empty_png": (lambda p: p.write_bytes(b""), "spec.png", ["not a readable image"], "use a JPEG, PNG, TIFF or EXR"),
+    "missing_file": (None, "nothere.png", ["nothere.png not found"], "pass an image path or a name from"),
 }
 
 
@@ -173,13 +194,13 @@ def _png_bytes() -> bytes:
 
 @pytest.mark.parametrize("case", sorted(SPECIMEN_BAD))
 def test_bad_specimen(tmp_path, cube, case):
-    make, name, words = SPECIMEN_BAD[case]
+    make, name, words, fix = SPECIMEN_BAD[case]
     spec = tmp_path / name
     if make is not None:
         make(spec)
     out = tmp_path / "out.glb"
     proc = run_cli(cube, "-o", out, "-s", spec, *FAST)
-    assert_one_line_error(proc, contains=words)
+    assert_one_line_error(proc, 1, words, fix)
     assert not out.exists()
     assert [p for p in tmp_path.iterdir() if ".part" in p.name] == []
 
@@ -188,12 +209,12 @@ def test_specimen_folder(tmp_path, cube):
     folder = tmp_path / "specs.png"
     folder.mkdir()
     proc = run_cli(cube, "-o", tmp_path / "out.glb", "-s", folder, *FAST)
-    assert_one_line_error(proc, contains=["folder"])
+    assert_one_line_error(proc, 1, ["specs.png is a folder"], "pass an image file or a specimen name")
 
 
 def test_unknown_specimen_name(tmp_path, cube):
     proc = run_cli(cube, "-o", tmp_path / "out.glb", "-s", "no_such_wood", *FAST)
-    assert_one_line_error(proc, code=2, contains=["unknown specimen"])
+    assert_one_line_error(proc, 2, ["unknown specimen 'no_such_wood'"], "pass an image path or one of: pine_straight")
 
 
 def _write_16bit(p):
@@ -205,50 +226,104 @@ def _write_16bit(p):
     out.close()
 
 
+def _write_16bit_fine(p):
+    """16-bit with information below 8 bits: the 8-bit reference is its rounding."""
+    arr = np.round(_spec_rgb().astype(np.float64) * 257 + 100 * np.sin(np.arange(64) / 3.0)[None, :, None])
+    import OpenImageIO as oiio
+    out = oiio.ImageOutput.create(str(p))
+    out.open(str(p), oiio.ImageSpec(64, 64, 3, oiio.UINT16))
+    out.write_image(np.clip(arr, 0, 65535).astype(np.uint16))
+    out.close()
+
+
+def _fading_alpha(mode):
+    a = np.linspace(40, 255, 64).astype(np.uint8)[None, :].repeat(64, 0)
+    img = Image.fromarray(_spec_rgb())
+    if mode == "LA":
+        img = img.convert("L")
+    img.putalpha(Image.fromarray(a))
+    return img
+
+
+# name: (writer of the odd file, the same specimen as 8-bit RGB, allowed 8-bit difference of the bakes)
 SPECIMEN_OK = {
-    "sixteen_bit": _write_16bit,
-    "greyscale": lambda p: Image.fromarray(_spec_rgb()).convert("L").save(p),
-    "alpha": lambda p: Image.fromarray(_spec_rgb()).convert("RGBA").save(p),
-    "grey_alpha": lambda p: Image.fromarray(_spec_rgb()).convert("LA").save(p),
+    "sixteen_bit": (_write_16bit, lambda: Image.fromarray(_spec_rgb()), 1),
+    "sixteen_bit_fine": (_write_16bit_fine, None, 2),
+    "greyscale": (lambda p: Image.fromarray(_spec_rgb()).convert("L").save(p),
+                  lambda: Image.fromarray(_spec_rgb()).convert("L").convert("RGB"), 1),
+    "alpha": (lambda p: Image.fromarray(_spec_rgb()).convert("RGBA").save(p), lambda: Image.fromarray(_spec_rgb()), 1),
+    "grey_alpha": (lambda p: Image.fromarray(_spec_rgb()).convert("LA").save(p),
+                   lambda: Image.fromarray(_spec_rgb()).convert("L").convert("RGB"), 1),
+    # alpha is ignored, not multiplied in: a fading alpha channel leaves the colours alone
+    "fading_alpha": (lambda p: _fading_alpha("RGBA").save(p), lambda: Image.fromarray(_spec_rgb()), 1),
+    "grey_fading_alpha": (lambda p: _fading_alpha("LA").save(p),
+                          lambda: Image.fromarray(_spec_rgb()).convert("L").convert("RGB"), 1),
 }
 
 
 @pytest.mark.parametrize("case", sorted(SPECIMEN_OK))
-def test_odd_but_valid_specimen_bakes(tmp_path, cube, case):
+def test_odd_but_valid_specimen_bakes_the_same_wood(tmp_path, cube, case):
+    """An odd-format specimen bakes (CLI, quiet, exit 0) the texture that the same pixels as an
+    8-bit RGB PNG give, texel for texel within quantisation."""
+    from conftest import load_baked
+    from bake.pipeline import BakeOptions, bake_file
+
+    write, as_rgb, tol = SPECIMEN_OK[case]
     spec = tmp_path / "spec.png"
-    SPECIMEN_OK[case](spec)
+    write(spec)
     out = tmp_path / "out.glb"
-    proc = run_cli(cube, "-o", out, "-s", spec, *FAST, "-q")
+    proc = run_cli(cube, "-o", out, "-s", spec, *FAST, "--centre-u", "32", "--json")
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.strip() == "", proc.stderr
-    assert out.is_file() and out.stat().st_size > 0
+    summary = json.loads(proc.stdout)
+    assert (summary["specimen"]["width_px"], summary["specimen"]["height_px"]) == (64, 64)
+    ref_png = tmp_path / "ref.png"
+    if as_rgb is None:      # the 16-bit file rounded to 8 bits by an independent reader
+        import OpenImageIO as oiio
+        px = oiio.ImageBuf(str(spec)).get_pixels(oiio.FLOAT)
+        Image.fromarray(np.round(px * 255).astype(np.uint8), "RGB").save(ref_png)
+    else:
+        img = as_rgb()
+        assert img.mode == "RGB"
+        img.save(ref_png)
+    ref = tmp_path / "ref.glb"
+    bake_file(cube, ref, BakeOptions(specimen=str(ref_png), centre_u=32.0, resolution=64, samples=1, padding=2))
+    got, want = load_baked(out)[1].astype(int), load_baked(ref)[1].astype(int)
+    assert got.shape == want.shape == (64, 64, 3)
+    assert np.abs(want - want.mean((0, 1))).max() > 20         # the wood has contrast: a flat bake cannot pass
+    diff = np.abs(got - want)
+    assert diff.max() <= tol, (diff.max(), (diff > tol).mean())
 
 
 # ---------------------------------------------------------------- options
 
 OPTION_CASES = {
-    "resolution_zero": (["-r", "0"], ["--resolution"]),
-    "resolution_negative": (["-r", "-64"], ["--resolution"]),
-    "resolution_absurd": (["-r", "1000000000"], ["--resolution"]),
-    "resolution_not_a_number": (["-r", "big"], ["resolution"]),
-    "samples_zero": (["--samples", "0"], ["--samples"]),
-    "samples_negative": (["--samples", "-4"], ["--samples"]),
-    "samples_not_square": (["--samples", "5"], ["square"]),
-    "samples_absurd": (["--samples", "1000000"], ["--samples"]),
-    "mode_unknown": (["--mode", "spiral"], ["--mode"]),
-    "perturb_malformed": (["--perturb", "0.1;2.5"], ["--perturb"]),
-    "perturb_not_numbers": (["--perturb", "a:b"], ["--perturb"]),
-    "perturb_amplitude_too_big": (["--perturb", "1.5:2"], ["--perturb"]),
-    "offset_one_number": (["--offset", "0.1"], ["--offset"]),
-    "offset_not_numbers": (["--offset", "x,y"], ["--offset"]),
-    "offset_three_numbers": (["--offset", "1,2,3"], ["--offset"]),
-    "axis_unknown": (["--axis", "w"], ["--axis"]),
-    "uv_unknown": (["--uv", "maybe"], ["--uv"]),
-    "padding_negative": (["--padding", "-1"], ["--padding"]),
-    "unwrap_timeout_zero": (["--unwrap-timeout", "0"], ["--unwrap-timeout"]),
-    "tilt_nan": (["--tilt", "nan"], ["--tilt"]),
-    "output_unknown_type": (["-o", "{tmp}/out.fbx"], ["unknown type"]),
-    "uv_keep_without_uvs": (["--uv", "keep"], ["no uvs"]),
+    # name: (arguments, problem phrases, fix phrase); all usage errors: exit 2
+    "resolution_zero": (["-r", "0"], ["--resolution 0 is out of range"], "use 16 to 16384 texels"),
+    "resolution_negative": (["-r", "-64"], ["--resolution -64 is out of range"], "use 16 to 16384 texels"),
+    "resolution_absurd": (["-r", "1000000000"], ["--resolution 1000000000 is out of range"], "use 16 to 16384 texels"),
+    "resolution_not_a_number": (["-r", "big"], ["'--resolution'", "'big' is not a valid integer"],
+                                "see woodbake --help"),
+    "samples_zero": (["--samples", "0"], ["--samples 0 is not a square number"], "use 1, 4, 9, 16, 64"),
+    "samples_negative": (["--samples", "-4"], ["--samples -4 is not a square number"], "use 1, 4, 9, 16, 64"),
+    "samples_not_square": (["--samples", "5"], ["--samples 5 is not a square number"], "use 1, 4, 9, 16, 64"),
+    "samples_absurd": (["--samples", "1000000"], ["--samples 1000000 is not a square number"], "use 1, 4, 9, 16, 64"),
+    "mode_unknown": (["--mode", "spiral"], ["--mode 'spiral' is unknown"], "use one of revolve, blend, perturbed"),
+    "perturb_malformed": (["--perturb", "0.1;2.5"], ["--perturb '0.1;2.5' is malformed"], "give A:alpha pairs like"),
+    "perturb_not_numbers": (["--perturb", "a:b"], ["--perturb 'a:b' is malformed"], "give A:alpha pairs like"),
+    "perturb_amplitude_too_big": (["--perturb", "1.5:2"], ["--perturb term 1.5:2.0 is invalid"],
+                                  "amplitudes must satisfy |A| < 1"),
+    "offset_one_number": (["--offset", "0.1"], ["--offset '0.1' is malformed"], "give two numbers as DX,DY"),
+    "offset_not_numbers": (["--offset", "x,y"], ["--offset 'x,y' is malformed"], "give two numbers as DX,DY"),
+    "offset_three_numbers": (["--offset", "1,2,3"], ["--offset '1,2,3' is malformed"], "give two numbers as DX,DY"),
+    "axis_unknown": (["--axis", "w"], ["--axis 'w' is unknown"], "use x, y, z or auto"),
+    "uv_unknown": (["--uv", "maybe"], ["--uv 'maybe' is unknown"], "use auto, keep or unwrap"),
+    "padding_negative": (["--padding", "-1"], ["--padding -1 is out of range"], "use 0 to 256 px"),
+    "unwrap_timeout_zero": (["--unwrap-timeout", "0"], ["--unwrap-timeout 0.0 must be a positive number"],
+                            "use e.g. --unwrap-timeout 300"),
+    "tilt_nan": (["--tilt", "nan"], ["--tilt must be a finite number"], "pass a plain number"),
+    "output_unknown_type": (["-o", "{tmp}/out.fbx"], ["unknown type .fbx"], "use .glb, .gltf or .obj"),
+    "uv_keep_without_uvs": (["--uv", "keep"], ["has no uvs to keep"], "use --uv auto or --uv unwrap"),
 }
 
 
@@ -273,7 +348,7 @@ def run_cli_inprocess(capsys, *args):
 
 
 def _option_args(tmp_path, case):
-    args, words = OPTION_CASES[case]
+    args, words, fix = OPTION_CASES[case]
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     if "-o" not in args:
         args = ["-o", str(tmp_path / "out.glb"), *args]
@@ -281,23 +356,23 @@ def _option_args(tmp_path, case):
         args += ["-r", "64"]
     if "--samples" not in args:
         args += ["--samples", "1"]
-    return args, words
+    return args, words, fix
 
 
 @pytest.mark.parametrize("case", sorted(OPTION_CASES))
 def test_bad_option(tmp_path, cube, case, capsys):
-    args, words = _option_args(tmp_path, case)
+    args, words, fix = _option_args(tmp_path, case)
     proc = run_cli_inprocess(capsys, cube, *args)
-    assert_one_line_error(proc, code=2, contains=words)
+    assert_one_line_error(proc, 2, words, fix)
     assert leftovers(tmp_path) == [], leftovers(tmp_path)
 
 
 @pytest.mark.parametrize("case", ["samples_not_square", "perturb_malformed", "resolution_not_a_number"])
 def test_bad_option_subprocess(tmp_path, cube, case):
     """A few option cases through a real subprocess too."""
-    args, words = _option_args(tmp_path, case)
+    args, words, fix = _option_args(tmp_path, case)
     proc = run_cli(cube, *args)
-    assert_one_line_error(proc, code=2, contains=words)
+    assert_one_line_error(proc, 2, words, fix)
     assert leftovers(tmp_path) == [], leftovers(tmp_path)
 
 
@@ -305,7 +380,7 @@ def test_bad_option_subprocess(tmp_path, cube, case):
 
 def test_output_folder_missing(tmp_path, cube):
     proc = run_cli(cube, "-o", tmp_path / "nope" / "out.glb", *FAST)
-    assert_one_line_error(proc, code=1, contains=["does not exist"])
+    assert_one_line_error(proc, 1, ["nope does not exist"], "create it or choose another -o")
 
 
 def test_output_folder_unwritable(tmp_path, cube):
@@ -317,7 +392,7 @@ def test_output_folder_unwritable(tmp_path, cube):
         ro.chmod(0o555)
         target = ro / "out.glb"
     proc = run_cli(cube, "-o", target, *FAST)
-    assert_one_line_error(proc, code=1, contains=["not writable"])
+    assert_one_line_error(proc, 1, ["is not writable"], "choose another -o")
     assert not target.exists()
 
 
@@ -326,14 +401,14 @@ def test_output_is_the_input(tmp_path):
     src.write_bytes(_glb_bytes())
     before = src.read_bytes()
     proc = run_cli(src, "-o", src, *FAST)
-    assert_one_line_error(proc, code=2, contains=["is the input"])
+    assert_one_line_error(proc, 2, ["is the input mesh"], "choose another -o")
     assert src.read_bytes() == before
 
 
 def test_output_obj_texture_would_overwrite_input(tmp_path, cube):
     # out.obj writes out.png: if that is the specimen... and out.mtl; here the mesh itself is cube.obj
     proc = run_cli(cube, "-o", tmp_path / "cube.obj", *FAST)
-    assert_one_line_error(proc, code=2, contains=["is the input"])
+    assert_one_line_error(proc, 2, ["is the input mesh"], "choose another -o")
 
 
 def test_existing_output_is_replaced_atomically(tmp_path, cube):
@@ -350,7 +425,7 @@ def test_failed_bake_leaves_existing_output_untouched(tmp_path, cube):
     out = tmp_path / "out.glb"
     out.write_bytes(b"old contents")
     proc = run_cli(cube, "-o", out, "-s", tmp_path / "nothere.png", *FAST)
-    assert_one_line_error(proc)
+    assert_one_line_error(proc, 1, ["nothere.png not found"], "pass an image path")
     assert out.read_bytes() == b"old contents"
 
 
@@ -403,7 +478,7 @@ def test_uv_keep_with_overlapping_uvs_names_them(tmp_path):
                    "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\nf 5/1 6/2 7/3\n")
     out = tmp_path / "out.glb"
     proc = run_cli(src, "-o", out, "--uv", "keep", *FAST)
-    line = assert_one_line_error(proc, code=1, contains=["--uv keep", "overlap", "faces"])
+    line = assert_one_line_error(proc, 1, ["--uv keep", "overlap", "faces"], "use --uv auto")
     assert "0 and 2" in line, line
     assert not out.exists()
 
@@ -413,6 +488,6 @@ def test_unwrap_timeout_is_a_clear_stop(tmp_path):
     trimesh.creation.icosphere(4).export(src)
     out = tmp_path / "out.glb"
     proc = run_cli(src, "-o", out, "--unwrap-timeout", "0.01", *FAST)
-    assert_one_line_error(proc, code=1, contains=["took longer than 0.01 s", "--unwrap-timeout"])
+    assert_one_line_error(proc, 1, ["took longer than 0.01 s"], "raise --unwrap-timeout")
     assert not out.exists()
     assert [p for p in tmp_path.iterdir() if ".part" in p.name] == []
