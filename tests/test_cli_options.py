@@ -323,17 +323,24 @@ def test_filter_through_the_cli(tmp_path, box):
 
 @pytest.mark.parametrize("padding", [0, 2, 6])
 def test_padding(tmp_path, box, padding):
-    """--padding P: gutter texels only with P > 0, all within P texels of a covered texel (the atlas
-    leaves gaps of about P between charts)."""
+    """--padding P: the gutter (texels evaluated beyond the charts) is exactly the uncovered texels
+    within P texels (Euclidean) of a covered one, none with P = 0; the summary counts it."""
+    from scipy import ndimage
+
+    from bake import mesh as mesh_mod
+    from bake.pipeline import BakeOptions, bake_mesh
+
     s = bake_json(box, "-o", tmp_path / "p.glb", "-r", 64, "--samples", 1, "--padding", padding)
     assert s["padding"] == padding
     gut = s["texture"]["gutter_texels"]
-    if padding == 0:
-        assert gut == 0
-    else:
-        assert gut > 0
+    res = bake_mesh(mesh_mod.load(box), BakeOptions(resolution=64, samples=1, padding=padding), ".obj")
+    covered, gutter = res.mask == 1, res.mask == 2
+    assert res.summary["texture"] == s["texture"]
+    near = (ndimage.distance_transform_edt(~covered) <= padding) & ~covered
+    assert np.array_equal(gutter, near), (gutter.sum(), near.sum())
+    assert gut == int(gutter.sum()) and (gut == 0) == (padding == 0)
+    if padding:
         assert s["atlas"]["gap_px"] >= 0.5 * padding
-
 
 
 def test_padding_grows_the_gutter(tmp_path, box):
@@ -406,6 +413,16 @@ def test_per_part_places_each_part_on_its_own(tmp_path, smooth_specimen):
         p_good = contract_psnr(per, pb[name], smooth_specimen, "x", s, mode="blend", points_filter=keep)
         p_wrong = contract_psnr(per, whole, smooth_specimen, "x", s, mode="blend", points_filter=keep)
         assert w_good >= 36.0 and p_good >= 36.0 and p_wrong <= p_good - 6, (name, w_good, p_good, p_wrong)
+
+
+@pytest.mark.xfail(strict=True, reason="finding: an OBJ's objects (o lines) sharing one material load as one "
+                   "part (trimesh splits OBJ by material only), so --per-part cannot tell them apart")
+def test_obj_objects_without_materials_are_parts(tmp_path):
+    src = tmp_path / "objs.obj"
+    text = _two_parts_obj(tmp_path / "two.obj").read_text()
+    src.write_text("\n".join(ln for ln in text.splitlines() if not ln.startswith(("usemtl", "mtllib"))) + "\n")
+    s = bake_json(src, "-o", tmp_path / "o.glb", "--per-part", *TINY)
+    assert sorted(p["name"] if isinstance(p, dict) else p for p in s["parts"]) == ["partA", "partB"]
 
 
 # ----------------------------------------------------------------------------- specimen preparation
