@@ -126,6 +126,8 @@ def _progress_factory(quiet: bool):
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
 @click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
+@click.option("--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
+              help="The input's up axis; z turns a Z-up mesh to glTF's +Y up in GLB/glTF output (OBJ keeps its frame).")
 @click.option("--per-part", is_flag=True, help="Place the wood for each part (node / object) on its own, not once in world space.")
 @click.option("--random-placement/--no-random-placement", default=False,
               help="Add a per-asset offset, tilt and spin drawn from --seed and the asset's file name.")
@@ -163,7 +165,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
         uv=uv_mode, unwrap_timeout=unwrap_timeout,
-        repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False),
+        repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False), up=prep.pop("up", "y"),
         **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
 

@@ -1,7 +1,7 @@
 """Export the baked asset: GLB / glTF (PBR baseColor texture) or OBJ + MTL + PNG, atomically.
 
-UVs are kept OBJ-style (v up) throughout; trimesh flips v itself when it writes glTF, so the
-GLB and the OBJ of one bake show the same texel at the same surface point.
+UVs are kept OBJ-style (v up) throughout; the glTF writer (`bake.gltf`) flips v, so the GLB and
+the OBJ of one bake show the same texel at the same surface point.
 """
 
 from __future__ import annotations
@@ -41,40 +41,6 @@ def wood_material(texture: np.ndarray, name: str = "wood"):
         metallicFactor=0.0, roughnessFactor=ROUGHNESS)
 
 
-def _submesh(vertices, faces, normals, uv, material, transform=None) -> trimesh.Trimesh:
-    """The used vertices of `faces` as one mesh, moved from world space into a node's frame."""
-    used, inverse = np.unique(faces.reshape(-1), return_inverse=True)
-    v = np.asarray(vertices, np.float64)[used]
-    n = np.asarray(normals, np.float64)[used]
-    if transform is not None and not np.allclose(transform, np.eye(4)):
-        inv = np.linalg.inv(transform)
-        v = v @ inv[:3, :3].T + inv[:3, 3]
-        n = n @ np.asarray(transform)[:3, :3]          # normals: (M^-T)^-1 = M^T
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    mesh = trimesh.Trimesh(vertices=v, faces=inverse.reshape(-1, 3), vertex_normals=n, process=False)
-    mesh.visual = trimesh.visual.TextureVisuals(uv=np.asarray(uv, np.float64)[used], material=material)
-    return mesh
-
-
-def asset_scene(vertices, faces, normals, uv, texture, parts, graph) -> trimesh.Scene:
-    """The baked asset as a scene with the input's node tree: each part back under its node, in its
-    node's local frame (the bake happened in world space), all parts sharing one material."""
-    material = wood_material(texture)
-    by_node = {p.node: p for p in parts if p.node is not None}
-    scene = trimesh.Scene(base_frame=graph.base_frame)
-    for parent, child, matrix in graph.edges:
-        part = by_node.pop(child, None)
-        if part is None:
-            scene.graph.update(frame_from=parent, frame_to=child, matrix=matrix)
-            continue
-        geom = _submesh(vertices, faces[part.face_start:part.face_stop], normals, uv, material, part.transform)
-        scene.add_geometry(geom, geom_name=child, node_name=child, parent_node_name=parent, transform=matrix)
-    for node, part in by_node.items():   # not reached by an edge (should not happen): world frame
-        geom = _submesh(vertices, faces[part.face_start:part.face_stop], normals, uv, material)
-        scene.add_geometry(geom, geom_name=node, node_name=node)
-    return scene
-
-
 def png_bytes(texture: np.ndarray) -> bytes:
     buf = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(texture), mode="RGB").save(buf, format="PNG", optimize=False)
@@ -90,6 +56,28 @@ def format_of(path: str | os.PathLike) -> str:
 
 def _obj_name(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name)) or "part"
+
+
+def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | os.PathLike, parts=None,
+                 gltf=None, name: str = "wood", up: str = "y") -> list[str]:
+    """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
+
+    GLB / glTF: written here (`bake.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
+    (nodes, names, transforms, one mesh per input mesh with one primitive per input primitive),
+    else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
+    input's frame, an `o NAME` line per part.
+    """
+    from . import gltf as gltf_mod
+
+    path = Path(path)
+    fmt = format_of(path)
+    if fmt == "obj":
+        return export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts)
+    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf,
+                                     png_bytes(texture), name, up)
+    data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
+    write_bytes_atomic(path, data)
+    return [str(path)]
 
 
 def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str | os.PathLike,

@@ -31,6 +31,7 @@ class Part:
     face_stop: int
     node: str | None = None                         # scene node the part hangs under (glTF / scenes)
     transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # node -> world
+    gltf: tuple[int, int] | None = None             # (node index, primitive index) of a glTF input
 
 
 @dataclass
@@ -45,14 +46,15 @@ class MeshData:
     parts: list[Part] = field(default_factory=list)
     topology: np.ndarray | None = None  # (V,) welded vertex id for the unwrapper (set by repair)
     scene: "SceneGraph | None" = None   # node hierarchy of a scene input, for export
+    gltf: "object | None" = None        # bake.gltf.GltfInfo of a glTF/GLB input: its nodes and meshes, for export
 
     def with_faces(self, keep: np.ndarray) -> "MeshData":
         """This mesh with only the faces `keep` (bool mask); parts follow."""
         starts = np.cumsum(np.concatenate([[0], keep]))
-        parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop]), p.node, p.transform)
+        parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop]), p.node, p.transform, p.gltf)
                  for p in self.parts]
         return MeshData(self.vertices, self.faces[keep], self.normals, self.uv, self.name,
-                        [p for p in parts if p.face_stop > p.face_start], self.topology, self.scene)
+                        [p for p in parts if p.face_stop > p.face_start], self.topology, self.scene, self.gltf)
 
     @property
     def bounds(self) -> np.ndarray:
@@ -116,13 +118,17 @@ def load(path: str | os.PathLike) -> MeshData:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            loaded = trimesh.load(str(path), process=False, maintain_order=True)
+            if path.suffix.lower() in (".glb", ".gltf"):
+                from .gltf import load_trimesh
+                loaded, info = load_trimesh(path)
+            else:
+                loaded, info = trimesh.load(str(path), process=False, maintain_order=True), None
     except Exception as exc:  # trimesh raises many kinds on corrupt files
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise WoodbakeError(f"mesh {path} could not be read ({msg[:120]}): the file is corrupt or truncated") from None
     if path.suffix.lower() == ".ply":
         _check_ply_counts(path, loaded)
-    return from_trimesh(loaded, name=path.stem)
+    return from_trimesh(loaded, name=path.stem, gltf=info)
 
 
 def _check_ply_counts(path: Path, loaded) -> None:
@@ -145,8 +151,13 @@ def _check_ply_counts(path: Path, loaded) -> None:
                             f"{counts.get('face', 0)} faces, the file holds {nv} and {nf}: re-export it")
 
 
-def from_trimesh(loaded, name: str = "mesh") -> MeshData:
-    """Flatten a trimesh Trimesh or Scene (node transforms applied) into `MeshData`."""
+def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
+    """Flatten a trimesh Trimesh or Scene (node transforms applied) into `MeshData`.
+
+    `gltf` (a `bake.gltf.GltfInfo`, with `loaded` read by `bake.gltf.load_trimesh`): each part
+    learns its (node, primitive) and is named after the node (or its mesh), `.<k>` per primitive
+    of a multi-primitive mesh.
+    """
     graph = None
     if isinstance(loaded, trimesh.Scene):
         items = []
@@ -164,6 +175,8 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
     else:
         items = []
     items = [(n, g, t) for n, g, t in items if len(g.faces) > 0]
+    if gltf is not None:   # the file's order: node, then primitive
+        items.sort(key=lambda it: gltf.part_key(it[0]) or (1 << 62, 0))
     if not items:
         raise WoodbakeError(f"mesh {name} has no triangles (a point cloud, lines or an empty file): "
                             "export it with faces")
@@ -187,7 +200,11 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
         normals.append(nrm.astype(np.float32))
         if has_uv:
             uvs.append(_uv_of(geom))
-        parts.append(Part(node, nface, nface + len(f), node if graph is not None else None, tf))
+        key = gltf.part_key(node) if gltf is not None else None
+        label = node
+        if key is not None:
+            label = gltf.node_label(key[0]) + (f".{key[1]}" if gltf.primitive_count(key[0]) > 1 else "")
+        parts.append(Part(label, nface, nface + len(f), label if graph is not None else None, tf, key))
         offset += len(v)
         nface += len(f)
     return MeshData(
@@ -198,6 +215,7 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
         name=name,
         parts=parts,
         scene=graph,
+        gltf=gltf,
     )
 
 

@@ -63,6 +63,7 @@ class BakeOptions:
     specimen_kind: str | None = None     # radial | disc (end-grain photo); None = catalogue kind, else radial
     pith: tuple[float, float] | None = None  # disc pith, image px from the top-left; None = catalogue or detected
     enlarge: str = "bspline"             # eq. 7: bspline (rings grow) | synthesize (quilting, ring scale kept)
+    up: str = "y"                        # the input's up axis: z = turn to glTF's +Y up on glTF export (OBJ keeps it)
 
     def validate(self) -> "BakeOptions":
         """Raise UsageError for an impossible option, before any work starts."""
@@ -100,6 +101,8 @@ class BakeOptions:
                              f"use e.g. --unwrap-timeout {unwrap_mod.DEFAULT_TIMEOUT_S:g}")
         if self.specimen_kind not in (None, "radial", "disc"):
             raise UsageError(f"--specimen-kind {self.specimen_kind!r} is unknown: use radial or disc")
+        if self.up not in ("y", "z"):
+            raise UsageError(f"--up {self.up!r} is unknown: use y (the input is Y up, as glTF) or z")
         if self.enlarge not in ("bspline", "synthesize"):
             raise UsageError(f"--enlarge {self.enlarge!r} is unknown: use bspline or synthesize")
         if self.pith is not None and self.specimen_kind not in (None, "disc"):
@@ -475,12 +478,10 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
     t1 = time.perf_counter()
     atlas = result.atlas
     baked = result.mesh
-    if baked is not None and baked.scene is not None and export_mod.format_of(output) in ("glb", "gltf"):
-        tm = export_mod.asset_scene(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture,
-                                    baked.parts, baked.scene)
-    else:
-        tm = export_mod.textured_mesh(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture)
-    outputs = export_mod.export(tm, result.texture, output, parts=baked.parts if baked is not None else None)
+    outputs = export_mod.export_asset(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture, output,
+                                      parts=baked.parts if baked is not None else None,
+                                      gltf=baked.gltf if baked is not None else None,
+                                      name=baked.name if baked is not None else input_path.stem, up=options.up)
     summary = {"input": str(input_path), "outputs": outputs, "version": __version__, **result.summary}
     timings = summary["timings"]
     timings["load_s"] = load_s

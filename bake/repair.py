@@ -233,11 +233,12 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     for i, p in enumerate(mesh.parts):
         idx = np.nonzero(fpart_out == i)[0]
         if len(idx):
-            parts.append(Part(p.name, int(idx[0]), int(idx[-1]) + 1, p.node, p.transform))
+            parts.append(Part(p.name, int(idx[0]), int(idx[-1]) + 1, p.node, p.transform, p.gltf))
     if not mesh.parts:
         parts = [Part(mesh.name, 0, len(faces_out))]
     if len(fill):
         weld_id = np.asarray(weld_id, np.int64)
     repaired = MeshData(vertices=verts, faces=faces_out, normals=normals, uv=uv, name=mesh.name, parts=parts,
-                        topology=np.asarray(weld_id, np.int64), scene=mesh.scene)
+                        topology=np.asarray(weld_id, np.int64), scene=mesh.scene,
+                        gltf=mesh.gltf)
     return repaired, report

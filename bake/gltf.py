@@ -1,0 +1,323 @@
+"""glTF structure in and out: read an input's node tree and write the baked asset back into it.
+
+trimesh turns each glTF primitive into a geometry of its own and renames nodes, so the loader
+here hands trimesh a renamed copy of the file's JSON in which every node is `wbn:<i>` and every
+primitive hangs under a node `wbp:<node>:<primitive>` of its own, then maps each baked part back
+to (node, mesh, primitive). The writer emits the input's nodes (names, TRS or matrix, children,
+cameras, extras) and meshes (names, one primitive per input primitive) with new vertex arrays
+(a UV seam splits vertices), new UVs and one wood material.
+
+`--up z` converts a Z-up asset to glTF's Y-up on the way out: every vertex and normal is rotated
+by R (x, y, z) -> (x, z, -y) and every node transform conjugated (R M R^T), so world positions
+become R p; the wood, baked before, does not change.
+"""
+
+from __future__ import annotations
+
+import base64
+import copy
+import io
+import json
+import re
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+GLB_MAGIC = 0x46546C67
+CHUNK_JSON = 0x4E4F534A
+CHUNK_BIN = 0x004E4942
+UP_Z_TO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])   # (x, y, z) -> (x, z, -y)
+_PART = re.compile(r"^wbp:(\d+):(\d+)$")
+
+
+@dataclass
+class GltfInfo:
+    """The input file's JSON (nodes, meshes, scenes, cameras) as read, for the writer."""
+
+    doc: dict
+
+    def node_label(self, i: int) -> str:
+        node = self.doc["nodes"][i]
+        if node.get("name"):
+            return str(node["name"])
+        mesh = self.doc.get("meshes", [])[node["mesh"]] if "mesh" in node else {}
+        return str(mesh.get("name") or f"node{i}")
+
+    def part_key(self, frame: str) -> tuple[int, int] | None:
+        """(node index, primitive index) of a loaded geometry frame, or None."""
+        m = _PART.match(frame)
+        return (int(m.group(1)), int(m.group(2))) if m else None
+
+    def primitive_count(self, node: int) -> int:
+        n = self.doc["nodes"][node]
+        return len(self.doc["meshes"][n["mesh"]].get("primitives", [])) if "mesh" in n else 0
+
+
+def read_doc(path: Path) -> tuple[dict, bytes | None]:
+    """The JSON of a .gltf or .glb and, for a GLB, its BIN chunk."""
+    data = Path(path).read_bytes()
+    if path.suffix.lower() == ".glb" or data[:4] == b"glTF":
+        magic, _version, _length = struct.unpack_from("<III", data, 0)
+        if magic != GLB_MAGIC:
+            raise ValueError("not a GLB file (bad magic)")
+        off, doc, binary = 12, None, None
+        while off + 8 <= len(data):
+            n, kind = struct.unpack_from("<II", data, off)
+            chunk = data[off + 8: off + 8 + n]
+            if kind == CHUNK_JSON and doc is None:
+                doc = json.loads(chunk.decode("utf-8"))
+            elif kind == CHUNK_BIN and binary is None:
+                binary = chunk
+            off += 8 + n + (-n % 4)
+        if doc is None:
+            raise ValueError("GLB without a JSON chunk")
+        return doc, binary
+    return json.loads(data.decode("utf-8-sig")), None
+
+
+def renamed_doc(doc: dict) -> dict:
+    """The document trimesh loads: nodes renamed `wbn:<i>`, each primitive under its own child node."""
+    out = copy.deepcopy(doc)
+    nodes = out.get("nodes", [])
+    meshes = doc.get("meshes", [])
+    new_meshes = []
+    extra = []
+    for i, node in enumerate(nodes):
+        node["name"] = f"wbn:{i}"
+        node.pop("skin", None)
+        if "mesh" in node:
+            mi = node.pop("mesh")
+            src = meshes[mi] if isinstance(mi, int) and 0 <= mi < len(meshes) else {"primitives": []}
+            for pi, prim in enumerate(src.get("primitives", [])):
+                mesh = {"name": f"wbm:{mi}:{pi}", "primitives": [prim]}
+                if isinstance(src.get("extras"), dict):
+                    mesh["extras"] = src["extras"]
+                new_meshes.append(mesh)
+                extra.append({"name": f"wbp:{i}:{pi}", "mesh": len(new_meshes) - 1})
+                node.setdefault("children", []).append(len(nodes) + len(extra) - 1)
+    out["nodes"] = nodes + extra
+    out["meshes"] = new_meshes
+    out.pop("skins", None)
+    out.pop("animations", None)
+    return out
+
+
+def load_trimesh(path: Path):
+    """trimesh's scene of a glTF/GLB with the renamed structure, and the original document."""
+    import trimesh
+
+    doc, binary = read_doc(path)
+    work = renamed_doc(doc)
+    text = json.dumps(work).encode("utf-8")
+    if binary is not None or path.suffix.lower() == ".glb":
+        text += b" " * (-len(text) % 4)
+        chunks = struct.pack("<II", len(text), CHUNK_JSON) + text
+        if binary is not None:
+            pad = binary + b"\0" * (-len(binary) % 4)
+            chunks += struct.pack("<II", len(pad), CHUNK_BIN) + pad
+        blob = struct.pack("<III", GLB_MAGIC, 2, 12 + len(chunks)) + chunks
+        loaded = trimesh.load(io.BytesIO(blob), file_type="glb", process=False, maintain_order=True)
+    else:
+        resolver = trimesh.resolvers.FilePathResolver(str(path))
+        loaded = trimesh.load(io.BytesIO(text), file_type="gltf", resolver=resolver, process=False,
+                              maintain_order=True)
+    return loaded, GltfInfo(doc)
+
+
+# ----------------------------------------------------------------------------- writing
+
+
+def _quat_matrix(q) -> np.ndarray:
+    x, y, z, w = (float(c) for c in q)
+    n = x * x + y * y + z * z + w * w
+    s = 2.0 / n if n > 0 else 0.0
+    return np.array([[1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
+                     [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
+                     [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)]])
+
+
+def _matrix_quat(m: np.ndarray) -> list[float]:
+    """Unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method), w >= 0."""
+    t = np.trace(m)
+    if t > 0:
+        s = 2.0 * np.sqrt(t + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 1e-300))
+        q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
+        q[i] = 0.25 * s
+        q[j] = (m[j, i] + m[i, j]) / s
+        q[k] = (m[k, i] + m[i, k]) / s
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    if q[3] < 0:
+        q = -q
+    return [float(c) for c in q]
+
+
+def _conjugate_node(node: dict, rot: np.ndarray, camera: bool) -> dict:
+    """`node`'s local transform M as R M R^T (a camera: R M R^T R = R M, so it keeps its view)."""
+    right = np.eye(3) if camera else rot.T
+    if "matrix" in node:
+        m = np.asarray(node["matrix"], np.float64).reshape(4, 4).T
+        r4, q4 = np.eye(4), np.eye(4)
+        r4[:3, :3], q4[:3, :3] = rot, right
+        node["matrix"] = [float(c) for c in (r4 @ m @ q4).T.reshape(-1)]
+        return node
+    if "translation" in node:
+        node["translation"] = [float(c) for c in rot @ np.asarray(node["translation"], np.float64)]
+    if "scale" in node and not camera:
+        node["scale"] = [float(c) for c in np.abs(rot) @ np.asarray(node["scale"], np.float64)]
+    q = _quat_matrix(node.get("rotation", [0.0, 0.0, 0.0, 1.0]))
+    new = rot @ q @ right
+    if "rotation" in node or not np.allclose(new, np.eye(3)):
+        node["rotation"] = _matrix_quat(new)
+    return node
+
+
+class _Buffer:
+    def __init__(self):
+        self.data = bytearray()
+        self.views: list[dict] = []
+        self.accessors: list[dict] = []
+
+    def view(self, raw: bytes, target: int | None = None) -> int:
+        self.data += b"\0" * (-len(self.data) % 4)
+        view = {"buffer": 0, "byteOffset": len(self.data), "byteLength": len(raw)}
+        if target is not None:
+            view["target"] = target
+        self.data += raw
+        self.views.append(view)
+        return len(self.views) - 1
+
+    def accessor(self, array: np.ndarray, kind: str, component: int, target: int, minmax: bool = False) -> int:
+        acc = {"bufferView": self.view(np.ascontiguousarray(array).tobytes(), target),
+               "componentType": component, "count": int(len(array)), "type": kind}
+        if minmax:
+            acc["min"] = [float(c) for c in array.min(axis=0)]
+            acc["max"] = [float(c) for c in array.max(axis=0)]
+        self.accessors.append(acc)
+        return len(self.accessors) - 1
+
+
+def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray, rot: np.ndarray | None) -> dict:
+    """One triangle primitive of `faces` (world-space arrays), in the frame `to_local` (4x4 world -> node)."""
+    used, inverse = np.unique(faces.reshape(-1), return_inverse=True)
+    v = np.asarray(vertices, np.float64)[used]
+    n = np.asarray(normals, np.float64)[used]
+    if not np.allclose(to_local, np.eye(4)):
+        v = v @ to_local[:3, :3].T + to_local[:3, 3]
+        n = n @ np.linalg.inv(to_local[:3, :3])          # normals: inverse-transpose of to_local
+    if rot is not None:
+        v, n = v @ rot.T, n @ rot.T
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), [0.0, 0.0, 1.0]).astype(np.float32)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t = np.asarray(uv, np.float64)[used]
+    t = np.column_stack([t[:, 0], 1.0 - t[:, 1]]).astype(np.float32)   # glTF: v down
+    v32 = v.astype(np.float32)
+    idx = inverse.reshape(-1).astype(np.uint32)
+    return {"attributes": {"POSITION": buf.accessor(v32, "VEC3", 5126, 34962, minmax=True),
+                           "NORMAL": buf.accessor(n, "VEC3", 5126, 34962),
+                           "TEXCOORD_0": buf.accessor(t, "VEC2", 5126, 34962)},
+            "indices": buf.accessor(idx, "SCALAR", 5125, 34963),
+            "material": 0, "mode": 4}
+
+
+def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: bytes, name: str,
+              up: str = "y") -> tuple[dict, bytes]:
+    """The glTF JSON and binary buffer of the baked asset (the input's scene when `info` is known)."""
+    rot = UP_Z_TO_Y if up == "z" else None
+    buf = _Buffer()
+    meshes: list[dict] = []
+    if info is not None:
+        doc = info.doc
+        nodes = []
+        for node in doc.get("nodes", []):
+            keep = {k: copy.deepcopy(node[k]) for k in ("name", "children", "matrix", "translation", "rotation",
+                                                         "scale", "camera", "extras") if k in node}
+            if "matrix" in keep and np.allclose(np.asarray(keep["matrix"], np.float64), np.eye(4).reshape(-1)):
+                del keep["matrix"]
+            nodes.append(keep)
+        by_node: dict[int, list] = {}
+        for p in parts:
+            if p.gltf is not None:
+                by_node.setdefault(p.gltf[0], []).append(p)
+        for i, node in enumerate(nodes):
+            got = sorted(by_node.get(i, []), key=lambda p: p.gltf[1])
+            if not got:
+                continue
+            src = doc["meshes"][doc["nodes"][i]["mesh"]]
+            mesh = {"primitives": []}
+            if src.get("name") is not None:
+                mesh["name"] = src["name"]
+            if isinstance(src.get("extras"), dict):
+                mesh["extras"] = copy.deepcopy(src["extras"])
+            to_local = np.linalg.inv(got[0].transform)
+            for p in got:
+                mesh["primitives"].append(_primitive(buf, vertices, faces[p.face_start:p.face_stop], normals, uv,
+                                                     to_local, rot))
+            meshes.append(mesh)
+            node["mesh"] = len(meshes) - 1
+        cameras = doc.get("cameras")
+        if rot is not None:
+            for node in nodes:
+                _conjugate_node(node, rot, "camera" in node)
+        scenes_in = doc.get("scenes") or [{"nodes": [i for i in range(len(nodes))
+                                                     if not any(i in n.get("children", []) for n in nodes)]}]
+        scene_index = int(doc.get("scene", 0)) if doc.get("scenes") else 0
+        scenes = [{k: copy.deepcopy(s[k]) for k in ("name", "nodes", "extras") if k in s} for s in scenes_in]
+    else:
+        nodes, cameras = [], None
+        groups = parts or [None]
+        for p in groups:
+            sel = faces if p is None else faces[p.face_start:p.face_stop]
+            label = name if p is None else p.name
+            tf = np.eye(4) if p is None else np.asarray(p.transform, np.float64)
+            meshes.append({"name": label, "primitives": [_primitive(buf, vertices, sel, normals, uv,
+                                                                    np.linalg.inv(tf), rot)]})
+            node = {"name": label, "mesh": len(meshes) - 1}
+            if not np.allclose(tf, np.eye(4)):
+                node["matrix"] = [float(c) for c in tf.T.reshape(-1)]
+                if rot is not None:
+                    _conjugate_node(node, rot, False)
+            nodes.append(node)
+        scenes, scene_index = [{"nodes": list(range(len(nodes)))}], 0
+    image_view = buf.view(png)
+    out = {"asset": {"version": "2.0", "generator": "woodbake"},
+           "scene": scene_index, "scenes": scenes, "nodes": nodes, "meshes": meshes,
+           "materials": [{"name": "wood", "pbrMetallicRoughness": {
+               "baseColorTexture": {"index": 0}, "baseColorFactor": [1.0, 1.0, 1.0, 1.0],
+               "metallicFactor": 0.0, "roughnessFactor": 0.6}}],
+           "textures": [{"sampler": 0, "source": 0}],
+           "samplers": [{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}],
+           "images": [{"bufferView": image_view, "mimeType": "image/png"}],
+           "accessors": buf.accessors, "bufferViews": buf.views,
+           "buffers": [{"byteLength": len(buf.data)}]}
+    if cameras:
+        out["cameras"] = copy.deepcopy(cameras)
+    else:
+        for node in nodes:
+            node.pop("camera", None)
+    if not meshes:
+        raise ValueError("no triangles to write")
+    return out, bytes(buf.data)
+
+
+def glb_bytes(doc: dict, binary: bytes) -> bytes:
+    text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    text += b" " * (-len(text) % 4)
+    binary = binary + b"\0" * (-len(binary) % 4)
+    body = struct.pack("<II", len(text), CHUNK_JSON) + text + struct.pack("<II", len(binary), CHUNK_BIN) + binary
+    return struct.pack("<III", GLB_MAGIC, 2, 12 + len(body)) + body
+
+
+def gltf_bytes(doc: dict, binary: bytes) -> bytes:
+    doc = dict(doc)
+    doc["buffers"] = [{"byteLength": len(binary),
+                       "uri": "data:application/octet-stream;base64," + base64.b64encode(binary).decode("ascii")}]
+    return json.dumps(doc, indent=1).encode("utf-8")
