@@ -55,9 +55,9 @@ def test_up_z_turns_z_to_y_with_the_same_texture(tmp_path, zup):
     assert np.allclose(got.max(axis=0), [src[:, 0].max(), src[:, 2].max(), -src[:, 1].min()], atol=1e-6)
     assert np.allclose(np.sort(got[:, 1]), np.sort(ref[:, 2]), atol=1e-6)
     # normals turn with the vertices
-    mesh = trimesh.load(str(turned), process=False, force="mesh")
-    tops = np.asarray(mesh.vertex_normals)[mesh.vertices[:, 1] > 1.99]
-    assert len(tops) and tops[:, 1].min() > 0.3, tops
+    n_plain = np.asarray(trimesh.load(str(plain), process=False, force="mesh").vertex_normals)
+    n_turned = np.asarray(trimesh.load(str(turned), process=False, force="mesh").vertex_normals)
+    assert np.allclose(n_turned, np.column_stack([n_plain[:, 0], n_plain[:, 2], -n_plain[:, 1]]), atol=1e-6)
     ext.assert_valid_gltf(turned)
 
 
