@@ -176,6 +176,12 @@ BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "f
                 "config_file", "preset")
 
 
+def _kind_note(rec) -> str | None:
+    """The note of a specimen recognised as an end-grain disc (bake.specimen.load), if any."""
+    notes = (rec.get("summary") or {}).get("notes") or []
+    return next((n for n in notes if "looks like an end-grain disc" in n), None)
+
+
 def _kernels_cached() -> bool:
     """Whether numba's cache for this source version already holds the bake kernel."""
     folder = os.environ.get("NUMBA_CACHE_DIR")
@@ -228,6 +234,9 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
             tex = rec["summary"]["texture"]
             say(f"{where}wrote {', '.join(rec['outputs'])} ({tex['width']}x{tex['height']}, "
                 f"{rec['summary']['samples_per_texel']} samples/texel, {rec['seconds']:.2f} s)")
+        kind_note = _kind_note(rec)
+        if kind_note and not quiet:
+            say(f"woodbake: note: {rec['input']}: {kind_note}" if is_batch else f"woodbake: note: {kind_note}")
         if state["bar"] is not None:
             state["bar"].update(1)
 

@@ -161,6 +161,76 @@ def detect_pith(img: np.ndarray) -> tuple[float, float, float]:
     return float(cx), float(cy), float(np.clip(inl, 0.0, 1.0))
 
 
+@dataclass
+class DiscEvidence:
+    """What `recognise_disc` saw: whether the photo is an end-grain disc, and why."""
+
+    is_disc: bool
+    anisotropy: float             # |weighted mean of exp(2i angle)| of the ring normals: ~0 disc, ~1 stripes
+    closure: float | None = None  # least, over 8 sectors round the pith, ring-normal alignment with the radius
+    pith: tuple[float, float] | None = None   # the detected pith (px, top-left origin), when looked for
+    pith_confidence: float | None = None
+    radius_px: float | None = None            # rings measured out to this radius (rim, or the inscribed circle)
+    background: bool = False                  # a uniform background beyond a rim was found
+
+    def describe(self) -> str:
+        bg = " and a uniform background beyond its rim" if self.background else ""
+        return (f"closed rings round a pith at ({self.pith[0]:.0f}, {self.pith[1]:.0f}) px, "
+                f"ring normals along the radius in every direction ({self.closure:.2f}){bg}")
+
+
+ANISOTROPY_MAX = 0.4  # discs: 0.06 and 0.11 (the two ../shared photos); radial and board photos >= 0.71
+CLOSURE_MIN = 0.7     # discs: 0.88 and 0.98 (1.0 generated); radial and board photos <= 0.37
+
+
+def recognise_disc(lin_top: np.ndarray) -> DiscEvidence:
+    """Whether a photo (linear RGB (H, W, 3), row 0 = top) is an end-grain disc rather than a radial cut.
+
+    Two cheap features of the ring normals (structure-tensor directions, on the photo reduced to
+    <= 384 px). First the orientation spread: a disc's closed rings face every direction, a radial
+    specimen's stripes (and a board's grain) run one way, so the doubled-angle mean of the normals
+    is near 0 for a disc and near 1 for stripes; only photos below `ANISOTROPY_MAX` go on. Then,
+    seen from the detected pith (`detect_pith`), a disc's normals lie along the radius in *every*
+    direction, while open arches cross it in some: the least, over 8 sectors, weighted mean of
+    |cos(normal, radius)| inside the disc (its rim by the background mask, else the inscribed
+    circle) must reach `CLOSURE_MIN`, with the rings at least 15 % of the photo across.
+    """
+    h, w = lin_top.shape[:2]
+    f = max(1, int(math.ceil(max(h, w) / 384)))
+    hb, wb = h // f, w // f
+    gamma = np.sqrt(np.clip(lin_top, 0, None))
+    lum = luminance(gamma)[: hb * f, : wb * f].reshape(hb, f, wb, f).mean(axis=(1, 3))
+    nx, ny, wt = _normals(lum, 1.5, 4.0)
+    total = float(wt.sum())
+    aniso = float(abs((wt * (nx + 1j * ny) ** 2).sum()) / total) if total > 0 else 1.0
+    if aniso >= ANISOTROPY_MAX:
+        return DiscEvidence(False, aniso)
+    x, y, conf = detect_pith(gamma)
+    mask = _disc_mask(lin_top, (x, y))
+    phis = -math.pi + 2 * math.pi * (np.arange(72) + 0.5) / 72
+    rim = float(np.median(_rim(mask, (x, y), phis, math.hypot(h, w))))
+    if mask is None:
+        rim = min(rim, x, w - x, y, h - y)
+    px, py, rmax = x / f, y / f, rim / f
+    yy, xx = np.mgrid[0:hb, 0:wb] + 0.5
+    dx, dy = xx - px, yy - py
+    r = np.hypot(dx, dy)
+    sel = (r > 4) & (r < 0.9 * rmax)
+    if mask is not None:
+        sel &= mask[: hb * f: f, : wb * f: f]
+    align = np.abs(nx * dx + ny * dy) / np.maximum(r, 1e-9)
+    sector = ((np.arctan2(dy, dx) + math.pi) / (2 * math.pi) * 8).astype(int) % 8
+    vals = []
+    for k in range(8):
+        m = sel & (sector == k)
+        ww = wt[m]
+        vals.append(float((align[m] * ww).sum() / ww.sum()) if m.any() and ww.sum() > 0 else 0.0)
+    closure = min(vals)
+    big = rmax >= max(12.0, 0.15 * min(hb, wb))   # rings round a point well inside the photo, not at its edge
+    return DiscEvidence(bool(closure >= CLOSURE_MIN and big), aniso, closure, (float(x), float(y)), float(conf),
+                        float(rim), mask is not None)
+
+
 # ----------------------------------------------------------------------------- polar sampling
 
 def _disc_mask(lin: np.ndarray, pith: tuple[float, float]) -> np.ndarray | None:

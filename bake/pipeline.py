@@ -337,7 +337,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     unscaled = base.apply(atlas.vertices)
     s, scale_source, radius, half_h = choose_scale(unscaled, spec, options, mesh_units_m(options, source_suffix))
     c = enlargement(spec, s, radius, half_h)
-    notes = []
+    notes = [spec0.kind_note] if spec0.kind_note else []
     if c > 1.0 and options.enlarge == "synthesize":
         spec = specimen_mod.enlarge_synthesize(spec, c, seed=getattr(options, "seed", 0))
     elif c > 1.0:
@@ -378,7 +378,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                      "px_per_unit": px_unit, "scale_source": scale_source, "enlarge": c,
                      "enlarge_method": spec.enlarge_method, "width_m": spec.width_m, "kind": spec.kind,
                      "centre_detected": spec0.centre_detected, "centre_confidence": spec0.centre_confidence,
-                     "flatten": spec0.flattened,
+                     "flatten": spec0.flattened, "kind_source": spec0.kind_source,
+                     **({"disc_evidence": spec0.disc_evidence} if spec0.disc_evidence is not None else {}),
                      **({"pith": list(spec0.pith), "pith_detected": spec0.pith_detected,
                          "pith_confidence": spec0.pith_confidence,
                          "ring_shape": "measured" if options.mode == "perturbed" else "circles (--mode)",

@@ -44,6 +44,9 @@ class Specimen:
     pith_detected: bool = False
     pith_confidence: float | None = None
     flattened: bool = False
+    kind_source: str = "default"         # option | catalogue | default | detected (a disc recognised, bake.disc)
+    kind_note: str | None = None         # one line saying what was recognised, for notes and stderr
+    disc_evidence: dict | None = None    # bake.disc.recognise_disc's features, when it ran
 
     @property
     def width(self) -> int:
@@ -179,7 +182,7 @@ def resolve(name_or_path: str | None) -> dict:
             return e
     p = Path(name_or_path)
     if p.exists() or p.suffix:
-        return {"name": None, "path": str(p), "kind": "radial", "centre_u": None, "width_m": None}
+        return {"name": None, "path": str(p), "kind": None, "centre_u": None, "width_m": None}   # kind: unknown
     names = ", ".join(e["name"] for e in catalog()) or "none"
     raise UsageError(f"unknown specimen {name_or_path!r}: pass an image path or one of: {names}")
 
@@ -221,6 +224,26 @@ def _prepare_disc(path: str, lin_top: np.ndarray, pith, flatten: bool):
     return _DISC_CACHE[key]
 
 
+_RECOGNISED: dict = {}
+
+
+def _recognise_disc(path: str, lin_top: np.ndarray, flatten: bool):
+    """bake.disc.recognise_disc, cached per (file, mtime, flatten) within the process."""
+    from .disc import recognise_disc
+    key = (path, os.path.getmtime(path), flatten)
+    if key not in _RECOGNISED:
+        _RECOGNISED.clear()
+        _RECOGNISED[key] = recognise_disc(lin_top)
+    return _RECOGNISED[key]
+
+
+def _evidence_summary(evidence) -> dict | None:
+    if evidence is None:
+        return None
+    return {"is_disc": evidence.is_disc, "anisotropy": round(evidence.anisotropy, 3),
+            "closure": None if evidence.closure is None else round(evidence.closure, 3)}
+
+
 def load(name_or_path: str | None = None, centre_u: float | None = None, kind: str | None = None,
          pith: tuple[float, float] | None = None, flatten: bool = False) -> Specimen:
     """Load a specimen by name or path, linear and bottom-up, with its catalogue metadata.
@@ -233,6 +256,7 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     from .centreline import detect_centre_u, flatten_lighting
 
     entry = resolve(name_or_path)
+    source = "option" if kind else "catalogue" if entry.get("kind") else "default"
     kind = kind or entry.get("kind") or "radial"
     if kind not in KINDS:
         raise UsageError(f"--specimen-kind {kind!r} is unknown: use radial or disc")
@@ -240,15 +264,37 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     lin = _linear_top(px, is_linear)
     if flatten:
         lin = flatten_lighting(lin, max(lin.shape[:2]) / 4.0).astype(np.float32)
+    evidence = note = disc = None
+    if source == "default" and centre_u is None and min(lin.shape[:2]) >= 32:
+        # neither the option nor the catalogue names the kind: an end-grain disc photo is used as one
+        evidence = _recognise_disc(str(entry["path"]), lin, flatten)
+        if evidence.is_disc:
+            kind, source = "disc", "detected"
+            label = entry.get("name") or Path(entry["path"]).name
+            note = (f"specimen {label} looks like an end-grain disc ({evidence.describe()}): baked it as "
+                    "--specimen-kind disc; pass --specimen-kind radial to use it as a radial cut")
     if kind == "disc":
         if pith is None and entry.get("pith") is not None:
             pith = tuple(entry["pith"])
-        disc = _prepare_disc(str(entry["path"]), lin, pith, flatten)
+        found = source == "detected" and pith is None    # the recognition already found the pith
+        try:
+            disc = _prepare_disc(str(entry["path"]), lin, evidence.pith if found else pith, flatten)
+        except WoodbakeError as exc:
+            if source != "detected":
+                raise
+            disc, kind, source = None, "radial", "default"   # recognised, but not measurable: kept radial
+            note = (f"specimen {label} looks like an end-grain disc but its rings could not be measured "
+                    f"({str(exc).split(':')[0]}): baked it as radial; pass --specimen-kind disc --pith X,Y")
+    if kind == "disc" and disc is not None:
+        detected = found or disc.pith_detected and entry.get("pith") is None
         spec = Specimen(
             pixels=np.ascontiguousarray(disc.pixels[::-1]), path=str(entry["path"]), name=entry.get("name"),
             centre_u=disc.pixels.shape[1] / 2.0, width_m=None, kind="disc", shape=disc.eta,
-            pith=tuple(disc.pith), pith_detected=disc.pith_detected and entry.get("pith") is None,
-            pith_confidence=disc.pith_confidence if disc.pith_detected else None, flattened=flatten)
+            pith=tuple(disc.pith), pith_detected=detected,
+            pith_confidence=(evidence.pith_confidence if found else disc.pith_confidence) if detected else None,
+            flattened=flatten,
+            kind_source=source, kind_note=note,
+            disc_evidence=_evidence_summary(evidence))
         return spec
     cu = centre_u if centre_u is not None else entry.get("centre_u")
     detected, conf = bool(entry.get("centre_detected")) and centre_u is None, entry.get("centre_confidence")
@@ -265,6 +311,9 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
         centre_detected=detected,
         centre_confidence=conf,
         flattened=flatten,
+        kind_source=source,
+        kind_note=note,
+        disc_evidence=_evidence_summary(evidence),
     )
     if not 0.0 < spec.uc < spec.width:
         raise UsageError(f"centre line u={spec.uc:g} px lies outside the {spec.width} px wide specimen: "
