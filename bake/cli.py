@@ -139,6 +139,8 @@ def _progress_factory(quiet: bool):
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
 @click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
+@click.option("--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
+              help="The input's up axis; z turns a Z-up mesh to glTF's +Y up in GLB/glTF output (OBJ keeps its frame).")
 @click.option("--per-part", is_flag=True, help="Place the wood for each part (node / object) on its own, not once in world space.")
 @click.option("--random-placement/--no-random-placement", default=False,
               help="Add a per-asset offset, tilt and spin drawn from --seed and the asset's file name.")
@@ -176,7 +178,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
         uv=uv_mode, unwrap_timeout=unwrap_timeout,
-        repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False),
+        repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False), up=prep.pop("up", "y"),
         **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
 
@@ -185,6 +187,12 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
 
 BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "fmt", "skip_existing", "report",
                 "config_file", "preset")
+
+
+def _kind_note(rec) -> str | None:
+    """The note of a specimen recognised as an end-grain disc (bake.specimen.load), if any."""
+    notes = (rec.get("summary") or {}).get("notes") or []
+    return next((n for n in notes if "looks like an end-grain disc" in n), None)
 
 
 def _kernels_cached() -> bool:
@@ -238,6 +246,9 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
             tex = rec["summary"]["texture"]
             say(f"{where}wrote {', '.join(rec['outputs'])} ({tex['width']}x{tex['height']}, "
                 f"{rec['summary']['samples_per_texel']} samples/texel, {rec['seconds']:.2f} s)")
+        kind_note = _kind_note(rec)
+        if kind_note and not quiet:
+            say(f"woodbake: note: {rec['input']}: {kind_note}" if is_batch else f"woodbake: note: {kind_note}")
         if state["bar"] is not None:
             state["bar"].update(1)
 
