@@ -19,8 +19,26 @@ import OpenImageIO as oiio
 from .colour import srgb_to_linear
 from .errors import UsageError, WoodbakeError
 
-BUNDLED_DIR = Path(__file__).resolve().parent.parent / "specimens"
 CATALOG_NAME = "catalog.json"
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def bundled_dir() -> Path:
+    """Where the bundled specimens are: `bake/specimens` inside an installed package (wheel or
+    sdist install, package data of `bake.specimens`), else the top-level `specimens/` folder of a
+    source checkout or editable install (the package's parent holds pyproject.toml)."""
+    from importlib import resources
+
+    packaged = Path(str(resources.files(__package__).joinpath("specimens")))
+    if (packaged / CATALOG_NAME).is_file():
+        return packaged
+    checkout = _PACKAGE_DIR.parent
+    if (checkout / "pyproject.toml").is_file() and (checkout / "specimens" / CATALOG_NAME).is_file():
+        return checkout / "specimens"
+    return packaged
+
+
+BUNDLED_DIR = bundled_dir()
 # Largest enlarged specimen (eq. 7) held in memory: 12 bytes per pixel, about 1.5 GB.
 MAX_SPECIMEN_PIXELS = 128 * 1024 * 1024
 
@@ -97,7 +115,8 @@ def catalog() -> list[dict]:
 def default_specimen_name() -> str:
     entries = read_catalog(BUNDLED_DIR)
     if not entries:
-        raise WoodbakeError(f"no bundled specimens in {BUNDLED_DIR}: run `python -m bake.synth --all`")
+        raise WoodbakeError(f"no bundled specimens in {BUNDLED_DIR}: the installation is incomplete (reinstall "
+                            "woodbake; in a source checkout run `python -m bake.synth --all`)")
     return entries[0]["name"]
 
 

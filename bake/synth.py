@@ -475,6 +475,7 @@ def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
 # ---------------------------------------------------------------------------------------------
 # bundled specimens
 
+# The top-level specimens/ folder of a source checkout (shipped in wheels as bake/specimens).
 SPECIMENS_DIR = Path(__file__).resolve().parent.parent / "specimens"
 
 # catalogue order: the first entry is the default specimen
