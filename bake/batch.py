@@ -25,6 +25,7 @@ from pathlib import Path
 
 from . import __version__
 from .errors import UsageError, WoodbakeError
+from .files import dumps_json, finite_or_none, write_json_atomic
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 OUTPUT_FORMATS = ("glb", "gltf", "obj")
@@ -168,11 +169,9 @@ def up_to_date(input_path: Path, output: Path, digest: str, extra_inputs=()) -> 
 
 
 def _write_sidecar(output: Path, digest: str, record: dict) -> None:
-    from .files import write_bytes_atomic
-
     data = {"woodbake": __version__, "options_hash": digest, "input": record["input"],
             "outputs": record["outputs"], "summary": record["summary"]}
-    write_bytes_atomic(sidecar_path(output), (json.dumps(data, indent=1) + "\n").encode())
+    write_json_atomic(sidecar_path(output), finite_or_none(data), indent=1)
 
 
 # ---------------------------------------------------------------- one asset, anywhere
@@ -359,7 +358,7 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
         i = rec.pop("index")
         target = targets[i]
         if rec["summary"] is not None:   # plain JSON values (tuples as lists), the same from every path
-            rec["summary"] = json.loads(json.dumps(rec["summary"]))
+            rec["summary"] = json.loads(dumps_json(finite_or_none(rec["summary"])))
         if rec["status"] == "baked" and (skip_existing or sidecar_path(target).exists()):
             try:
                 _write_sidecar(target, digest, rec)
@@ -390,7 +389,7 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     result = {
         "woodbake": __version__,
         "report_format": REPORT_FORMAT,
-        "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(options).items()},
+        "options": finite_or_none(dataclasses.asdict(options)),
         "options_hash": digest,
         "jobs": jobs,
         "threads_per_job": threads if jobs > 1 else cores,
@@ -401,6 +400,5 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
                    "wall_s": round(time.perf_counter() - t_start, 4)},
     }
     if report is not None:
-        from .files import write_bytes_atomic
-        write_bytes_atomic(report, (json.dumps(result, indent=2) + "\n").encode())
+        write_json_atomic(report, result)
     return result

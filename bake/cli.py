@@ -6,7 +6,6 @@ the user can fix is one line on stderr and a non-zero exit (2 for usage errors).
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from pathlib import Path
@@ -15,6 +14,7 @@ import click
 
 from . import __version__
 from .errors import UsageError, WoodbakeError
+from .files import dumps_json, finite_or_none
 from .prefilter import DEFAULT_FILTER
 from .wood import MODES, PAPER_PERTURB
 
@@ -247,10 +247,10 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
             err.exit_code = rec["exit_code"] or 1
             raise err
         if as_json:
-            click.echo(json.dumps(rec["summary"], indent=2))
+            click.echo(dumps_json(rec["summary"]))
         return
     if as_json:
-        click.echo(json.dumps(report, indent=2))
+        click.echo(dumps_json(report))
     if not quiet:
         click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
                    f"{totals['assets']} assets in {totals['wall_s']:.1f} s (--jobs {report['jobs']})", err=True)
@@ -275,8 +275,8 @@ def config_show(config_file, preset, as_json):
     settings = load_settings(config=config_file, preset=preset)
     settings.options.validate()
     if as_json:
-        click.echo(json.dumps({"settings": settings.values(), "sources": settings.sources, "files": settings.files},
-                              indent=2))
+        click.echo(dumps_json(finite_or_none({"settings": settings.values(), "sources": settings.sources,
+                                              "files": settings.files})))
         return
     click.echo(f"# config: {', '.join(settings.files) or 'none (defaults only)'}")
     click.echo(to_toml(settings), nl=False)
@@ -388,7 +388,7 @@ def specimens_list(as_json):
     from . import specimen as sp
     rows = [sp.entry_summary(e) for e in sp.catalog()]
     if as_json:
-        click.echo(json.dumps(rows, indent=2))
+        click.echo(dumps_json(rows))
         return
     for r in rows:
         size = f"{r['width_px']}x{r['height_px']}" if r["width_px"] else "missing"
@@ -404,7 +404,7 @@ def specimens_show(name):
     from . import specimen as sp
     for e in sp.catalog():
         if e["name"] == name:
-            click.echo(json.dumps(sp.entry_summary(e), indent=2))
+            click.echo(dumps_json(sp.entry_summary(e)))
             return
     names = ", ".join(e["name"] for e in sp.catalog()) or "none"
     raise UsageError(f"unknown specimen {name!r}: use one of {names}")
@@ -465,7 +465,7 @@ def bench_cmd(full, repeats, big, unwrap_only, as_json):
     else:
         result = bench.run(full=full, repeats=repeats, big=big, echo=click.echo)
     if as_json:
-        as_json.write_text(json.dumps(result, indent=1, default=str))
+        as_json.write_text(dumps_json(finite_or_none(result), indent=1, default=str))
 
 
 def main(argv=None) -> None:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -54,3 +56,34 @@ def write_bytes_atomic(target: str | os.PathLike, data: bytes) -> None:
     """Write `data` to `target` atomically."""
     with atomic_path(target) as tmp:
         Path(tmp).write_bytes(data)
+
+
+# ----------------------------------------------------------------------------- strict JSON
+
+def finite_or_none(obj):
+    """`obj` as plain JSON values: every NaN or infinite float becomes None (JSON null), tuples
+    become lists and numpy scalars and arrays Python numbers and lists. Applied where a value
+    can be undefined (e.g. a gap between charts when there is one chart), so the writers can be strict."""
+    if isinstance(obj, dict):
+        return {k: finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_none(v) for v in obj]
+    if isinstance(obj, bool) or obj is None or isinstance(obj, (str, int)):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    tolist = getattr(obj, "tolist", None)   # numpy scalar or array
+    if tolist is not None:
+        return finite_or_none(tolist())
+    return obj
+
+
+def dumps_json(obj, indent: int | None = 2, **kw) -> str:
+    """The one JSON writer of woodbake: strict JSON (`allow_nan=False`: a NaN or infinity is a bug
+    to fix at its source, never the invalid tokens NaN / Infinity in a file)."""
+    return json.dumps(obj, indent=indent, allow_nan=False, **kw)
+
+
+def write_json_atomic(target: str | os.PathLike, obj, indent: int | None = 2) -> None:
+    """Write `obj` as strict JSON (and a final newline) to `target` atomically."""
+    write_bytes_atomic(target, (dumps_json(obj, indent=indent) + "\n").encode())

@@ -21,6 +21,7 @@ from . import specimen as specimen_mod
 from . import unwrap as unwrap_mod
 from .baker import bake_texture
 from .errors import UsageError, WoodbakeError
+from .files import finite_or_none
 from .pad import fill_empty
 from .prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
 from .prefilter import prepare as prepare_prefilter
@@ -252,22 +253,22 @@ def _overlapping_faces(mesh: mesh_mod.MeshData, limit: int = 3) -> list[tuple[in
     return sorted(set(found))
 
 
-def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, str]:
-    """Whether to keep the asset's UVs, and why (one line).
+def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, str, dict]:
+    """Whether to keep the asset's UVs, why (one line), and the kept UVs' charts and gap.
 
     Kept when they lie in [0, 1], no UV triangle is degenerate or overlaps another (a texel
     must have one 3D point) and different charts lie at least a texel apart (room for gutters).
     """
     if options.uv == "unwrap":
-        return False, "unwrapped (--uv unwrap)"
+        return False, "unwrapped (--uv unwrap)", {}
     if mesh.uv is None:
         if options.uv == "keep":
             raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
-        return False, "unwrapped: the mesh has no UVs"
+        return False, "unwrapped: the mesh has no UVs", {}
     uv = mesh.uv[mesh.faces]
     e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
     uv_area2 = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * options.resolution ** 2
-    reason = ""
+    reason, kept = "", {}
     if not np.all(np.isfinite(uv)) or uv.min() < -1e-6 or uv.max() > 1 + 1e-6:
         reason = "its UVs leave the [0, 1] square"
     elif np.any(uv_area2 < 1e-9):
@@ -281,15 +282,17 @@ def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, s
             named = ", ".join(f"{a} and {b}" for a, b in pairs)
             reason = f"its UVs overlap ({n} texels are covered twice{', e.g. faces ' + named if named else ''})"
         else:
-            gap = _chart_gap_texels(mesh, _uv_charts(mesh), options.resolution)
+            charts = _uv_charts(mesh)
+            gap = _chart_gap_texels(mesh, charts, options.resolution)
+            kept = {"charts": int(charts.max()) + 1, "gap_px": gap}
             if gap < 1.0:
                 reason = (f"two of its UV charts are only {gap:.2f} texels apart at {options.resolution}x"
                           f"{options.resolution}, leaving no room for gutters")
     if not reason:
-        return True, "kept the mesh's own UVs"
+        return True, "kept the mesh's own UVs", kept
     if options.uv == "keep":
         raise WoodbakeError(f"--uv keep: mesh {mesh.name} cannot be baked on its own UVs: {reason}; use --uv auto")
-    return False, f"unwrapped: {reason}"
+    return False, f"unwrapped: {reason}", {}
 
 
 def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str = ".obj",
@@ -315,9 +318,9 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         mesh = mesh_mod.check(mesh)
     t["repair_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    keep, uv_note = _uv_decision(mesh, options)
+    keep, uv_note, kept = _uv_decision(mesh, options)
     if keep:
-        atlas = unwrap_mod.keep_uvs(mesh)
+        atlas = unwrap_mod.keep_uvs(mesh, **kept)
     else:
         atlas = unwrap_mod.unwrap(mesh, options.resolution, options.padding, timeout=options.unwrap_timeout)
     t["unwrap_s"] = time.perf_counter() - t0
@@ -397,7 +400,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         "notes": notes,
         "timings": t,
     }
-    return BakeResult(texture, mask, atlas, summary, mesh)
+    return BakeResult(texture, mask, atlas, finite_or_none(summary), mesh)   # strict JSON: undefined -> null
 
 
 def _per_part_points(mesh, atlas, points, spec, options, scale_source, s_global, c_global):
@@ -490,4 +493,4 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
                           ("load_s", "specimen_s", "repair_s", "unwrap_s", "raster_s", "bake_s", "pad_s", "export_s",
                            "total_s")}
     summary["options"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(options).items()}
-    return summary
+    return finite_or_none(summary)

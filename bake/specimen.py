@@ -18,6 +18,7 @@ import OpenImageIO as oiio
 
 from .colour import srgb_to_linear
 from .errors import UsageError, WoodbakeError
+from .files import dumps_json, finite_or_none
 
 CATALOG_NAME = "catalog.json"
 _PACKAGE_DIR = Path(__file__).resolve().parent
@@ -326,7 +327,7 @@ def entry_summary(e: dict) -> dict:
     for k in ("centre_detected", "centre_confidence", "pith", "pith_detected"):
         if k in e:
             out[k] = e[k]
-    return out
+    return finite_or_none(out)
 
 
 def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = None, centre_u: float | None = None,
@@ -389,7 +390,7 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".catalog-", suffix=".json")
     try:
         with os.fdopen(fd, "w") as fh:
-            json.dump(entries, fh, indent=2)
+            fh.write(dumps_json(finite_or_none(entries)))
             fh.write("\n")
         os.chmod(tmp, 0o644)
         os.replace(tmp, folder / CATALOG_NAME)

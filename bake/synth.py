@@ -451,7 +451,7 @@ def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
     """Write an (H, W, 3) [0, 1] sRGB image as an 8-bit PNG, atomically (temp file + os.replace)."""
     import OpenImageIO as oiio
 
-    from .files import atomic_path
+    from .files import atomic_path, dumps_json
 
     data = np.ascontiguousarray(to_uint8(img))
     h, w = data.shape[:2]
@@ -504,10 +504,10 @@ def generate_bundled(folder: str | os.PathLike = SPECIMENS_DIR, names: list[str]
             "centre_u": float(centre), "width_m": _PARAMS[entry["style"]].width_m,
             "description": STYLES[entry["style"]],
         })
-    from .files import atomic_path
+    from .files import atomic_path, dumps_json
 
     with atomic_path(folder / "catalog.json") as tmp:
-        Path(tmp).write_text(json.dumps(catalog, indent=2) + "\n", encoding="utf-8")
+        Path(tmp).write_text(dumps_json(catalog) + "\n", encoding="utf-8")
         _ordinary_permissions(tmp)
     return catalog
 

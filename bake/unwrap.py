@@ -8,6 +8,7 @@ for shrinks or grows by that stretch and is reported as `gap_px`.
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -131,9 +132,17 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
     )
 
 
-def keep_uvs(mesh: MeshData) -> Atlas:
-    """Use the asset's own UVs as the atlas (they were checked by the caller)."""
+def keep_uvs(mesh: MeshData, charts: int = 0, gap_px: float = math.inf) -> Atlas:
+    """Use the asset's own UVs as the atlas (they were checked by the caller: in [0, 1], no overlaps).
+
+    Utilisation is the UV area of the triangles (the fraction of the square they cover, as
+    xatlas reports it); `charts` and `gap_px` (smallest gap between two charts, texels; infinite
+    for one chart) are the caller's measures.
+    """
     if mesh.uv is None:
         raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
+    q = mesh.uv[mesh.faces]
+    e1, e2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    area = float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() / 2.0)
     return Atlas(mesh.vertices, mesh.faces, mesh.normals, mesh.uv, np.arange(len(mesh.vertices)),
-                 charts=0, utilization=float("nan"), gap_px=float("nan"), method="kept")
+                 charts=int(charts), utilization=min(area, 1.0), gap_px=float(gap_px), method="kept")
