@@ -117,7 +117,7 @@ def _progress_factory(quiet: bool):
               help="Area sampling prefilter of the specimen per sub-sample footprint: box, sat, aniso, trilinear, or none "
                    "(point samples). See README, Area sampling.")
 @click.option("--mode", default="perturbed", show_default=True, help=f"Solid texture mode: {', '.join(MODES)}.")
-@click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... or none (mode perturbed). Default: the paper's.")
+@click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... (mode perturbed) or none (any mode). Default: the paper's.")
 @click.option("--axis", default="auto", show_default=True, help="Mesh axis that becomes the trunk axis: x, y, z or auto.")
 @click.option("--offset", default="0,0", show_default=True, help="DX,DY offset from the trunk axis, mesh units (eq. 6).")
 @click.option("--tilt", type=float, default=0.0, show_default=True, help="Tilt about x, degrees (eq. 6).")
@@ -155,8 +155,6 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
 
     batch = {k: prep.pop(k) for k in BATCH_PARAMS}
     batch["preview"] = prep.pop("preview_png", None)
-    if perturb is not None and mode != "perturbed":
-        raise UsageError(f"--perturb applies to --mode perturbed only, not {mode}")
     options = BakeOptions(
         specimen=specimen, specimen_width=specimen_width, centre_u=centre_u, units=units,
         resolution=resolution, samples=samples, mode=mode, filter=prep.pop("filt"),
@@ -172,6 +170,17 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
 
 BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "fmt", "skip_existing", "report",
                 "config_file", "preset")
+
+
+def _check_perturb_used(options, source: str) -> None:
+    """Refuse a ring perturbation that would be ignored: given terms (not the default, not none)
+    with --mode revolve or blend, which have none (eq. 2, eq. 3)."""
+    if options.mode == "perturbed" or not options.perturb or source == "default":
+        return
+    terms = ",".join(f"{a:g}:{f:g}" for a, f in options.perturb)
+    where = f"--perturb {terms}" if source == "command line" else f"perturb = {terms!r} ({source})"
+    raise UsageError(f"{where} would be ignored: mode {options.mode} has no ring perturbation "
+                     "(use --mode perturbed, or --perturb none)")
 
 
 def _kernels_cached() -> bool:
@@ -194,6 +203,7 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
                              batch={"jobs": batch["jobs"], "format": batch["fmt"],
                                     "skip_existing": batch["skip_existing"]})
     options = settings.options.validate()
+    _check_perturb_used(options, settings.sources.get("perturb", "default"))
     files, is_batch = expand_inputs(meshes)
     previews = _preview_targets(files, output, settings.format, batch["preview"], is_batch)
     total = len(files)

@@ -45,6 +45,7 @@ class MeshData:
     parts: list[Part] = field(default_factory=list)
     topology: np.ndarray | None = None  # (V,) welded vertex id for the unwrapper (set by repair)
     scene: "SceneGraph | None" = None   # node hierarchy of a scene input, for export
+    parts_without_uv: tuple[str, ...] = ()  # names of the loaded parts that had no UVs (when uv is None)
 
     def with_faces(self, keep: np.ndarray) -> "MeshData":
         """This mesh with only the faces `keep` (bool mask); parts follow."""
@@ -169,7 +170,8 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
                             "export it with faces")
     verts, faces, normals, uvs, parts = [], [], [], [], []
     offset = nface = 0
-    has_uv = all(_uv_of(g) is not None for _, g, _ in items)
+    without_uv = tuple(n for n, g, _ in items if _uv_of(g) is None)
+    has_uv = not without_uv
     for node, geom, tf in items:
         v = np.asarray(geom.vertices, dtype=np.float64)
         f = np.asarray(geom.faces, dtype=np.int64)
@@ -198,6 +200,7 @@ def from_trimesh(loaded, name: str = "mesh") -> MeshData:
         name=name,
         parts=parts,
         scene=graph,
+        parts_without_uv=without_uv,
     )
 
 

@@ -253,18 +253,32 @@ def _overlapping_faces(mesh: mesh_mod.MeshData, limit: int = 3) -> list[tuple[in
     return sorted(set(found))
 
 
-def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions) -> tuple[bool, str, dict]:
+def _missing_uvs(mesh: mesh_mod.MeshData, without_uv: tuple[str, ...], n_parts: int) -> str:
+    """What lacks UVs, truly: the whole mesh, or which of its parts (as loaded)."""
+    if not without_uv or len(without_uv) >= n_parts:
+        return "the mesh has no UVs"
+    without_uv = sorted(without_uv)
+    names = ", ".join(without_uv[:4]) + (f" and {len(without_uv) - 4} more" if len(without_uv) > 4 else "")
+    return f"{len(without_uv)} of its {n_parts} parts have no UVs ({names})"
+
+
+def _uv_decision(mesh: mesh_mod.MeshData, options: BakeOptions, without_uv: tuple[str, ...] = (),
+                 n_parts: int = 1) -> tuple[bool, str, dict]:
     """Whether to keep the asset's UVs, why (one line), and the kept UVs' charts and gap.
 
     Kept when they lie in [0, 1], no UV triangle is degenerate or overlaps another (a texel
     must have one 3D point) and different charts lie at least a texel apart (room for gutters).
+    `without_uv`/`n_parts`: the loaded parts that had no UVs, of how many.
     """
     if options.uv == "unwrap":
         return False, "unwrapped (--uv unwrap)", {}
     if mesh.uv is None:
-        if options.uv == "keep":
+        what = _missing_uvs(mesh, without_uv, n_parts)
+        if options.uv == "keep" and what == "the mesh has no UVs":
             raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
-        return False, "unwrapped: the mesh has no UVs", {}
+        if options.uv == "keep":
+            raise UsageError(f"mesh {mesh.name} cannot keep its UVs: {what}; use --uv auto or --uv unwrap")
+        return False, f"unwrapped: {what}", {}
     uv = mesh.uv[mesh.faces]
     e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
     uv_area2 = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * options.resolution ** 2
@@ -302,6 +316,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     `placement_key` names the asset for `random_placement` (default: `mesh.name`).
     """
     options.validate()
+    without_uv, n_parts = tuple(getattr(mesh, "parts_without_uv", ())), max(1, len(mesh.parts))  # as loaded
     t = {}
     t0 = time.perf_counter()
     spec = specimen_mod.load(options.specimen, options.centre_u, kind=options.specimen_kind,
@@ -318,7 +333,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         mesh = mesh_mod.check(mesh)
     t["repair_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    keep, uv_note, kept = _uv_decision(mesh, options)
+    keep, uv_note, kept = _uv_decision(mesh, options, without_uv, n_parts)
     if keep:
         atlas = unwrap_mod.keep_uvs(mesh, **kept)
     else:

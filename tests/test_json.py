@@ -1,7 +1,7 @@
 """Every JSON woodbake writes is strict JSON (no NaN / Infinity tokens), on an asset that keeps its
 UVs and on one that is unwrapped: the --json summary, the --report run report, the sidecar of
 --skip-existing, `specimens list --json`, `specimens show`, `config show --json` and the user
-catalogue of `specimens add`."""
+catalogue of `specimens add`. Also: --perturb none with every mode, and the partial-UV message."""
 
 from __future__ import annotations
 
@@ -148,3 +148,59 @@ def test_listing_and_config_json_are_strict(tmp_path):
     assert add.returncode == 0, add.stderr
     entries = strict_loads((lib / "catalog.json").read_text())
     assert [e["name"] for e in entries] == ["old", "mine"] and entries[0]["centre_u"] is None
+
+
+@pytest.mark.parametrize("mode", ["revolve", "blend", "perturbed"])
+def test_perturb_none_with_every_mode(tmp_path, mode):
+    mesh = _no_uv_obj(tmp_path / "m.obj")
+    proc = _woodbake(mesh, "-o", tmp_path / "m.glb", *FAST, "--mode", mode, "--perturb", "none", "--json")
+    assert proc.returncode == 0, proc.stderr
+    placement = strict_loads(proc.stdout)["placement"]
+    assert placement["mode"] == mode and placement["perturb"] == []
+
+
+@pytest.mark.parametrize("args", [["--mode", "revolve", "--perturb", "0.1:3"], ["--mode", "blend", "--perturb", "paper"]])
+def test_ignored_perturbation_is_a_usage_error(tmp_path, args):
+    mesh = _no_uv_obj(tmp_path / "m.obj")
+    proc = _woodbake(mesh, "-o", tmp_path / "m.glb", *FAST, *args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("woodbake: error: --perturb ") and "would be ignored" in lines[0]
+    assert not (tmp_path / "m.glb").exists()
+
+
+def test_ignored_perturbation_from_a_config_is_a_usage_error(tmp_path):
+    mesh = _no_uv_obj(tmp_path / "m.obj")
+    (tmp_path / "pyproject.toml").write_text('[tool.woodbake]\nperturb = "0.05:4"\n')
+    proc = _woodbake(mesh, "-o", tmp_path / "m.glb", *FAST, "--mode", "revolve", cwd=tmp_path)
+    assert proc.returncode == 2 and "would be ignored" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def _partial_uv_glb(path: Path) -> Path:
+    """Four parts; parts 'b' and 'd' have no UVs."""
+    scene = trimesh.Scene()
+    for i, name in enumerate("abcd"):
+        part = trimesh.creation.box(extents=(1, 1, 1))
+        part.apply_translation((2.0 * i, 0, 0))
+        if name in "ac":
+            uv = np.random.default_rng(i).random((len(part.vertices), 2))
+            part.visual = trimesh.visual.TextureVisuals(uv=uv, image=Image.new("RGB", (2, 2)))
+        scene.add_geometry(part, node_name=name, geom_name=f"g{name}")
+    scene.export(path)
+    return path
+
+
+def test_partial_uvs_say_which_parts_lack_them(tmp_path):
+    from bake.mesh import load
+
+    glb = _partial_uv_glb(tmp_path / "parts.glb")
+    mesh = load(glb)
+    assert mesh.uv is None and sorted(mesh.parts_without_uv) == ["b", "d"]
+    from bake import BakeOptions
+    from bake.pipeline import _uv_decision
+    keep, note, _ = _uv_decision(mesh, BakeOptions(), mesh.parts_without_uv, len(mesh.parts))
+    assert not keep and note == "unwrapped: 2 of its 4 parts have no UVs (b, d)"
+    proc = _woodbake(glb, "-o", tmp_path / "o.glb", *FAST, "--uv", "keep")
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == ("woodbake: error: mesh parts.glb cannot keep its UVs: 2 of its 4 parts have no "
+                                   "UVs (b, d); use --uv auto or --uv unwrap")
