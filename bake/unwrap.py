@@ -136,8 +136,9 @@ def keep_uvs(mesh: MeshData, charts: int = 0, gap_px: float = math.inf) -> Atlas
     """Use the asset's own UVs as the atlas (they were checked by the caller: in [0, 1], no overlaps).
 
     Utilisation is the UV area of the triangles (the fraction of the square they cover, as
-    xatlas reports it); `charts` and `gap_px` (smallest gap between two charts, texels; infinite
-    for one chart) are the caller's measures.
+    xatlas reports it); `charts` and `gap_px` are the caller's measures (the gap between charts is
+    measured only up to a texel, the least a kept atlas needs: infinite, i.e. null in the summary,
+    when no two charts are closer).
     """
     if mesh.uv is None:
         raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")

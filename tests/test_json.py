@@ -82,7 +82,7 @@ def test_bake_json_outputs_are_strict(tmp_path, kind):
         assert atlas["method"] == "kept" and atlas["uv"] == "kept the mesh's own UVs"
         assert atlas["utilization"] == pytest.approx(0.32, abs=1e-6)   # the UV area, not NaN
         assert atlas["charts"] == 2
-        assert atlas["gap_px"] is not None and atlas["gap_px"] > 1
+        assert atlas["gap_px"] is None   # no two charts within a texel (measured only that far): null
     else:
         assert atlas["method"] == "xatlas" and atlas["uv"] == "unwrapped: the mesh has no UVs"
         assert 0 < atlas["utilization"] <= 1
@@ -202,5 +202,5 @@ def test_partial_uvs_say_which_parts_lack_them(tmp_path):
     assert not keep and note == "unwrapped: 2 of its 4 parts have no UVs (b, d)"
     proc = _woodbake(glb, "-o", tmp_path / "o.glb", *FAST, "--uv", "keep")
     assert proc.returncode == 2
-    assert proc.stderr.strip() == ("woodbake: error: mesh parts.glb cannot keep its UVs: 2 of its 4 parts have no "
+    assert proc.stderr.strip() == ("woodbake: error: mesh parts cannot keep its UVs: 2 of its 4 parts have no "
                                    "UVs (b, d); use --uv auto or --uv unwrap")
