@@ -6,7 +6,6 @@ the user can fix is one line on stderr and a non-zero exit (2 for usage errors).
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from pathlib import Path
@@ -15,6 +14,7 @@ import click
 
 from . import __version__
 from .errors import UsageError, WoodbakeError
+from .files import dumps_json, finite_or_none
 from .prefilter import DEFAULT_FILTER
 from .wood import MODES, PAPER_PERTURB
 
@@ -130,7 +130,7 @@ def _progress_factory(quiet: bool):
               help="Area sampling prefilter of the specimen per sub-sample footprint: box, sat, aniso, trilinear, or none "
                    "(point samples). See README, Area sampling.")
 @click.option("--mode", default="perturbed", show_default=True, help=f"Solid texture mode: {', '.join(MODES)}.")
-@click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... or none (mode perturbed). Default: the paper's.")
+@click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... (mode perturbed) or none (any mode). Default: the paper's.")
 @click.option("--axis", default="auto", show_default=True, help="Mesh axis that becomes the trunk axis: x, y, z or auto.")
 @click.option("--offset", default="0,0", show_default=True, help="DX,DY offset from the trunk axis, mesh units (eq. 6).")
 @click.option("--tilt", type=float, default=0.0, show_default=True, help="Tilt about x, degrees (eq. 6).")
@@ -170,8 +170,6 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
 
     batch = {k: prep.pop(k) for k in BATCH_PARAMS}
     batch["preview"] = prep.pop("preview_png", None)
-    if perturb is not None and mode != "perturbed":
-        raise UsageError(f"--perturb applies to --mode perturbed only, not {mode}")
     options = BakeOptions(
         specimen=specimen, specimen_width=specimen_width, centre_u=centre_u, units=units,
         resolution=resolution, samples=samples, mode=mode, filter=prep.pop("filt"),
@@ -195,6 +193,17 @@ def _kind_note(rec) -> str | None:
     return next((n for n in notes if "looks like an end-grain disc" in n), None)
 
 
+def _check_perturb_used(options, source: str) -> None:
+    """Refuse a ring perturbation that would be ignored: given terms (not the default, not none)
+    with --mode revolve or blend, which have none (eq. 2, eq. 3)."""
+    if options.mode == "perturbed" or not options.perturb or source == "default":
+        return
+    terms = ",".join(f"{a:g}:{f:g}" for a, f in options.perturb)
+    where = f"--perturb {terms}" if source == "command line" else f"perturb = {terms!r} ({source})"
+    raise UsageError(f"{where} would be ignored: mode {options.mode} has no ring perturbation "
+                     "(use --mode perturbed, or --perturb none)")
+
+
 def _kernels_cached() -> bool:
     """Whether numba's cache for this source version already holds the bake kernel."""
     folder = os.environ.get("NUMBA_CACHE_DIR")
@@ -215,6 +224,7 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
                              batch={"jobs": batch["jobs"], "format": batch["fmt"],
                                     "skip_existing": batch["skip_existing"]})
     options = settings.options.validate()
+    _check_perturb_used(options, settings.sources.get("perturb", "default"))
     files, is_batch = expand_inputs(meshes)
     previews = _preview_targets(files, output, settings.format, batch["preview"], is_batch)
     total = len(files)
@@ -270,10 +280,10 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
             err.exit_code = rec["exit_code"] or 1
             raise err
         if as_json:
-            click.echo(json.dumps(rec["summary"], indent=2))
+            click.echo(dumps_json(rec["summary"]))
         return
     if as_json:
-        click.echo(json.dumps(report, indent=2))
+        click.echo(dumps_json(report))
     if not quiet:
         click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
                    f"{totals['assets']} assets in {totals['wall_s']:.1f} s (--jobs {report['jobs']})", err=True)
@@ -298,8 +308,8 @@ def config_show(config_file, preset, as_json):
     settings = load_settings(config=config_file, preset=preset)
     settings.options.validate()
     if as_json:
-        click.echo(json.dumps({"settings": settings.values(), "sources": settings.sources, "files": settings.files},
-                              indent=2))
+        click.echo(dumps_json(finite_or_none({"settings": settings.values(), "sources": settings.sources,
+                                              "files": settings.files})))
         return
     click.echo(f"# config: {', '.join(settings.files) or 'none (defaults only)'}")
     click.echo(to_toml(settings), nl=False)
@@ -411,7 +421,7 @@ def specimens_list(as_json):
     from . import specimen as sp
     rows = [sp.entry_summary(e) for e in sp.catalog()]
     if as_json:
-        click.echo(json.dumps(rows, indent=2))
+        click.echo(dumps_json(rows))
         return
     for r in rows:
         size = f"{r['width_px']}x{r['height_px']}" if r["width_px"] else "missing"
@@ -427,7 +437,7 @@ def specimens_show(name):
     from . import specimen as sp
     for e in sp.catalog():
         if e["name"] == name:
-            click.echo(json.dumps(sp.entry_summary(e), indent=2))
+            click.echo(dumps_json(sp.entry_summary(e)))
             return
     names = ", ".join(e["name"] for e in sp.catalog()) or "none"
     raise UsageError(f"unknown specimen {name!r}: use one of {names}")
@@ -488,7 +498,7 @@ def bench_cmd(full, repeats, big, unwrap_only, as_json):
     else:
         result = bench.run(full=full, repeats=repeats, big=big, echo=click.echo)
     if as_json:
-        as_json.write_text(json.dumps(result, indent=1, default=str))
+        as_json.write_text(dumps_json(finite_or_none(result), indent=1, default=str))
 
 
 def main(argv=None) -> None:

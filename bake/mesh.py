@@ -47,6 +47,7 @@ class MeshData:
     topology: np.ndarray | None = None  # (V,) welded vertex id for the unwrapper (set by repair)
     scene: "SceneGraph | None" = None   # node hierarchy of a scene input, for export
     gltf: "object | None" = None        # bake.gltf.GltfInfo of a glTF/GLB input: its nodes and meshes, for export
+    parts_without_uv: tuple[str, ...] = ()  # names of the loaded parts that had no UVs (when uv is None)
 
     def with_faces(self, keep: np.ndarray) -> "MeshData":
         """This mesh with only the faces `keep` (bool mask); parts follow."""
@@ -183,6 +184,7 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
     verts, faces, normals, uvs, parts = [], [], [], [], []
     offset = nface = 0
     has_uv = all(_uv_of(g) is not None for _, g, _ in items)
+    without_uv = []
     for node, geom, tf in items:
         v = np.asarray(geom.vertices, dtype=np.float64)
         f = np.asarray(geom.faces, dtype=np.int64)
@@ -205,6 +207,8 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
         if key is not None:
             label = gltf.node_label(key[0]) + (f".{key[1]}" if gltf.primitive_count(key[0]) > 1 else "")
         parts.append(Part(label, nface, nface + len(f), label if graph is not None else None, tf, key))
+        if _uv_of(geom) is None:
+            without_uv.append(label)
         offset += len(v)
         nface += len(f)
     return MeshData(
@@ -216,6 +220,7 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
         parts=parts,
         scene=graph,
         gltf=gltf,
+        parts_without_uv=tuple(without_uv),
     )
 
 

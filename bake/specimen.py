@@ -18,9 +18,28 @@ import OpenImageIO as oiio
 
 from .colour import srgb_to_linear
 from .errors import UsageError, WoodbakeError
+from .files import dumps_json, finite_or_none
 
-BUNDLED_DIR = Path(__file__).resolve().parent.parent / "specimens"
 CATALOG_NAME = "catalog.json"
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def bundled_dir() -> Path:
+    """Where the bundled specimens are: `bake/specimens` inside an installed package (wheel or
+    sdist install, package data of `bake.specimens`), else the top-level `specimens/` folder of a
+    source checkout or editable install (the package's parent holds pyproject.toml)."""
+    from importlib import resources
+
+    packaged = Path(str(resources.files(__package__).joinpath("specimens")))
+    if (packaged / CATALOG_NAME).is_file():
+        return packaged
+    checkout = _PACKAGE_DIR.parent
+    if (checkout / "pyproject.toml").is_file() and (checkout / "specimens" / CATALOG_NAME).is_file():
+        return checkout / "specimens"
+    return packaged
+
+
+BUNDLED_DIR = bundled_dir()
 # Largest enlarged specimen (eq. 7) held in memory: 12 bytes per pixel, about 1.5 GB.
 MAX_SPECIMEN_PIXELS = 128 * 1024 * 1024
 
@@ -100,7 +119,8 @@ def catalog() -> list[dict]:
 def default_specimen_name() -> str:
     entries = read_catalog(BUNDLED_DIR)
     if not entries:
-        raise WoodbakeError(f"no bundled specimens in {BUNDLED_DIR}: run `python -m bake.synth --all`")
+        raise WoodbakeError(f"no bundled specimens in {BUNDLED_DIR}: the installation is incomplete (reinstall "
+                            "woodbake; in a source checkout run `python -m bake.synth --all`)")
     return entries[0]["name"]
 
 
@@ -360,7 +380,7 @@ def entry_summary(e: dict) -> dict:
     for k in ("centre_detected", "centre_confidence", "pith", "pith_detected"):
         if k in e:
             out[k] = e[k]
-    return out
+    return finite_or_none(out)
 
 
 def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = None, centre_u: float | None = None,
@@ -423,7 +443,7 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".catalog-", suffix=".json")
     try:
         with os.fdopen(fd, "w") as fh:
-            json.dump(entries, fh, indent=2)
+            fh.write(dumps_json(finite_or_none(entries)))
             fh.write("\n")
         os.chmod(tmp, 0o644)
         os.replace(tmp, folder / CATALOG_NAME)
