@@ -358,7 +358,7 @@ def test_uv_keep_unwrap_auto(tmp_path, smooth_specimen):
         out = tmp_path / f"{uv}.glb"
         res = woodbake(quad, "-o", out, "--uv", uv, "--json", *TINY)
         assert res.exit_code == 0, res.stderr
-        s = json.loads(res.stdout)      # kept UVs: atlas.utilization is NaN (issue 13), test_summary_field_types[kept]
+        s = json.loads(res.stdout)
         mesh, _ = load_baked(out)
         kept = {tuple(np.round(x, 4)) for x in mesh.visual.uv} == {tuple(x) for x in own}
         assert kept == (uv != "unwrap"), (uv, s["atlas"])
@@ -634,7 +634,7 @@ FIELD_TYPES = {
     "atlas.method": lambda v: v in ("xatlas", "kept"),
     "atlas.uv": lambda v: isinstance(v, str) and v,
     "atlas.attempts": lambda v: _int(v) and v >= 1,
-    "atlas.gap_px": lambda v: _num(v) and v >= 0,
+    "atlas.gap_px": lambda v: v is None or (_num(v) and v >= 0),   # null for kept UVs (not measured)
     "samples_per_texel": lambda v: _int(v) and v >= 1,
     "samples_evaluated": lambda v: _int(v) and v > 0,
     "repair": lambda v: v == {"skipped": True} or (isinstance(v, dict) and v and all(map(_int, v.values()))),
@@ -662,9 +662,7 @@ def check_summary_types(summary: dict, res: int, samples: int) -> None:
     assert t["total_s"] >= max(t[k] for k in TIMINGS if k != "total_s")
 
 
-@pytest.mark.parametrize("kind", ["unwrapped", pytest.param("kept", marks=pytest.mark.xfail(
-    strict=True, reason="issue 13: atlas.utilization and atlas.gap_px are NaN (bare NaN, not JSON) for kept UVs")),
-    "no-repair"])
+@pytest.mark.parametrize("kind", ["unwrapped", "kept", "no-repair"])
 def test_summary_field_types(tmp_path, box, kind):
     """Every summary field of the README, strictly parsed, has its type (unwrapped, kept UVs, no repair)."""
     src = box if kind != "kept" else _quad_obj(tmp_path / "q.obj")
@@ -672,6 +670,7 @@ def test_summary_field_types(tmp_path, box, kind):
     s = bake_json(src, "-o", tmp_path / "s.glb", "-r", 64, "--samples", 4, "--padding", 2, *extra)
     check_summary_types(s, 64, 4)
     assert (s["atlas"]["method"] == "kept") == (kind == "kept")
+    assert (s["atlas"]["gap_px"] is None) == (kind == "kept")
     assert (s["repair"] == {"skipped": True}) == (kind == "no-repair")
 
 
