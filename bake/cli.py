@@ -125,6 +125,8 @@ def _progress_factory(quiet: bool):
 @click.option("--padding", type=int, default=8, show_default=True, help="Gutter width in texels, evaluated exactly.")
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
+@click.option("--charts", "charts", default="fast", show_default=True,
+              help="fast (normal-cone charts, xatlas packing) or xatlas (xatlas charts and packs: slower).")
 @click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
 @click.option("--per-part", is_flag=True, help="Place the wood for each part (node / object) on its own, not once in world space.")
 @click.option("--random-placement/--no-random-placement", default=False,
@@ -149,7 +151,7 @@ def _progress_factory(quiet: bool):
 @click.option("--preview", "preview_png", type=click.Path(path_type=Path), default=None,
               help="Also render each baked asset (Phong-lit 3/4 view) to this PNG; a folder for several meshes.")
 def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resolution, samples, mode, perturb,
-             axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, as_json, quiet, **prep):
+             axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, charts, as_json, quiet, **prep):
     """Bake wood onto MESH files (OBJ, PLY, STL, OFF, GLB, glTF)."""
     from .pipeline import BakeOptions, bake_file
 
@@ -162,7 +164,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         resolution=resolution, samples=samples, mode=mode, filter=prep.pop("filt"),
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
-        uv=uv_mode, unwrap_timeout=unwrap_timeout,
+        uv=uv_mode, unwrap_timeout=unwrap_timeout, charts=charts,
         repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False),
         **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)

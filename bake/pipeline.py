@@ -51,6 +51,7 @@ class BakeOptions:
     padding: int = 8
     uv: str = "auto"
     unwrap_timeout: float = unwrap_mod.DEFAULT_TIMEOUT_S
+    charts: str = "fast"                 # fast (bake/charts.py + xatlas packing) | xatlas (xatlas charts and packs)
     repair: bool = True                  # pymeshlab repair before unwrapping (--no-repair skips it)
     per_part: bool = False               # each part its own placement (default: one world-space placement)
     tile: int = 128
@@ -95,6 +96,8 @@ class BakeOptions:
         for a, f in self.perturb:
             if not (math.isfinite(a) and math.isfinite(f)) or abs(a) >= 1:
                 raise UsageError(f"--perturb term {a}:{f} is invalid: amplitudes must satisfy |A| < 1")
+        if self.charts not in unwrap_mod.CHARTS:
+            raise UsageError(f"--charts {self.charts!r} is unknown: use fast or xatlas")
         if not (self.unwrap_timeout > 0):
             raise UsageError(f"--unwrap-timeout {self.unwrap_timeout} must be a positive number of seconds: "
                              f"use e.g. --unwrap-timeout {unwrap_mod.DEFAULT_TIMEOUT_S:g}")
@@ -319,7 +322,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     if keep:
         atlas = unwrap_mod.keep_uvs(mesh)
     else:
-        atlas = unwrap_mod.unwrap(mesh, options.resolution, options.padding, timeout=options.unwrap_timeout)
+        atlas = unwrap_mod.unwrap(mesh, options.resolution, options.padding, timeout=options.unwrap_timeout,
+                                  charts=options.charts)
     t["unwrap_s"] = time.perf_counter() - t0
 
     bounds = mesh.bounds
@@ -388,7 +392,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         "repair": repair_report,
         "parts": part_summaries or [p.name for p in mesh.parts],
         "atlas": {"attempts": atlas.attempts, "method": atlas.method, "utilization": atlas.utilization, "charts": atlas.charts,
-                  "gap_px": atlas.gap_px, "uv": uv_note, "vertices": int(len(atlas.vertices)),
+                  "gap_px": atlas.gap_px, "uv": uv_note, "charting": atlas.charting, "uv_area": atlas.uv_area,
+                  "stretch_mean": atlas.stretch_mean, "stretch_p95": atlas.stretch_p95, "vertices": int(len(atlas.vertices)),
                   "faces": int(len(atlas.faces))},
         "samples_per_texel": options.samples,
         "filter": prefilter.name,

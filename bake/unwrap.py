@@ -1,4 +1,8 @@
-"""UV atlas: xatlas charts packed into ONE atlas, run in a child process so it cannot take us down.
+"""UV atlas: charts packed into ONE atlas.
+
+`charts="fast"` (default): bake/charts.py grows normal-cone charts and projects each onto its plane
+(compiled, verified injective), and xatlas packs them in this process (`Atlas.add_uv_mesh`: packing
+only). `charts="xatlas"`: xatlas charts and packs, in a child process so it cannot take us down.
 
 xatlas's `resolution` does not fix the atlas size (it may come back larger or smaller), so its
 normalised UVs are stretched onto the requested square texture; the chart gap it was asked
@@ -16,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import charts as charts_mod
 from .errors import UsageError, WoodbakeError
 from .mesh import MeshData
 
@@ -34,6 +39,10 @@ class Atlas:
     gap_px: float
     method: str               # "xatlas" or "kept"
     attempts: int = 1         # xatlas runs (> 1: it crashed and was retried with jitter)
+    charting: str = "xatlas"  # who made the charts: "fast" (bake/charts.py) or "xatlas"; "" when kept
+    uv_area: float = float("nan")        # fraction of [0,1]^2 covered by UV triangles
+    stretch_mean: float = float("nan")   # texel stretch (3D area / UV area, normalised), mean by 3D area
+    stretch_p95: float = float("nan")    # ... its 95th percentile by 3D area
 
 
 DEFAULT_TIMEOUT_S = 300.0
@@ -70,20 +79,70 @@ def _run_child(vertices: np.ndarray, faces: np.ndarray, options: dict, timeout: 
             return {"status": "ok", **{k: out[k] for k in out.files}}
 
 
-def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S,
-           chart: dict | None = None, pack: dict | None = None) -> Atlas:
-    """Chart and pack `mesh` with xatlas into one atlas of `resolution` x `resolution` texels.
+CHARTS = ("fast", "xatlas")
 
-    On a crash the positions are jittered by a tiny deterministic amount and xatlas retried
-    (a known upstream segfault is avoided so); a timeout stops with advice.
-    """
+
+def _welded(mesh: MeshData) -> tuple[np.ndarray, np.ndarray]:
     if mesh.topology is not None:   # the repair's welded topology (non-manifold vertices split)
         ids, inverse = np.unique(mesh.topology, return_inverse=True)
         first = np.zeros(len(ids), np.int64)
         first[inverse[::-1]] = np.arange(len(inverse))[::-1]
-        welded, wfaces = mesh.vertices[first], inverse.reshape(-1)[mesh.faces]
-    else:
-        welded, wfaces = weld(mesh.vertices, mesh.faces)
+        return mesh.vertices[first], inverse.reshape(-1)[mesh.faces]
+    return weld(mesh.vertices, mesh.faces)
+
+
+def _split_atlas(mesh: MeshData, corner_key: np.ndarray, corner_uv: np.ndarray):
+    """Atlas vertex = (chart vertex, input vertex): keeps the file's own hard-edge normals."""
+    keys = corner_key.reshape(-1).astype(np.int64) * np.int64(len(mesh.vertices)) + mesh.faces.reshape(-1)
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    sv = uniq % len(mesh.vertices)
+    uv = np.zeros((len(uniq), 2))
+    uv[inverse] = corner_uv.reshape(-1, 2)
+    return sv.astype(np.int64), inverse.reshape(-1, 3).astype(np.int64), uv
+
+
+def _with_stats(atlas: Atlas) -> Atlas:
+    st = charts_mod.uv_stats(atlas.vertices, atlas.faces, atlas.uv)
+    atlas.uv_area, atlas.stretch_mean, atlas.stretch_p95 = st["uv_area"], st["stretch_mean"], st["stretch_p95"]
+    return atlas
+
+
+def unwrap_fast(mesh: MeshData, resolution: int, padding: int) -> Atlas:
+    """Fast charts (bake/charts.py) packed by xatlas, in this process; checked overlap-free at `resolution`."""
+    from .raster import uv_overlaps
+
+    welded, wfaces = _welded(mesh)
+    chart, planar, nc, _splits = charts_mod.make_charts(welded, wfaces)
+    _keys, cv = charts_mod.chart_vertices(chart, wfaces, len(welded))
+    packed, gap, util, _rounds = charts_mod.pack_xatlas(planar, chart, nc, cv, resolution, padding)
+    sv, faces, uv = _split_atlas(mesh, cv, packed)
+    if uv_overlaps(uv, faces, resolution):
+        raise RuntimeError("fast charts overlap")
+    return _with_stats(Atlas(vertices=mesh.vertices[sv], faces=faces, normals=mesh.normals[sv], uv=uv,
+                             source_vertex=sv, charts=int(nc), utilization=util, gap_px=gap, method="xatlas",
+                             charting="fast"))
+
+
+def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S,
+           chart: dict | None = None, pack: dict | None = None, charts: str = "fast") -> Atlas:
+    """Chart and pack `mesh` into one atlas of `resolution` x `resolution` texels.
+
+    charts="fast": bake/charts.py's charts, xatlas packing (falls back to xatlas charting if the
+    result is not overlap-free, which the charter's checks should make impossible).
+    charts="xatlas": xatlas charts and packs in a child process. On a crash the positions are
+    jittered by a tiny deterministic amount and xatlas retried (a known upstream segfault is avoided
+    so); a timeout stops with advice.
+    """
+    if charts not in CHARTS:
+        raise UsageError(f"--charts {charts!r} is unknown: use fast or xatlas")
+    if charts == "fast":
+        try:
+            return unwrap_fast(mesh, resolution, padding)
+        except (RuntimeError, ValueError, IndexError) as exc:
+            atlas = unwrap(mesh, resolution, padding, timeout, chart, pack, charts="xatlas")
+            atlas.charting = f"xatlas (fast charts failed: {exc})"
+            return atlas
+    welded, wfaces = _welded(mesh)
     pack_res, pack_pad = max(16, int(resolution) // PACK_SCALE), -(-int(padding) // PACK_SCALE)
     options = {"chart": {**DEFAULT_CHART, **(chart or {})},
                "pack": {"resolution": pack_res, "padding": pack_pad, "bilinear": True, **DEFAULT_PACK, **(pack or {})}}
@@ -109,26 +168,21 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
         raise WoodbakeError(f"xatlas made {int(result['atlas_count'])} atlases for {mesh.name}, not one: "
                             "raise --resolution or lower --padding")
     vmap, xfaces, uvn = result["vmap"], result["faces"], result["uv"]
-    # Atlas vertex = (xatlas vertex, input vertex): keeps the file's own hard-edge normals.
-    src_corner = mesh.faces.reshape(-1)
-    keys = xfaces.reshape(-1) * np.int64(len(mesh.vertices)) + src_corner
-    uniq, inverse = np.unique(keys, return_inverse=True)
-    xv = uniq // len(mesh.vertices)
-    sv = uniq % len(mesh.vertices)
+    sv, faces, uv = _split_atlas(mesh, xfaces, np.asarray(uvn, np.float64)[xfaces])
     width, height = int(result["width"]), int(result["height"])
     gap = pack_pad * min(resolution / max(width, 1), resolution / max(height, 1))
-    return Atlas(
+    return _with_stats(Atlas(
         vertices=mesh.vertices[sv],
-        faces=inverse.reshape(-1, 3).astype(np.int64),
+        faces=faces,
         normals=mesh.normals[sv],
-        uv=np.asarray(uvn[xv], dtype=np.float64),
-        source_vertex=sv.astype(np.int64),
+        uv=uv,
+        source_vertex=sv,
         charts=int(result["charts"]),
         utilization=float(result["utilization"]),
         gap_px=float(gap),
         method="xatlas",
         attempts=attempts,
-    )
+    ))
 
 
 def keep_uvs(mesh: MeshData) -> Atlas:
@@ -136,4 +190,4 @@ def keep_uvs(mesh: MeshData) -> Atlas:
     if mesh.uv is None:
         raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
     return Atlas(mesh.vertices, mesh.faces, mesh.normals, mesh.uv, np.arange(len(mesh.vertices)),
-                 charts=0, utilization=float("nan"), gap_px=float("nan"), method="kept")
+                 charts=0, utilization=float("nan"), gap_px=float("nan"), method="kept", charting="")
