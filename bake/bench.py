@@ -155,6 +155,49 @@ def unwrap_tradeoffs(meshes=("20k", "100k", "1k"), resolution=2048, padding=8, r
     return rows
 
 
+SHARED_MESHES = ("stanford-bunny.obj", "spot.obj", "fandisk.obj", "teapot.obj")
+
+
+def _child_unwrap(mesh: str, charts: str, resolution: int, padding: int, repeats: int) -> dict:
+    """`unwrap` of one mesh `repeats` times in this process (a warm-up run first for the compiled
+    charter's cache load); seconds per run and the last atlas's figures."""
+    from . import mesh as mesh_mod, unwrap as unwrap_mod
+    from .raster import uv_overlaps
+
+    m = mesh_mod.check(mesh_mod.load(mesh))
+    if charts == "fast":
+        unwrap_mod.unwrap(m, resolution, padding, charts=charts)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        a = unwrap_mod.unwrap(m, resolution, padding, charts=charts)
+        times.append(time.perf_counter() - t0)
+    return {"faces": int(len(m.faces)), "seconds": times, "charting": a.charting, "charts": a.charts,
+            "utilization": a.utilization, "uv_area": a.uv_area, "stretch_mean": a.stretch_mean,
+            "stretch_p95": a.stretch_p95, "gap_px": a.gap_px, "overlaps": uv_overlaps(a.uv, a.faces, resolution)}
+
+
+def unwrap_charts(resolution=2048, padding=8, repeats=3, echo=print, shared: str | None = None) -> list:
+    """`--charts fast` vs `--charts xatlas` per mesh: seconds (median), charts, utilisation (xatlas's
+    texel measure and the UV area), texel stretch mean / p95 (by area), overlapping texels."""
+    shared = Path(shared or Path(__file__).resolve().parents[2] / "shared" / "data" / "meshes")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        meshes = [("20k icosphere", make_mesh("20k", Path(tmp))), ("100k torus", make_mesh("100k", Path(tmp)))]
+        meshes += [(n, shared / n) for n in SHARED_MESHES if (shared / n).exists()]
+        echo("| mesh | faces | charts option | seconds | charts | utilisation | UV area | stretch mean | p95 | p95/mean | overlaps |")
+        echo("|---|---|---|---|---|---|---|---|---|---|---|")
+        for label, path in meshes:
+            for charts in ("fast", "xatlas"):
+                r = _spawn(["unwrap", str(path), charts, str(resolution), str(padding), str(repeats)])
+                r.update(mesh=label, option=charts, median_s=statistics.median(r["seconds"]))
+                rows.append(r)
+                echo(f"| {label} | {r['faces']} | {charts} | {r['median_s']:.2f} | {r['charts']} | {r['utilization']:.3f} | "
+                     f"{r['uv_area']:.3f} | {r['stretch_mean']:.3f} | {r['stretch_p95']:.3f} | "
+                     f"{r['stretch_p95'] / r['stretch_mean']:.2f} | {r['overlaps']} |")
+    return rows
+
+
 def run(full: bool = False, repeats: int = 3, echo=print, big: bool = False) -> dict:
     grid = FULL if full else QUICK
     result = {"bakes": [], "kernel": None, "cold_warm": None}
@@ -203,6 +246,8 @@ def run(full: bool = False, repeats: int = 3, echo=print, big: bool = False) -> 
 def main(argv: list[str]) -> None:
     if argv[0] == "bake":
         print(json.dumps(_child_bake(argv[1], int(argv[2]), int(argv[3]), argv[4])))
+    elif argv[0] == "unwrap":
+        print(json.dumps(_child_unwrap(argv[1], argv[2], int(argv[3]), int(argv[4]), int(argv[5]))))
     elif argv[0] == "kernel":
         print(json.dumps(_child_kernel(argv[1], int(argv[2]), int(argv[3]), int(argv[4]))))
 

@@ -455,13 +455,17 @@ def specimens_synth(style, seed, output, width, height, centre_u):
 @click.option("--full", is_flag=True, help="The whole grid: 1k/20k/100k faces x 1024/2048/4096 x 1/16/64 samples.")
 @click.option("--repeats", type=int, default=3, show_default=True, help="Runs per configuration (medians are shown).")
 @click.option("--big", is_flag=True, help="Also bake 8192² at 16 samples (peak RSS check).")
-@click.option("--unwrap", "unwrap_only", is_flag=True, help="Only the xatlas chart/pack option trade-off table.")
+@click.option("--unwrap", "unwrap_only", is_flag=True,
+              help="Only the unwrap table: --charts fast vs xatlas per mesh (generated and ../shared meshes).")
+@click.option("--xatlas-options", "xatlas_options", is_flag=True, help="Only the xatlas chart/pack option trade-off table.")
 @click.option("--json", "as_json", type=click.Path(path_type=Path), default=None, help="Also write all figures as JSON here.")
-def bench_cmd(full, repeats, big, unwrap_only, as_json):
+def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
     """Benchmark: kernel samples/s vs plain numpy, stage times, peak RSS, cold vs warm compile cache."""
     from . import bench
 
     if unwrap_only:
+        result = bench.unwrap_charts(repeats=repeats, echo=click.echo)
+    elif xatlas_options:
         click.echo("| mesh | xatlas options | seconds | utilisation | charts |\n|---|---|---|---|---|")
         result = bench.unwrap_tradeoffs(repeats=repeats, echo=click.echo)
     else:
