@@ -208,13 +208,13 @@ def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
     surface = psnr(got(uvs), want(pts))
     uv, x = mesh.visual.uv, mesh.vertices
     t = np.linspace(0.05, 0.95, 9)[:, None]
-    seam_got, seam_want, gap_got, gap_want = [], [], [], []
+    seam_uv, seam_p, gap_uv, gap_p = [], [], [], []
     for a0, a1, ac, fa, b0, b1, bc, fb in _seam_edges(mesh):
         p3 = x[a0] + t * (x[a1] - x[a0])
         for e0, e1, ec in ((a0, a1, ac), (b0, b1, bc)):
             puv = uv[e0] + t * (uv[e1] - uv[e0])
-            seam_got.append(got(puv))
-            seam_want.append(want(p3))
+            seam_uv.append(puv)
+            seam_p.append(p3)
             # 0.75 texel outside the chart, across the edge; the 3D point extrapolated on the triangle's plane
             d = uv[e1] - uv[e0]
             nrm = np.array([d[1], -d[0]]) / max(np.linalg.norm(d), 1e-12)
@@ -223,10 +223,10 @@ def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
             quv = puv + nrm * (0.75 / res)
             m2 = np.column_stack([uv[e1] - uv[e0], uv[ec] - uv[e0]])
             ab = np.linalg.solve(m2, (quv - uv[e0]).T).T
-            gap_got.append(got(quv))
-            gap_want.append(want(x[e0] + ab[:, :1] * (x[e1] - x[e0]) + ab[:, 1:] * (x[ec] - x[e0])))
-    seam = psnr(np.concatenate(seam_got), np.concatenate(seam_want))
-    gap = psnr(np.concatenate(gap_got), np.concatenate(gap_want))
+            gap_uv.append(quv)
+            gap_p.append(x[e0] + ab[:, :1] * (x[e1] - x[e0]) + ab[:, 1:] * (x[ec] - x[e0]))
+    seam = psnr(got(np.concatenate(seam_uv)), want(np.concatenate(seam_p)))
+    gap = psnr(got(np.concatenate(gap_uv)), want(np.concatenate(gap_p)))
     return surface, seam, gap, summary["atlas"]
 
 
