@@ -1,6 +1,6 @@
 """UV atlas: charts packed into ONE atlas.
 
-`charts="fast"` (default): bake/charts.py grows normal-cone charts and projects each onto its plane
+`charts="fast"` (the bake's default, `BakeOptions.charts`): bake/charts.py grows normal-cone charts and projects each onto its plane
 (compiled, verified injective), and xatlas packs them in this process (`Atlas.add_uv_mesh`: packing
 only). `charts="xatlas"`: xatlas charts and packs, in a child process so it cannot take us down.
 
@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,14 +108,24 @@ def _with_stats(atlas: Atlas) -> Atlas:
     return atlas
 
 
-def unwrap_fast(mesh: MeshData, resolution: int, padding: int) -> Atlas:
-    """Fast charts (bake/charts.py) packed by xatlas, in this process; checked overlap-free at `resolution`."""
+def _timed_out(mesh: MeshData, timeout: float, t0: float) -> None:
+    if time.perf_counter() - t0 > timeout:
+        raise WoodbakeError(f"unwrapping {mesh.name} (--charts fast) took longer than {timeout:g} s and was stopped: "
+                            "raise --unwrap-timeout, simplify the mesh, or bake its own UVs with --uv keep")
+
+
+def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
+    """Fast charts (bake/charts.py) packed by xatlas, in this process; checked overlap-free at `resolution`.
+    The timeout is checked after charting and after packing (neither is interrupted)."""
     from .raster import uv_overlaps
 
+    t0 = time.perf_counter()
     welded, wfaces = _welded(mesh)
     chart, planar, nc, _splits = charts_mod.make_charts(welded, wfaces)
+    _timed_out(mesh, timeout, t0)
     _keys, cv = charts_mod.chart_vertices(chart, wfaces, len(welded))
     packed, gap, util, _rounds = charts_mod.pack_xatlas(planar, chart, nc, cv, resolution, padding)
+    _timed_out(mesh, timeout, t0)
     sv, faces, uv = _split_atlas(mesh, cv, packed)
     if uv_overlaps(uv, faces, resolution):
         raise RuntimeError("fast charts overlap")
@@ -124,7 +135,7 @@ def unwrap_fast(mesh: MeshData, resolution: int, padding: int) -> Atlas:
 
 
 def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S,
-           chart: dict | None = None, pack: dict | None = None, charts: str = "fast") -> Atlas:
+           chart: dict | None = None, pack: dict | None = None, charts: str = "xatlas") -> Atlas:
     """Chart and pack `mesh` into one atlas of `resolution` x `resolution` texels.
 
     charts="fast": bake/charts.py's charts, xatlas packing (falls back to xatlas charting if the
@@ -137,7 +148,7 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
         raise UsageError(f"--charts {charts!r} is unknown: use fast or xatlas")
     if charts == "fast":
         try:
-            return unwrap_fast(mesh, resolution, padding)
+            return unwrap_fast(mesh, resolution, padding, timeout)
         except (RuntimeError, ValueError, IndexError) as exc:
             atlas = unwrap(mesh, resolution, padding, timeout, chart, pack, charts="xatlas")
             atlas.charting = f"xatlas (fast charts failed: {exc})"

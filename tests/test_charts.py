@@ -243,4 +243,4 @@ def test_seam_psnr_fast_vs_xatlas(tmp_path, smooth_specimen, shape):
     print(f"{shape} 1024²: fast surface {fast[0]:.1f} / seam {fast[1]:.1f} / gap {fast[2]:.1f} dB "
           f"({fast[3]['charts']} charts); xatlas {ref[0]:.1f} / {ref[1]:.1f} / {ref[2]:.1f} dB ({ref[3]['charts']} charts)")
     for got, base in zip(fast[:3], ref[:3]):
-        assert got >= min(base - 1.0, 58.0), (fast[:3], ref[:3])
+        assert got >= base - 1.0 and got >= 55.0, (fast[:3], ref[:3])
