@@ -125,8 +125,9 @@ def _progress_factory(quiet: bool):
 @click.option("--padding", type=int, default=8, show_default=True, help="Gutter width in texels, evaluated exactly.")
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
-@click.option("--charts", "charts", default="fast", show_default=True,
-              help="fast (normal-cone charts, xatlas packing) or xatlas (xatlas charts and packs: slower).")
+@click.option("--charts", "charts", default="xatlas", show_default=True,
+              help="xatlas (xatlas charts and packs) or fast (normal-cone charts packed by xatlas: under a second "
+                   "on 100k faces, lower UV area).")
 @click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
 @click.option("--per-part", is_flag=True, help="Place the wood for each part (node / object) on its own, not once in world space.")
 @click.option("--random-placement/--no-random-placement", default=False,

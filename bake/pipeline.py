@@ -51,7 +51,7 @@ class BakeOptions:
     padding: int = 8
     uv: str = "auto"
     unwrap_timeout: float = unwrap_mod.DEFAULT_TIMEOUT_S
-    charts: str = "fast"                 # fast (bake/charts.py + xatlas packing) | xatlas (xatlas charts and packs)
+    charts: str = "xatlas"               # xatlas (xatlas charts and packs) | fast (bake/charts.py + xatlas packing)
     repair: bool = True                  # pymeshlab repair before unwrapping (--no-repair skips it)
     per_part: bool = False               # each part its own placement (default: one world-space placement)
     tile: int = 128

@@ -1,8 +1,9 @@
 """UV atlas: charts packed into ONE atlas.
 
-`charts="fast"` (the bake's default, `BakeOptions.charts`): bake/charts.py grows normal-cone charts and projects each onto its plane
-(compiled, verified injective), and xatlas packs them in this process (`Atlas.add_uv_mesh`: packing
-only). `charts="xatlas"`: xatlas charts and packs, in a child process so it cannot take us down.
+`charts="xatlas"` (default): xatlas charts and packs, in a child process so it cannot take us down.
+`charts="fast"` (`--charts fast`): bake/charts.py grows normal-cone charts and projects each onto its
+plane (compiled, verified injective), and xatlas packs them in this process (`Atlas.add_uv_mesh`:
+packing only).
 
 xatlas's `resolution` does not fix the atlas size (it may come back larger or smaller), so its
 normalised UVs are stretched onto the requested square texture; the chart gap it was asked
