@@ -244,3 +244,12 @@ def test_seam_psnr_fast_vs_xatlas(tmp_path, smooth_specimen, shape):
           f"({fast[3]['charts']} charts); xatlas {ref[0]:.1f} / {ref[1]:.1f} / {ref[2]:.1f} dB ({ref[3]['charts']} charts)")
     for got, base in zip(fast[:3], ref[:3]):
         assert got >= base - 1.0 and got >= 55.0, (fast[:3], ref[:3])
+
+
+def test_charts_option_is_validated():
+    from bake.errors import UsageError
+
+    assert BakeOptions().charts == "xatlas"
+    BakeOptions(charts="fast").validate()
+    with pytest.raises(UsageError, match="--charts"):
+        BakeOptions(charts="smart").validate()
