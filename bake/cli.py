@@ -126,7 +126,7 @@ def _progress_factory(quiet: bool):
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
 @click.option("--charts", "charts", default="xatlas", show_default=True,
-              help="xatlas (xatlas charts and packs) or fast (normal-cone charts packed by xatlas: about a second "
+              help="xatlas (xatlas charts and packs) or fast (normal-cone charts packed by xatlas: under a second "
                    "on 100k faces, lower UV area).")
 @click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
 @click.option("--per-part", is_flag=True, help="Place the wood for each part (node / object) on its own, not once in world space.")
