@@ -138,6 +138,9 @@ def _progress_factory(quiet: bool):
 @click.option("--padding", type=int, default=8, show_default=True, help="Gutter width in texels, evaluated exactly.")
 @click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
 @click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
+@click.option("--charts", "charts", default="fast", show_default=True,
+              help="fast (normal-cone charts packed by xatlas: under a second on 100k faces) or xatlas (xatlas "
+                   "charts and packs: 10-100x slower, more UV area on small meshes).")
 @click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
 @click.option("--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
               help="The input's up axis; z turns a Z-up mesh to glTF's +Y up in GLB/glTF output (OBJ keeps its frame).")
@@ -164,7 +167,7 @@ def _progress_factory(quiet: bool):
 @click.option("--preview", "preview_png", type=click.Path(path_type=Path), default=None,
               help="Also render each baked asset (Phong-lit 3/4 view) to this PNG; a folder for several meshes.")
 def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resolution, samples, mode, perturb,
-             axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, as_json, quiet, **prep):
+             axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, charts, as_json, quiet, **prep):
     """Bake wood onto MESH files (OBJ, PLY, STL, OFF, GLB, glTF)."""
     from .pipeline import BakeOptions, bake_file
 
@@ -175,7 +178,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         resolution=resolution, samples=samples, mode=mode, filter=prep.pop("filt"),
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
-        uv=uv_mode, unwrap_timeout=unwrap_timeout,
+        uv=uv_mode, unwrap_timeout=unwrap_timeout, charts=charts,
         repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False), up=prep.pop("up", "y"),
         **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
@@ -486,13 +489,17 @@ def specimens_synth(style, seed, output, width, height, centre_u):
 @click.option("--full", is_flag=True, help="The whole grid: 1k/20k/100k faces x 1024/2048/4096 x 1/16/64 samples.")
 @click.option("--repeats", type=int, default=3, show_default=True, help="Runs per configuration (medians are shown).")
 @click.option("--big", is_flag=True, help="Also bake 8192² at 16 samples (peak RSS check).")
-@click.option("--unwrap", "unwrap_only", is_flag=True, help="Only the xatlas chart/pack option trade-off table.")
+@click.option("--unwrap", "unwrap_only", is_flag=True,
+              help="Only the unwrap table: --charts fast vs xatlas per mesh (generated and ../shared meshes).")
+@click.option("--xatlas-options", "xatlas_options", is_flag=True, help="Only the xatlas chart/pack option trade-off table.")
 @click.option("--json", "as_json", type=click.Path(path_type=Path), default=None, help="Also write all figures as JSON here.")
-def bench_cmd(full, repeats, big, unwrap_only, as_json):
+def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
     """Benchmark: kernel samples/s vs plain numpy, stage times, peak RSS, cold vs warm compile cache."""
     from . import bench
 
     if unwrap_only:
+        result = bench.unwrap_charts(repeats=repeats, echo=click.echo)
+    elif xatlas_options:
         click.echo("| mesh | xatlas options | seconds | utilisation | charts |\n|---|---|---|---|---|")
         result = bench.unwrap_tradeoffs(repeats=repeats, echo=click.echo)
     else:
