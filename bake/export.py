@@ -6,7 +6,6 @@ the OBJ of one bake show the same texel at the same surface point.
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from PIL import Image
 
 from .errors import UsageError
 from .files import atomic_path, write_bytes_atomic
+from .png import encode_png
 
 FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}
 ROUGHNESS = 0.6
@@ -42,9 +42,8 @@ def wood_material(texture: np.ndarray, name: str = "wood"):
 
 
 def png_bytes(texture: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(texture), mode="RGB").save(buf, format="PNG", optimize=False)
-    return buf.getvalue()
+    """The texture as PNG (bake.png: parallel deflate)."""
+    return encode_png(texture)
 
 
 def format_of(path: str | os.PathLike) -> str:

@@ -1,0 +1,71 @@
+"""PNG encoding of baked textures: the "Up" row filter in numpy and deflate in parallel bands.
+
+A 2048² texture took PIL ~0.8 s (one thread, adaptive filters, zlib level 6). Here each band of
+rows is deflated on its own thread (zlib releases the GIL) as raw deflate ended by a sync flush,
+so the bands concatenate into one valid zlib stream; the Adler-32 of the whole is computed once.
+Same zlib level; files are ~2 % larger than PIL's (the Up filter alone, no per-row choice).
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+LEVEL = 6
+_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+
+def _filtered(rows: np.ndarray) -> np.ndarray:
+    """Rows (H, W*C) uint8 as PNG scanlines: filter type 2 (Up) on every row but the first (type 0)."""
+    h, n = rows.shape
+    raw = np.empty((h, n + 1), np.uint8)
+    raw[:, 0] = 2
+    raw[0, 0] = 0
+    raw[0, 1:] = rows[0]
+    np.subtract(rows[1:], rows[:-1], out=raw[1:, 1:])     # uint8: modulo 256, as PNG wants
+    return raw
+
+
+BAND_BYTES = 1 << 20   # rows per band: about this many bytes (the split depends on the image only)
+
+
+def _deflate(raw: np.ndarray, level: int, threads: int) -> bytes:
+    rows = max(1, BAND_BYTES // raw.shape[1])
+    bands = [raw[i:i + rows] for i in range(0, len(raw), rows)]
+
+    def one(i):
+        co = zlib.compressobj(level, zlib.DEFLATED, -15)
+        return co.compress(bands[i].tobytes()) + co.flush(zlib.Z_FINISH if i == len(bands) - 1 else zlib.Z_SYNC_FLUSH)
+
+    if threads > 1 and len(bands) > 1:
+        with ThreadPoolExecutor(threads) as pool:
+            parts = list(pool.map(one, range(len(bands))))
+    else:
+        parts = [one(i) for i in range(len(bands))]
+    adler = 1
+    for b in bands:
+        adler = zlib.adler32(b.tobytes(), adler)
+    return b"\x78\x9c" + b"".join(parts) + struct.pack(">I", adler & 0xFFFFFFFF)
+
+
+def encode_png(image: np.ndarray, level: int = LEVEL, threads: int | None = None) -> bytes:
+    """PNG bytes of an 8-bit image (H, W) grey, (H, W, 3) RGB or (H, W, 4) RGBA; the same bytes for any
+    `threads` (default: the CPU count): bands of ~1 MB are deflated independently."""
+    img = np.ascontiguousarray(image, dtype=np.uint8)
+    if img.ndim == 2:
+        img = img[..., None]
+    h, w, c = img.shape
+    if h == 0 or w == 0 or c not in (1, 3, 4):
+        raise ValueError(f"cannot encode an image of shape {image.shape} as PNG")
+    colour = {1: 0, 3: 2, 4: 6}[c]
+    header = struct.pack(">IIBBBBB", w, h, 8, colour, 0, 0, 0)
+    data = _deflate(_filtered(img.reshape(h, w * c)), level, threads or os.cpu_count() or 1)
+    return _SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", data) + _chunk(b"IEND", b"")
