@@ -211,5 +211,6 @@ def keep_uvs(mesh: MeshData, charts: int = 0, gap_px: float = math.inf) -> Atlas
     q = mesh.uv[mesh.faces]
     e1, e2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
     area = float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() / 2.0)
-    return Atlas(mesh.vertices, mesh.faces, mesh.normals, mesh.uv, np.arange(len(mesh.vertices)),
-                 charts=int(charts), utilization=min(area, 1.0), gap_px=float(gap_px), method="kept", charting="")
+    return _with_stats(Atlas(mesh.vertices, mesh.faces, mesh.normals, mesh.uv, np.arange(len(mesh.vertices)),
+                             charts=int(charts), utilization=min(area, 1.0), gap_px=float(gap_px), method="kept",
+                             charting=""))

@@ -249,7 +249,7 @@ def test_seam_psnr_fast_vs_xatlas(tmp_path, smooth_specimen, shape):
 def test_charts_option_is_validated():
     from bake.errors import UsageError
 
-    assert BakeOptions().charts == "xatlas"
-    BakeOptions(charts="fast").validate()
+    assert BakeOptions().charts == "fast"
+    BakeOptions(charts="xatlas").validate()
     with pytest.raises(UsageError, match="--charts"):
         BakeOptions(charts="smart").validate()

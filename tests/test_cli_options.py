@@ -610,6 +610,10 @@ def _int(x) -> bool:
 TIMINGS = ("load_s", "specimen_s", "repair_s", "unwrap_s", "raster_s", "bake_s", "pad_s", "export_s", "total_s")
 
 FIELD_TYPES = {
+    "atlas.charting": lambda v: v == "" or (isinstance(v, str) and v.split()[0] in ("fast", "xatlas")),
+    "atlas.uv_area": lambda v: _num(v) and 0 < v <= 1,
+    "atlas.stretch_mean": lambda v: _num(v) and v > 0,
+    "atlas.stretch_p95": lambda v: _num(v) and v > 0,
     "outputs": lambda v: isinstance(v, list) and v and all(isinstance(p, str) and Path(p).is_file() for p in v),
     "texture.width": lambda v: _int(v) and v > 0,
     "texture.height": lambda v: _int(v) and v > 0,
@@ -704,6 +708,8 @@ OPTION_TESTS = {
     "--offset": ["test_offset_tilt_spin"], "--tilt": ["test_offset_tilt_spin"], "--spin": ["test_offset_tilt_spin"],
     "--padding": ["test_padding", "test_padding_grows_the_gutter"],
     "--uv": ["test_uv_keep_unwrap_auto"],
+    "--charts": ["test_charts.py::test_seam_psnr_fast_vs_xatlas", "test_charts.py::test_charts_option_is_validated"],
+    "--up": ["test_up.py::test_up_z_turns_z_to_y_with_the_same_texture", "test_up.py::test_up_is_checked"],
     "--filter": ["test_filter_through_the_cli", "test_prefilter.py::test_filter_none_is_the_point_sample_bake"],
     "--no-repair": ["test_no_repair"],
     "--per-part": ["test_per_part_places_each_part_on_its_own"],
