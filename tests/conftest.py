@@ -80,3 +80,29 @@ def load_baked(path) -> tuple[trimesh.Trimesh, np.ndarray]:
     img = getattr(mat, "baseColorTexture", None) or getattr(mat, "image", None)
     return loaded, np.asarray(img.convert("RGB"))
 
+
+
+RICH_CENTRE_U = 0.45 * 320   # off-centre centre line (px from the left) of `rich_specimen`
+
+
+def rich_specimen_srgb(h: int = 480, w: int = 320, uc: float = RICH_CENTRE_U) -> np.ndarray:
+    """A specimen with detail over its whole width and height (sRGB in [0, 1], row 0 the top):
+    several ring periods (23-61 px) across the radius, several along the trunk (53-97 px), halves that
+    differ (so eq. 3 blend differs from eq. 2 revolve, and u1 from u2) and a centre line off the middle."""
+    u = (np.arange(w) + 0.5)[None, :]
+    v = (np.arange(h) + 0.5)[::-1, None]      # v up: row 0 is the top
+    d = u - uc
+    a = np.abs(d)
+    side = np.tanh(d / 12.0)                  # -1 left, +1 right, smooth across the centre line
+    r = 0.5 + 0.16 * np.sin(2 * np.pi * a / 37.0) + 0.08 * np.sin(2 * np.pi * v / 53.0 + 0.7) \
+        + 0.12 * side * np.sin(2 * np.pi * a / 29.0 + 0.3)
+    g = 0.45 + 0.18 * np.sin(2 * np.pi * a / 61.0 + 1.1) * np.cos(2 * np.pi * v / 97.0) + 0.1 * side
+    b = 0.32 + 0.12 * np.sin(2 * np.pi * (a + 0.6 * v) / 41.0) + 0.09 * side * np.sin(2 * np.pi * v / 71.0) \
+        + 0.06 * np.cos(2 * np.pi * a / 23.0)
+    return np.clip(np.stack(np.broadcast_arrays(r, g, b), axis=-1), 0, 1)
+
+
+@pytest.fixture(scope="session")
+def rich_specimen(tmp_path_factory) -> tuple[Path, float]:
+    """(sRGB PNG path, centre_u) of `rich_specimen_srgb`: 320 x 480, detail everywhere, asymmetric."""
+    return write_png(tmp_path_factory.mktemp("rich") / "rich.png", rich_specimen_srgb()), RICH_CENTRE_U

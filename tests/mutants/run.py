@@ -1,0 +1,125 @@
+"""Mutation check (issue 18): apply each deliberate bug of `mutants.MUTANTS` to a scratch copy of the
+repo, run the fast tests there and report which test caught it. Every mutant must be caught.
+
+    python tests/mutants/run.py                  # all mutants (each recompiles the numba kernels: ~3-5 min)
+    python tests/mutants/run.py --check          # only check that every patch applies exactly once
+    python tests/mutants/run.py --only v-sign-flipped,tilt-sign
+    python tests/mutants/run.py --baseline       # also run the fast tests on the unmutated copy first
+
+Exit status 0 only when every mutant run was caught. Not part of the default test run (too slow).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+sys.path.insert(0, str(HERE))
+from mutants import MUTANTS  # noqa: E402
+
+# The fast subset, cheapest catchers first (-x stops at the first failure).
+FAST = ["tests/test_kernel.py", "tests/test_contract_rich.py", "tests/test_bake.py"]
+COPY = ["bake", "tests", "examples", "benchmarks", "specimens", "pyproject.toml"]
+
+
+def _copy_repo(dst: Path) -> Path:
+    repo = dst / "repo"
+    repo.mkdir()
+    ignore = shutil.ignore_patterns("__pycache__", "node_modules", "js", "mutants", "*.pyc")
+    for name in COPY:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, repo / name, ignore=ignore)
+        elif src.exists():
+            shutil.copy2(src, repo / name)
+    shared = ROOT.parent / "shared"
+    if shared.exists():   # tests find ../shared/data beside the repo (conftest.shared_path)
+        (dst / "shared").symlink_to(shared)
+    return repo
+
+
+def _apply(repo: Path, patches) -> None:
+    for rel, old, new in patches:
+        path = repo / rel
+        text = path.read_text()
+        count = text.count(old)
+        assert count == 1, f"{rel}: patch text found {count} times, not once: {old!r}"
+        path.write_text(text.replace(old, new))
+
+
+def _run_tests(repo: Path, tests, cache: Path, timeout: float) -> tuple[str | None, float, str]:
+    env = dict(os.environ, PYTHONPATH=str(repo), WOODBAKE_NUMBA_BASE=str(cache))
+    env.pop("NUMBA_CACHE_DIR", None)
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p", "no:cacheprovider",
+                               "-rf", *tests], cwd=repo, env=env, capture_output=True, text=True, timeout=timeout)
+        out = proc.stdout + proc.stderr
+        rc = proc.returncode
+    except subprocess.TimeoutExpired as exc:
+        out = (exc.stdout or b"").decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+        return "TIMEOUT", time.perf_counter() - t0, out
+    seconds = time.perf_counter() - t0
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", out, re.M)
+    if rc == 0:
+        return None, seconds, out
+    return (failed[0] if failed else f"exit {rc}"), seconds, out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--only", help="comma-separated mutant names")
+    ap.add_argument("--check", action="store_true", help="only check that the patches apply")
+    ap.add_argument("--baseline", action="store_true", help="first run the fast tests unmutated (must pass)")
+    ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per mutant run")
+    ap.add_argument("--log", type=Path, help="folder for each run's pytest output")
+    args = ap.parse_args(argv)
+    chosen = MUTANTS
+    if args.only:
+        names = args.only.split(",")
+        unknown = set(names) - {m["name"] for m in MUTANTS}
+        if unknown:
+            ap.error(f"unknown mutants: {', '.join(sorted(unknown))}")
+        chosen = [m for m in MUTANTS if m["name"] in names]
+    rows, ok = [], True
+    runs = ([dict(name="baseline", why="no mutation (must pass)", patches=[])] if args.baseline else []) + chosen
+    for m in runs:
+        with tempfile.TemporaryDirectory(prefix="woodbake-mutant-") as tmp:
+            repo = _copy_repo(Path(tmp))
+            _apply(repo, m["patches"])
+            if args.check:
+                print(f"{m['name']}: {len(m['patches'])} patch(es) apply")
+                continue
+            caught, seconds, out = _run_tests(repo, m.get("tests", FAST), Path(tmp) / "numba", args.timeout)
+        if args.log:
+            args.log.mkdir(parents=True, exist_ok=True)
+            (args.log / f"{m['name']}.txt").write_text(out)
+        if m["name"] == "baseline":
+            good = caught is None
+            verdict = "passes" if good else f"FAILS: {caught}"
+        else:
+            good = caught is not None and caught != "TIMEOUT"
+            verdict = caught if good else ("NOT CAUGHT" if caught is None else caught)
+        ok &= good
+        rows.append((m["name"], m["why"], verdict, seconds))
+        print(f"{m['name']}: {verdict} ({seconds:.0f} s)", flush=True)
+    if args.check:
+        return 0
+    print("\n| mutant | bug | caught by | s |\n|---|---|---|---|")
+    for name, why, verdict, seconds in rows:
+        print(f"| {name} | {why} | `{verdict}` | {seconds:.0f} |")
+    print(f"\n{'all caught' if ok else 'SOME NOT CAUGHT'}: {len(rows)} runs")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
