@@ -31,12 +31,13 @@ FAST = ["tests/test_kernel.py", "tests/test_contract_rich.py", "tests/test_bake.
 COPY = ["bake", "tests", "examples", "benchmarks", "specimens", "pyproject.toml"]
 
 
-def _copy_repo(dst: Path) -> Path:
+def _copy_repo(dst: Path, root: Path = ROOT) -> Path:
+    """Copy the files the fast tests need from `root` to dst/repo (with ../shared linked beside it)."""
     repo = dst / "repo"
     repo.mkdir()
     ignore = shutil.ignore_patterns("__pycache__", "node_modules", "js", "mutants", "*.pyc")
     for name in COPY:
-        src = ROOT / name
+        src = root / name
         if src.is_dir():
             shutil.copytree(src, repo / name, ignore=ignore)
         elif src.exists():
@@ -72,7 +73,9 @@ def _run_tests(repo: Path, tests, cache: Path, timeout: float) -> tuple[str | No
     failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", out, re.M)
     if rc == 0:
         return None, seconds, out
-    return (failed[0] if failed else f"exit {rc}"), seconds, out
+    if rc != 1 or not failed:   # collection error, usage error, crash: the copy is broken, nothing was caught
+        return f"BROKEN (pytest exit {rc})", seconds, out
+    return failed[0], seconds, out
 
 
 def main(argv=None) -> int:
@@ -92,9 +95,12 @@ def main(argv=None) -> int:
         chosen = [m for m in MUTANTS if m["name"] in names]
     rows, ok = [], True
     runs = ([dict(name="baseline", why="no mutation (must pass)", patches=[])] if args.baseline else []) + chosen
+    # One snapshot of the tree at the start, so every mutant runs the same tests even if files change meanwhile.
+    snap_dir = tempfile.TemporaryDirectory(prefix="woodbake-mutant-snap-")
+    snapshot = _copy_repo(Path(snap_dir.name))
     for m in runs:
         with tempfile.TemporaryDirectory(prefix="woodbake-mutant-") as tmp:
-            repo = _copy_repo(Path(tmp))
+            repo = _copy_repo(Path(tmp), snapshot)
             _apply(repo, m["patches"])
             if args.check:
                 print(f"{m['name']}: {len(m['patches'])} patch(es) apply")
@@ -107,11 +113,12 @@ def main(argv=None) -> int:
             good = caught is None
             verdict = "passes" if good else f"FAILS: {caught}"
         else:
-            good = caught is not None and caught != "TIMEOUT"
+            good = caught is not None and caught != "TIMEOUT" and not caught.startswith("BROKEN")
             verdict = caught if good else ("NOT CAUGHT" if caught is None else caught)
         ok &= good
         rows.append((m["name"], m["why"], verdict, seconds))
         print(f"{m['name']}: {verdict} ({seconds:.0f} s)", flush=True)
+    snap_dir.cleanup()
     if args.check:
         return 0
     print("\n| mutant | bug | caught by | s |\n|---|---|---|---|")
