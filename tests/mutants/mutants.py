@@ -1,7 +1,8 @@
 """Deliberate bugs the test suite must catch (issue 18). Each is a list of exact textual patches
 (file under the repo, old text, new text); every `old` must occur exactly once in its file.
 
-`tests` optionally names the fast subset that catches it (default: run.FAST)."""
+`tests` optionally names the fast subset that catches it (default: run.FAST), `select` a pytest -k
+expression; `python_only` marks a mutant that changes no numba-compiled code (see run.py)."""
 
 MUTANTS = [
     # --- the five of issue 18 -------------------------------------------------------------------
@@ -10,7 +11,7 @@ MUTANTS = [
                    "        u1[s] = centre_u + rr\n        u2[s] = centre_u - rr\n")]),
     dict(name="kernel-perturbation-dropped", why="perturbation dropped in the kernel",
          patches=[("bake/wood.py", "        rr = u1[s] * (_F1 + u2[s])", "        rr = u1[s]")]),
-    dict(name="pipeline-amps-zeroed", why="perturbation amplitudes zeroed in the pipeline (outside the kernel)",
+    dict(name="pipeline-amps-zeroed", python_only=True, why="perturbation amplitudes zeroed in the pipeline (outside the kernel)",
          patches=[("bake/pipeline.py", "    amps, freqs = params.terms()\n",
                    "    amps, freqs = params.terms()\n    amps = amps * np.float32(0.0)\n")]),
     dict(name="srgb-average", why="samples averaged in sRGB instead of linear light",
@@ -31,20 +32,20 @@ MUTANTS = [
          patches=[("bake/baker.py", "                        owner = gut[k - y0, i - x0]\n",
                    "                        owner = -1\n")]),
     # --- our own --------------------------------------------------------------------------------
-    dict(name="centre-u-ignored", why="--centre-u / the catalogue centre line ignored (w_s / 2 used)",
+    dict(name="centre-u-ignored", python_only=True, why="--centre-u / the catalogue centre line ignored (w_s / 2 used)",
          patches=[("bake/pipeline.py", "bake_texture(plan, options.samples, spec.pixels, spec.uc,",
                    "bake_texture(plan, options.samples, spec.pixels, spec.width / 2.0,")]),
     dict(name="v-sign-flipped", why="v = h_s/2 - z instead of + z",
          patches=[("bake/wood.py", "        v[s] = half_h + pz[s]", "        v[s] = half_h - pz[s]")]),
     dict(name="theta-not-folded", why="theta = atan2(y, x), not atan2(|y|, x)",
          patches=[("bake/wood.py", "        wt[s] = atan2_pos(abs(y), x)", "        wt[s] = atan2_pos(y, x)")]),
-    dict(name="tilt-sign", why="eq. 6 tilt rotates the other way",
+    dict(name="tilt-sign", python_only=True, why="eq. 6 tilt rotates the other way",
          patches=[("bake/wood.py", "[0, math.cos(t), -math.sin(t)], [0, math.sin(t), math.cos(t)]",
                    "[0, math.cos(t), math.sin(t)], [0, -math.sin(t), math.cos(t)]")]),
-    dict(name="offset-before-rotation", why="eq. 6 offset applied before the rotation",
+    dict(name="offset-before-rotation", python_only=True, why="eq. 6 offset applied before the rotation",
          patches=[("bake/wood.py", "b = self.scale * (np.array([self.offset[0], self.offset[1], 0.0]) - rot @ perm",
                    "b = self.scale * (rot @ np.array([self.offset[0], self.offset[1], 0.0]) - rot @ perm")]),
-    dict(name="axis-permutation-x", why="axis x permuted to (z, y, x) instead of (y, z, x)",
+    dict(name="axis-permutation-x", python_only=True, why="axis x permuted to (z, y, x) instead of (y, z, x)",
          patches=[("bake/wood.py", '"x": (1, 2, 0)', '"x": (2, 1, 0)')]),
     dict(name="srgb-lut-off-by-one", why="sRGB encode table one code too high",
          patches=[("bake/baker.py", 'np.arange(4097) / 4096.0, side="right") - 1', 'np.arange(4097) / 4096.0, side="right")')]),

@@ -7,6 +7,12 @@ repo, run the fast tests there and report which test caught it. Every mutant mus
     python tests/mutants/run.py --baseline       # also run the fast tests on the unmutated copy first
 
 Exit status 0 only when every mutant run was caught. Not part of the default test run (too slow).
+
+Each run is a copy of the tree at one fixed path (`$TMPDIR/woodbake-mutants/run/repo`) with its own numba
+cache base. A mutant marked `python_only` changes no compiled code (only Python that runs before the
+kernels: placement, pipeline); its run starts from the compiled cache of the unmutated baseline copy
+(same path, so numba's per-file index finds it; the edited file's own kernels still recompile, as its
+stamp changed), which saves the ~3 min cold compile. Every other mutant compiles from scratch.
 """
 
 from __future__ import annotations
@@ -27,14 +33,14 @@ sys.path.insert(0, str(HERE))
 from mutants import MUTANTS  # noqa: E402
 
 # The fast subset, cheapest catchers first (-x stops at the first failure).
-FAST = ["tests/test_kernel.py", "tests/test_contract_rich.py", "tests/test_bake.py"]
+FAST = ["tests/test_kernel.py", "tests/test_contract_rich.py", "tests/test_continuity.py", "tests/test_bake.py"]
 COPY = ["bake", "tests", "examples", "benchmarks", "specimens", "pyproject.toml"]
 
 
 def _copy_repo(dst: Path, root: Path = ROOT) -> Path:
     """Copy the files the fast tests need from `root` to dst/repo (with ../shared linked beside it)."""
     repo = dst / "repo"
-    repo.mkdir()
+    repo.mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "node_modules", "js", "mutants", "*.pyc")
     for name in COPY:
         src = root / name
@@ -57,13 +63,24 @@ def _apply(repo: Path, patches) -> None:
         path.write_text(text.replace(old, new))
 
 
-def _run_tests(repo: Path, tests, cache: Path, timeout: float) -> tuple[str | None, float, str]:
+def _source_hash(repo: Path) -> str:
+    """The numba cache folder name bake/__init__.py derives from the package source."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for src in sorted((repo / "bake").glob("*.py")):
+        digest.update(src.name.encode())
+        digest.update(src.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _run_tests(repo: Path, tests, cache: Path, timeout: float, select: str | None = None) -> tuple[str | None, float, str]:
     env = dict(os.environ, PYTHONPATH=str(repo), WOODBAKE_NUMBA_BASE=str(cache))
     env.pop("NUMBA_CACHE_DIR", None)
     t0 = time.perf_counter()
     try:
         proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p", "no:cacheprovider",
-                               "-rf", *tests], cwd=repo, env=env, capture_output=True, text=True, timeout=timeout)
+                               "-rf", *(["-k", select] if select else []), *tests], cwd=repo, env=env, capture_output=True, text=True, timeout=timeout)
         out = proc.stdout + proc.stderr
         rc = proc.returncode
     except subprocess.TimeoutExpired as exc:
@@ -94,18 +111,33 @@ def main(argv=None) -> int:
             ap.error(f"unknown mutants: {', '.join(sorted(unknown))}")
         chosen = [m for m in MUTANTS if m["name"] in names]
     rows, ok = [], True
-    runs = ([dict(name="baseline", why="no mutation (must pass)", patches=[])] if args.baseline else []) + chosen
+    runs = ([dict(name="baseline", why="no mutation (must pass)", patches=[])] if args.baseline else []) + list(chosen)
     # One snapshot of the tree at the start, so every mutant runs the same tests even if files change meanwhile.
-    snap_dir = tempfile.TemporaryDirectory(prefix="woodbake-mutant-snap-")
-    snapshot = _copy_repo(Path(snap_dir.name))
+    work = Path(tempfile.gettempdir()) / "woodbake-mutants"
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir()
+    snapshot = _copy_repo(work / "snap")
+    cache = work / "numba"
+    base_hash = _source_hash(snapshot)
+    if not args.check and any(m.get("python_only") for m in chosen) and not args.baseline:
+        runs.insert(0, dict(name="baseline", why="no mutation: compiles the cache python_only mutants start from",
+                            patches=[], select="not test_lookups_match_contract"))
     for m in runs:
-        with tempfile.TemporaryDirectory(prefix="woodbake-mutant-") as tmp:
-            repo = _copy_repo(Path(tmp), snapshot)
-            _apply(repo, m["patches"])
-            if args.check:
-                print(f"{m['name']}: {len(m['patches'])} patch(es) apply")
-                continue
-            caught, seconds, out = _run_tests(repo, m.get("tests", FAST), Path(tmp) / "numba", args.timeout)
+        run = work / "run"
+        shutil.rmtree(run, ignore_errors=True)
+        run.mkdir()
+        repo = _copy_repo(run, snapshot)
+        _apply(repo, m["patches"])
+        if args.check:
+            print(f"{m['name']}: {len(m['patches'])} patch(es) apply")
+            continue
+        folder = cache / _source_hash(repo)
+        if m.get("python_only") and (cache / base_hash).is_dir() and not folder.exists():
+            shutil.copytree(cache / base_hash, folder)
+        caught, seconds, out = _run_tests(repo, m.get("tests", FAST), cache, args.timeout,
+                                          m.get("select"))
+        if folder.exists() and m["name"] != "baseline":
+            shutil.rmtree(folder, ignore_errors=True)
         if args.log:
             args.log.mkdir(parents=True, exist_ok=True)
             (args.log / f"{m['name']}.txt").write_text(out)
@@ -118,7 +150,7 @@ def main(argv=None) -> int:
         ok &= good
         rows.append((m["name"], m["why"], verdict, seconds))
         print(f"{m['name']}: {verdict} ({seconds:.0f} s)", flush=True)
-    snap_dir.cleanup()
+    shutil.rmtree(work, ignore_errors=True)
     if args.check:
         return 0
     print("\n| mutant | bug | caught by | s |\n|---|---|---|---|")
