@@ -1,4 +1,7 @@
-"""The main job against the mathematics: identity, equations, continuity, export round trips."""
+"""The main job against the mathematics: identity, equations, export round trips.
+
+Seam and multi-part continuity are in test_continuity.py, per-texel linear-light averaging and the
+contract on a specimen with detail everywhere in test_contract_rich.py (issue 18)."""
 
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ def test_identity_quad_reproduces_specimen(tmp_path, smooth_specimen):
     want = tex(spec, ws / 2 + pts[:, 0] * s, hs / 2 + pts[:, 2] * s)
     value = psnr(srgb_encode(got), srgb_encode(want))
     print(f"identity quad: {value:.1f} dB")
-    assert value >= 40.0, value
+    assert value >= 55.0, value     # measured 58.6 dB (2026-12-15)
 
 
 def _sphere(path):
@@ -88,61 +91,9 @@ def test_lookups_match_contract(tmp_path, smooth_specimen, make, mode, placement
     got = texture_lookup(texture, uv)
     value = psnr(srgb_encode(got), srgb_encode(want))
     print(f"contract {make.__name__[1:]} {mode} {'placed' if placement else 'plain'}: {value:.1f} dB")
-    assert value >= 38.0, value
-
-
-def _seam_pairs(mesh):
-    """Pairs of atlas corners at the same 3D position with different UVs (UV seams), per edge."""
-    v = np.round(mesh.vertices, 9)
-    _, pos_id = np.unique(v, axis=0, return_inverse=True)
-    pos_id = pos_id.reshape(-1)
-    edges = {}
-    for f, tri in enumerate(mesh.faces):
-        for a, b in ((0, 1), (1, 2), (2, 0)):
-            key = tuple(sorted((pos_id[tri[a]], pos_id[tri[b]])))
-            ends = (tri[a], tri[b]) if pos_id[tri[a]] < pos_id[tri[b]] else (tri[b], tri[a])
-            edges.setdefault(key, []).append(ends)
-    pairs = []
-    for key, sides in edges.items():
-        if len(sides) == 2:
-            (a0, a1), (b0, b1) = sides
-            uva = mesh.visual.uv[[a0, a1]]
-            uvb = mesh.visual.uv[[b0, b1]]
-            if np.abs(uva - uvb).max() > 1e-6:
-                pairs.append((uva, uvb))
-    return pairs
-
-
-@pytest.mark.parametrize("shape", ["box", "torus"])
-def test_seams_continuous(tmp_path, shape):
-    """Along UV seams the two sides' lookups agree at least as well as the surface agrees with the contract."""
-    if shape == "box":
-        m = trimesh.creation.box(extents=(1.0, 0.7, 0.5))
-        m.unmerge_vertices()
-    else:
-        m = trimesh.creation.torus(1.0, 0.35, major_sections=48, minor_sections=24)
-    path = tmp_path / f"{shape}.obj"
-    m.export(path)
-    out = tmp_path / f"{shape}.glb"
-    bake_file(path, out, BakeOptions(resolution=512, samples=4, padding=4, uv="unwrap"))
-    mesh, texture = load_baked(out)
-    pairs = _seam_pairs(mesh)
-    assert len(pairs) > 10
-    t = np.linspace(0.02, 0.98, 25)[:, None]
-    diffs = []
-    for uva, uvb in pairs:
-        pa = uva[0] + t * (uva[1] - uva[0])
-        pb = uvb[0] + t * (uvb[1] - uvb[0])
-        diffs.append(srgb_encode(texture_lookup(texture, pa)) - srgb_encode(texture_lookup(texture, pb)))
-    seam_rms = float(np.sqrt(np.mean(np.concatenate(diffs) ** 2)))
-    # Overall: nearby surface points 1 texel apart differ by about this much anyway.
-    pts, uv, _ = surface_samples(mesh, 5000, seed=3)
-    step = np.array([1.0 / texture.shape[1], 0.0])
-    inside = texture_lookup(texture, uv) - texture_lookup(texture, uv + step)
-    brightness_rms = float(np.sqrt(np.mean(srgb_encode(np.clip(texture_lookup(texture, uv), 0, 1)) ** 2)))
-    assert seam_rms < 0.03, seam_rms
-    assert seam_rms <= float(np.sqrt(np.mean(inside ** 2))) * 3 + 0.01
-    assert brightness_rms > 0.1  # the texture is not blank
+    # Correct bakes measured 58.6-61.2 dB (2026-12-15, all 18 cases; the 8-bit texture caps it near 60);
+    # the former 38 dB bar passed a u1/u2 swap (38.0) and a dropped perturbation (42-51).
+    assert value >= 55.0, value
 
 
 def test_glb_and_obj_agree(tmp_path):
@@ -166,21 +117,3 @@ def test_glb_and_obj_agree(tmp_path):
     assert dist.max() < 1e-5
     dist, _ = cKDTree(gk).query(ok)
     assert dist.max() < 1e-5
-
-def test_texture_is_srgb_of_linear_average(tmp_path):
-    """A half-black, half-white specimen averaged over a texel gives sRGB(0.5), not 0.5 (linear-light average)."""
-    spec = np.zeros((64, 64, 3))
-    spec[:, 32:] = 1.0
-    sp = tmp_path / "bw.png"
-    Image.fromarray((spec * 255).astype(np.uint8)).save(sp)
-    quad = _quad_obj(tmp_path / "q.obj", 2.0, 2.0)
-    # One texel spans the whole quad width; 8x8 samples straddle the black/white edge evenly.
-    out = tmp_path / "q.glb"
-    bake_file(quad, out, BakeOptions(specimen=str(sp), specimen_width=2.0, axis="z", mode="blend",
-                                     resolution=16, samples=64, padding=0, perturb=()))
-    _, tex = load_baked(out)
-    # texels straddling x = 0 (columns 7 | 8): each has all-black or all-white samples; use a coarser
-    # check: the mean over the row equals sRGB of the mean linear value.
-    row = tex[8, :, 0].astype(float) / 255.0
-    lin_mean = srgb_decode(row).mean()
-    assert abs(lin_mean - 0.5) < 0.02
