@@ -3,9 +3,9 @@
 The specimen (`conftest.rich_specimen`) has detail over its whole width and height, halves that
 differ and an off-centre centre line; the mesh fills the specimen cylinder, so every part of the
 mapping (axis, eq. 6 placement, eq. 3 blend, eq. 4-5 perturbation, v, centre line) moves the
-colours. The bake uses `--filter none` (the contract's point samples) and the bars sit just below
-what correct bakes reach (measured value beside each); the wrong variants of
-`tests/mutants/run.py` land 10-40 dB lower.
+colours. The bake uses `--filter none` (the contract's point samples) and the bar sits 3 dB below
+the worst correct bake (measured values beside CASES); which wrong variant of `tests/mutants/` each
+test catches is in the README ("Tests that catch wrong wood").
 """
 
 from __future__ import annotations
