@@ -5,6 +5,7 @@ repo, run the fast tests there and report which test caught it. Every mutant mus
     python tests/mutants/run.py --check          # only check that every patch applies exactly once
     python tests/mutants/run.py --only v-sign-flipped,tilt-sign
     python tests/mutants/run.py --baseline       # also run the fast tests on the unmutated copy first
+    python tests/mutants/run.py --only kernel-u1-u2-swapped --tests tests/test_contract_rich.py
 
 Exit status 0 only when every mutant run was caught. Not part of the default test run (too slow).
 
@@ -102,6 +103,7 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", action="store_true", help="first run the fast tests unmutated (must pass)")
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per mutant run")
     ap.add_argument("--log", type=Path, help="folder for each run's pytest output")
+    ap.add_argument("--tests", help="comma-separated test paths to run instead of each mutant's subset")
     args = ap.parse_args(argv)
     chosen = MUTANTS
     if args.only:
@@ -134,7 +136,8 @@ def main(argv=None) -> int:
         folder = cache / _source_hash(repo)
         if m.get("python_only") and (cache / base_hash).is_dir() and not folder.exists():
             shutil.copytree(cache / base_hash, folder)
-        caught, seconds, out = _run_tests(repo, m.get("tests", FAST), cache, args.timeout,
+        tests = args.tests.split(",") if args.tests else m.get("tests", FAST)
+        caught, seconds, out = _run_tests(repo, tests, cache, args.timeout,
                                           m.get("select"))
         if folder.exists() and m["name"] != "baseline":
             shutil.rmtree(folder, ignore_errors=True)
