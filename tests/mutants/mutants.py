@@ -22,15 +22,15 @@ MUTANTS = [
                    "@njit(cache=True, inline='always')\ndef _q8(c):\n"
                    "    return np.uint8(min(255.0, max(0.0, c * 255.0 + 0.5)))\n\n\n"
                    "def srgb8_tables()"),
-                  ("bake/baker.py", "                        ar += r\n                        ag += g\n                        ab += b\n",
-                   "                        ar += _srgb_f(r)\n                        ag += _srgb_f(g)\n"
-                   "                        ab += _srgb_f(b)\n"),
+                  ("bake/baker.py", "                ar += r\n                ag += g\n                ab += b\n",
+                   "                ar += _srgb_f(r)\n                ag += _srgb_f(g)\n"
+                   "                ab += _srgb_f(b)\n"),
                   ("bake/baker.py", "rgb[k, i, 0] = _encode(lut, thr, ar * inv)", "rgb[k, i, 0] = _q8(ar * inv)"),
                   ("bake/baker.py", "rgb[k, i, 1] = _encode(lut, thr, ag * inv)", "rgb[k, i, 1] = _q8(ag * inv)"),
                   ("bake/baker.py", "rgb[k, i, 2] = _encode(lut, thr, ab * inv)", "rgb[k, i, 2] = _q8(ab * inv)")]),
     dict(name="gutters-not-evaluated", why="gutter texels not evaluated (left to push-pull)",
-         patches=[("bake/baker.py", "                        owner = gut[k - y0, i - x0]\n",
-                   "                        owner = -1\n")]),
+         patches=[("bake/baker.py", "                owner = gut[k - y0, i - x0]\n",
+                   "                owner = -1\n")]),
     # --- our own --------------------------------------------------------------------------------
     dict(name="centre-u-ignored", python_only=True, why="--centre-u / the catalogue centre line ignored (w_s / 2 used)",
          patches=[("bake/pipeline.py", "bake_texture(plan, options.samples, spec.pixels, spec.uc,",
