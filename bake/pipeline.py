@@ -521,7 +521,7 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
     timings["export_s"] = time.perf_counter() - t1
     timings["total_s"] = time.perf_counter() - t0
     summary["timings"] = {k: round(timings.get(k, 0.0), 4) for k in
-                          ("load_s", "specimen_s", "repair_s", "unwrap_s", "raster_s", "bake_s", "pad_s", "export_s",
-                           "total_s")}
+                          ("load_s", "specimen_s", "repair_s", "unwrap_s", "enlarge_s", "raster_s", "bake_s", "pad_s",
+                           "export_s", "total_s")}
     summary["options"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(options).items()}
     return finite_or_none(summary)
