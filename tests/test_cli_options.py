@@ -577,13 +577,18 @@ def test_random_placement_and_seed(tmp_path, bar):
 
 def test_quiet_and_json_in_a_real_process(tmp_path, box):
     """-q: nothing on stdout or stderr; default: one `wrote` line; --json: strict JSON on stdout, no stderr."""
+    from bake.cli import COMPILE_NOTICE      # the one line a first run (cold kernel cache) may add
+
+    def said(proc):
+        return [ln for ln in proc.stderr.splitlines() if ln != COMPILE_NOTICE]
+
     loud = subprocess_cli(box, "-o", tmp_path / "l.glb", *TINY)
     assert loud.returncode == 0 and loud.stdout == ""
-    assert loud.stderr.startswith("wrote ") and len(loud.stderr.strip().splitlines()) == 1, loud.stderr
+    assert len(said(loud)) == 1 and said(loud)[0].startswith("wrote "), loud.stderr
     quiet = subprocess_cli(box, "-o", tmp_path / "q.glb", "-q", *TINY)
     assert quiet.returncode == 0 and quiet.stdout == "" and quiet.stderr == "", quiet.stderr
     js = subprocess_cli(box, "-o", tmp_path / "j.glb", "--json", *TINY)
-    assert js.returncode == 0 and js.stderr == "", js.stderr
+    assert js.returncode == 0 and said(js) == [], js.stderr
     summary = strict_json(js.stdout)
     check_summary_types(summary, 32, 1)
     bad = subprocess_cli(box, "-o", tmp_path / "e.glb", "-q", "-s", tmp_path / "none.png", *TINY)
