@@ -285,6 +285,19 @@ def _orient(ax, ay, bx, by, cx, cy):
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 
 
+
+@njit(cache=True)
+def _segment_cells(uv, f, k, x0, y0, cw, ch, g):
+    """Grid cells (i0, i1, j0, j1) of a g x g grid over the chart's box that boundary edge k of face
+    f overlaps (the bucket range of the crossing test)."""
+    k2 = (k + 1) % 3
+    i0 = min(int((min(uv[f, k, 0], uv[f, k2, 0]) - x0) / cw), g - 1)
+    i1 = min(int((max(uv[f, k, 0], uv[f, k2, 0]) - x0) / cw), g - 1)
+    j0 = min(int((min(uv[f, k, 1], uv[f, k2, 1]) - y0) / ch), g - 1)
+    j1 = min(int((max(uv[f, k, 1], uv[f, k2, 1]) - y0) / ch), g - 1)
+    return i0, i1, j0, j1
+
+
 @njit(cache=True)
 def _crossing_charts(uv, faces, nbr, chart, nc):
     """Charts two of whose boundary edges properly cross in the projection (1 = crosses)."""
@@ -326,12 +339,7 @@ def _crossing_charts(uv, faces, nbr, chart, nc):
         ch = (y1 - y0) / g + 1e-300
         cnt = np.zeros(g * g + 1, np.int64)
         for t in range(s0, s1):
-            f, k = seg[t, 0], seg[t, 1]
-            k2 = (k + 1) % 3
-            i0 = min(int((min(uv[f, k, 0], uv[f, k2, 0]) - x0) / cw), g - 1)
-            i1 = min(int((max(uv[f, k, 0], uv[f, k2, 0]) - x0) / cw), g - 1)
-            j0 = min(int((min(uv[f, k, 1], uv[f, k2, 1]) - y0) / ch), g - 1)
-            j1 = min(int((max(uv[f, k, 1], uv[f, k2, 1]) - y0) / ch), g - 1)
+            i0, i1, j0, j1 = _segment_cells(uv, seg[t, 0], seg[t, 1], x0, y0, cw, ch, g)
             for jj in range(j0, j1 + 1):
                 for ii in range(i0, i1 + 1):
                     cnt[jj * g + ii + 1] += 1
@@ -339,12 +347,7 @@ def _crossing_charts(uv, faces, nbr, chart, nc):
         cf = cst[:-1].copy()
         cell = np.empty(cst[-1], np.int64)
         for t in range(s0, s1):
-            f, k = seg[t, 0], seg[t, 1]
-            k2 = (k + 1) % 3
-            i0 = min(int((min(uv[f, k, 0], uv[f, k2, 0]) - x0) / cw), g - 1)
-            i1 = min(int((max(uv[f, k, 0], uv[f, k2, 0]) - x0) / cw), g - 1)
-            j0 = min(int((min(uv[f, k, 1], uv[f, k2, 1]) - y0) / ch), g - 1)
-            j1 = min(int((max(uv[f, k, 1], uv[f, k2, 1]) - y0) / ch), g - 1)
+            i0, i1, j0, j1 = _segment_cells(uv, seg[t, 0], seg[t, 1], x0, y0, cw, ch, g)
             for jj in range(j0, j1 + 1):
                 for ii in range(i0, i1 + 1):
                     cell[cf[jj * g + ii]] = t

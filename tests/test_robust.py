@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import texture_lookup
 
 from bake import mesh as mesh_mod
 from bake import repair as repair_mod
@@ -131,7 +130,7 @@ def _two_part_scene(path):
     return path
 
 
-def test_multipart_keeps_node_tree_and_wood_is_continuous(tmp_path):
+def test_multipart_keeps_node_tree(tmp_path):
     src = _two_part_scene(tmp_path / "two.glb")
     out = tmp_path / "out.glb"
     summary = bake_file(src, out, BakeOptions(resolution=128, samples=1, padding=2))
@@ -147,35 +146,8 @@ def test_multipart_keeps_node_tree_and_wood_is_continuous(tmp_path):
         assert np.allclose(mats_in[k], mats_out[k]), k
     assert len(gout["materials"]) == 1 and len(gout["images"]) == 1
 
-    # continuity: points on the shared face x = 0.5 (world), looked up through each part
-    scene = trimesh.load(str(out), process=False)
-    parts = {}
-    for node in scene.graph.nodes_geometry:
-        tf, gname = scene.graph[node]
-        parts[node] = scene.geometry[gname].copy().apply_transform(tf)
-    tex = np.asarray(next(iter(scene.geometry.values())).visual.material.baseColorTexture.convert("RGB"))
-    rng = np.random.default_rng(3)
-    pts = np.column_stack([np.full(200, 0.5), 2.0 + rng.uniform(-0.4, 0.4, 200), rng.uniform(-0.4, 0.4, 200)])
-    cols = []
-    for name in ("left", "right"):
-        m = parts[name]
-        tris = m.triangles
-        on_plane = np.all(np.abs(tris[:, :, 0] - 0.5) < 1e-6, axis=1)
-        idx = np.nonzero(on_plane)[0]
-        uv = np.full((len(pts), 2), np.nan)
-        for t in idx:   # barycentrics in the (y, z) plane
-            a, b, c = tris[t][:, 1:]
-            d = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
-            p = pts[:, 1:]
-            l1 = ((b[1] - c[1]) * (p[:, 0] - c[0]) + (c[0] - b[0]) * (p[:, 1] - c[1])) / d
-            l2 = ((c[1] - a[1]) * (p[:, 0] - c[0]) + (a[0] - c[0]) * (p[:, 1] - c[1])) / d
-            inside = (l1 >= 0) & (l2 >= 0) & (1 - l1 - l2 >= 0)
-            w = np.column_stack([l1, l2, 1 - l1 - l2])[inside]
-            uv[inside] = w @ m.visual.uv[m.faces[t]]
-        assert not np.isnan(uv).any(), name
-        cols.append(texture_lookup(tex, uv))
-    diff = np.abs(cols[0] - cols[1]).mean()
-    assert diff < 0.06, diff
+    # continuity across the shared face: tests/test_continuity.py (a bound set from measured values,
+    # shown to refuse --per-part)
 
 
 def test_per_part_gives_each_part_its_own_placement(tmp_path):
