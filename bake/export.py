@@ -58,29 +58,29 @@ def _obj_name(name: str) -> str:
 
 
 def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | os.PathLike, parts=None,
-                 gltf=None, name: str = "wood", up: str = "y") -> list[str]:
+                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None) -> list[str]:
     """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
 
     GLB / glTF: written here (`bake.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
     (nodes, names, transforms, one mesh per input mesh with one primitive per input primitive),
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
-    input's frame, an `o NAME` line per part.
+    input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
     """
     from . import gltf as gltf_mod
 
+    png = png if png is not None else png_bytes(texture)
     path = Path(path)
     fmt = format_of(path)
     if fmt == "obj":
-        return export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts)
-    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf,
-                                     png_bytes(texture), name, up)
+        return export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts, png=png)
+    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf, png, name, up)
     data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
     write_bytes_atomic(path, data)
     return [str(path)]
 
 
 def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str | os.PathLike,
-           parts=None) -> list[str]:
+           parts=None, png: bytes | None = None) -> list[str]:
     """Write `mesh` to `path` in the format its suffix names; returns every file written.
 
     `parts` (OBJ, one mesh): an `o NAME` line before each part's run of faces.
@@ -117,7 +117,7 @@ def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str
             out.append(ln)
         lines = out
     text = "\n".join(lines) + "\n"
-    write_bytes_atomic(path.parent / png_name, png_bytes(texture))
+    write_bytes_atomic(path.parent / png_name, png if png is not None else png_bytes(texture))
     write_bytes_atomic(path.parent / mtl_name, mtl.encode())
     write_bytes_atomic(path, text.encode())
     return [str(path), str(path.parent / mtl_name), str(path.parent / png_name)]

@@ -423,7 +423,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         "repair": repair_report,
         "parts": part_summaries or [p.name for p in mesh.parts],
         "atlas": {"attempts": atlas.attempts, "method": atlas.method, "utilization": atlas.utilization, "charts": atlas.charts,
-                  "gap_px": atlas.gap_px, "uv": uv_note, "charting": atlas.charting, "uv_area": atlas.uv_area,
+                  "gap_px": atlas.gap_px, "uv": uv_note, "charting": atlas.charting,
+                  "charting_s": atlas.charting_s, "packing_s": atlas.packing_s, "uv_area": atlas.uv_area,
                   "stretch_mean": atlas.stretch_mean, "stretch_p95": atlas.stretch_p95, "vertices": int(len(atlas.vertices)),
                   "faces": int(len(atlas.faces))},
         "samples_per_texel": options.samples,
@@ -511,17 +512,22 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
     t1 = time.perf_counter()
     atlas = result.atlas
     baked = result.mesh
+    png = export_mod.png_bytes(result.texture)
+    encode_s = time.perf_counter() - t1
+    t1 = time.perf_counter()
     outputs = export_mod.export_asset(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture, output,
                                       parts=baked.parts if baked is not None else None,
                                       gltf=baked.gltf if baked is not None else None,
-                                      name=baked.name if baked is not None else input_path.stem, up=options.up)
+                                      name=baked.name if baked is not None else input_path.stem, up=options.up,
+                                      png=png)
     summary = {"input": str(input_path), "outputs": outputs, "version": __version__, **result.summary}
     timings = summary["timings"]
     timings["load_s"] = load_s
-    timings["export_s"] = time.perf_counter() - t1
+    timings["encode_s"] = encode_s                  # the texture's PNG
+    timings["export_s"] = time.perf_counter() - t1  # the files: mesh data, containers, atomic writes
     timings["total_s"] = time.perf_counter() - t0
     summary["timings"] = {k: round(timings.get(k, 0.0), 4) for k in
                           ("load_s", "specimen_s", "repair_s", "unwrap_s", "enlarge_s", "raster_s", "bake_s", "pad_s",
-                           "export_s", "total_s")}
+                           "encode_s", "export_s", "total_s")}
     summary["options"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(options).items()}
     return finite_or_none(summary)

@@ -46,6 +46,8 @@ class Atlas:
     uv_area: float = float("nan")        # fraction of [0,1]^2 covered by UV triangles
     stretch_mean: float = float("nan")   # texel stretch (3D area / UV area, normalised), mean by 3D area
     stretch_p95: float = float("nan")    # ... its 95th percentile by 3D area
+    charting_s: float | None = None      # seconds making the charts / packing them (--charts fast; xatlas
+    packing_s: float | None = None       # does both in one call, reported as charting_s)
 
 
 DEFAULT_TIMEOUT_S = 300.0
@@ -125,6 +127,7 @@ def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = 
     welded, wfaces = _welded(mesh)
     chart, planar, nc, _splits = charts_mod.make_charts(welded, wfaces)
     _timed_out(mesh, timeout, t0)
+    t1 = time.perf_counter()
     _keys, cv = charts_mod.chart_vertices(chart, wfaces, len(welded))
     packed, gap, util, _rounds = charts_mod.pack_xatlas(planar, chart, nc, cv, resolution, padding)
     _timed_out(mesh, timeout, t0)
@@ -133,7 +136,7 @@ def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = 
         raise RuntimeError("fast charts overlap")
     return _with_stats(Atlas(vertices=mesh.vertices[sv], faces=faces, normals=mesh.normals[sv], uv=uv,
                              source_vertex=sv, charts=int(nc), utilization=util, gap_px=gap, method="xatlas",
-                             charting="fast"))
+                             charting="fast", charting_s=t1 - t0, packing_s=time.perf_counter() - t1))
 
 
 def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S,

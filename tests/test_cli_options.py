@@ -612,12 +612,14 @@ def _int(x) -> bool:
     return isinstance(x, int) and not isinstance(x, bool)
 
 
-TIMINGS = ("load_s", "specimen_s", "repair_s", "unwrap_s", "enlarge_s", "raster_s", "bake_s", "pad_s", "export_s",
-           "total_s")
+TIMINGS = ("load_s", "specimen_s", "repair_s", "unwrap_s", "enlarge_s", "raster_s", "bake_s", "pad_s", "encode_s",
+           "export_s", "total_s")
 
 FIELD_TYPES = {
     "atlas.charting": lambda v: v == "" or (isinstance(v, str) and v.split()[0] in ("fast", "xatlas")),
     "atlas.uv_area": lambda v: _num(v) and 0 < v <= 1,
+    "atlas.charting_s": lambda v: v is None or (_num(v) and v >= 0),
+    "atlas.packing_s": lambda v: v is None or (_num(v) and v >= 0),
     "atlas.stretch_mean": lambda v: _num(v) and v > 0,
     "atlas.stretch_p95": lambda v: _num(v) and v > 0,
     "outputs": lambda v: isinstance(v, list) and v and all(isinstance(p, str) and Path(p).is_file() for p in v),
