@@ -18,7 +18,7 @@ import OpenImageIO as oiio
 
 from .colour import srgb_to_linear
 from .errors import UsageError, WoodbakeError
-from .files import dumps_json, finite_or_none
+from .files import dumps_json, finite_or_none, write_json_atomic
 
 CATALOG_NAME = "catalog.json"
 _PACKAGE_DIR = Path(__file__).resolve().parent
@@ -248,6 +248,39 @@ def _prepare_disc(path: str, lin_top: np.ndarray, pith, flatten: bool):
     return _DISC_CACHE[key]
 
 
+def _centre_cache_file(path: str, flatten: bool) -> Path | None:
+    """Where the detected centre line of the image file `path` is remembered between runs: keyed on
+    the file's bytes, `flatten` and the detector's own source (so an edited detector re-detects);
+    None when there is no cache folder to use."""
+    import hashlib
+
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    try:
+        digest = hashlib.sha256(Path(path).read_bytes())
+        digest.update(b"flatten" if flatten else b"plain")
+        digest.update(Path(__file__).with_name("centreline.py").read_bytes())
+    except OSError:
+        return None
+    return Path(base) / "woodbake" / "centres" / f"{digest.hexdigest()[:32]}.json"
+
+
+def _detected_centre(path: str, gamma: np.ndarray, flatten: bool) -> tuple[float, float]:
+    """bake.centreline.detect_centre_u of a photo, remembered per file content (0.2-0.4 s a bake saved)."""
+    from .centreline import detect_centre_u
+
+    cache = _centre_cache_file(path, flatten)
+    if cache is not None and cache.is_file():
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            got = json.loads(cache.read_text())
+            return float(got["centre_u"]), float(got["confidence"])
+    cu, conf = detect_centre_u(gamma)
+    if cache is not None:
+        with contextlib.suppress(OSError, ValueError):
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            write_json_atomic(cache, {"centre_u": float(cu), "confidence": float(conf)})
+    return cu, conf
+
+
 _RECOGNISED: dict = {}
 
 
@@ -277,7 +310,7 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     given one, the catalogue's, or detected; the disc becomes an equivalent radial specimen plus
     its measured ring shape (`bake.disc`). `flatten` divides out low-frequency uneven lighting.
     """
-    from .centreline import detect_centre_u, flatten_lighting
+    from .centreline import flatten_lighting
 
     entry = resolve(name_or_path)
     source = "option" if kind else "catalogue" if entry.get("kind") else "default"
@@ -323,7 +356,7 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     cu = centre_u if centre_u is not None else entry.get("centre_u")
     detected, conf = bool(entry.get("centre_detected")) and centre_u is None, entry.get("centre_confidence")
     if cu is None and has_ring_texture(lin):
-        cu, conf = detect_centre_u(np.sqrt(np.clip(lin, 0.0, None)))
+        cu, conf = _detected_centre(str(entry["path"]), np.sqrt(np.clip(lin, 0.0, None)), flatten)
         detected = True
     spec = Specimen(
         pixels=np.ascontiguousarray(lin[::-1], dtype=np.float32),
