@@ -160,12 +160,24 @@ def choose_scale(points_unscaled: np.ndarray, spec: specimen_mod.Specimen, optio
         return spec.width / (spec.width_m / unit_m), "physical", radius, half_h
     limits = []
     if radius > 0:
-        limits.append(spec.usable_radius / radius)
+        limits.append(spec.usable_radius / (radius * ring_reach(options, spec)))
     if half_h > 0:
         limits.append(spec.height / 2.0 / half_h)
     if not limits:
         raise WoodbakeError("the mesh has zero extent: nothing to bake: export it with faces of non-zero area")
     return min(limits), "auto-fit", radius, half_h
+
+
+def ring_reach(options: BakeOptions, spec: specimen_mod.Specimen) -> float:
+    """How far out the lookups reach, as a factor of r: eq. 5 reads tex at r (1 + eta), so with the
+    perturbation on, a point on the bounding cylinder reads up to 1 + max eta times its radius
+    (1 + sum |A_i| for eq. 4's terms; the measured table's maximum for discs). Fitting r times this
+    keeps every lookup inside the specimen instead of smearing its border column over the surface."""
+    if options.mode != "perturbed":
+        return 1.0
+    if spec.shape is not None and len(spec.shape):
+        return 1.0 + max(0.0, float(np.max(spec.shape)))
+    return 1.0 + float(sum(abs(a) for a, _ in options.perturb))
 
 
 def enlargement(spec: specimen_mod.Specimen, s: float, radius: float, half_h: float) -> float:
@@ -358,7 +370,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     base = Placement(centre, axis, offset, tilt, spin, 1.0)
     unscaled = base.apply(atlas.vertices)
     s, scale_source, radius, half_h = choose_scale(unscaled, spec, options, mesh_units_m(options, source_suffix))
-    c = enlargement(spec, s, radius, half_h)
+    c = enlargement(spec, s, radius * ring_reach(options, spec), half_h)
     notes = [spec0.kind_note] if spec0.kind_note else []
     t1 = time.perf_counter()
     bspline = c > 1.0 and options.enlarge != "synthesize"
@@ -461,7 +473,7 @@ def _per_part_points(mesh, atlas, points, spec, options, scale_source, s_global,
             # auto-fit on the specimen the whole bake uses
             radius = float(np.hypot(unscaled[:, 0], unscaled[:, 1]).max())
             half_h = float(np.abs(unscaled[:, 2]).max())
-            lim = [x for x in ((spec.usable_radius / radius) if radius > 0 else None,
+            lim = [x for x in ((spec.usable_radius / (radius * ring_reach(options, spec))) if radius > 0 else None,
                                (spec.height / 2.0 / half_h) if half_h > 0 else None) if x]
             s = min(lim) if lim else 1.0
         points[sel] = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin, s).apply(pv)

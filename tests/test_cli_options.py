@@ -170,6 +170,10 @@ def test_units_set_the_physical_scale(tmp_path, box, units):
     assert s["specimen"]["scale_source"] != "auto-fit"
 
 
+# eq. 5 reads tex at r (1 + eta): with the paper's terms the fit keeps r (1 + sum |A|) = 1.07 r inside
+REACH = 1.0 + sum(abs(a) for a, _ in PAPER_PERTURB)
+
+
 def test_units_cm_is_a_hundredth_of_m_and_none_auto_fits(tmp_path, box):
     ppu = {u: bake_json(box, "-o", tmp_path / f"{u}.glb", "-s", "pine_straight", "--units", u, *TINY)["specimen"]
            for u in ("m", "cm", "none", "auto")}
@@ -177,7 +181,7 @@ def test_units_cm_is_a_hundredth_of_m_and_none_auto_fits(tmp_path, box):
     # OBJ carries no units: auto and none auto-fit the object into the specimen cylinder
     assert ppu["none"]["scale_source"] == ppu["auto"]["scale_source"] == "auto-fit"
     assert ppu["none"]["px_per_unit"] == pytest.approx(ppu["auto"]["px_per_unit"])
-    r_cyl = math.hypot(0.06, 0.09)                 # box.obj about x (its longest extent)
+    r_cyl = math.hypot(0.06, 0.09) * REACH         # box.obj about x (its longest extent), grown by eq. 5's reach
     assert ppu["auto"]["px_per_unit"] == pytest.approx(min(512 / r_cyl, 1024 / 0.15), rel=1e-6)
 
 
@@ -458,9 +462,10 @@ def test_enlarge(tmp_path, bar, smooth_specimen, method):
     outgrows the 256 x 512 specimen: C = max(d / w_u, h_b / h_s), by the chosen method."""
     s = bake_json(bar, "-o", tmp_path / "e.glb", "-s", smooth_specimen, "--specimen-width", 0.4,
                   "--enlarge", method, *TINY)
-    d = 2 * math.hypot(0.25, 0.15) * 640
+    d = 2 * math.hypot(0.25, 0.15) * 640 * REACH   # the lookups reach r (1 + eta) <= r (1 + sum |A|)
     h_b = 1.2 * 640
-    want = max(d / 256, h_b / 512)
+    uc = s["specimen"]["centre_u"]                  # detected (the halves differ): w_u = 2 min(uc, w - uc)
+    want = max(d / (2 * min(uc, 256 - uc)), h_b / 512)
     assert want > 1.4
     assert s["specimen"]["enlarge"] == pytest.approx(want, rel=1e-3)
     assert s["specimen"]["enlarge_method"] == method

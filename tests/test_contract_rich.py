@@ -36,10 +36,11 @@ def _spot(tmp_path):
     return shared_path("meshes", "spot.obj")
 
 
-def _fit_width(vertices, bounds, axis, placement, spec_w, spec_h, centre_u):
-    """--specimen-width at which the placed object fills ~92 % of the specimen cylinder (no eq. 7)."""
+def _fit_width(vertices, bounds, axis, placement, spec_w, spec_h, centre_u, perturb=()):
+    """--specimen-width at which the placed object, its radius grown by the perturbation's reach
+    1 + sum |A| (eq. 5 reads r (1 + eta)), fills ~92 % of the specimen cylinder (no eq. 7)."""
     q = to_texture_space(vertices, bounds, axis, 1.0, **placement)
-    radius = float(np.hypot(q[:, 0], q[:, 1]).max())
+    radius = float(np.hypot(q[:, 0], q[:, 1]).max()) * (1.0 + sum(abs(a) for a, _ in perturb))
     half_h = float(np.abs(q[:, 2]).max())
     usable = min(centre_u, spec_w - centre_u)
     s = 0.92 * min(usable / radius, spec_h / 2 / half_h)
@@ -74,7 +75,7 @@ def rich_bake(tmp_path, rich_specimen, make, mode, perturb, axis, placement, cen
     src = trimesh.load(str(mesh_path), process=False, force="mesh")
     bounds = np.array([src.vertices.min(0), src.vertices.max(0)])
     ax = "xyz"[int(np.argmax(bounds[1] - bounds[0]))] if axis == "auto" else axis
-    width = _fit_width(src.vertices, bounds, ax, placement, ws, hs, uc)
+    width = _fit_width(src.vertices, bounds, ax, placement, ws, hs, uc, perturb if mode == "perturbed" else ())
     out = tmp_path / "m.glb"
     summary = bake_file(mesh_path, out, BakeOptions(
         specimen=str(spec_path), specimen_width=width, centre_u=uc, mode=mode, perturb=perturb, axis=axis,
