@@ -321,11 +321,75 @@ def _died(task) -> dict:
             "exit_code": 1, "seconds": 0.0, "summary": None}
 
 
+# ---------------------------------------------------------------- engines
+
+ENGINES = ("local", "dask")
+
+
+class LocalEngine:
+    """Today's engine: this process (one job) or a pool of `spawn` worker processes.
+
+    An engine has `run(tasks, options, finish)` (tasks are (index, input, output); `finish(record)`
+    per asset, as it completes) and `describe()` (the engine's fields of the run report); the
+    planning (output names, --skip-existing, sidecars, the report) is `bake_batch`'s, shared by all.
+    """
+
+    name = "local"
+
+    def __init__(self, jobs: int | None = None, texel_progress=None):
+        self.requested, self.texel_progress = jobs, texel_progress
+        self.cores = _cpu_count()
+        self.jobs, self.threads = 1, self.cores
+
+    def run(self, tasks, options, finish) -> None:
+        self.jobs = max(1, min(self.requested or self.cores, len(tasks) or 1))
+        self.threads = max(1, self.cores // self.jobs)
+        if self.jobs == 1:
+            for task in sorted(tasks):   # input order in this process
+                finish(_run_asset(*task, options, self.texel_progress))
+        else:
+            _run_pool(tasks, options, self.jobs, self.threads, finish)
+
+    def describe(self) -> dict:
+        return {"engine": "local", "scheduler": None, "jobs": self.jobs,
+                "threads_per_job": self.threads if self.jobs > 1 else self.cores}
+
+
+class _DaskRunner:
+    """`bake.engine_dask.DaskEngine` behind the engine interface (imported only when used)."""
+
+    name = "dask"
+
+    def __init__(self, **kw):
+        try:
+            from .engine_dask import DaskEngine
+        except ImportError:   # pragma: no cover - engine_dask itself guards the dask import
+            raise UsageError("--engine dask needs Dask: pip install 'woodbake[dask]'") from None
+        self.engine = DaskEngine(**kw)
+
+    def run(self, tasks, options, finish) -> None:
+        self.engine.run(tasks, options, finish)
+
+    def describe(self) -> dict:
+        info = self.engine.info
+        return {"engine": "dask", "scheduler": info["scheduler"], "jobs": self.engine.slots,
+                "threads_per_job": self.engine.threads, "workers": info["workers"], "startup_s": info["startup_s"]}
+
+
+def make_engine(engine: str = "local", *, jobs=None, scheduler=None, shared_fs=False, dashboard=False,
+                texel_progress=None):
+    """The engine object `bake_batch` runs its tasks on."""
+    if engine == "dask":
+        return _DaskRunner(scheduler=scheduler, jobs=jobs, shared_fs=shared_fs, dashboard=dashboard)
+    return LocalEngine(jobs, texel_progress)
+
+
 # ---------------------------------------------------------------- the batch
 
 def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fmt: str | None = None,
                skip_existing: bool = False, report: str | os.PathLike | None = None,
-               on_asset=None, texel_progress=None) -> dict:
+               on_asset=None, texel_progress=None, engine: str = "local", scheduler: str | None = None,
+               shared_fs: bool = False, dashboard: bool = False) -> dict:
     """Bake every mesh of `inputs` (files, folders, glob patterns) and return the run report.
 
     output: a file (one input), a folder, or None (current folder); fmt: glb (default), gltf
@@ -333,7 +397,10 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     skip_existing: keep assets whose outputs are newer than their inputs (mesh and specimen
     file) and were baked with the same options; report: also write the report there (JSON);
     on_asset(record, done, total): called as each asset finishes; texel_progress(done, total):
-    per-texel progress, only when the assets are baked in this process.
+    per-texel progress, only when the assets are baked in this process. engine: `local` (this
+    process or the `jobs` pool) or `dask` (a Dask cluster: `scheduler` an address, or None for a
+    LocalCluster of `jobs` workers; `shared_fs`: workers read and write the paths directly;
+    `dashboard`: the LocalCluster's dashboard on :8787); a `scheduler` implies `dask`.
 
     Failures never raise: each is a `failed` record with its one-line `error`. Bad options
     and inputs raise UsageError before any work starts.
@@ -344,6 +411,12 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     options = (options or BakeOptions()).validate()
     if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
         raise UsageError(f"--jobs {jobs} must be a positive whole number")
+    if scheduler is not None:
+        engine = "dask"
+    if engine not in ENGINES:
+        raise UsageError(f"--engine {engine!r} is unknown: use local or dask")
+    if shared_fs and engine != "dask":
+        raise UsageError("--shared-fs only applies to --engine dask (or --scheduler)")
     files, _ = expand_inputs([inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs))
     targets = plan_outputs(files, output, fmt)
     if output is not None and targets[0].parent == Path(output):
@@ -361,6 +434,7 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
         target = targets[i]
         if rec["summary"] is not None:   # plain JSON values (tuples as lists), the same from every path
             rec["summary"] = json.loads(dumps_json(finite_or_none(rec["summary"])))
+        rec.setdefault("worker", None)
         if rec["status"] == "baked" and (skip_existing or sidecar_path(target).exists()):
             try:
                 _write_sidecar(target, digest, rec)
@@ -379,22 +453,17 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
                     "status": "skipped", "error": None, "exit_code": 0, "seconds": 0.0, "summary": summary})
         else:
             tasks.append((i, str(src), str(dst)))
-    cores = _cpu_count()
-    jobs = max(1, min(jobs or cores, len(tasks) or 1))
-    threads = max(1, cores // jobs)
-    if jobs == 1:
-        for task in tasks:
-            finish(_run_asset(*task, options, texel_progress))
-    else:   # biggest files first, so one large asset does not start last and finish alone (records keep input order)
-        _run_pool(sorted(tasks, key=lambda t: -_size(t[1])), options, jobs, threads, finish)
+    runner = make_engine(engine, jobs=jobs, scheduler=scheduler, shared_fs=shared_fs, dashboard=dashboard,
+                         texel_progress=texel_progress)
+    # biggest files first, so one large asset does not start last and finish alone (records keep input order)
+    runner.run(sorted(tasks, key=lambda t: -_size(t[1])) if len(tasks) > 1 else tasks, options, finish)
     status = Counter(r["status"] for r in records)
     result = {
         "woodbake": __version__,
         "report_format": REPORT_FORMAT,
         "options": finite_or_none(dataclasses.asdict(options)),
         "options_hash": digest,
-        "jobs": jobs,
-        "threads_per_job": threads if jobs > 1 else cores,
+        **runner.describe(),
         "assets": records,
         "totals": {"assets": total, "baked": status["baked"], "skipped": status["skipped"],
                    "failed": status["failed"], "ok": status["failed"] == 0,

@@ -153,6 +153,14 @@ def _progress_factory(quiet: bool):
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of --random-placement.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
               help="Assets baked in parallel (worker processes). Default: the CPU count.")
+@click.option("--engine", type=click.Choice(["local", "dask"]), default=None,
+              help="Where a batch runs: local (this machine, --jobs processes; default) or dask (a Dask cluster: "
+                   "--scheduler, else a LocalCluster of --jobs workers). Needs pip install 'woodbake[dask]'.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run the batch on the Dask scheduler at ADDRESS (tcp://HOST:8786); implies --engine dask.")
+@click.option("--shared-fs", is_flag=True,
+              help="Dask workers see the client's files: they read the inputs and write the outputs directly.")
+@click.option("--dashboard", is_flag=True, help="Serve the LocalCluster's Dask dashboard on :8787 (--engine dask).")
 @click.option("--format", "fmt", type=click.Choice(["glb", "gltf", "obj"]), default=None,
               help="Output type for generated names (<stem>_wood.<format>). Default: glb.")
 @click.option("--skip-existing/--no-skip-existing", default=False,
@@ -187,7 +195,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
 # ----------------------------------------------------------------------------- batches and presets
 
 BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "fmt", "skip_existing", "report",
-                "config_file", "preset")
+                "config_file", "preset", "engine", "scheduler", "shared_fs", "dashboard")
 
 
 def _kind_note(rec) -> str | None:
@@ -228,6 +236,12 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
                                     "skip_existing": batch["skip_existing"]})
     options = settings.options.validate()
     _check_perturb_used(options, settings.sources.get("perturb", "default"))
+    if batch["scheduler"] is not None and batch["engine"] == "local":
+        raise UsageError("--scheduler runs the batch on Dask: drop --engine local (or the --scheduler)")
+    engine = "dask" if batch["scheduler"] is not None else (batch["engine"] or "local")
+    if (batch["shared_fs"] or batch["dashboard"]) and engine != "dask":
+        raise UsageError(f"--{'shared-fs' if batch['shared_fs'] else 'dashboard'} only applies to --engine dask "
+                         "(or --scheduler)")
     files, is_batch = expand_inputs(meshes)
     previews = _preview_targets(files, output, settings.format, batch["preview"], is_batch)
     total = len(files)
@@ -268,7 +282,8 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
     try:
         report = bake_batch(files, output, options, jobs=settings.jobs, fmt=settings.format,
                             skip_existing=settings.skip_existing, report=batch["report"], on_asset=on_asset,
-                            texel_progress=texel)
+                            texel_progress=texel if engine == "local" else None, engine=engine,
+                            scheduler=batch["scheduler"], shared_fs=batch["shared_fs"], dashboard=batch["dashboard"])
     finally:
         if close_texel is not None:
             close_texel()
@@ -289,7 +304,9 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
         click.echo(dumps_json(report))
     if not quiet:
         click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
-                   f"{totals['assets']} assets in {totals['wall_s']:.1f} s (--jobs {report['jobs']})", err=True)
+                   f"{totals['assets']} assets in {totals['wall_s']:.1f} s "
+                   + (f"(--jobs {report['jobs']})" if report.get("engine", "local") == "local"
+                      else f"(dask, {report.get('workers')} workers at {report.get('scheduler')})"), err=True)
     if totals["failed"]:
         sys.exit(1)   # each failure already has its line; click's Exit would be swallowed by standalone_mode=False
 
