@@ -30,6 +30,7 @@ import shutil
 import tempfile
 import time
 import uuid
+import warnings
 from pathlib import Path
 from urllib.parse import unquote
 
@@ -191,6 +192,30 @@ def _replace_strings(obj, pairs):
     return obj
 
 
+_EXIT_HOOKED = False
+
+
+def _exit_quietly_at_shutdown() -> None:
+    """Once per worker process: at interpreter exit, after the worker has closed, skip the
+    interpreter's final teardown. Libraries used from the worker's task thread (not its main
+    thread) can abort in their destructors there ("malloc_consolidate(): unaligned fastbin chunk"),
+    after all work is done; nothing is lost by not running them."""
+    global _EXIT_HOOKED
+    if _EXIT_HOOKED:
+        return
+    _EXIT_HOOKED = True
+    import atexit
+    import sys
+
+    def _quit():
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(0)
+
+    atexit.register(_quit)
+
+
 def bake_remote(index: int, input_path: str, output: str, options, payload, spec: dict, hosts: dict,
                 version: str) -> dict:
     """One asset on a worker. `payload` None: shared filesystem (paths used directly). Returns the
@@ -201,6 +226,7 @@ def bake_remote(index: int, input_path: str, output: str, options, payload, spec
     from .batch import _run_asset
 
     worker = distributed.get_worker().address
+    _exit_quietly_at_shutdown()
     threads = _numba_threads(hosts)
     _test_hooks(Path(input_path).name)
     if version != __version__:
@@ -296,7 +322,7 @@ class DaskEngine:
     name = "dask"
 
     def __init__(self, scheduler: str | None = None, jobs: int | None = None, shared_fs: bool = False,
-                 dashboard: bool = False, connect_timeout: float = 10.0, worker_timeout: float = 60.0):
+                 dashboard: bool = False, connect_timeout: float = 5.0, worker_timeout: float = 60.0):
         if distributed is None:
             raise UsageError(MISSING)
         self.scheduler, self.jobs, self.shared_fs, self.dashboard = scheduler, jobs, shared_fs, dashboard
@@ -313,6 +339,8 @@ class DaskEngine:
         with contextlib.ExitStack() as stack:
             if self.scheduler is None:
                 n = max(1, min(self.jobs or _cpu_count(), max(n_tasks, 1)))
+                stack.enter_context(warnings.catch_warnings())
+                warnings.filterwarnings("ignore", message="Port .* is already in use")   # the HTTP port, no dashboard
                 cluster = stack.enter_context(LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                     dashboard_address=":8787" if self.dashboard else None, silence_logs=50))

@@ -725,6 +725,13 @@ OPTION_TESTS = {
     "--random-placement": ["test_random_placement_and_seed"], "--seed": ["test_random_placement_and_seed"],
     "--json": ["test_quiet_and_json_in_a_real_process", "test_summary_field_types"],
     "-q": ["test_quiet_and_json_in_a_real_process"], "--quiet": ["test_quiet_and_json_in_a_real_process"],
+    "--engine": ["test_dask.py::test_local_cluster_sends_referenced_files_and_specimen",
+                 "test_dask.py::test_unreachable_scheduler_is_one_line"],
+    "--scheduler": ["test_dask.py::test_dask_cli_matches_jobs_1_bytes_and_report",
+                    "test_dask.py::test_worker_sigkilled_mid_asset_loses_nothing",
+                    "test_dask.py::test_poisoned_asset_fails_alone"],
+    "--shared-fs": ["test_dask.py::test_dask_cli_matches_jobs_1_bytes_and_report"],
+    "--dashboard": ["test_dask.py::test_unreachable_scheduler_is_one_line"],
     # batch options named in Pipelines, beside the table
     "--format": ["test_format_for_a_folder"],
     "--max-tilt": ["test_random_placement_and_seed"], "--max-offset": ["test_random_placement_and_seed"],

@@ -1,0 +1,199 @@
+"""Batches on a Dask cluster (issue 16): a real scheduler and two workers started with the `dask`
+CLI on 127.0.0.1 give the bytes and the report of `--jobs 1`; a worker SIGKILLed mid-asset loses
+nothing; an asset that kills its worker every time fails alone; a LocalCluster gets the files an
+OBJ refers to and a specimen image by path, without a shared filesystem."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT, SHARED
+
+pytest.importorskip("distributed")
+
+from bake import BakeOptions, bake_batch  # noqa: E402
+
+FAST = ["-r", "64", "--samples", "1", "--padding", "2"]
+FAST_OPTS = dict(resolution=64, samples=1, padding=2)
+TIMING = ("engine", "scheduler", "jobs", "threads_per_job", "workers", "startup_s")
+
+
+def _tetra(path: Path) -> Path:
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1.5\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """`dask scheduler` and two `dask worker`s (one thread each) on 127.0.0.1; the workers carry the
+    test-only hooks of bake.engine_dask._test_hooks. allowed-failures 1: a second death gives up."""
+    tmp = tmp_path_factory.mktemp("dask")
+    sched_file = tmp / "scheduler.json"
+    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
+           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": "1.0",
+           "WOODBAKE_TEST_POISON": "poison.obj", "WOODBAKE_TEST_STALL": f"stall.obj:{tmp / 'stall.pid'}",
+           "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    procs = [subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(sched_file)], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1", "--nworkers", "1",
+                 "--host", "127.0.0.1", "--no-dashboard", "--local-directory", str(tmp / "workers")],
+                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+        with Client(address, timeout=30) as c:
+            c.wait_for_workers(2, timeout=60)
+        yield {"address": address, "stall_pid": tmp / "stall.pid"}
+    finally:
+        for p in reversed(procs):
+            p.send_signal(signal.SIGTERM)
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def _comparable(report: dict, out: Path) -> dict:
+    """The report less timing, engine and worker fields, with the output folder as OUT."""
+    r = json.loads(json.dumps(report).replace(str(out), "OUT"))
+    for k in TIMING:
+        r.pop(k, None)
+    r["totals"].pop("wall_s")
+    r["totals"].pop("asset_seconds")
+    for a in r["assets"]:
+        a.pop("seconds")
+        a.pop("worker")
+        if a["summary"]:
+            a["summary"].pop("timings")
+    return r
+
+
+def _batch_inputs(tmp: Path) -> list[Path]:
+    files = [ROOT / "examples" / n for n in ("box.obj", "sphere.obj", "torus.obj")]
+    files += [p for p in (SHARED / "meshes" / "spot.obj", SHARED / "meshes" / "Duck.glb") if p.exists()]
+    return files + [_tetra(tmp / "chair.obj")]
+
+
+def test_dask_cli_matches_jobs_1_bytes_and_report(cluster, tmp_path):
+    inputs = _batch_inputs(tmp_path)
+    one = bake_batch(inputs, tmp_path / "one", BakeOptions(**FAST_OPTS, random_placement=True, seed=5), jobs=1)
+    proc = subprocess.run([sys.executable, "-m", "bake.cli", *map(str, inputs), "-o", tmp_path / "dask", *FAST,
+                           "--random-placement", "--seed", "5", "--scheduler", cluster["address"],
+                           "--report", tmp_path / "dask.json", "--skip-existing"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    dask = json.loads((tmp_path / "dask.json").read_text())
+    assert dask["engine"] == "dask" and dask["scheduler"] == cluster["address"] and one["engine"] == "local"
+    assert dask["workers"] == 2 and all(a["worker"].startswith("tcp://127.0.0.1:") for a in dask["assets"])
+    assert all(a["seconds"] > 0 for a in dask["assets"])
+    assert _comparable(dask, tmp_path / "dask") == _comparable(one, tmp_path / "one")
+    names = sorted(p.name for p in (tmp_path / "one").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "dask").iterdir() if not p.name.startswith("."))
+    for n in names:
+        assert (tmp_path / "dask" / n).read_bytes() == (tmp_path / "one" / n).read_bytes(), n
+    # --shared-fs: the workers read and write the paths themselves, the same bytes.
+    shared = bake_batch(inputs, tmp_path / "shared", BakeOptions(**FAST_OPTS, random_placement=True, seed=5),
+                        scheduler=cluster["address"], shared_fs=True)
+    assert _comparable(shared, tmp_path / "shared") == _comparable(one, tmp_path / "one")
+    for n in names:
+        assert (tmp_path / "shared" / n).read_bytes() == (tmp_path / "one" / n).read_bytes(), n
+    # --skip-existing works the same: the sidecars the client wrote vouch for every asset.
+    again = bake_batch(inputs, tmp_path / "dask", BakeOptions(**FAST_OPTS, random_placement=True, seed=5),
+                       skip_existing=True, scheduler=cluster["address"])
+    assert [a["status"] for a in again["assets"]] == ["skipped"] * len(inputs)
+
+
+def test_worker_sigkilled_mid_asset_loses_nothing(cluster, tmp_path):
+    inputs = [_tetra(tmp_path / n) for n in ("stall.obj", "a.obj", "b.obj", "c.obj")]
+    pid_file = cluster["stall_pid"]
+
+    def killer():
+        for _ in range(600):
+            if pid_file.exists() and pid_file.read_text():
+                os.kill(int(pid_file.read_text()), signal.SIGKILL)   # the worker, mid-asset
+                return
+            time.sleep(0.05)
+
+    t = threading.Thread(target=killer, daemon=True)
+    t.start()
+    report = bake_batch(inputs, tmp_path / "out", BakeOptions(**FAST_OPTS), scheduler=cluster["address"])
+    t.join(1)
+    assert pid_file.exists(), "the stall hook never ran"
+    assert [a["status"] for a in report["assets"]] == ["baked"] * 4, report["assets"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["a_wood.glb", "b_wood.glb", "c_wood.glb",
+                                                                     "stall_wood.glb"]
+
+
+def test_poisoned_asset_fails_alone(cluster, tmp_path):
+    inputs = [_tetra(tmp_path / n) for n in ("poison.obj", "good.obj")]
+    proc = subprocess.run([sys.executable, "-m", "bake.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,
+                           "--scheduler", cluster["address"], "--report", tmp_path / "r.json"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("woodbake: error:")]
+    assert len(errors) == 1 and "poison.obj" in errors[0] and "killed Dask workers" in errors[0], proc.stderr
+    status = {Path(a["input"]).name: a["status"] for a in json.loads((tmp_path / "r.json").read_text())["assets"]}
+    assert status == {"poison.obj": "failed", "good.obj": "baked"}
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["good_wood.glb"]
+
+
+def test_local_cluster_sends_referenced_files_and_specimen(tmp_path):
+    """No shared filesystem: an OBJ whose .mtl and texture sit in a sibling folder, and a specimen
+    image by path, reach a LocalCluster worker; outputs, summary paths and bytes match --jobs 1."""
+    src = tmp_path / "src" / "meshes"
+    src.mkdir(parents=True)
+    (tmp_path / "src" / "mat").mkdir()
+    shutil.copy(ROOT / "specimens" / sorted(p.name for p in (ROOT / "specimens").glob("*.png"))[0],
+                tmp_path / "my specimen.png")
+    (tmp_path / "src" / "mat" / "t.png").write_bytes((tmp_path / "my specimen.png").read_bytes())
+    (tmp_path / "src" / "mat" / "m.mtl").write_text("newmtl wood\nmap_Kd t.png\n")
+    text = (ROOT / "examples" / "box.obj").read_text()
+    (src / "crate.obj").write_text("mtllib ../mat/m.mtl\nusemtl wood\n" + text)
+    opts = BakeOptions(**FAST_OPTS, specimen=str(tmp_path / "my specimen.png"))
+    one = bake_batch([src / "crate.obj"], tmp_path / "one", opts, jobs=1, fmt="obj")
+    proc = subprocess.run([sys.executable, "-m", "bake.cli", str(src), "-o", tmp_path / "dask", *FAST, "-s",
+                           tmp_path / "my specimen.png", "--format", "obj", "--engine", "dask", "-j", "1",
+                           "--report", tmp_path / "dask.json"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "malloc" not in proc.stderr, proc.stderr   # workers exit quietly
+    dask = json.loads((tmp_path / "dask.json").read_text())
+    assert dask["workers"] == 1
+    assert dask["engine"] == "dask" and dask["scheduler"].startswith("tcp://127.0.0.1:")
+    assert dask["assets"][0]["status"] == "baked", dask["assets"][0]["error"]
+    assert dask["assets"][0]["summary"]["specimen"]["path"] == one["assets"][0]["summary"]["specimen"]["path"]
+    assert _comparable(dask, tmp_path / "dask") == _comparable(one, tmp_path / "one")
+    for p in (tmp_path / "one").iterdir():
+        assert (tmp_path / "dask" / p.name).read_bytes() == p.read_bytes(), p.name
+
+
+def test_unreachable_scheduler_is_one_line(tmp_path):
+    box = ROOT / "examples" / "box.obj"
+    proc = subprocess.run([sys.executable, "-m", "bake.cli", box, box.with_name("sphere.obj"), "-o", tmp_path, *FAST,
+                           "--scheduler", "tcp://127.0.0.1:9"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("woodbake: error: cannot reach the Dask scheduler"), proc.stderr
+    for flags in (["--shared-fs"], ["--dashboard"], ["--engine", "local", "--scheduler", "tcp://127.0.0.1:9"]):
+        proc = subprocess.run([sys.executable, "-m", "bake.cli", box, *flags], capture_output=True, text=True,
+                              cwd=tmp_path)
+        assert proc.returncode == 2 and "dask" in proc.stderr.lower(), (flags, proc.stderr)
+        assert not list(tmp_path.glob("*.glb"))
