@@ -306,7 +306,8 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
         click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
                    f"{totals['assets']} assets in {totals['wall_s']:.1f} s "
                    + (f"(--jobs {report['jobs']})" if report.get("engine", "local") == "local"
-                      else f"(dask, {report.get('workers')} workers at {report.get('scheduler')})"), err=True)
+                      else f"(dask, {report.get('workers')} worker{'' if report.get('workers') == 1 else 's'} at "
+                         f"{report.get('scheduler')})"), err=True)
     if totals["failed"]:
         sys.exit(1)   # each failure already has its line; click's Exit would be swallowed by standalone_mode=False
 

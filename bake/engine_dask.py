@@ -116,7 +116,10 @@ def specimen_spec(options) -> dict:
     an image path whose bytes travel once per worker (the plugin)."""
     from . import specimen as specimen_mod
 
-    entry = specimen_mod.resolve(options.specimen)
+    try:
+        entry = specimen_mod.resolve(options.specimen)
+    except WoodbakeError:   # an unknown name: every asset fails with the local bake's own line
+        return {"kind": "missing", "client_path": None}
     path = entry.get("path")
     digest = _sha256_file(path) if path and os.path.isfile(path) else None
     if entry.get("name") is not None:
@@ -196,7 +199,7 @@ _EXIT_HOOKED = False
 
 
 def _exit_quietly_at_shutdown() -> None:
-    """Once per worker process: at interpreter exit, after the worker has closed, skip the
+    """Once per worker process: silence library warnings (numba's, while it compiles) and, at interpreter exit, after the worker has closed, skip the
     interpreter's final teardown. Libraries used from the worker's task thread (not its main
     thread) can abort in their destructors there ("malloc_consolidate(): unaligned fastbin chunk"),
     after all work is done; nothing is lost by not running them."""
@@ -204,6 +207,8 @@ def _exit_quietly_at_shutdown() -> None:
     if _EXIT_HOOKED:
         return
     _EXIT_HOOKED = True
+    if not os.environ.get("WOODBAKE_DEBUG"):   # as bake.cli.main: library warnings are not the user's business
+        warnings.simplefilter("ignore")
     import atexit
     import sys
 

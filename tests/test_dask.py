@@ -90,7 +90,8 @@ def _comparable(report: dict, out: Path) -> dict:
 def _batch_inputs(tmp: Path) -> list[Path]:
     files = [ROOT / "examples" / n for n in ("box.obj", "sphere.obj", "torus.obj")]
     files += [p for p in (SHARED / "meshes" / "spot.obj", SHARED / "meshes" / "Duck.glb") if p.exists()]
-    return files + [_tetra(tmp / "chair.obj")]
+    (tmp / "broken.glb").write_bytes(b"glTF\x02\x00\x00\x00garbage")   # fails alone, the same line
+    return files + [_tetra(tmp / "chair.obj"), tmp / "broken.glb"]
 
 
 def test_dask_cli_matches_jobs_1_bytes_and_report(cluster, tmp_path):
@@ -100,11 +101,14 @@ def test_dask_cli_matches_jobs_1_bytes_and_report(cluster, tmp_path):
                            "--random-placement", "--seed", "5", "--scheduler", cluster["address"],
                            "--report", tmp_path / "dask.json", "--skip-existing"],
                           capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("woodbake: error:")]
+    assert len(errors) == 1 and "broken.glb" in errors[0], proc.stderr
     dask = json.loads((tmp_path / "dask.json").read_text())
     assert dask["engine"] == "dask" and dask["scheduler"] == cluster["address"] and one["engine"] == "local"
+    assert [a["status"] for a in dask["assets"]].count("failed") == 1
     assert dask["workers"] == 2 and all(a["worker"].startswith("tcp://127.0.0.1:") for a in dask["assets"])
-    assert all(a["seconds"] > 0 for a in dask["assets"])
+    assert all(a["seconds"] > 0 for a in dask["assets"] if a["status"] == "baked")
     assert _comparable(dask, tmp_path / "dask") == _comparable(one, tmp_path / "one")
     names = sorted(p.name for p in (tmp_path / "one").iterdir())
     assert names == sorted(p.name for p in (tmp_path / "dask").iterdir() if not p.name.startswith("."))
@@ -119,7 +123,7 @@ def test_dask_cli_matches_jobs_1_bytes_and_report(cluster, tmp_path):
     # --skip-existing works the same: the sidecars the client wrote vouch for every asset.
     again = bake_batch(inputs, tmp_path / "dask", BakeOptions(**FAST_OPTS, random_placement=True, seed=5),
                        skip_existing=True, scheduler=cluster["address"])
-    assert [a["status"] for a in again["assets"]] == ["skipped"] * len(inputs)
+    assert [a["status"] for a in again["assets"]] == ["skipped"] * (len(inputs) - 1) + ["failed"]
 
 
 def test_worker_sigkilled_mid_asset_loses_nothing(cluster, tmp_path):
