@@ -201,3 +201,35 @@ def test_unreachable_scheduler_is_one_line(tmp_path):
                               cwd=tmp_path)
         assert proc.returncode == 2 and "dask" in proc.stderr.lower(), (flags, proc.stderr)
         assert not list(tmp_path.glob("*.glb"))
+
+
+def test_ctrl_c_cancels_and_leaves_no_partial_outputs(tmp_path):
+    """SIGINT while a LocalCluster worker bakes (stalled by the test hook): exit 130 at once, the
+    finished assets' outputs complete, nothing else written, and the worker processes gone."""
+    src = tmp_path / "src"
+    src.mkdir()
+    inputs = [_tetra(src / n) for n in ("a.obj", "b.obj", "stall.obj")]
+    pid_file = tmp_path / "stall.pid"
+    env = {**os.environ, "WOODBAKE_TEST_STALL": f"stall.obj:{pid_file}"}
+    proc = subprocess.Popen([sys.executable, "-m", "bake.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,
+                             "--engine", "dask", "-j", "1"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    for _ in range(1200):
+        if pid_file.exists() and pid_file.read_text():
+            break
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    left = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert "stall_wood.glb" not in left and not [n for n in left if ".part" in n], left
+    pid = int(pid_file.read_text())
+    for _ in range(200):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail("the stalled worker outlived the interrupted batch")
