@@ -22,6 +22,7 @@ from conftest import ROOT, SHARED
 pytest.importorskip("distributed")
 
 from bake import BakeOptions, bake_batch  # noqa: E402
+from bake.engine_dask import MISSING  # noqa: E402
 
 FAST = ["-r", "64", "--samples", "1", "--padding", "2"]
 FAST_OPTS = dict(resolution=64, samples=1, padding=2)
@@ -196,6 +197,10 @@ def test_unreachable_scheduler_is_one_line(tmp_path):
     assert proc.returncode == 1
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("woodbake: error: cannot reach the Dask scheduler"), proc.stderr
+    code = ("import sys; sys.modules['distributed'] = None; from bake.cli import main; "
+            f"main([{str(box)!r}, {str(box.with_name('sphere.obj'))!r}, '-o', {str(tmp_path)!r}, '--engine', 'dask'])")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.strip() == f"woodbake: error: {MISSING}", proc.stderr
     for flags in (["--shared-fs"], ["--dashboard"], ["--engine", "local", "--scheduler", "tcp://127.0.0.1:9"]):
         proc = subprocess.run([sys.executable, "-m", "bake.cli", box, *flags], capture_output=True, text=True,
                               cwd=tmp_path)
