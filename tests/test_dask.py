@@ -85,6 +85,8 @@ def _comparable(report: dict, out: Path) -> dict:
         a.pop("worker")
         if a["summary"]:
             a["summary"].pop("timings")
+            for k in ("charting_s", "packing_s"):     # the unwrap's split, also seconds
+                a["summary"]["atlas"].pop(k, None)
     return r
 
 
