@@ -106,3 +106,19 @@ def rich_specimen_srgb(h: int = 480, w: int = 320, uc: float = RICH_CENTRE_U) ->
 def rich_specimen(tmp_path_factory) -> tuple[Path, float]:
     """(sRGB PNG path, centre_u) of `rich_specimen_srgb`: 320 x 480, detail everywhere, asymmetric."""
     return write_png(tmp_path_factory.mktemp("rich") / "rich.png", rich_specimen_srgb()), RICH_CENTRE_U
+
+
+def two_part_scene(path):
+    """Two unit boxes touching at x = 0.5 (world), under a parent node with its own transform."""
+    a = trimesh.creation.box()
+    b = trimesh.creation.box()
+    scene = trimesh.Scene()
+    parent = np.eye(4)
+    parent[:3, 3] = [0.0, 2.0, 0.0]
+    scene.graph.update(frame_from=scene.graph.base_frame, frame_to="rig", matrix=parent)
+    tb = trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0])
+    tb[:3, 3] = [1.0, 0.0, 0.0]
+    scene.add_geometry(a, geom_name="left_geom", node_name="left", parent_node_name="rig", transform=np.eye(4))
+    scene.add_geometry(b, geom_name="right_geom", node_name="right", parent_node_name="rig", transform=tb)
+    path.write_bytes(trimesh.exchange.gltf.export_glb(scene))
+    return path

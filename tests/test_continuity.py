@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import load_baked, texture_lookup
+from conftest import load_baked, texture_lookup, two_part_scene
 from contract import srgb_encode
 
 from bake.pipeline import BakeOptions, bake_file
@@ -82,22 +82,6 @@ def test_seams_continuous_and_bound_refuses_no_gutters(tmp_path, rich_specimen, 
     assert values[0] > SEAM_BOUND[shape], values   # the bound still decides: a bake without gutters fails it
 
 
-def _two_part_scene(path):
-    """Two unit boxes touching at x = 0.5 (world), under a parent node with its own transform."""
-    a = trimesh.creation.box()
-    b = trimesh.creation.box()
-    scene = trimesh.Scene()
-    parent = np.eye(4)
-    parent[:3, 3] = [0.0, 2.0, 0.0]
-    scene.graph.update(frame_from=scene.graph.base_frame, frame_to="rig", matrix=parent)
-    tb = trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0])
-    tb[:3, 3] = [1.0, 0.0, 0.0]
-    scene.add_geometry(a, geom_name="left_geom", node_name="left", parent_node_name="rig", transform=np.eye(4))
-    scene.add_geometry(b, geom_name="right_geom", node_name="right", parent_node_name="rig", transform=tb)
-    path.write_bytes(trimesh.exchange.gltf.export_glb(scene))
-    return path
-
-
 def part_step(out):
     """Mean |linear difference| of the two parts' lookups at 400 points of their shared face x = 0.5."""
     scene = trimesh.load(str(out), process=False)
@@ -134,7 +118,7 @@ PART_BOUND = 0.005
 
 def test_touching_parts_continuous_and_bound_refuses_per_part(tmp_path, rich_specimen):
     spec, uc = rich_specimen
-    src = _two_part_scene(tmp_path / "two.glb")
+    src = two_part_scene(tmp_path / "two.glb")
     values = {}
     for per_part in (False, True):
         out = tmp_path / f"out_{per_part}.glb"

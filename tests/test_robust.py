@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import trimesh
 
+from conftest import two_part_scene
+
 
 from bake import mesh as mesh_mod
 from bake import repair as repair_mod
@@ -113,25 +115,8 @@ def test_clean_uvs_are_kept_exactly(tmp_path):
     assert sorted(map(tuple, key_in)) == sorted(map(tuple, key_out))
 
 
-def _two_part_scene(path):
-    """Two unit boxes touching at x = 0.5, under a parent node with its own transform."""
-    a = trimesh.creation.box()
-    b = trimesh.creation.box()
-    scene = trimesh.Scene()
-    parent = np.eye(4)
-    parent[:3, 3] = [0.0, 2.0, 0.0]
-    scene.graph.update(frame_from=scene.graph.base_frame, frame_to="rig", matrix=parent)
-    ta = np.eye(4)
-    tb = trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0])
-    tb[:3, 3] = [1.0, 0.0, 0.0]
-    scene.add_geometry(a, geom_name="left_geom", node_name="left", parent_node_name="rig", transform=ta)
-    scene.add_geometry(b, geom_name="right_geom", node_name="right", parent_node_name="rig", transform=tb)
-    path.write_bytes(trimesh.exchange.gltf.export_glb(scene))
-    return path
-
-
 def test_multipart_keeps_node_tree(tmp_path):
-    src = _two_part_scene(tmp_path / "two.glb")
+    src = two_part_scene(tmp_path / "two.glb")
     out = tmp_path / "out.glb"
     summary = bake_file(src, out, BakeOptions(resolution=128, samples=1, padding=2))
     assert sorted(summary["parts"]) == ["left", "right"]
@@ -151,7 +136,7 @@ def test_multipart_keeps_node_tree(tmp_path):
 
 
 def test_per_part_gives_each_part_its_own_placement(tmp_path):
-    src = _two_part_scene(tmp_path / "two.glb")
+    src = two_part_scene(tmp_path / "two.glb")
     summary = bake_file(src, tmp_path / "out.glb", BakeOptions(resolution=64, samples=1, padding=2, per_part=True))
     centres = {p["name"]: p["centre"] for p in summary["parts"]}
     assert set(centres) == {"left", "right"}
