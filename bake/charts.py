@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import heapq
 import math
+import os
+import time
 
 import numpy as np
 from numba import njit
@@ -478,8 +480,10 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     vert_uv[corner_vertex.reshape(-1)] = local
     idx = np.ascontiguousarray(corner_vertex, np.uint32)
     tpu = math.sqrt(fill * target * target / max(total, 1e-300))
+    keep = []      # every Atlas stays alive: xatlas::Destroy can deadlock joining its task threads
     for rounds in range(1, max_rounds + 1):
         atlas = xatlas.Atlas()
+        keep.append(atlas)
         atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
         po = xatlas.PackOptions()
         po.resolution = 0           # one atlas, grown as needed; its size tells whether the gap holds
@@ -499,6 +503,60 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
         raise RuntimeError("xatlas reordered the charts' vertices")
     gap = pad * min(resolution / max(w, 1), resolution / max(h, 1))
     return packed, float(gap), float(np.mean(atlas.utilization)), rounds
+
+
+PACK_TIMEOUT_S = 60.0   # a packing child that has not answered by then is killed (and tried once more)
+
+
+def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
+    """`pack_xatlas` in a forked child that sends its result back and leaves with os._exit, so xatlas's
+    Atlas is never destroyed: its destructor joins xatlas's task threads and was seen to deadlock
+    (a bake hung in xatlas::Destroy -> TaskScheduler::~TaskScheduler). A child that hangs anyway is
+    killed after `timeout` and the packing tried once more. Without fork (Windows), in this process."""
+    import pickle
+    import select
+    import signal
+
+    if not hasattr(os, "fork"):
+        return pack_xatlas(*args, **kw)
+    last = None
+    for _attempt in range(2):
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:                                   # the child: compute, send, leave without cleanup
+            status = 1
+            try:
+                os.close(r)
+                try:
+                    data = pickle.dumps(("ok", pack_xatlas(*args, **kw)))
+                except BaseException as exc:           # noqa: BLE001 - carried to the parent as text
+                    data = pickle.dumps(("error", f"{type(exc).__name__}: {exc}"))
+                with os.fdopen(w, "wb") as f:
+                    f.write(data)
+                status = 0
+            finally:
+                os._exit(status)
+        os.close(w)
+        chunks, deadline = [], time.monotonic() + timeout
+        with os.fdopen(r, "rb") as f:
+            while True:
+                left = deadline - time.monotonic()
+                if left <= 0 or not select.select([f], [], [], left)[0]:
+                    last = f"xatlas packing did not answer within {timeout:g} s"
+                    os.kill(pid, signal.SIGKILL)
+                    break
+                chunk = os.read(f.fileno(), 1 << 20)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+        os.waitpid(pid, 0)
+        if chunks:
+            kind, value = pickle.loads(b"".join(chunks))
+            if kind == "ok":
+                return value
+            raise RuntimeError(value)
+        last = last or "xatlas packing died"
+    raise RuntimeError(last)
 
 
 def uv_stats(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> dict:
