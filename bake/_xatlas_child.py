@@ -5,6 +5,7 @@ Only numpy and xatlas are imported so the child starts fast.
 """
 
 import json
+import os
 import sys
 
 import numpy as np
@@ -32,3 +33,5 @@ def main(src: str, dst: str) -> None:
 
 if __name__ == "__main__":
     main(sys.argv[1], sys.argv[2])
+    sys.stdout.flush()
+    os._exit(0)   # skip the Atlas destructor: xatlas::Destroy joins its task threads and can deadlock
