@@ -383,7 +383,6 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         spec = replace(spec, enlarge=float(c), enlarge_method="bspline")
         s = s / c
     t["enlarge_s"] = time.perf_counter() - t1
-    px_unit = s   # original px per mesh unit (synthesis keeps the ring scale; B-spline divided s by C)
     if scale_source == "auto-fit" and spec.usable_radius < spec.width / 2 - 0.5 and \
             spec.usable_radius / radius <= spec.height / 2 / max(half_h, 1e-300):
         notes.append(f"the centre line at u={spec.uc:g} px leaves a usable radius of {spec.usable_radius:g} px "
@@ -418,7 +417,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                     "covered_texels": int((mask == 1).sum()), "gutter_texels": int((mask == 2).sum())},
         "specimen": {"name": spec.name, "path": spec.path, "width_px": spec0.width,
                      "height_px": spec0.height, "centre_u": spec0.uc,
-                     "px_per_unit": px_unit, "scale_source": scale_source, "enlarge": c,
+                     "px_per_unit": s, "scale_source": scale_source, "enlarge": c,
                      "enlarge_method": spec.enlarge_method, "width_m": spec.width_m, "kind": spec.kind,
                      "centre_detected": spec0.centre_detected, "centre_confidence": spec0.centre_confidence,
                      "flatten": spec0.flattened, "kind_source": spec0.kind_source,
