@@ -1,0 +1,496 @@
+"""Eq. 7 by texture synthesis as an indirection evaluated at lookup time (issue 17).
+
+The specimen enlarged C times is never built. A lookup at ring radius r and height z (specimen px,
+z from the specimen's middle) of the enlarged specimen reads the original specimen at a source
+radius and a source height given by two small tables, so memory does not grow with the image
+(the tables are a few kB; the cell table grows with C^2 but at one int per cell of 128 x 512 px).
+
+1. **Radius: a synthetic ring sequence.** Ring boundaries of the specimen's stationary rim zone
+   (`synthesis.stationary_rim`: outside the heartwood boundary, in the outer half) are found on the
+   rim's mean radial profile (upward zero crossings of the high-passed luminance: the latewood to
+   earlywood step). Beyond the specimen's last whole ring the extension is a sequence of rings whose
+   widths follow an AR(1) process on log width with the rim's own mean, spread and lag-1
+   correlation (seeded); each synthetic ring is a source ring of the nearest width (never the same
+   ring twice running), copied whole, phase within the ring kept. The table holds, per px of
+   extension radius, the shift to the source radius: the map is a translation within each ring.
+2. **Along the trunk: randomised cells.** Cells of `cr` x `cv` px over (radius, z), the cells of
+   each radial column staggered by a seeded phase; each cell reads the source at its own height
+   window (seeded choice among windows whose top joins the cell below it best, as quilting chooses,
+   and which hold no knot in the source radii the cell reads). Cells overlap by half a cell and are
+   blended with the variance-preserving blend of Heitz and Neyret 2018 (mean + sum w_i (x_i - mean)
+   / sqrt(sum w_i^2), the mean being the specimen's column mean at that radius), so an overlap is not
+   a washed-out band and has no visible period. The cells covering the original specimen read it
+   where it is (identity), so the middle of the enlarged specimen is the specimen itself.
+3. **Knots** are left out of the extension (windows are chosen knot-free); they are not placed.
+
+Everything is seeded (`seed`), so the same call gives the same bytes. `SynthMap.args()` is what the
+bake kernel takes; `synth_gather` is the lookup (point samples or prefiltered footprints: each cell
+is a translation, so a footprint stays what it is); `materialise` renders the enlarged specimen on
+a grid C times the specimen (`woodbake specimens prepare`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy import ndimage
+
+from .errors import WoodbakeError
+from .prefilter import gather_filtered
+from .wood import wood_gather_one
+
+LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)
+LOW = 4              # px between samples of the blurred specimen (the blend's local mean)
+CHOICES = 24         # at least this many best-joining windows are eligible
+TOLERANCE = 0.25      # windows within (1 + TOLERANCE) x the best join error are eligible
+
+
+@dataclass
+class SynthMap:
+    shift: np.ndarray        # float32 (n,): source radius - extension radius, per px of (straightened) radius
+    offsets: np.ndarray      # float32 (na, nb): source row at the start of cell (a, b)
+    phase: np.ndarray        # float32 (na,): z lattice phase of radial column a
+    low: np.ndarray          # float32 (H/4 + 2, W/4 + 2, 3): the specimen blurred (sigma 6 px) every 4 px (blend mean)
+    wander: np.ndarray       # float32 (nbands, H): ring displacement (px of radius) of each source row, per band
+    band: np.ndarray         # int32 (na,): the wander band radial column a reads
+    params: np.ndarray       # float64: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u
+    factor: float
+    seed: int
+    rim: tuple               # source radii [lo, r_in) the rings come from
+    rings: np.ndarray        # source ring boundaries (px of radius) found in the rim zone
+    ext_start: int           # extension radius from which the synthetic ring sequence runs
+
+    def args(self):
+        return (self.shift, self.offsets, self.phase, self.low, self.wander, self.band, self.params)
+
+
+def disabled_args():
+    """Kernel arguments of no synthesis (same types as SynthMap.args)."""
+    return (np.zeros(1, np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.float32),
+            np.zeros((1, 1, 3), np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.int32),
+            np.zeros(8, np.float64))
+
+
+def ring_wander(halves, period: float) -> np.ndarray:
+    """Ring displacement d(v) (px of radius, mean 0) of each row of half-profile bands (rows, radii[, 3]),
+    radius growing outwards in each: rings at row v sit d(v) further out than on average. The rows'
+    optical flow along radius (d'(v) = -sum P_v P_r / sum P_r^2 of the ring-band-passed luminance,
+    both halves pooled), integrated along v."""
+    num = 0.0
+    den = 0.0
+    for half in halves:
+        a = np.asarray(half, np.float32)
+        if a.ndim == 3:
+            a = a @ LUM
+        a = ndimage.gaussian_filter1d(a.astype(np.float64), 1.0, axis=1, mode="nearest")
+        a = a - ndimage.gaussian_filter1d(a, max(4.0, 2.0 * period), axis=1, mode="nearest")
+        a = ndimage.gaussian_filter1d(a, 3.0, axis=0, mode="nearest")
+        pr = np.gradient(a, axis=1)
+        pv = np.gradient(a, axis=0)
+        num = num + (pv * pr).sum(axis=1)
+        den = den + (pr * pr).sum(axis=1)
+    dd = np.clip(-num / np.maximum(den, 1e-12), -1.0, 1.0)
+    d = np.concatenate([[0.0], np.cumsum(0.5 * (dd[1:] + dd[:-1]))])
+    return (d - d.mean()).astype(np.float32)
+
+
+def _halves(pixels: np.ndarray, uc: float):
+    u = int(round(uc))
+    w = pixels.shape[1]
+    r_in = min(u, w - u)
+    right = pixels[:, u:u + r_in]
+    left = pixels[:, u - r_in:u][:, ::-1]
+    return right, left, r_in
+
+
+def ring_boundaries(profile: np.ndarray, period: float) -> np.ndarray:
+    """Ring boundaries (px, fractional) of a mean radial luminance profile: upward zero crossings of
+    the profile high-passed at twice the ring period (smoothed over 1.5 px: pores are not rings)."""
+    p = ndimage.gaussian_filter1d(profile.astype(np.float64), 1.5, mode="nearest")
+    p = p - ndimage.gaussian_filter1d(p, max(4.0, 2.0 * period), mode="nearest")
+    i = np.nonzero((p[:-1] < 0) & (p[1:] >= 0))[0]
+    frac = -p[i] / (p[i + 1] - p[i])
+    b = i + frac
+    keep = [b[0]] if b.size else []
+    for x in b[1:]:                       # crossings closer than a third of a ring are noise
+        if x - keep[-1] >= period / 3.0:
+            keep.append(x)
+    return np.array(keep, np.float64)
+
+
+def knot_mask(pixels: np.ndarray, k: float = 5.0, min_area: int = 6) -> np.ndarray:
+    """Where the specimen has knots (H, W) bool: dark blobs against the rings. Rings run along v, so
+    the median along v over ~120 px is the wood without its knots; a knot is where the luminance
+    (at half resolution, blurred 1.5 px) is below it by more than k robust standard deviations, in a
+    component of at least `min_area` half-resolution px; the mask is dilated by 6 px."""
+    y = np.asarray(pixels, np.float32) @ LUM
+    h, w = y.shape
+    y2 = y[:h // 2 * 2, :w // 2 * 2].reshape(h // 2, 2, w // 2, 2).mean(axis=(1, 3))
+    bg = ndimage.median_filter(y2, size=(61, 1), mode="reflect")
+    res = ndimage.gaussian_filter(y2 - bg, 1.5)
+    mad = ndimage.uniform_filter1d(np.median(np.abs(res - np.median(res, axis=0)), axis=0), 9) * 1.4826 + 1e-6
+    m = res < -k * mad[None, :]            # the column's own spread: fibres of the sapwood are no knots
+    lab, n = ndimage.label(m)
+    if n:
+        area = ndimage.sum(m, lab, np.arange(1, n + 1))
+        m = np.isin(lab, 1 + np.nonzero(area >= min_area)[0])
+    m = ndimage.binary_dilation(m, iterations=3)
+    full = np.zeros((h, w), bool)
+    full[:h // 2 * 2, :w // 2 * 2] = m.repeat(2, axis=0).repeat(2, axis=1)
+    return full
+
+
+def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
+    """The specimen with each row v moved by -d(v) in radius (both halves): rings straight along v."""
+    h, w = img.shape[:2]
+    u = np.arange(w) + 0.5
+    out = np.empty_like(img)
+    side = np.where(u >= uc, 1.0, -1.0)
+    for j in range(h):
+        src = u + side * d[j]
+        for ch in range(3):
+            out[j, :, ch] = np.interp(src - 0.5, np.arange(w), img[j, :, ch])
+    return out
+
+
+def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> SynthMap:
+    """The synthesis map of a radial specimen (H, W, 3 linear, row 0 bottom) enlarged `factor` times."""
+    from .synthesis import ring_frequency, stationary_rim
+
+    img = np.asarray(pixels, np.float32)
+    h, w = img.shape[:2]
+    right, left, r_in = _halves(img, centre_u)
+    if r_in < 32 or h < 64:
+        raise WoodbakeError(f"the specimen's usable radius ({r_in} px) or height ({h} px) is too small to synthesise "
+                            "from: use --enlarge bspline")
+    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 17])
+    lo0 = stationary_rim(right, left)
+    period = 1.0 / max(ring_frequency((right[:, lo0:] + left[:, lo0:]) * 0.5), 1e-3)
+    d_rim = ring_wander((right[:, lo0:], left[:, lo0:]), period)
+    straight = _straighten(img, centre_u, d_rim)
+    sr, sl, _ = _halves(straight, centre_u)
+    # the rim zone in the straightened specimen: stationary in every band of rows, and inside the
+    # image at every row once the wander is put back
+    nbd = max(1, h // 256)
+    lo = max(stationary_rim(sr[j * h // nbd:(j + 1) * h // nbd], sl[j * h // nbd:(j + 1) * h // nbd])
+             for j in range(nbd))
+    hi = int(math.floor(r_in - max(0.0, float(d_rim.max())) - 1))
+    lo = int(max(0, min(lo, hi - max(24, 4 * period))))
+    zone = (sr[:, lo:hi] + sl[:, lo:hi]) * 0.5
+    prof = (zone @ LUM).mean(axis=0)
+    b = ring_boundaries(prof, period) + lo
+    r_need = int(math.ceil(factor * max(centre_u, w - centre_u))) + 8
+    shift = np.zeros(r_need + 1, np.float32)
+    if b.size >= 3:
+        starts, widths = b[:-1], np.diff(b)
+        ext0 = int(math.floor(b[-1]))          # the extension starts at the specimen's last whole ring
+    else:                                      # no rings found: whole-zone pieces
+        starts, widths = np.array([float(lo)]), np.array([float(r_in - lo)])
+        ext0 = r_in
+    lw = np.log(widths)
+    mu, sd = float(lw.mean()), float(lw.std())
+    phi = float(np.clip(np.corrcoef(lw[:-1], lw[1:])[0, 1], 0.0, 0.8)) if lw.size >= 4 else 0.0
+    if not math.isfinite(phi):
+        phi = 0.0
+    x, prev, prev2 = mu, -1, -1
+    pos = ext0
+    while pos < r_need + 1:
+        x = mu + phi * (x - mu) + sd * math.sqrt(1 - phi * phi) * rng.standard_normal()
+        wgt = np.exp(-0.5 * ((lw - x) / max(0.5 * sd, 0.05)) ** 2) + 1e-12
+        if starts.size >= 3:
+            wgt[[k for k in (prev, prev2) if k >= 0]] = 0.0
+        k = int(rng.choice(starts.size, p=wgt / wgt.sum()))
+        n = max(1, int(round(starts[k] + widths[k])) - int(round(starts[k])))
+        shift[pos:min(pos + n, shift.size)] = np.float32(round(starts[k]) - pos)   # integer-px translation
+        pos += n
+        prev2, prev = prev, k
+
+    # trunk: cells over (radius, z)
+    n_r = max(2, int(round(r_in / 128)))
+    cr = r_in / n_r
+    n_v = max(2, int(round(h / 512)))
+    cv = h / n_v
+    ov_r, ov_v = 0.5 * cr, 0.5 * cv
+    z_half = 0.5 * factor * h + cv
+    kb = int(math.ceil((z_half - 0.5 * h) / cv)) + 1
+    z0 = -0.5 * h - kb * cv
+    na = int(math.ceil((r_need + cr) / cr)) + 1
+    nb = int(math.ceil((z_half + cv - z0) / cv)) + 1
+    phase = np.zeros(na, np.float32)
+    ext_col = int(math.floor(ext0 / cr))       # columns from here on read the synthetic rings
+    phase[ext_col:] = rng.uniform(0, cv, na - ext_col).astype(np.float32)
+    band = np.minimum(np.arange(na), ext_col).astype(np.int32)
+    wander = np.zeros((ext_col + 1, h), np.float32)
+    for a in range(ext_col):
+        r0, r1 = int(a * cr), int(min((a + 1) * cr, r_in))
+        wander[a] = ring_wander((right[:, r0:r1], left[:, r0:r1]), period) if r1 - r0 >= 8 else 0.0
+    wander[ext_col] = d_rim
+    knots = knot_mask(img)
+    u = int(round(centre_u))
+    margin = int(0.5 * ov_v) + 4
+    cand = np.arange(margin, int(h - cv - margin) + 1, 4)
+    if cand.size == 0:
+        raise WoodbakeError(f"the specimen ({h} px high) is too short to synthesise from: use --enlarge bspline")
+    ylum = straight @ LUM
+    sub = np.arange(0, h, 4)
+    offsets = np.zeros((na, nb), np.float32)
+    kw = max(1, int(ov_v) // 4)
+    for a in range(na):
+        ra = np.arange(max(0.0, a * cr - ov_r / 2), (a + 1) * cr + ov_r / 2)
+        rs = np.clip((ra + shift[np.clip(ra.astype(int), 0, shift.size - 1)]).astype(int), 0, r_in - 1)
+        cols = np.unique(np.concatenate([u + rs, u - 1 - rs]))
+        cols = cols[(cols >= 0) & (cols < w)]
+        krow = knots[:, cols].any(axis=1).astype(np.int32)
+        ck = np.concatenate([[0], np.cumsum(krow)])
+        bad = ck[np.minimum(cand + int(cv) + margin, h)] - ck[cand - margin]
+        ok = cand[bad == 0] if (bad == 0).any() else cand[bad <= np.quantile(bad, 0.1)]
+        sig = ylum[np.ix_(sub, cols[:: max(1, cols.size // 8)])]        # rows / 4 x a few radii
+        prev_s = None
+        used: list = []
+        for bi in range(nb):
+            zb = z0 + phase[a] + bi * cv
+            if a < ext_col and -0.5 * h - 1e-6 <= zb < 0.5 * h - 1e-6:
+                offsets[a, bi] = zb + 0.5 * h            # the specimen itself
+                prev_s = offsets[a, bi]
+                used.append(prev_s)
+                continue
+            pool = ok
+            if used:              # not the last cell's window again, nor the one that continues the cell
+                far = np.abs(ok - used[-1]) >= 0.25 * cv             # below (reading the source in order
+                far &= np.abs(ok - (used[-1] + cv)) >= 0.25 * cv     # is tiling)
+                if far.sum() >= 4:
+                    pool = ok[far]
+            if prev_s is None:
+                s = float(rng.choice(pool))
+            else:               # random among the better-joining half of the windows: a choice by best
+                top = (np.arange(-kw, kw) + int(round((prev_s + cv) / 4))).clip(0, sub.size - 1)   # join
+                want = sig[top]                                                        # alone would cycle
+                idx = (np.arange(-kw, kw)[None, :] + (pool // 4)[:, None]).clip(0, sub.size - 1)
+                err = ((sig[idx] - want[None]) ** 2).sum(axis=(1, 2))
+                order = np.argsort(err, kind="stable")
+                nok = max(pool.size // 2, min(CHOICES, pool.size))
+                s = float(pool[order[int(rng.integers(nok))]])
+            offsets[a, bi] = s
+            prev_s = s
+            used.append(s)
+    blur = ndimage.gaussian_filter(img, (6.0, 6.0, 0.0), mode="nearest")
+    low = np.ascontiguousarray(blur[np.clip(np.arange(0, h + 8, LOW) , 0, h - 1)][:, np.clip(np.arange(0, w + 8, LOW), 0, w - 1)],
+                               np.float32)
+    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u], np.float64)
+    return SynthMap(np.ascontiguousarray(shift), offsets, phase, low, np.ascontiguousarray(wander), band,
+                    params, float(factor), int(seed), (int(lo), int(hi)), b, ext0)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, base):
+    """Linear colour (float32 rgb) of the enlarged specimen at pass-1 values (u1, u2, v, wt), given in
+    px of the enlarged specimen about the original centre line and height: up to four cells (two
+    radial columns x two along z) give source rows and ring wanders; the rings are read at the
+    blended wander (so overlapping cells' rings coincide: no ghosts), at the source radius of the
+    ring table, and the taps blended variance-preservingly. `filt` reads each tap through the
+    prefilter (`pf`, footprint dux..dvy: each cell is a translation), else bilinear."""
+    shift, offsets, phase, low, wander, band, prm = syn
+    cr, cv, ovr, ovv, z0, hh = prm[0], prm[1], prm[2], prm[3], prm[4], prm[6]
+    uc = prm[7]
+    r = 0.5 * (float(u2) - float(u1))
+    z = float(v) - 0.5 * hh
+    na = offsets.shape[0]
+    xa = r / cr
+    a0 = int(math.floor(xa))
+    fa = xa - a0
+    oa = 0.5 * ovr / cr
+    a1 = a0
+    wa = 1.0
+    if fa < oa:
+        a1 = a0 - 1
+        t = (fa + oa) / (2 * oa)
+        wa = t * t * (3 - 2 * t)
+    elif fa > 1 - oa:
+        a1 = a0 + 1
+        t = (fa - (1 - oa)) / (2 * oa)
+        wa = 1.0 - t * t * (3 - 2 * t)
+    a0 = min(max(a0, 0), na - 1)
+    a1 = min(max(a1, 0), na - 1)
+    ob = 0.5 * ovv / cv
+    va0, wa0, va1, wa1 = _cells(z, a0, z0, phase[a0], cv, ob, offsets, hh)
+    vb0, wb0, vb1, wb1 = _cells(z, a1, z0, phase[a1], cv, ob, offsets, hh)
+    wa0 *= wa
+    wa1 *= wa
+    wb0 *= 1.0 - wa
+    wb1 *= 1.0 - wa
+    da0 = _wander_at(wander, band[a0], va0)
+    da1 = _wander_at(wander, band[a0], va1) if wa1 > 0.0 else 0.0
+    db0 = _wander_at(wander, band[a1], vb0) if wb0 > 0.0 else 0.0
+    db1 = _wander_at(wander, band[a1], vb1) if wb1 > 0.0 else 0.0
+    # taps reading the same rows (the specimen's own cells, clamped indices) are one tap
+    if wa1 > 0.0 and abs(va1 - va0) < 1e-3:
+        da0 = (wa0 * da0 + wa1 * da1) / (wa0 + wa1)
+        wa0 += wa1
+        wa1 = 0.0
+    if wb1 > 0.0 and abs(vb1 - vb0) < 1e-3:
+        db0 = (wb0 * db0 + wb1 * db1) / (wb0 + wb1)
+        wb0 += wb1
+        wb1 = 0.0
+    if wb0 > 0.0 and abs(vb0 - va0) < 1e-3:
+        da0 = (wa0 * da0 + wb0 * db0) / (wa0 + wb0)
+        wa0 += wb0
+        wb0 = 0.0
+    elif wb0 > 0.0 and wa1 > 0.0 and abs(vb0 - va1) < 1e-3:
+        da1 = (wa1 * da1 + wb0 * db0) / (wa1 + wb0)
+        wa1 += wb0
+        wb0 = 0.0
+    if wb1 > 0.0 and abs(vb1 - va0) < 1e-3:
+        da0 = (wa0 * da0 + wb1 * db1) / (wa0 + wb1)
+        wa0 += wb1
+        wb1 = 0.0
+    elif wb1 > 0.0 and wa1 > 0.0 and abs(vb1 - va1) < 1e-3:
+        da1 = (wa1 * da1 + wb1 * db1) / (wa1 + wb1)
+        wa1 += wb1
+        wb1 = 0.0
+    dm = wa0 * da0 + wa1 * da1 + wb0 * db0 + wb1 * db1
+    rho = r - dm                                  # radius in the straightened specimen
+    ir = int(rho) if rho > 0.0 else 0
+    ir = min(ir, shift.shape[0] - 1)
+    rs = rho + float(shift[ir])                   # ring table: the source ring's radius
+    q = np.float32(1.0) - wt if mode != 0 else np.float32(0.0)
+    sr = 0.0
+    sg = 0.0
+    sb = 0.0
+    lr = 0.0
+    lg = 0.0
+    lb = 0.0
+    sw2 = 0.0
+    for i in range(4):
+        wi = wa0 if i == 0 else (wa1 if i == 1 else (wb0 if i == 2 else wb1))
+        if wi <= 0.0:
+            continue
+        vi = va0 if i == 0 else (va1 if i == 1 else (vb0 if i == 2 else vb1))
+        di = da0 if i == 0 else (da1 if i == 1 else (db0 if i == 2 else db1))
+        src = rs + di
+        p1 = np.float32(uc - src)
+        p2 = np.float32(uc + src)
+        vv = np.float32(vi)
+        if filt:
+            r_, g_, b_ = gather_filtered(pf[0], pf[1], pf[2], pf[3], pf[4], pf[5], mode, p1, p2, vv, wt,
+                                         dux, duy, dvx, dvy, base)
+        else:
+            r_, g_, b_ = wood_gather_one(spec4, mode, p1, p2, vv, wt)
+        sr += wi * r_
+        sg += wi * g_
+        sb += wi * b_
+        sw2 += wi * wi
+        if wi < 0.999:       # the local mean of this tap (eq. 3 weighted), for the blend
+            m1r, m1g, m1b = _low(low, p1, vv)
+            m2r, m2g, m2b = _low(low, p2, vv)
+            p = 1.0 - q
+            lr += wi * (p * m1r + q * m2r)
+            lg += wi * (p * m1g + q * m2g)
+            lb += wi * (p * m1b + q * m2b)
+    if sw2 >= 0.999:          # one tap
+        return np.float32(sr), np.float32(sg), np.float32(sb)
+    # variance-preserving blend of the detail (Heitz and Neyret 2018), the local means blended linearly
+    g = 1.0 / math.sqrt(sw2)
+    yr = lr + (sr - lr) * g
+    yg = lg + (sg - lg) * g
+    yb = lb + (sb - lb) * g
+    return (np.float32(yr if yr > 0.0 else 0.0), np.float32(yg if yg > 0.0 else 0.0),
+            np.float32(yb if yb > 0.0 else 0.0))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _cells(z, a, z0, ph, cv, ob, offsets, hh):
+    """The (one or two) cells of radial column a at height z: (source row, weight) x 2 (weight 0: none).
+    Rows past the specimen's ends are mirrored along the grain."""
+    nb = offsets.shape[1]
+    zl = z - z0 - ph
+    xb = zl / cv
+    b0 = int(math.floor(xb))
+    fb = xb - b0
+    b1 = b0
+    wb = 1.0
+    if fb < ob:
+        b1 = b0 - 1
+        t = (fb + ob) / (2 * ob)
+        wb = t * t * (3 - 2 * t)
+    elif fb > 1 - ob:
+        b1 = b0 + 1
+        t = (fb - (1 - ob)) / (2 * ob)
+        wb = 1.0 - t * t * (3 - 2 * t)
+    v0 = zl - b0 * cv + offsets[a, min(max(b0, 0), nb - 1)]
+    v1 = zl - b1 * cv + offsets[a, min(max(b1, 0), nb - 1)]
+    v0 = -v0 if v0 < 0.0 else v0
+    v0 = max(2.0 * hh - v0, 0.0) if v0 > hh else v0
+    v1 = -v1 if v1 < 0.0 else v1
+    v1 = max(2.0 * hh - v1, 0.0) if v1 > hh else v1
+    return v0, wb, v1, 1.0 - wb
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _wander_at(wander, bd, v):
+    """Ring wander of band bd at source row v (linear between row centres)."""
+    nh = wander.shape[1]
+    y = v - 0.5
+    j = int(math.floor(y))
+    f = y - j
+    j0 = min(max(j, 0), nh - 1)
+    j1 = min(max(j + 1, 0), nh - 1)
+    return wander[bd, j0] * (1.0 - f) + wander[bd, j1] * f
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _low(low, u, v):
+    """Bilinear lookup of the blurred specimen sampled every LOW px (sample (j, i) at (i LOW, j LOW))."""
+    x = min(max(float(u) / LOW, 0.0), low.shape[1] - 1.001)
+    y = min(max(float(v) / LOW, 0.0), low.shape[0] - 1.001)
+    i = int(x)
+    j = int(y)
+    fx = x - i
+    fy = y - j
+    a = (1 - fx) * (1 - fy)
+    b = fx * (1 - fy)
+    c = (1 - fx) * fy
+    d = fx * fy
+    return (a * low[j, i, 0] + b * low[j, i + 1, 0] + c * low[j + 1, i, 0] + d * low[j + 1, i + 1, 0],
+            a * low[j, i, 1] + b * low[j, i + 1, 1] + c * low[j + 1, i, 1] + d * low[j + 1, i + 1, 1],
+            a * low[j, i, 2] + b * low[j, i + 1, 2] + c * low[j + 1, i, 2] + d * low[j + 1, i + 1, 2])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _render(spec4, syn, pf, width, height, uc_out, out):
+    """The enlarged specimen as the bake sees it, pixel centres (i + 1/2, j + 1/2), row 0 bottom:
+    column i left of the centre line uc_out reads the left half (eq. 1 u1), right of it the right one."""
+    hh = syn[6][6]
+    uc = np.float32(syn[6][7])
+    dummy = np.zeros(1, np.float32)
+    for j in range(height):
+        v = np.float32(hh * 0.5 + (j + 0.5) - 0.5 * height)
+        for i in range(width):
+            x = (i + 0.5) - uc_out
+            r = np.float32(abs(x))
+            wt = np.float32(1.0) if x < 0 else np.float32(0.0)
+            cr, cg, cb = synth_gather(spec4, 1, uc - r, uc + r, v, wt, syn, False, pf, dummy[0], dummy[0],
+                                      dummy[0], dummy[0], spec4.reshape((spec4.shape[0] * spec4.shape[1], 4)))
+            out[j, i, 0] = cr
+            out[j, i, 1] = cg
+            out[j, i, 2] = cb
+
+
+def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels: int | None = None):
+    """(image (H', W', 3) float32 linear, row 0 bottom; centre line) of the specimen enlarged
+    smap.factor times by synthesis, on a grid C times the specimen's size."""
+    from .prefilter import no_prefilter
+    from .wood import prepare_specimen
+
+    h, w = pixels.shape[:2]
+    c = smap.factor
+    nw, nh = int(round(w * c)), int(round(h * c))
+    if max_pixels and nw * nh > max_pixels:
+        raise WoodbakeError(f"the specimen synthesised {c:.1f}x is {nw}x{nh} px, more than memory allows "
+                            f"({max_pixels} px): use a smaller --enlarge")
+    out = np.empty((nh, nw, 3), np.float32)
+    uc_out = float(centre_u) * c
+    _render(prepare_specimen(pixels), smap.args(), no_prefilter().args(), nw, nh, uc_out, out)
+    return out, uc_out
