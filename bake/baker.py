@@ -24,6 +24,7 @@ from numba import njit
 from .colour import encode_srgb8
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
 from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
+from .synthmap import disabled_args, synth_gather
 from .wood import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
 
 COVERED, GUTTER = 1, 2
@@ -119,7 +120,7 @@ def _tables():
 
 @njit(cache=True, error_model="numpy")
 def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
-               freqs, lut, thr, rgb, mask, pf, sub, cj, bsp):
+               freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, syn, synth):
     """Bake one tile into `rgb` and `mask`; returns the wood samples evaluated. Tiles run on plain
     threads (`bake_texture`), not in a numba prange: the tile body compiled under numba's parallel
     passes took ~3 minutes on the first run; as an ordinary function it takes seconds."""
@@ -209,10 +210,16 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
                                 and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
                     # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
                     # same bilinear tap (prefilter.tap_sat), only cheaper
-                    if bsp:    # eq. 7 by B-spline, at lookup time
+                    if synth:  # eq. 7 by synthesis, at lookup time (bake.synthmap)
+                        r, g, b = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, False, pf,
+                                               fp[0, 0], fp[0, 0], fp[0, 0], fp[0, 0], base)
+                    elif bsp:    # eq. 7 by B-spline, at lookup time
                         r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
                     else:
                         r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                elif synth:
+                    r, g, b = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, True, pf,
+                                           fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
                 else:
                     r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
                                               wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
@@ -229,7 +236,8 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts):
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts,
+               syn, synth):
     """Bake tiles tile_ids[w], tile_ids[w + nw], ... into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8,
     their sample counts into `counts`. Worker w of nw (`bake_texture` runs one thread per worker:
     nogil, so they run in parallel, and no parallel compiler pass is needed).
@@ -237,11 +245,12 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
     `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.prefilter.Prefilter.args()
     (filter 0 = point samples, the contract); per triangle t, a texel it owns takes sub[t] x sub[t]
     sub-samples (prefilter.sub_grid; <= n) and cj[t] = |dX/dx| + |dX/dy| (float32); `bsp` reads
-    the point samples from the specimen's cubic B-spline (eq. 7 at lookup time) instead of bilinear.
+    the point samples from the specimen's cubic B-spline (eq. 7 at lookup time) instead of bilinear;
+    `synth` reads every sample through the synthesis map `syn` (bake.synthmap.SynthMap.args()).
     """
     for j in range(w, tile_ids.shape[0], nw):
         counts[j] = _bake_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
-                               centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp)
+                               centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, syn, synth)
 
 
 def tile_order(plan) -> np.ndarray:
@@ -252,13 +261,14 @@ def tile_order(plan) -> np.ndarray:
 
 
 def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None, sub=None,
-                 bspline=False):
+                 bspline=False, synth=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
     samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
     the bottom; `progress(done, total)` is called before the first batch of tiles (done = 0) and after each; `prefilter` is a
     bake.prefilter.Prefilter (None: point samples, the contract); `sub` its per-triangle sub-sample
     grid (prefilter.sub_grid, made here when not given); `bspline` makes point samples read the
-    specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space divided by C).
+    specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space divided by C);
+    `synth` (a bake.synthmap.SynthMap) makes every sample read the specimen enlarged by synthesis.
     """
     prefilter = prefilter or no_prefilter()
     pf = prefilter.args()
@@ -278,6 +288,7 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     batch = max(1, -(-len(tiles) // batches))
     total = 0
     nw = max(1, numba.get_num_threads())
+    syn = synth.args() if synth is not None else disabled_args()
     if progress is not None:
         progress(0, len(tiles))
     for b0 in range(0, len(tiles), batch):
@@ -286,11 +297,12 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
         args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
                 np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask, ids, pf)
         # Static round-robin over the heaviest-first list: worker w bakes tiles w, w + nw, ...
-        workers = [threading.Thread(target=bake_tiles, args=(*args, w, nw, sub, cj, bool(bspline), counts))
+        workers = [threading.Thread(target=bake_tiles, args=(*args, w, nw, sub, cj, bool(bspline), counts,
+                                                                  syn, synth is not None))
                    for w in range(1, nw)]
         for t in workers:
             t.start()
-        bake_tiles(*args, 0, nw, sub, cj, bool(bspline), counts)
+        bake_tiles(*args, 0, nw, sub, cj, bool(bspline), counts, syn, synth is not None)
         for t in workers:
             t.join()
         total += int(counts.sum())

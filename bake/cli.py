@@ -503,6 +503,40 @@ def specimens_synth(style, seed, output, width, height, centre_u):
     click.echo(f"wrote {output} ({style}, seed {seed}, {width}x{height})", err=True)
 
 
+@specimens_group.command("prepare")
+@click.argument("specimen")
+@click.option("--enlarge", "factor", type=float, required=True, help="C: how many times the specimen's size.")
+@click.option("--method", type=click.Choice(["bspline", "synthesize"]), default="synthesize", show_default=True,
+              help="Eq. 7 by B-spline interpolation (rings grow) or by synthesis (ring scale kept).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the synthesis (same seed, same bytes).")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="PNG to write.")
+def specimens_prepare(specimen, factor, method, seed, output):
+    """Write SPECIMEN enlarged C times as a bake sees it (eq. 7), to look at."""
+    import math as _math
+
+    import numpy as np
+
+    from . import specimen as sp
+    from .colour import linear_to_srgb8
+    from .files import write_bytes_atomic
+    from .png import encode_png
+    if not (_math.isfinite(factor) and 1.0 <= factor <= 1000.0):
+        raise UsageError(f"--enlarge {factor:g} must be a number from 1 to 1000 (C times the specimen's size)")
+    if Path(output).suffix.lower() != ".png":
+        raise UsageError(f"-o {output}: prepare writes PNG, use a .png name")
+    if not Path(output).parent.is_dir():
+        raise WoodbakeError(f"output folder {Path(output).parent} does not exist: create it or choose another -o")
+    spec = sp.load(specimen)
+    nw, nh = int(round(spec.width * factor)), int(round(spec.height * factor))
+    if nw * nh > sp.MAX_SPECIMEN_PIXELS:
+        raise WoodbakeError(f"the specimen enlarged {factor:g}x is {nw}x{nh} px, more than memory allows "
+                            f"({sp.MAX_SPECIMEN_PIXELS} px): use a smaller --enlarge")
+    big = sp.enlarge_bspline(spec, factor) if method == "bspline" else sp.enlarge_synthesize(spec, factor, seed)
+    write_bytes_atomic(output, encode_png(np.ascontiguousarray(linear_to_srgb8(np.clip(big.pixels[::-1], 0.0, 1.0)))))
+    click.echo(f"wrote {output} ({spec.name or spec.path} x{factor:g} by {method}, {big.width}x{big.height} px, "
+               f"centre line u = {big.uc:g} px)", err=True)
+
+
 @cli.command("bench")
 @click.option("--full", is_flag=True, help="The whole grid: 1k/20k/100k faces x 1024/2048/4096 x 1/16/64 samples.")
 @click.option("--repeats", type=int, default=3, show_default=True, help="Runs per configuration (medians are shown).")

@@ -374,8 +374,13 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     notes = [spec0.kind_note] if spec0.kind_note else []
     t1 = time.perf_counter()
     bspline = c > 1.0 and options.enlarge != "synthesize"
+    synth = None
     if c > 1.0 and options.enlarge == "synthesize":
-        spec = specimen_mod.enlarge_synthesize(spec, c, seed=getattr(options, "seed", 0))
+        # eq. 7 by synthesis at lookup time (bake.synthmap): small tables map the enlarged specimen
+        # onto the original, ring scale kept, so nothing C^2-sized is built
+        from .synthmap import build as build_synthesis
+        synth = build_synthesis(spec.pixels, spec.uc, c, seed=getattr(options, "seed", 0))
+        spec = replace(spec, enlarge=float(c), enlarge_method="synthesize")
     elif bspline:
         # eq. 7 by B-spline at lookup time: the specimen resized C times is its cubic B-spline at
         # (u / C, v / C), so texture space is divided by C and nothing is built (memory and time
@@ -392,7 +397,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     part_summaries = []
     if options.per_part and len(mesh.parts) > 1:
         points, part_summaries = _per_part_points(mesh, atlas, points, spec, options, scale_source, s,
-                                                  1.0 if bspline else c)
+                                                  1.0 if bspline or synth is not None else c)
     params = WoodParams(options.mode, tuple(options.perturb))
     amps, freqs = params.terms()
     if spec.shape is not None and options.mode == "perturbed":   # disc: the measured ring shape replaces eta
@@ -407,7 +412,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                                   gain=footprint_gain(amps, freqs))
     rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
                                         amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
-                                        bspline=bspline)
+                                        bspline=bspline, synth=synth)
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)

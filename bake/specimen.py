@@ -487,8 +487,9 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
 
 
 def enlarge_synthesize(spec: Specimen, factor: float, seed: int = 0) -> Specimen:
-    """Eq. 7 by texture synthesis (bake.synthesis): extend the specimen by C in radius and height,
-    ring scale kept (image quilting along the grain, mirrored about the centre line)."""
-    from .synthesis import synthesize_enlarge
-    q = synthesize_enlarge(spec.pixels, spec.uc, factor, seed=seed, max_pixels=MAX_SPECIMEN_PIXELS)
-    return replace(spec, pixels=q.pixels, centre_u=q.centre_u, enlarge=float(factor), enlarge_method="synthesize")
+    """Eq. 7 by texture synthesis, materialised: the specimen C times its size as the bake sees it
+    with --enlarge synthesize (bake.synthmap: ring table and randomised cells, ring scale kept)."""
+    from .synthmap import build, materialise
+    smap = build(spec.pixels, spec.uc, factor, seed=seed)
+    px, cu = materialise(spec.pixels, spec.uc, smap, max_pixels=MAX_SPECIMEN_PIXELS)
+    return replace(spec, pixels=px, centre_u=cu, enlarge=float(factor), enlarge_method="synthesize")

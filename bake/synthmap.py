@@ -459,7 +459,7 @@ def _low(low, u, v):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _render(spec4, syn, pf, width, height, uc_out, out):
+def _render(spec4, syn, pf, width, height, uc_out, out, i0):
     """The enlarged specimen as the bake sees it, pixel centres (i + 1/2, j + 1/2), row 0 bottom:
     column i left of the centre line uc_out reads the left half (eq. 1 u1), right of it the right one."""
     hh = syn[6][6]
@@ -467,8 +467,8 @@ def _render(spec4, syn, pf, width, height, uc_out, out):
     dummy = np.zeros(1, np.float32)
     for j in range(height):
         v = np.float32(hh * 0.5 + (j + 0.5) - 0.5 * height)
-        for i in range(width):
-            x = (i + 0.5) - uc_out
+        for i in range(out.shape[1]):
+            x = (i0 + i + 0.5) - uc_out
             r = np.float32(abs(x))
             wt = np.float32(1.0) if x < 0 else np.float32(0.0)
             cr, cg, cb = synth_gather(spec4, 1, uc - r, uc + r, v, wt, syn, False, pf, dummy[0], dummy[0],
@@ -478,9 +478,11 @@ def _render(spec4, syn, pf, width, height, uc_out, out):
             out[j, i, 2] = cb
 
 
-def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels: int | None = None):
+def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels: int | None = None,
+                right_only: bool = False):
     """(image (H', W', 3) float32 linear, row 0 bottom; centre line) of the specimen enlarged
-    smap.factor times by synthesis, on a grid C times the specimen's size."""
+    smap.factor times by synthesis, on a grid C times the specimen's size (`right_only`: only the
+    columns right of the centre line, which is then at 0)."""
     from .prefilter import no_prefilter
     from .wood import prepare_specimen
 
@@ -490,7 +492,8 @@ def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels:
     if max_pixels and nw * nh > max_pixels:
         raise WoodbakeError(f"the specimen synthesised {c:.1f}x is {nw}x{nh} px, more than memory allows "
                             f"({max_pixels} px): use a smaller --enlarge")
-    out = np.empty((nh, nw, 3), np.float32)
     uc_out = float(centre_u) * c
-    _render(prepare_specimen(pixels), smap.args(), no_prefilter().args(), nw, nh, uc_out, out)
-    return out, uc_out
+    i0 = int(math.floor(uc_out)) if right_only else 0
+    out = np.empty((nh, nw - i0, 3), np.float32)
+    _render(prepare_specimen(pixels), smap.args(), no_prefilter().args(), nw, nh, uc_out, out, i0)
+    return out, uc_out - i0
