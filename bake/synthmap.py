@@ -43,9 +43,11 @@ from .prefilter import gather_filtered
 from .wood import wood_gather_one
 
 LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)
+CELL_R = 32          # px of radius of a cell (narrow: many independent columns, whose reuses of the
+                     # source rows fall at different lags)
+CELL_V = 128         # px along the trunk of a cell (short: a reuse of source rows spans little)
+KNOT_R = 96.0        # px of radius between independent synthetic ring wanders
 LOW = 4              # px between samples of the blurred specimen (the blend's local mean)
-CHOICES = 24         # at least this many best-joining windows are eligible
-TOLERANCE = 0.25      # windows within (1 + TOLERANCE) x the best join error are eligible
 
 
 @dataclass
@@ -56,6 +58,8 @@ class SynthMap:
     low: np.ndarray          # float32 (H/4 + 2, W/4 + 2, 3): the specimen blurred (sigma 6 px) every 4 px (blend mean)
     wander: np.ndarray       # float32 (nbands, H): ring displacement (px of radius) of each source row, per band
     band: np.ndarray         # int32 (na,): the wander band radial column a reads
+    ext_wander: np.ndarray   # float32 (nbands, n): the wander the enlarged specimen's rings follow, per px of
+                             # height from params[8]: the specimen's own inside it, synthetic beyond
     params: np.ndarray       # float64: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u
     factor: float
     seed: int
@@ -64,14 +68,14 @@ class SynthMap:
     ext_start: int           # extension radius from which the synthetic ring sequence runs
 
     def args(self):
-        return (self.shift, self.offsets, self.phase, self.low, self.wander, self.band, self.params)
+        return (self.shift, self.offsets, self.phase, self.low, self.wander, self.band, self.ext_wander, self.params)
 
 
 def disabled_args():
     """Kernel arguments of no synthesis (same types as SynthMap.args)."""
     return (np.zeros(1, np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.float32),
             np.zeros((1, 1, 3), np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.int32),
-            np.zeros(8, np.float64))
+            np.zeros((1, 1), np.float32), np.zeros(9, np.float64))
 
 
 def ring_wander(halves, period: float) -> np.ndarray:
@@ -121,7 +125,7 @@ def ring_boundaries(profile: np.ndarray, period: float) -> np.ndarray:
     return np.array(keep, np.float64)
 
 
-def knot_mask(pixels: np.ndarray, k: float = 5.0, min_area: int = 6) -> np.ndarray:
+def knot_mask(pixels: np.ndarray, k: float = 6.0, min_area: int = 12) -> np.ndarray:
     """Where the specimen has knots (H, W) bool: dark blobs against the rings. Rings run along v, so
     the median along v over ~120 px is the wood without its knots; a knot is where the luminance
     (at half resolution, blurred 1.5 px) is below it by more than k robust standard deviations, in a
@@ -141,6 +145,25 @@ def knot_mask(pixels: np.ndarray, k: float = 5.0, min_area: int = 6) -> np.ndarr
     full = np.zeros((h, w), bool)
     full[:h // 2 * 2, :w // 2 * 2] = m.repeat(2, axis=0).repeat(2, axis=1)
     return full
+
+
+def synthetic_wander(d: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """A random wander of n px like d: Gaussian-smoothed white noise with d's standard deviation and
+    correlation length (the lag where d's autocorrelation falls to 1/2). Smooth as the specimen's own
+    and, unlike a sum of its dominant sines, periodic at no lag."""
+    x = np.asarray(d, np.float64) - float(np.mean(d))
+    h = x.size
+    sd = float(x.std())
+    if sd < 1e-6:
+        return np.zeros(n, np.float32)
+    ac = np.correlate(x, x, "full")[h - 1:] / (np.arange(h, 0, -1))
+    ac = ac / max(ac[0], 1e-30)
+    below = np.nonzero(ac[:h // 2] < 0.5)[0]
+    ell = float(np.clip(below[0] if below.size else h / 2, 32, h / 2))
+    sigma = ell / 1.67                     # Gaussian-filtered noise: autocorrelation 1/2 at 1.67 sigma
+    pad = int(4 * sigma)
+    w = ndimage.gaussian_filter1d(rng.standard_normal(n + 2 * pad), sigma)[pad:pad + n]
+    return (w * sd / max(float(w.std()), 1e-12)).astype(np.float32)
 
 
 def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
@@ -209,9 +232,9 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
         prev2, prev = prev, k
 
     # trunk: cells over (radius, z)
-    n_r = max(2, int(round(r_in / 128)))
+    n_r = max(2, int(round(r_in / CELL_R)))
     cr = r_in / n_r
-    n_v = max(2, int(round(h / 512)))
+    n_v = max(2, int(round(h / CELL_V)))
     cv = h / n_v
     ov_r, ov_v = 0.5 * cr, 0.5 * cv
     z_half = 0.5 * factor * h + cv
@@ -228,16 +251,31 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
         r0, r1 = int(a * cr), int(min((a + 1) * cr, r_in))
         wander[a] = ring_wander((right[:, r0:r1], left[:, r0:r1]), period) if r1 - r0 >= 8 else 0.0
     wander[ext_col] = d_rim
+    # the wander the rings follow: each band's own inside the specimen's height, synthetic beyond, the
+    # two cross-faded over 2 cells at either end (the specimen's own mirrored there, as its rows are)
+    vlo = int(math.floor(0.5 * h - z_half - 2 * cv))
+    nrow = int(math.ceil(2 * z_half + 4 * cv)) + 2
+    ve = vlo + np.arange(nrow) + 0.5
+    outside = np.maximum(np.maximum(-ve, ve - h), 0.0)
+    t = np.clip(outside / (2 * cv), 0.0, 1.0)
+    t = t * t * (3 - 2 * t)
+    vm = np.abs(ve)
+    vm = np.where(vm > h, 2 * h - vm, vm).clip(0, h - 1)
+    # beyond the specimen's last ring, independent realisations every KNOT_R px of radius,
+    # interpolated across radius (wavy grain is coherent over a few rings, not across the log)
+    nk = int(math.ceil((r_need + cr - ext_col * cr) / KNOT_R)) + 2
+    ext_wander = np.empty((ext_col + nk, nrow), np.float32)
+    for row in range(ext_col + nk):
+        bd = min(row, ext_col)
+        own = np.interp(vm - 0.5, np.arange(h), wander[bd])
+        ext_wander[row] = (1 - t) * own + t * synthetic_wander(wander[bd], nrow, rng)
     knots = knot_mask(img)
     u = int(round(centre_u))
     margin = int(0.5 * ov_v) + 4
     cand = np.arange(margin, int(h - cv - margin) + 1, 4)
     if cand.size == 0:
         raise WoodbakeError(f"the specimen ({h} px high) is too short to synthesise from: use --enlarge bspline")
-    ylum = straight @ LUM
-    sub = np.arange(0, h, 4)
     offsets = np.zeros((na, nb), np.float32)
-    kw = max(1, int(ov_v) // 4)
     for a in range(na):
         ra = np.arange(max(0.0, a * cr - ov_r / 2), (a + 1) * cr + ov_r / 2)
         rs = np.clip((ra + shift[np.clip(ra.astype(int), 0, shift.size - 1)]).astype(int), 0, r_in - 1)
@@ -247,41 +285,30 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
         ck = np.concatenate([[0], np.cumsum(krow)])
         bad = ck[np.minimum(cand + int(cv) + margin, h)] - ck[cand - margin]
         ok = cand[bad == 0] if (bad == 0).any() else cand[bad <= np.quantile(bad, 0.1)]
-        sig = ylum[np.ix_(sub, cols[:: max(1, cols.size // 8)])]        # rows / 4 x a few radii
-        prev_s = None
         used: list = []
         for bi in range(nb):
             zb = z0 + phase[a] + bi * cv
             if a < ext_col and -0.5 * h - 1e-6 <= zb < 0.5 * h - 1e-6:
                 offsets[a, bi] = zb + 0.5 * h            # the specimen itself
-                prev_s = offsets[a, bi]
-                used.append(prev_s)
+                used.append(offsets[a, bi])
                 continue
             pool = ok
-            if used:              # not the last cell's window again, nor the one that continues the cell
-                far = np.abs(ok - used[-1]) >= 0.25 * cv             # below (reading the source in order
-                far &= np.abs(ok - (used[-1] + cv)) >= 0.25 * cv     # is tiling)
+            if used:              # neither the cell below's window nor its continuation (reading the
+                far = np.abs(ok - used[-1]) >= 0.5 * cv               # source in order is tiling)
+                far &= np.abs(ok - (used[-1] + cv)) >= 0.5 * cv
                 if far.sum() >= 4:
                     pool = ok[far]
-            if prev_s is None:
-                s = float(rng.choice(pool))
-            else:               # random among the better-joining half of the windows: a choice by best
-                top = (np.arange(-kw, kw) + int(round((prev_s + cv) / 4))).clip(0, sub.size - 1)   # join
-                want = sig[top]                                                        # alone would cycle
-                idx = (np.arange(-kw, kw)[None, :] + (pool // 4)[:, None]).clip(0, sub.size - 1)
-                err = ((sig[idx] - want[None]) ** 2).sum(axis=(1, 2))
-                order = np.argsort(err, kind="stable")
-                nok = max(pool.size // 2, min(CHOICES, pool.size))
-                s = float(pool[order[int(rng.integers(nok))]])
+            # a uniform choice: a choice by best join would follow the source in order (smooth along
+            # the grain) and so repeat it at one period in every column
+            s = float(pool[int(rng.integers(pool.size))])
             offsets[a, bi] = s
-            prev_s = s
             used.append(s)
     blur = ndimage.gaussian_filter(img, (6.0, 6.0, 0.0), mode="nearest")
     low = np.ascontiguousarray(blur[np.clip(np.arange(0, h + 8, LOW) , 0, h - 1)][:, np.clip(np.arange(0, w + 8, LOW), 0, w - 1)],
                                np.float32)
-    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u], np.float64)
+    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo], np.float64)
     return SynthMap(np.ascontiguousarray(shift), offsets, phase, low, np.ascontiguousarray(wander), band,
-                    params, float(factor), int(seed), (int(lo), int(hi)), b, ext0)
+                    ext_wander, params, float(factor), int(seed), (int(lo), int(hi)), b, ext0)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -292,7 +319,7 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
     blended wander (so overlapping cells' rings coincide: no ghosts), at the source radius of the
     ring table, and the taps blended variance-preservingly. `filt` reads each tap through the
     prefilter (`pf`, footprint dux..dvy: each cell is a translation), else bilinear."""
-    shift, offsets, phase, low, wander, band, prm = syn
+    shift, offsets, phase, low, wander, band, extw, prm = syn
     cr, cv, ovr, ovv, z0, hh = prm[0], prm[1], prm[2], prm[3], prm[4], prm[6]
     uc = prm[7]
     r = 0.5 * (float(u2) - float(u1))
@@ -350,7 +377,8 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
         da1 = (wa1 * da1 + wb1 * db1) / (wa1 + wb1)
         wa1 += wb1
         wb1 = 0.0
-    dm = wa0 * da0 + wa1 * da1 + wb0 * db0 + wb1 * db1
+    ve = z + 0.5 * hh - prm[8] + 0.5           # row of the ring-wander table
+    dm = wa * _ring_wander(extw, band, a0, r, cr, ve) + (1.0 - wa) * _ring_wander(extw, band, a1, r, cr, ve)
     rho = r - dm                                  # radius in the straightened specimen
     ir = int(rho) if rho > 0.0 else 0
     ir = min(ir, shift.shape[0] - 1)
@@ -429,6 +457,22 @@ def _cells(z, a, z0, ph, cv, ob, offsets, hh):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _ring_wander(extw, band, a, r, cr, ve):
+    """The wander the rings of the enlarged specimen follow at radius r, table row ve, in column a:
+    the column's band inside the specimen's radius; beyond it interpolated between the realisations
+    every KNOT_R px."""
+    last = band[band.shape[0] - 1]
+    if band[a] < last:
+        return _wander_at(extw, band[a], ve)
+    x = max(r - last * cr, 0.0) / KNOT_R
+    k = int(x)
+    f = x - k
+    k0 = min(last + k, extw.shape[0] - 1)
+    k1 = min(k0 + 1, extw.shape[0] - 1)
+    return (1.0 - f) * _wander_at(extw, k0, ve) + f * _wander_at(extw, k1, ve)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _wander_at(wander, bd, v):
     """Ring wander of band bd at source row v (linear between row centres)."""
     nh = wander.shape[1]
@@ -462,8 +506,8 @@ def _low(low, u, v):
 def _render(spec4, syn, pf, width, height, uc_out, out, i0):
     """The enlarged specimen as the bake sees it, pixel centres (i + 1/2, j + 1/2), row 0 bottom:
     column i left of the centre line uc_out reads the left half (eq. 1 u1), right of it the right one."""
-    hh = syn[6][6]
-    uc = np.float32(syn[6][7])
+    hh = syn[7][6]
+    uc = np.float32(syn[7][7])
     dummy = np.zeros(1, np.float32)
     for j in range(height):
         v = np.float32(hh * 0.5 + (j + 0.5) - 0.5 * height)
