@@ -46,7 +46,7 @@ LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)
 CELL_R = 32          # px of radius of a cell (narrow: many independent columns, whose reuses of the
                      # source rows fall at different lags)
 CELL_V = 128         # px along the trunk of a cell (short: a reuse of source rows spans little)
-KNOT_R = 96.0        # px of radius between independent synthetic ring wanders
+KNOT_R = 48.0        # px of radius between independent synthetic ring wanders
 LOW = 4              # px between samples of the blurred specimen (the blend's local mean)
 
 
@@ -261,14 +261,18 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     t = t * t * (3 - 2 * t)
     vm = np.abs(ve)
     vm = np.where(vm > h, 2 * h - vm, vm).clip(0, h - 1)
-    # beyond the specimen's last ring, independent realisations every KNOT_R px of radius,
-    # interpolated across radius (wavy grain is coherent over a few rings, not across the log)
+    # beyond the specimen's last ring, independent realisations every KNOT_R px of radius (the
+    # first one the specimen's own), interpolated across radius (wavy grain is coherent over a few
+    # rings, not across the log)
     nk = int(math.ceil((r_need + cr - ext_col * cr) / KNOT_R)) + 2
     ext_wander = np.empty((ext_col + nk, nrow), np.float32)
     for row in range(ext_col + nk):
         bd = min(row, ext_col)
-        own = np.interp(vm - 0.5, np.arange(h), wander[bd])
-        ext_wander[row] = (1 - t) * own + t * synthetic_wander(wander[bd], nrow, rng)
+        syn = synthetic_wander(wander[bd], nrow, rng)
+        if row <= ext_col:     # the specimen's own radii (and the first knot, where the extension
+            own = np.interp(vm - 0.5, np.arange(h), wander[bd])      # joins them): its own wander
+            syn = (1 - t) * own + t * syn
+        ext_wander[row] = syn
     knots = knot_mask(img)
     u = int(round(centre_u))
     margin = int(0.5 * ov_v) + 4
@@ -377,7 +381,7 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
         da1 = (wa1 * da1 + wb1 * db1) / (wa1 + wb1)
         wa1 += wb1
         wb1 = 0.0
-    ve = z + 0.5 * hh - prm[8] + 0.5           # row of the ring-wander table
+    ve = z + 0.5 * hh - prm[8]                 # height in the ring-wander table
     dm = wa * _ring_wander(extw, band, a0, r, cr, ve) + (1.0 - wa) * _ring_wander(extw, band, a1, r, cr, ve)
     rho = r - dm                                  # radius in the straightened specimen
     ir = int(rho) if rho > 0.0 else 0
@@ -523,10 +527,10 @@ def _render(spec4, syn, pf, width, height, uc_out, out, i0):
 
 
 def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels: int | None = None,
-                right_only: bool = False):
-    """(image (H', W', 3) float32 linear, row 0 bottom; centre line) of the specimen enlarged
-    smap.factor times by synthesis, on a grid C times the specimen's size (`right_only`: only the
-    columns right of the centre line, which is then at 0)."""
+                columns: tuple[int, int] | None = None):
+    """(image (H', W', 3) float32 linear, row 0 bottom; its centre line) of the specimen enlarged
+    smap.factor times by synthesis, on a grid C times the specimen's size; `columns` (c0, c1) renders
+    only those columns of it (the centre line is then counted from c0)."""
     from .prefilter import no_prefilter
     from .wood import prepare_specimen
 
@@ -537,7 +541,7 @@ def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels:
         raise WoodbakeError(f"the specimen synthesised {c:.1f}x is {nw}x{nh} px, more than memory allows "
                             f"({max_pixels} px): use a smaller --enlarge")
     uc_out = float(centre_u) * c
-    i0 = int(math.floor(uc_out)) if right_only else 0
-    out = np.empty((nh, nw - i0, 3), np.float32)
+    i0, i1 = (0, nw) if columns is None else (max(0, int(columns[0])), min(nw, int(columns[1])))
+    out = np.empty((nh, max(0, i1 - i0), 3), np.float32)
     _render(prepare_specimen(pixels), smap.args(), no_prefilter().args(), nw, nh, uc_out, out, i0)
     return out, uc_out - i0

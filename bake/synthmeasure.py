@@ -54,14 +54,21 @@ def row_mean_step(img: np.ndarray, sigma: float = 2.0) -> float:
     return float(d.max() / max(np.median(d), 1e-12))
 
 
-def knots(img: np.ndarray, min_area: int = 20, k: float = 7.0) -> list[tuple[int, int]]:
-    """Centres (row, col) of knot-sized dark blobs (bake.synthmap.knot_mask components of at least
-    `min_area` half-resolution px)."""
+def knots(img: np.ndarray, min_area: int = 20, k: float = 7.0, max_aspect: float = 1.6) -> list[tuple[int, int]]:
+    """Centres (row, col) of knot-sized dark blobs: bake.synthmap.knot_mask components of at least
+    `min_area` half-resolution px whose bounding box is compact (neither side over `max_aspect` x the
+    other: a knot is a round patch; a heartwood boundary bending is long along the grain)."""
     from .synthmap import knot_mask
 
     m = knot_mask(np.asarray(img, np.float32), k=k, min_area=min_area)
     lab, n = ndimage.label(m)
-    return [(int(round(r)), int(round(c))) for r, c in ndimage.center_of_mass(m, lab, range(1, n + 1))]
+    out = []
+    for i, sl in enumerate(ndimage.find_objects(lab)):
+        hh, ww = sl[0].stop - sl[0].start, sl[1].stop - sl[1].start
+        if max(hh, ww) <= max_aspect * min(hh, ww):
+            r, c = ndimage.center_of_mass(lab[sl] == i + 1)
+            out.append((int(round(sl[0].start + r)), int(round(sl[1].start + c))))
+    return out
 
 
 def knot_similarity(img: np.ndarray, centres, half: int = 24) -> float:
