@@ -26,8 +26,8 @@ def _numba_cache_dir() -> None:
         return
     here = Path(__file__).resolve().parent
     digest = hashlib.sha256()
-    for src in sorted(here.glob("*.py")):
-        digest.update(src.name.encode())
+    for src in sorted(here.rglob("*.py")):
+        digest.update(str(src.relative_to(here)).encode())
         digest.update(src.read_bytes())
     # Under the user's NUMBA_CACHE_DIR when set (remembered, so re-imports do not nest), else ~/.cache.
     base_env = os.environ.get("WOODBAKE_NUMBA_BASE") or os.environ.get("NUMBA_CACHE_DIR")
@@ -57,8 +57,8 @@ _numba_cache_dir()
 # and pool workers can size numba's threads before the kernels load.
 _API = {
     "BakeOptions": "pipeline", "BakeResult": "pipeline", "bake_mesh": "pipeline", "bake_file": "pipeline",
-    "bake_batch": "batch", "expand_inputs": "batch", "plan_outputs": "batch",
-    "load_settings": "config", "Settings": "config",
+    "bake_batch": "app.batch", "expand_inputs": "app.batch", "plan_outputs": "app.batch",
+    "load_settings": "app.config", "Settings": "app.config",
     "WoodbakeError": "errors", "UsageError": "errors",
 }
 __all__ = ["__version__", *_API]

@@ -1,6 +1,6 @@
 """`python -m bake`: the woodbake command line."""
 
-from .cli import main
+from bake.app.cli import main
 
 if __name__ == "__main__":
     main()

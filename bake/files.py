@@ -9,7 +9,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import WoodbakeError
+from bake.errors import WoodbakeError
 
 
 @contextlib.contextmanager

@@ -13,20 +13,20 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from . import export as export_mod
-from . import mesh as mesh_mod
-from . import repair as repair_mod
-from . import specimen as specimen_mod
-from . import unwrap as unwrap_mod
-from .baker import bake_texture
-from .errors import UsageError, WoodbakeError
-from .files import finite_or_none
-from .pad import fill_empty
-from .prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
-from .prefilter import prepare as prepare_prefilter
-from .raster import TexelPlan, uv_overlaps
-from .wood import MODES, PAPER_PERTURB, Placement, WoodParams
+from bake import __version__
+from bake.export import asset as export_mod
+from bake.mesh import load as mesh_mod
+from bake.mesh import repair as repair_mod
+from bake.specimen import library as specimen_mod
+from bake.atlas import unwrap as unwrap_mod
+from bake.texture.bake import bake_texture
+from bake.errors import UsageError, WoodbakeError
+from bake.files import finite_or_none
+from bake.texture.pad import fill_empty
+from bake.wood.prefilter import DEFAULT_FILTER, FILTERS, MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
+from bake.wood.prefilter import prepare as prepare_prefilter
+from bake.texel.raster import TexelPlan, uv_overlaps
+from bake.wood.model import MODES, PAPER_PERTURB, Placement, WoodParams
 
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 MAX_RESOLUTION = 16384
@@ -56,7 +56,7 @@ class BakeOptions:
     repair: bool = True                  # pymeshlab repair before unwrapping (--no-repair skips it)
     per_part: bool = False               # each part its own placement (default: one world-space placement)
     tile: int = 128
-    filter: str = DEFAULT_FILTER         # area sampling prefilter (bake.prefilter.FILTERS); none = point samples
+    filter: str = DEFAULT_FILTER         # area sampling prefilter (bake.wood.prefilter.FILTERS); none = point samples
     random_placement: bool = False       # add a per-asset offset/tilt/spin drawn from seed + asset name
     max_offset: float = 0.25             # drawn offset bound: a fraction of the bounding radius
     max_tilt: float = 10.0               # drawn tilt bound, degrees
@@ -364,7 +364,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     centre = tuple(float(c) for c in (bounds[0] + bounds[1]) / 2.0)
     offset, tilt, spin, drawn = tuple(options.offset), options.tilt, options.spin, None
     if options.random_placement:
-        from .batch import draw_placement
+        from bake.app.batch import draw_placement
         drawn = draw_placement(options, placement_key or mesh.name, atlas.vertices, centre, axis)
         offset, tilt, spin = tuple(drawn["offset"]), drawn["tilt"], drawn["spin"]
     base = Placement(centre, axis, offset, tilt, spin, 1.0)
@@ -500,7 +500,7 @@ def _check_output(input_path: Path, output: Path) -> None:
         raise WoodbakeError(f"output folder {folder} does not exist: create it or choose another -o")
     if not os.access(folder, os.W_OK):
         raise WoodbakeError(f"output folder {folder} is not writable: choose another -o")
-    from .files import probe_writable
+    from bake.files import probe_writable
     probe_writable(folder)
 
 

@@ -34,10 +34,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from bake import mesh as mesh_mod  # noqa: E402
+from bake.mesh import load as mesh_mod  # noqa: E402
 from bake.colour import linear_to_srgb  # noqa: E402
 from bake.pipeline import BakeOptions, bake_mesh  # noqa: E402
-from bake.prefilter import DEFAULT_FILTER, FILTERS  # noqa: E402
+from bake.wood.prefilter import DEFAULT_FILTER, FILTERS  # noqa: E402
 
 QUAD_UNITS = 2.0        # the quad is 2 x 2 mesh units
 REFERENCE_SAMPLES = 1024

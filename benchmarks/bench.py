@@ -2,7 +2,7 @@
 
 import sys
 
-from bake.cli import cli
+from bake.app.cli import cli
 
 if __name__ == "__main__":
     cli(["bench", *sys.argv[1:]])

@@ -23,8 +23,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from bake import BakeOptions, bake_batch  # noqa: E402
-from bake.engine_dask import asset_payload  # noqa: E402
+from bake import BakeOptions
+
+from bake import bake_batch  # noqa: E402
+from bake.app.dask import asset_payload  # noqa: E402
 
 
 def inputs(folder: Path, copies: int) -> list[Path]:

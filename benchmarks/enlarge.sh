@@ -12,7 +12,7 @@ trimesh.creation.box((4.0, 1.0, 1.0)).export(f"{sys.argv[1]}/box4m.glb")
 trimesh.creation.box((20.0, 3.0, 2.0)).export(f"{sys.argv[1]}/beam20.glb")
 PY
 for i in $(seq "$reps"); do
-  /usr/bin/time -f "box4m 512 16: %e s wall, %M KB peak" python -m bake.cli "$out/box4m.glb" -o "$out/b.glb" -r 512 -q
-  /usr/bin/time -f "beam20 1024 16: %e s wall, %M KB peak" python -m bake.cli "$out/beam20.glb" -o "$out/m.glb" -r 1024 -q
+  /usr/bin/time -f "box4m 512 16: %e s wall, %M KB peak" python -m bake.app.cli "$out/box4m.glb" -o "$out/b.glb" -r 512 -q
+  /usr/bin/time -f "beam20 1024 16: %e s wall, %M KB peak" python -m bake.app.cli "$out/beam20.glb" -o "$out/m.glb" -r 1024 -q
 done
 rm -rf "$out"

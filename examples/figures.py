@@ -8,7 +8,7 @@ offset and a tilt (eq. 6), each from two opposite corners so all six faces and t
 Fig. 4: every bundled specimen on the box, sphere, torus and vase of `examples/`.
 
 Every tile is a real bake: `bake.pipeline.bake_file` writes a GLB, which is loaded back and drawn
-with `bake.preview.render` (Phong, mip-mapped texture). The meshes are Y up, as glTF is (the vase stands).
+with `bake.preview.render.render` (Phong, mip-mapped texture). The meshes are Y up, as glTF is (the vase stands).
 Deterministic: the same woodbake gives the same images. About 20 bakes: a few minutes on 2 cores.
 """
 
@@ -28,9 +28,9 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
-from bake import specimen as specimen_mod  # noqa: E402
+from bake.specimen import library as specimen_mod  # noqa: E402
 from bake.pipeline import BakeOptions, bake_file  # noqa: E402
-from bake.preview import BACKGROUND_SRGB, render  # noqa: E402
+from bake.preview.render import BACKGROUND_SRGB, render  # noqa: E402
 
 WIDTH = 1024
 MESHES = ("box", "sphere", "torus", "vase")

@@ -1,6 +1,6 @@
 """An independent statement of the mapping contract (README, "The mapping contract"), for tests.
 
-Written from the contract's text, not from bake.wood, so that the two can disagree.
+Written from the contract's text, not from bake.wood.model, so that the two can disagree.
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ CUBE_OBJ = "".join(f"v {x} {y} {z}\n" for x in (0, 1) for y in (0, 1) for z in (
 def run_cli(*args, cwd=None, timeout=240):
     env = dict(os.environ)
     env.pop("WOODBAKE_DEBUG", None)
-    return subprocess.run([sys.executable, "-m", "bake.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd or ROOT, env=env, timeout=timeout)
 
 
@@ -274,7 +274,7 @@ def test_odd_but_valid_specimen_bakes_the_same_wood(tmp_path, cube, case):
     out = tmp_path / "out.glb"
     proc = run_cli(cube, "-o", out, "-s", spec, *FAST, "--centre-u", "32", "--json")
     assert proc.returncode == 0, proc.stderr
-    from bake.cli import COMPILE_NOTICE    # the one line a first run (cold kernel cache) may say
+    from bake.app.cli import COMPILE_NOTICE    # the one line a first run (cold kernel cache) may say
     assert proc.stderr.replace(COMPILE_NOTICE, "").strip() == "", proc.stderr
     summary = json.loads(proc.stdout)
     assert (summary["specimen"]["width_px"], summary["specimen"]["height_px"]) == (64, 64)
@@ -334,9 +334,9 @@ class _Proc:
 
 
 def run_cli_inprocess(capsys, *args):
-    """The same CLI entry (`bake.cli.main`) in this process: for pure option validation, which fails
+    """The same CLI entry (`bake.app.cli.main`) in this process: for pure option validation, which fails
     before any work, this saves the interpreter start-up of a subprocess per case."""
-    import bake.cli as cli
+    import bake.app.cli as cli
 
     capsys.readouterr()
     try:
@@ -442,7 +442,7 @@ def test_crash_while_writing_leaves_no_half_file(tmp_path, cube, monkeypatch):
             Path(tmp).write_bytes(data[: len(data) // 2])
             raise OSError(28, "No space left on device")
 
-    import bake.export as export_mod
+    import bake.export.asset as export_mod
     monkeypatch.setattr(export_mod, "write_bytes_atomic", half_write)
     from bake.pipeline import BakeOptions, bake_file
     with pytest.raises(OSError):
@@ -453,8 +453,8 @@ def test_crash_while_writing_leaves_no_half_file(tmp_path, cube, monkeypatch):
 
 def test_resolution_beyond_memory_is_refused_before_work(tmp_path, cube, monkeypatch, capsys):
     """A resolution whose buffers would not fit in memory stops before loading anything."""
-    import bake.cli as cli
-    import bake.mesh as mesh_mod
+    import bake.app.cli as cli
+    import bake.mesh.load as mesh_mod
     import bake.pipeline as pipeline
 
     monkeypatch.setattr(pipeline, "_available_memory", lambda: 64 * 2**20)   # 64 MiB free

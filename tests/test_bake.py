@@ -14,7 +14,7 @@ from conftest import load_baked, shared_path, surface_samples, texture_lookup
 from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
 
 from bake.pipeline import BakeOptions, bake_file
-from bake.wood import PAPER_PERTURB
+from bake.wood.model import PAPER_PERTURB
 
 
 def _specimen_linear(path):

@@ -14,8 +14,10 @@ import pytest
 
 from conftest import ROOT, shared_path
 
-from bake import BakeOptions, bake_batch
-from bake.batch import _unit, expand_inputs, options_hash, plan_outputs, sidecar_path
+from bake import BakeOptions
+
+from bake import bake_batch
+from bake.app.batch import _unit, expand_inputs, options_hash, plan_outputs, sidecar_path
 
 FAST = ["-r", "64", "--samples", "1", "--padding", "2"]
 FAST_OPTS = dict(resolution=64, samples=1, padding=2)
@@ -29,7 +31,7 @@ def _tetra(path: Path, scale: float = 1.0) -> Path:
 
 def _woodbake(*args, cwd=None) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONHASHSEED": "random"}
-    return subprocess.run([sys.executable, "-m", "bake.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, env=env, timeout=900)
 
 
@@ -60,7 +62,7 @@ def test_expand_inputs_folders_patterns_duplicates(tmp_path):
 
 def test_placement_hash_is_stable_across_interpreters():
     """The draw uses sha256, not hash(): another interpreter with another hash seed agrees."""
-    code = "from bake.batch import _unit; print(repr([_unit(7, 'chair.obj', i) for i in range(4)]))"
+    code = "from bake.app.batch import _unit; print(repr([_unit(7, 'chair.obj', i) for i in range(4)]))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={**os.environ, "PYTHONHASHSEED": "12345"}).stdout.strip()
     assert out == repr([_unit(7, "chair.obj", i) for i in range(4)])

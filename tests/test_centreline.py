@@ -1,4 +1,4 @@
-"""Tests of centre line detection and lighting flattening (bake.centreline)."""
+"""Tests of centre line detection and lighting flattening (bake.specimen.centreline)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from bake import synth
-from bake.centreline import detect_centre_u, flatten_lighting, luminance
+from bake.specimen import procedural as synth
+from bake.specimen.centreline import detect_centre_u, flatten_lighting, luminance
 
 STYLES = sorted(synth.STYLES)
 W, H = 256, 512

@@ -1,4 +1,4 @@
-"""Fast charts (issue 12, bake/charts.py): overlap-free with gutters, positive UV area, utilisation,
+"""Fast charts (issue 12, bake/atlas/charts.py): overlap-free with gutters, positive UV area, utilisation,
 stretch, determinism, a chart that must be split, and seam continuity of a bake against xatlas charts."""
 
 from __future__ import annotations
@@ -13,10 +13,14 @@ from scipy import ndimage
 from conftest import load_baked, shared_path, surface_samples, texture_lookup
 from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
 
-from bake import charts as charts_mod, mesh as mesh_mod, unwrap as unwrap_mod
+from bake.atlas import charts as charts_mod
+
+from bake.mesh import load as mesh_mod
+
+from bake.atlas import unwrap as unwrap_mod
 from bake.pipeline import BakeOptions, bake_file
-from bake.raster import uv_overlaps
-from bake.wood import PAPER_PERTURB
+from bake.texel.raster import uv_overlaps
+from bake.wood.model import PAPER_PERTURB
 
 
 def _mesh(tm: trimesh.Trimesh, name="m") -> mesh_mod.MeshData:

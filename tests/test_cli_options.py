@@ -26,8 +26,8 @@ from PIL import Image
 from conftest import ROOT, load_baked, surface_samples, texture_lookup, write_png
 from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
 
-from bake.cli import cli
-from bake.wood import PAPER_PERTURB
+from bake.app.cli import cli
+from bake.wood.model import PAPER_PERTURB
 
 README = ROOT / "README.md"
 SPEC_W, SPEC_H = 256, 512          # conftest.smooth_specimen
@@ -65,7 +65,7 @@ def bake_json(*args, cwd=None) -> dict:
 def subprocess_cli(*args, cwd=None):
     env = {k: v for k, v in os.environ.items() if k != "WOODBAKE_DEBUG"}
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "bake.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd or ROOT, env=env, timeout=600)
 
 
@@ -331,7 +331,7 @@ def test_padding(tmp_path, box, padding):
     within P texels (Euclidean) of a covered one, none with P = 0; the summary counts it."""
     from scipy import ndimage
 
-    from bake import mesh as mesh_mod
+    from bake.mesh import load as mesh_mod
     from bake.pipeline import BakeOptions, bake_mesh
 
     s = bake_json(box, "-o", tmp_path / "p.glb", "-r", 64, "--samples", 1, "--padding", padding)
@@ -582,7 +582,7 @@ def test_random_placement_and_seed(tmp_path, bar):
 
 def test_quiet_and_json_in_a_real_process(tmp_path, box):
     """-q: nothing on stdout or stderr; default: one `wrote` line; --json: strict JSON on stdout, no stderr."""
-    from bake.cli import COMPILE_NOTICE      # the one line a first run (cold kernel cache) may add
+    from bake.app.cli import COMPILE_NOTICE      # the one line a first run (cold kernel cache) may add
 
     def said(proc):
         return [ln for ln in proc.stderr.splitlines() if ln != COMPILE_NOTICE]

@@ -8,8 +8,8 @@ import tomllib
 import pytest
 from click.testing import CliRunner
 
-from bake.cli import cli
-from bake.config import find_pyproject, load_settings
+from bake.app.cli import cli
+from bake.app.config import find_pyproject, load_settings
 from bake.errors import UsageError
 
 PYPROJECT = """

@@ -19,7 +19,7 @@ from conftest import ROOT, load_baked, shared_path, surface_samples, texture_loo
 from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
 
 from bake.pipeline import BakeOptions, bake_file
-from bake.wood import PAPER_PERTURB
+from bake.wood.model import PAPER_PERTURB
 
 STRONG = ((0.12, 3.0), (0.06, 7.0))   # a perturbation big enough to move rings by several px
 

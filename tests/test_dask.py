@@ -21,8 +21,10 @@ from conftest import ROOT, SHARED
 
 pytest.importorskip("distributed")
 
-from bake import BakeOptions, bake_batch  # noqa: E402
-from bake.engine_dask import MISSING  # noqa: E402
+from bake import BakeOptions
+
+from bake import bake_batch  # noqa: E402
+from bake.app.dask import MISSING  # noqa: E402
 
 FAST = ["-r", "64", "--samples", "1", "--padding", "2"]
 FAST_OPTS = dict(resolution=64, samples=1, padding=2)
@@ -37,7 +39,7 @@ def _tetra(path: Path) -> Path:
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     """`dask scheduler` and two `dask worker`s (one thread each) on 127.0.0.1; the workers carry the
-    test-only hooks of bake.engine_dask._test_hooks. allowed-failures 1: a second death gives up."""
+    test-only hooks of bake.app.dask._test_hooks. allowed-failures 1: a second death gives up."""
     tmp = tmp_path_factory.mktemp("dask")
     sched_file = tmp / "scheduler.json"
     env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
@@ -100,7 +102,7 @@ def _batch_inputs(tmp: Path) -> list[Path]:
 def test_dask_cli_matches_jobs_1_bytes_and_report(cluster, tmp_path):
     inputs = _batch_inputs(tmp_path)
     one = bake_batch(inputs, tmp_path / "one", BakeOptions(**FAST_OPTS, random_placement=True, seed=5), jobs=1)
-    proc = subprocess.run([sys.executable, "-m", "bake.cli", *map(str, inputs), "-o", tmp_path / "dask", *FAST,
+    proc = subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, inputs), "-o", tmp_path / "dask", *FAST,
                            "--random-placement", "--seed", "5", "--scheduler", cluster["address"],
                            "--report", tmp_path / "dask.json", "--skip-existing"],
                           capture_output=True, text=True, timeout=300)
@@ -152,7 +154,7 @@ def test_worker_sigkilled_mid_asset_loses_nothing(cluster, tmp_path):
 
 def test_poisoned_asset_fails_alone(cluster, tmp_path):
     inputs = [_tetra(tmp_path / n) for n in ("poison.obj", "good.obj")]
-    proc = subprocess.run([sys.executable, "-m", "bake.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,
+    proc = subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,
                            "--scheduler", cluster["address"], "--report", tmp_path / "r.json"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 1, proc.stderr
@@ -177,7 +179,7 @@ def test_local_cluster_sends_referenced_files_and_specimen(tmp_path):
     (src / "crate.obj").write_text("mtllib ../mat/m.mtl\nusemtl wood\n" + text)
     opts = BakeOptions(**FAST_OPTS, specimen=str(tmp_path / "my specimen.png"))
     one = bake_batch([src / "crate.obj"], tmp_path / "one", opts, jobs=1, fmt="obj")
-    proc = subprocess.run([sys.executable, "-m", "bake.cli", str(src), "-o", tmp_path / "dask", *FAST, "-s",
+    proc = subprocess.run([sys.executable, "-m", "bake.app.cli", str(src), "-o", tmp_path / "dask", *FAST, "-s",
                            tmp_path / "my specimen.png", "--format", "obj", "--engine", "dask", "-j", "1",
                            "--report", tmp_path / "dask.json"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
@@ -194,17 +196,17 @@ def test_local_cluster_sends_referenced_files_and_specimen(tmp_path):
 
 def test_unreachable_scheduler_is_one_line(tmp_path):
     box = ROOT / "examples" / "box.obj"
-    proc = subprocess.run([sys.executable, "-m", "bake.cli", box, box.with_name("sphere.obj"), "-o", tmp_path, *FAST,
+    proc = subprocess.run([sys.executable, "-m", "bake.app.cli", box, box.with_name("sphere.obj"), "-o", tmp_path, *FAST,
                            "--scheduler", "tcp://127.0.0.1:9"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("woodbake: error: cannot reach the Dask scheduler"), proc.stderr
-    code = ("import sys; sys.modules['distributed'] = None; from bake.cli import main; "
+    code = ("import sys; sys.modules['distributed'] = None; from bake.app.cli import main; "
             f"main([{str(box)!r}, {str(box.with_name('sphere.obj'))!r}, '-o', {str(tmp_path)!r}, '--engine', 'dask'])")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.strip() == f"woodbake: error: {MISSING}", proc.stderr
     for flags in (["--shared-fs"], ["--dashboard"], ["--engine", "local", "--scheduler", "tcp://127.0.0.1:9"]):
-        proc = subprocess.run([sys.executable, "-m", "bake.cli", box, *flags], capture_output=True, text=True,
+        proc = subprocess.run([sys.executable, "-m", "bake.app.cli", box, *flags], capture_output=True, text=True,
                               cwd=tmp_path)
         assert proc.returncode == 2 and "dask" in proc.stderr.lower(), (flags, proc.stderr)
         assert not list(tmp_path.glob("*.glb"))
@@ -218,7 +220,7 @@ def test_ctrl_c_cancels_and_leaves_no_partial_outputs(tmp_path):
     inputs = [_tetra(src / n) for n in ("a.obj", "b.obj", "stall.obj")]
     pid_file = tmp_path / "stall.pid"
     env = {**os.environ, "WOODBAKE_TEST_STALL": f"stall.obj:{pid_file}"}
-    proc = subprocess.Popen([sys.executable, "-m", "bake.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,
+    proc = subprocess.Popen([sys.executable, "-m", "bake.app.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,
                              "--engine", "dask", "-j", "1"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     for _ in range(1200):

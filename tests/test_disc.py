@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from bake import disc
-from bake import specimen as sp
+from bake.specimen import disc
+from bake.specimen import library as sp
 from bake.pipeline import BakeOptions, bake_file
-from bake import wood
-from bake.wood import WoodParams, evaluate
+from bake.wood import model as wood
+from bake.wood.model import WoodParams, evaluate
 from conftest import ROOT, shared_path
 
 PITHS = {"douglasfir_C08d_crosssection.jpeg": (974, 846),               # estimated (+-10 px) in SOURCES.md

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from bake import disc
-from bake import specimen as sp
+from bake.specimen import disc
+from bake.specimen import library as sp
 from bake.pipeline import BakeOptions, bake_file
 from conftest import ROOT, shared_path, write_png
 from test_disc import PITHS, synthetic_disc
@@ -71,7 +71,7 @@ def test_bundled_specimen_keeps_its_catalogue_kind(tmp_path):
 
 
 def test_disc_photo_says_so_once_on_stderr(tmp_path, capsys):
-    from bake.cli import main
+    from bake.app.cli import main
 
     photo = shared_path("specimens", "douglasfir_C08d_crosssection.jpeg")
     mesh = ROOT / "examples" / "torus.obj"

@@ -40,7 +40,7 @@ def test_baked_gltf_validates(tmp_path, shape, suffix):
 
 def test_cli_main_job_writes_valid_glb(tmp_path):
     """`woodbake examples/vase.obj` (the quick start) writes vase_wood.glb in the current folder, valid."""
-    proc = subprocess.run([sys.executable, "-m", "bake.cli", str(ROOT / "examples" / "vase.obj"), "-r", "128",
+    proc = subprocess.run([sys.executable, "-m", "bake.app.cli", str(ROOT / "examples" / "vase.obj"), "-r", "128",
                            "--samples", "1", "-q"], cwd=tmp_path, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == ""

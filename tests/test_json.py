@@ -99,9 +99,9 @@ def test_bake_json_outputs_are_strict(tmp_path, kind):
 def test_single_chart_gap_is_null(tmp_path):
     """One kept chart has no gap to another: null, not Infinity."""
     from bake import BakeOptions
-    from bake.mesh import load
+    from bake.mesh.load import load
     from bake.pipeline import _uv_decision
-    from bake.unwrap import keep_uvs
+    from bake.atlas.unwrap import keep_uvs
 
     v, f, uv = _quad(0, 0, 0.1, 0.1, 1.0, 0.8)
     mesh_t = trimesh.Trimesh(v, f, process=False)
@@ -191,7 +191,7 @@ def _partial_uv_glb(path: Path) -> Path:
 
 
 def test_partial_uvs_say_which_parts_lack_them(tmp_path):
-    from bake.mesh import load
+    from bake.mesh.load import load
 
     glb = _partial_uv_glb(tmp_path / "parts.glb")
     mesh = load(glb)

@@ -8,11 +8,15 @@ import trimesh
 
 from contract import solid, srgb_encode
 
-from bake import baker, mesh as mesh_mod, unwrap as unwrap_mod
+from bake.texture import bake as baker
+
+from bake.mesh import load as mesh_mod
+
+from bake.atlas import unwrap as unwrap_mod
 from bake.colour import encode_srgb8
-from bake.pad import fill_empty
-from bake.raster import TexelPlan
-from bake.wood import MODES, PAPER_PERTURB, WoodParams, prepare_specimen, wood_points
+from bake.texture.pad import fill_empty
+from bake.texel.raster import TexelPlan
+from bake.wood.model import MODES, PAPER_PERTURB, WoodParams, prepare_specimen, wood_points
 
 
 def _specimen(h=512, w=256, seed=0):

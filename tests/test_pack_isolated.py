@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from bake import charts
+from bake.atlas import charts
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork on this platform")
 

@@ -55,7 +55,7 @@ def test_sdist_holds_what_the_wheel_build_needs(dists):
     with tarfile.open(dists["sdist"]) as tf:
         names = {n.split("/", 1)[1] for n in tf.getnames() if "/" in n}
     need = {"pyproject.toml", "README.md", "LICENSE", "PKG-INFO", "MANIFEST.in", "bake/__init__.py",
-            "bake/__main__.py", "bake/cli.py", "specimens/catalog.json", "specimens/LICENSE",
+            "bake/__main__.py", "bake/app/cli.py", "specimens/catalog.json", "specimens/LICENSE",
             "examples/box.obj", "examples/make_meshes.py", *(f"specimens/{n}.png" for n in SPECIMENS)}
     assert need <= names, sorted(need - names)
     assert not any("node_modules" in n for n in names)
@@ -76,7 +76,7 @@ def test_wheel_ships_specimens_licences_and_entry_points(dists):
         meta = zf.read(f"{info}/METADATA").decode()
         assert f"\nVersion: {bake.__version__}\n" in meta
         assert "\nLicense-Expression: MIT\n" in meta
-        assert "woodbake = bake.cli:main" in zf.read(f"{info}/entry_points.txt").decode()
+        assert "woodbake = bake.app.cli:main" in zf.read(f"{info}/entry_points.txt").decode()
         assert "MIT License" in zf.read("bake/specimens/LICENSE").decode()
 
 
@@ -113,7 +113,7 @@ def test_installed_wheel_finds_its_specimens_from_any_folder(dists, tmp_path):
 
 
 def test_checkout_finds_the_top_level_specimens():
-    from bake import specimen
+    from bake.specimen import library as specimen
 
     here = Path(bake.__file__).resolve().parent
     if (here / "specimens" / "catalog.json").is_file():

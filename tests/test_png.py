@@ -1,4 +1,4 @@
-"""bake.png against an independent decoder (PIL) and against zlib's own stream checks."""
+"""bake.export.png against an independent decoder (PIL) and against zlib's own stream checks."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bake.png import encode_png
+from bake.export.png import encode_png
 
 
 @pytest.mark.parametrize("shape", [(1, 1, 3), (1, 7, 3), (5, 1, 3), (37, 53, 3), (256, 300, 4), (64, 33),

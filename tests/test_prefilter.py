@@ -15,10 +15,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import aliasing  # noqa: E402
 
-from bake import prefilter as pf  # noqa: E402
+from bake.wood import prefilter as pf  # noqa: E402
 from bake.errors import UsageError  # noqa: E402
 from bake.pipeline import BakeOptions  # noqa: E402
-from bake.wood import PAPER_PERTURB, bilinear  # noqa: E402
+from bake.wood.model import PAPER_PERTURB, bilinear  # noqa: E402
 
 RES = 64   # 8 specimen px per texel
 
@@ -233,7 +233,7 @@ def test_filter_option_validated_and_reported(cases, folder):
 def test_footprint_of_a_tabulated_ring_shape():
     """Disc specimens tabulate eta(phi) at the full angle (wood.shape_eta): the footprint takes its
     derivative, with no fold at y = 0."""
-    from bake.wood import shape_eta
+    from bake.wood.model import shape_eta
 
     n = 360
     phi = -math.pi + 2 * math.pi * np.arange(n) / n
@@ -266,7 +266,7 @@ def _box_reference(spec, xa, xb, ya, yb):
 
 def _box_taps(spec, max_half, us, vs, hus, hvs):
     from numba import njit
-    from bake.wood import prepare_specimen
+    from bake.wood.model import prepare_specimen
 
     spec4 = prepare_specimen(spec)
     base = spec4.reshape(-1, 4)
@@ -365,7 +365,7 @@ def test_footprint_bound_holds():
 def test_footprint_skip_bound_holds():
     """Where the baker skips the footprint pass (baker._needs_footprints is False), the footprint
     really is within the 1 px box that equals the plain tap: every half width <= 1/2."""
-    from bake.baker import _needs_footprints
+    from bake.texture.bake import _needs_footprints
 
     rng = np.random.default_rng(7)
     amps, freqs = _paper_terms()

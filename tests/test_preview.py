@@ -1,4 +1,4 @@
-"""Tests of the headless Phong preview renderer (bake.preview).
+"""Tests of the headless Phong preview renderer (bake.preview.render).
 
 Every asset is generated here with trimesh; nothing outside the test's temporary folder is read.
 Renders are small (<= 200 px) to keep the suite fast; numba kernels are cached after the
@@ -14,9 +14,9 @@ import pytest
 import trimesh
 from PIL import Image
 
-from bake import preview
+from bake.preview import render as preview
 from bake.errors import UsageError, WoodbakeError
-from bake.preview import BACKGROUND_SRGB, preview_file, render, turntable
+from bake.preview.render import BACKGROUND_SRGB, preview_file, render, turntable
 
 BG = np.asarray(BACKGROUND_SRGB, dtype=np.int16)
 

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bake.cli import main
-from bake.preview import BACKGROUND_SRGB
+from bake.app.cli import main
+from bake.preview.render import BACKGROUND_SRGB
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 BOX = ROOT / "examples" / "box.obj"

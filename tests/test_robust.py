@@ -12,9 +12,9 @@ import trimesh
 from conftest import two_part_scene
 
 
-from bake import mesh as mesh_mod
-from bake import repair as repair_mod
-from bake import unwrap as unwrap_mod
+from bake.mesh import load as mesh_mod
+from bake.mesh import repair as repair_mod
+from bake.atlas import unwrap as unwrap_mod
 from bake.errors import WoodbakeError
 from bake.pipeline import BakeOptions, bake_file
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from bake.gltf import read_doc
+from bake.export.gltf import read_doc
 from bake.pipeline import BakeOptions, bake_file
 
 try:

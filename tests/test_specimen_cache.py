@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image
 
-from bake import specimen as sp
-from bake import synth
+from bake.specimen import library as sp
+from bake.specimen import procedural as synth
 
 
 def _shifted_rings(path, centre=70.3, w=192, h=256):
-    """A generated log (bake.synth) whose centre line is at `centre` px, as an sRGB PNG."""
+    """A generated log (bake.specimen.procedural) whose centre line is at `centre` px, as an sRGB PNG."""
     img = synth.synthesize("pine_straight", 1, w, h, centre)
     Image.fromarray((np.clip(img, 0, 1) * 255).round().astype(np.uint8)).save(path)
     return path
@@ -24,7 +24,7 @@ def test_detected_centre_is_cached_by_content(tmp_path, monkeypatch):
     files = list((tmp_path / "cache" / "woodbake" / "centres").glob("*.json"))
     assert len(files) == 1
     calls = []
-    monkeypatch.setattr("bake.centreline.detect_centre_u", lambda *a: calls.append(a) or (1.0, 0.0))
+    monkeypatch.setattr("bake.specimen.centreline.detect_centre_u", lambda *a: calls.append(a) or (1.0, 0.0))
     again = sp.load(str(photo))
     assert calls == [] and again.uc == first.uc and again.centre_confidence == first.centre_confidence
     files[0].write_text("{not json")                      # a damaged entry is detected again

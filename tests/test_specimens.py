@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from bake import specimen as sp
-from bake import synth
-from bake.cli import cli
+from bake.specimen import library as sp
+from bake.specimen import procedural as synth
+from bake.app.cli import cli
 from bake.pipeline import BakeOptions, bake_file
 from conftest import ROOT, shared_path
 

@@ -1,4 +1,4 @@
-"""Tests of the specimen synthesiser (bake.synth) and the bundled specimens."""
+"""Tests of the specimen synthesiser (bake.specimen.procedural) and the bundled specimens."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from bake import synth
-from bake.centreline import detect_centre_u, luminance
+from bake.specimen import procedural as synth
+from bake.specimen.centreline import detect_centre_u, luminance
 
 SPECIMENS = Path(__file__).resolve().parent.parent / "specimens"
 STYLES = sorted(synth.STYLES)

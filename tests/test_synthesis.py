@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bake import specimen as sp
-from bake import synth, synthesis
+from bake.specimen import library as sp
+from bake.specimen import procedural as synth
+from bake.specimen import quilt as synthesis
 from bake.colour import srgb_to_linear
 from bake.pipeline import BakeOptions, choose_scale, enlargement
 

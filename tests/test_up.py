@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from bake.gltf import read_doc
+from bake.export.gltf import read_doc
 from bake.pipeline import BakeOptions, bake_file
 
 try:
@@ -88,7 +88,7 @@ def test_up_z_on_a_scene_conjugates_node_transforms(tmp_path):
 
 
 def test_up_is_checked(tmp_path, zup, capsys):
-    from bake.cli import main
+    from bake.app.cli import main
 
     with pytest.raises(SystemExit) as exc:
         main([str(zup), "-o", str(tmp_path / "x.glb"), "--up", "x"])

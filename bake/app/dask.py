@@ -1,8 +1,8 @@
-"""The Dask engine of `bake.batch`: a batch baked on a Dask cluster (`--engine dask`, `--scheduler`).
+"""The Dask engine of `bake.app.batch`: a batch baked on a Dask cluster (`--engine dask`, `--scheduler`).
 
 This module is only imported when a batch asks for it: Dask is an optional dependency
 (`pip install woodbake[dask]`), so `import bake` and the local engine never need it. Everything
-Dask-specific (client, cluster, plugin, futures, KilledWorker) lives here; `bake.batch` plans the
+Dask-specific (client, cluster, plugin, futures, KilledWorker) lives here; `bake.app.batch` plans the
 batch (output names, --skip-existing, sidecars, the report) and calls `DaskEngine.run` exactly as
 it calls the local pool.
 
@@ -34,9 +34,9 @@ import warnings
 from pathlib import Path
 from urllib.parse import unquote
 
-from . import __version__
-from .errors import UsageError, WoodbakeError
-from .files import write_bytes_atomic
+from bake import __version__
+from bake.errors import UsageError, WoodbakeError
+from bake.files import write_bytes_atomic
 
 try:   # optional dependency: the one-line error below says how to get it
     import distributed
@@ -114,7 +114,7 @@ def _sha256_file(path: str) -> str:
 def specimen_spec(options) -> dict:
     """How the worker finds the specimen: a catalogue name it resolves itself (checked by hash), or
     an image path whose bytes travel once per worker (the plugin)."""
-    from . import specimen as specimen_mod
+    from bake.specimen import library as specimen_mod
 
     try:
         entry = specimen_mod.resolve(options.specimen)
@@ -168,7 +168,7 @@ def _test_hooks(name: str) -> None:
 
 def _numba_threads(hosts: dict) -> int:
     """Threads per asset from this worker's own cores: cores // (assets at once on this host)."""
-    from .batch import _cpu_count
+    from bake.app.batch import _cpu_count
 
     worker = distributed.get_worker()
     host = worker.address.rsplit(":", 1)[0]
@@ -207,7 +207,7 @@ def _exit_quietly_at_shutdown() -> None:
     if _EXIT_HOOKED:
         return
     _EXIT_HOOKED = True
-    if not os.environ.get("WOODBAKE_DEBUG"):   # as bake.cli.main: library warnings are not the user's business
+    if not os.environ.get("WOODBAKE_DEBUG"):   # as bake.app.cli.main: library warnings are not the user's business
         warnings.simplefilter("ignore")
     import atexit
     import sys
@@ -224,11 +224,11 @@ def _exit_quietly_at_shutdown() -> None:
 def bake_remote(index: int, input_path: str, output: str, options, payload, spec: dict, hosts: dict,
                 version: str) -> dict:
     """One asset on a worker. `payload` None: shared filesystem (paths used directly). Returns the
-    record of `bake.batch._run_asset`, with `worker`, and (no shared filesystem) `files`:
+    record of `bake.app.batch._run_asset`, with `worker`, and (no shared filesystem) `files`:
     {output file name: bytes}; paths in it are still the worker's (`bake_local_paths` maps them)."""
     import dataclasses
 
-    from .batch import _run_asset
+    from bake.app.batch import _run_asset
 
     worker = distributed.get_worker().address
     _exit_quietly_at_shutdown()
@@ -248,7 +248,7 @@ def bake_remote(index: int, input_path: str, output: str, options, payload, spec
                     "seconds": 0.0, "summary": None, "worker": worker}
         options = dataclasses.replace(options, specimen=worker_spec)
     elif spec["kind"] == "name" and spec.get("sha256"):
-        from . import specimen as specimen_mod
+        from bake.specimen import library as specimen_mod
         try:
             p = specimen_mod.resolve(spec["name"]).get("path")
             ok = p and os.path.isfile(p) and _sha256_file(p) == spec["sha256"]
@@ -338,7 +338,7 @@ class DaskEngine:
 
     @contextlib.contextmanager
     def _client(self, n_tasks: int):
-        from .batch import _cpu_count
+        from bake.app.batch import _cpu_count
 
         t0 = time.perf_counter()
         with contextlib.ExitStack() as stack:

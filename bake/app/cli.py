@@ -12,11 +12,11 @@ from pathlib import Path
 
 import click
 
-from . import __version__
-from .errors import UsageError, WoodbakeError
-from .files import dumps_json, finite_or_none
-from .prefilter import DEFAULT_FILTER
-from .wood import MODES, PAPER_PERTURB
+from bake import __version__
+from bake.errors import UsageError, WoodbakeError
+from bake.files import dumps_json, finite_or_none
+from bake.wood.prefilter import DEFAULT_FILTER
+from bake.wood.model import MODES, PAPER_PERTURB
 
 
 def _fail(message: str, code: int) -> None:
@@ -87,7 +87,7 @@ def _progress_factory(quiet: bool):
     tty = sys.stderr.isatty()
 
     def progress(done, total):
-        if done == 0:              # the bake is about to start (bake.baker.bake_texture)
+        if done == 0:              # the bake is about to start (bake.texture.bake.bake_texture)
             if not state.get("checked"):
                 state["checked"] = True
                 if not _kernels_cached():
@@ -177,7 +177,7 @@ def _progress_factory(quiet: bool):
 def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resolution, samples, mode, perturb,
              axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, charts, as_json, quiet, **prep):
     """Bake wood onto MESH files (OBJ, PLY, STL, OFF, GLB, glTF)."""
-    from .pipeline import BakeOptions, bake_file
+    from bake.pipeline import BakeOptions, bake_file
 
     batch = {k: prep.pop(k) for k in BATCH_PARAMS}
     batch["preview"] = prep.pop("preview_png", None)
@@ -199,7 +199,7 @@ BATCH_PARAMS = ("random_placement", "max_offset", "max_tilt", "seed", "jobs", "f
 
 
 def _kind_note(rec) -> str | None:
-    """The note of a specimen recognised as an end-grain disc (bake.specimen.load), if any."""
+    """The note of a specimen recognised as an end-grain disc (bake.specimen.library.load), if any."""
     notes = (rec.get("summary") or {}).get("notes") or []
     return next((n for n in notes if "looks like an end-grain disc" in n), None)
 
@@ -218,15 +218,15 @@ def _check_perturb_used(options, source: str) -> None:
 def _kernels_cached() -> bool:
     """Whether numba's cache for this source version already holds the bake kernel."""
     folder = os.environ.get("NUMBA_CACHE_DIR")
-    return not folder or any(Path(folder).rglob("baker.bake_tiles*.nbi"))
+    return not folder or any(Path(folder).rglob("bake.bake_tiles*.nbi"))
 
 
 def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
-    """Apply the config, bake every asset with `bake.batch.bake_batch`, print, and set the exit status."""
+    """Apply the config, bake every asset with `bake.app.batch.bake_batch`, print, and set the exit status."""
     import dataclasses
 
-    from .batch import bake_batch, expand_inputs
-    from .config import explicit_from_click, load_settings
+    from bake.app.batch import bake_batch, expand_inputs
+    from bake.app.config import explicit_from_click, load_settings
 
     ctx = click.get_current_context()
     options = dataclasses.replace(options, **{k: batch[k] for k in ("random_placement", "max_offset", "max_tilt",
@@ -324,7 +324,7 @@ def config_group():
 @click.option("--json", "as_json", is_flag=True, help="Print {settings, sources, files} as JSON.")
 def config_show(config_file, preset, as_json):
     """Print the effective settings and where each comes from (a pasteable [tool.woodbake] table)."""
-    from .config import load_settings, to_toml
+    from bake.app.config import load_settings, to_toml
 
     settings = load_settings(config=config_file, preset=preset)
     settings.options.validate()
@@ -360,7 +360,7 @@ def _asset_files(asset: Path) -> list[Path]:
 def _preview_targets(files, output, fmt, preview: Path | None, is_batch: bool) -> list[Path | None]:
     """The PNG each bake's --preview writes: the file itself for one mesh, else <asset stem>_preview.png
     in the --preview folder. Checked before any baking starts."""
-    from .batch import plan_outputs
+    from bake.app.batch import plan_outputs
     if preview is None:
         return [None] * len(files)
     if is_batch and not preview.is_dir():
@@ -375,7 +375,7 @@ def _preview_targets(files, output, fmt, preview: Path | None, is_batch: bool) -
 
 def _write_previews(records, pngs, say=None) -> None:
     """Render each baked (or up-to-date) asset to its PNG; list the PNG among its outputs."""
-    from .preview import preview_file
+    from bake.preview.render import preview_file
     for rec, png in zip(records, pngs):
         if png is None or rec["status"] == "failed":
             continue
@@ -398,14 +398,14 @@ def _write_previews(records, pngs, say=None) -> None:
 @click.option("-q", "--quiet", is_flag=True, help="No messages.")
 def preview_cmd(asset, output, size, turntable, quiet):
     """Render a Phong-lit 3/4 view of a baked GLB / glTF / OBJ to a PNG (headless, CPU)."""
-    from .preview import preview_file
+    from bake.preview.render import preview_file
     if asset.suffix.lower() not in ASSET_SUFFIXES:
         raise UsageError(f"cannot preview {asset}: give a .glb, .gltf or .obj file")
     if not 16 <= size <= 8192:
         raise UsageError(f"--size {size} is out of range: use 16 to 8192 px")
     if not 0 <= turntable <= 64:
         raise UsageError(f"--turntable {turntable} is out of range: use 0 to 64 views")
-    columns = next(c for c in range(1, 9) if c * c >= max(turntable, 1))   # the sheet's grid (bake.preview)
+    columns = next(c for c in range(1, 9) if c * c >= max(turntable, 1))   # the sheet's grid (bake.preview.render)
     if size * columns > 16384:
         raise UsageError(f"--size {size} with --turntable {turntable} makes a sheet over 16384 px wide: "
                          "use a smaller --size")
@@ -439,7 +439,7 @@ def specimens_group():
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON list.")
 def specimens_list(as_json):
     """List bundled and user specimens."""
-    from . import specimen as sp
+    from bake.specimen import library as sp
     rows = [sp.entry_summary(e) for e in sp.catalog()]
     if as_json:
         click.echo(dumps_json(rows))
@@ -455,7 +455,7 @@ def specimens_list(as_json):
 @click.argument("name")
 def specimens_show(name):
     """Show one specimen's catalogue entry (JSON)."""
-    from . import specimen as sp
+    from bake.specimen import library as sp
     for e in sp.catalog():
         if e["name"] == name:
             click.echo(dumps_json(sp.entry_summary(e)))
@@ -475,7 +475,7 @@ def specimens_show(name):
 @click.option("--description", default=None)
 def specimens_add(path, name, width_m, centre_u, kind, pith, label, description):
     """Copy an image into the user library and add its catalogue entry."""
-    from . import specimen as sp
+    from bake.specimen import library as sp
     if pith is not None and kind != "disc":
         raise UsageError("--pith applies to --kind disc only")
     e = sp.add_specimen(path, name, width_m=width_m, centre_u=centre_u, kind=kind,
@@ -486,7 +486,7 @@ def specimens_add(path, name, width_m, centre_u, kind, pith, label, description)
 
 
 @specimens_group.command("synth")
-@click.option("--style", required=True, help="One of the synthesiser's styles (bake.synth.STYLES).")
+@click.option("--style", required=True, help="One of the synthesiser's styles (bake.specimen.procedural.STYLES).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="PNG to write.")
 @click.option("--width", type=int, default=1024, show_default=True)
@@ -494,7 +494,7 @@ def specimens_add(path, name, width_m, centre_u, kind, pith, label, description)
 @click.option("--centre-u", type=float, default=None, help="Centre line, px (default: width / 2).")
 def specimens_synth(style, seed, output, width, height, centre_u):
     """Synthesise a radial specimen; the same seed gives the same image."""
-    from . import synth
+    from bake.specimen import procedural as synth
     if style not in synth.STYLES:
         raise UsageError(f"unknown --style {style!r}: use one of {', '.join(synth.STYLES)}")
     if not (16 <= width <= 16384 and 16 <= height <= 16384):
@@ -513,7 +513,7 @@ def specimens_synth(style, seed, output, width, height, centre_u):
 @click.option("--json", "as_json", type=click.Path(path_type=Path), default=None, help="Also write all figures as JSON here.")
 def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
     """Benchmark: kernel samples/s vs plain numpy, stage times, peak RSS, cold vs warm compile cache."""
-    from . import bench
+    from bake.app import bench
 
     if unwrap_only:
         result = bench.unwrap_charts(repeats=repeats, echo=click.echo)

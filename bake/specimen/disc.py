@@ -32,8 +32,8 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .centreline import luminance
-from .errors import WoodbakeError
+from bake.specimen.centreline import luminance
+from bake.errors import WoodbakeError
 
 SHAPE_ANGLES = 360   # entries of the tabulated ring shape
 RAYS = 720           # rays sampled round the pith

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .wood import ring_table, shape_eta, sin32
+from bake.wood.model import ring_table, shape_eta, sin32
 
 
 FILTERS = ("none", "trilinear", "aniso", "sat", "box")

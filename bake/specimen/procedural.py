@@ -21,7 +21,7 @@ The picture is built like a real piece of wood:
 * optionally knots (dark ellipses with rings deflecting around them) and ray flecks.
 
 All randomness comes from ``numpy.random.default_rng`` seeded with ``(seed, component)``, so the
-same seed gives a bit-identical image.  Run ``python -m bake.synth --all`` to regenerate the
+same seed gives a bit-identical image.  Run ``python -m bake.specimen.procedural --all`` to regenerate the
 bundled specimens in ``specimens/`` and ``specimens/catalog.json``.
 """
 
@@ -451,7 +451,7 @@ def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
     """Write an (H, W, 3) [0, 1] sRGB image as an 8-bit PNG, atomically (temp file + os.replace)."""
     import OpenImageIO as oiio
 
-    from .files import atomic_path, dumps_json
+    from bake.files import atomic_path, dumps_json
 
     data = np.ascontiguousarray(to_uint8(img))
     h, w = data.shape[:2]
@@ -476,7 +476,7 @@ def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
 # bundled specimens
 
 # The top-level specimens/ folder of a source checkout (shipped in wheels as bake/specimens).
-SPECIMENS_DIR = Path(__file__).resolve().parent.parent / "specimens"
+SPECIMENS_DIR = Path(__file__).resolve().parents[2] / "specimens"
 
 # catalogue order: the first entry is the default specimen
 BUNDLED: list[dict] = [
@@ -504,7 +504,7 @@ def generate_bundled(folder: str | os.PathLike = SPECIMENS_DIR, names: list[str]
             "centre_u": float(centre), "width_m": _PARAMS[entry["style"]].width_m,
             "description": STYLES[entry["style"]],
         })
-    from .files import atomic_path, dumps_json
+    from bake.files import atomic_path, dumps_json
 
     with atomic_path(folder / "catalog.json") as tmp:
         Path(tmp).write_text(dumps_json(catalog) + "\n", encoding="utf-8")
@@ -513,7 +513,7 @@ def generate_bundled(folder: str | os.PathLike = SPECIMENS_DIR, names: list[str]
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bake.synth", description="Synthesise radial wood specimens.")
+    ap = argparse.ArgumentParser(prog="python -m bake.specimen.procedural", description="Synthesise radial wood specimens.")
     ap.add_argument("--all", action="store_true", help="regenerate every bundled specimen and catalog.json")
     ap.add_argument("--out", default=str(SPECIMENS_DIR), help="folder for --all (default: specimens/)")
     ap.add_argument("--style", choices=sorted(STYLES), help="synthesise one style to --file")

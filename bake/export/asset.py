@@ -1,6 +1,6 @@
 """Export the baked asset: GLB / glTF (PBR baseColor texture) or OBJ + MTL + PNG, atomically.
 
-UVs are kept OBJ-style (v up) throughout; the glTF writer (`bake.gltf`) flips v, so the GLB and
+UVs are kept OBJ-style (v up) throughout; the glTF writer (`bake.export.gltf`) flips v, so the GLB and
 the OBJ of one bake show the same texel at the same surface point.
 """
 
@@ -13,9 +13,9 @@ import numpy as np
 import trimesh
 from PIL import Image
 
-from .errors import UsageError
-from .files import atomic_path, write_bytes_atomic
-from .png import encode_png
+from bake.errors import UsageError
+from bake.files import atomic_path, write_bytes_atomic
+from bake.export.png import encode_png
 
 FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}
 ROUGHNESS = 0.6
@@ -42,7 +42,7 @@ def wood_material(texture: np.ndarray, name: str = "wood"):
 
 
 def png_bytes(texture: np.ndarray) -> bytes:
-    """The texture as PNG (bake.png: parallel deflate)."""
+    """The texture as PNG (bake.export.png: parallel deflate)."""
     return encode_png(texture)
 
 
@@ -61,12 +61,12 @@ def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | 
                  gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None) -> list[str]:
     """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
 
-    GLB / glTF: written here (`bake.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
+    GLB / glTF: written here (`bake.export.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
     (nodes, names, transforms, one mesh per input mesh with one primitive per input primitive),
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
     input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
     """
-    from . import gltf as gltf_mod
+    from bake.export import gltf as gltf_mod
 
     png = png if png is not None else png_bytes(texture)
     path = Path(path)

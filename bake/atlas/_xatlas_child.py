@@ -1,4 +1,4 @@
-"""Child-process entry for xatlas: `python -m bake._xatlas_child IN.npz OUT.npz`.
+"""Child-process entry for xatlas: `python -m bake.atlas._xatlas_child IN.npz OUT.npz`.
 
 xatlas can segfault or hang on some meshes; running it here keeps the parent alive.
 Only numpy and xatlas are imported so the child starts fast.

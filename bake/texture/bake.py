@@ -21,10 +21,10 @@ import numba
 import numpy as np
 from numba import njit
 
-from .colour import encode_srgb8
-from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
-from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
-from .wood import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
+from bake.colour import encode_srgb8
+from bake.texel.raster import centre_order, gutter_owners, primary_owners, raster_subsamples
+from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
+from bake.wood.model import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
 
 COVERED, GUTTER = 1, 2
 _HALF = np.float32(0.5)
@@ -186,7 +186,7 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
             continue
         beg[m] = ms
         wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
-        if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.prefilter), by runs
+        if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.wood.prefilter), by runs
             t = 0      # of texels not certain to stay under the plain tap's 1 px box
             while t < m:
                 t0 = t
@@ -234,7 +234,7 @@ def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
     their sample counts into `counts`. Worker w of nw (`bake_texture` runs one thread per worker:
     nogil, so they run in parallel, and no parallel compiler pass is needed).
 
-    `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.prefilter.Prefilter.args()
+    `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.wood.prefilter.Prefilter.args()
     (filter 0 = point samples, the contract); per triangle t, a texel it owns takes sub[t] x sub[t]
     sub-samples (prefilter.sub_grid; <= n) and cj[t] = |dX/dx| + |dX/dy| (float32); `bsp` reads
     the point samples from the specimen's cubic B-spline (eq. 7 at lookup time) instead of bilinear.
@@ -256,7 +256,7 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
     samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
     the bottom; `progress(done, total)` is called before the first batch of tiles (done = 0) and after each; `prefilter` is a
-    bake.prefilter.Prefilter (None: point samples, the contract); `sub` its per-triangle sub-sample
+    bake.wood.prefilter.Prefilter (None: point samples, the contract); `sub` its per-triangle sub-sample
     grid (prefilter.sub_grid, made here when not given); `bspline` makes point samples read the
     specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space divided by C).
     """

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from .colour import srgb_to_linear
-from .errors import UsageError, WoodbakeError
-from .files import dumps_json, finite_or_none, write_json_atomic
+from bake.colour import srgb_to_linear
+from bake.errors import UsageError, WoodbakeError
+from bake.files import dumps_json, finite_or_none, write_json_atomic
 
 CATALOG_NAME = "catalog.json"
-_PACKAGE_DIR = Path(__file__).resolve().parent
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]   # bake/
 
 
 def bundled_dir() -> Path:
@@ -30,7 +30,7 @@ def bundled_dir() -> Path:
     source checkout or editable install (the package's parent holds pyproject.toml)."""
     from importlib import resources
 
-    packaged = Path(str(resources.files(__package__).joinpath("specimens")))
+    packaged = Path(str(resources.files("bake").joinpath("specimens")))
     if (packaged / CATALOG_NAME).is_file():
         return packaged
     checkout = _PACKAGE_DIR.parent
@@ -58,14 +58,14 @@ class Specimen:
     enlarge_method: str = "none"
     centre_detected: bool = False
     centre_confidence: float | None = None
-    shape: np.ndarray | None = None      # disc: tabulated ring shape eta(phi) (bake.disc); None = sine sum
+    shape: np.ndarray | None = None      # disc: tabulated ring shape eta(phi) (bake.specimen.disc); None = sine sum
     pith: tuple[float, float] | None = None
     pith_detected: bool = False
     pith_confidence: float | None = None
     flattened: bool = False
-    kind_source: str = "default"         # option | catalogue | default | detected (a disc recognised, bake.disc)
+    kind_source: str = "default"         # option | catalogue | default | detected (a disc recognised, bake.specimen.disc)
     kind_note: str | None = None         # one line saying what was recognised, for notes and stderr
-    disc_evidence: dict | None = None    # bake.disc.recognise_disc's features, when it ran
+    disc_evidence: dict | None = None    # bake.specimen.disc.recognise_disc's features, when it ran
 
     @property
     def width(self) -> int:
@@ -120,7 +120,7 @@ def default_specimen_name() -> str:
     entries = read_catalog(BUNDLED_DIR)
     if not entries:
         raise WoodbakeError(f"no bundled specimens in {BUNDLED_DIR}: the installation is incomplete (reinstall "
-                            "woodbake; in a source checkout run `python -m bake.synth --all`)")
+                            "woodbake; in a source checkout run `python -m bake.specimen.procedural --all`)")
     return entries[0]["name"]
 
 
@@ -220,7 +220,7 @@ def has_ring_texture(img: np.ndarray, min_crossings: int = 8) -> bool:
     (A plain or two-tone image has no mirror axis to find; it keeps the paper's w_s / 2.)"""
     from scipy import ndimage
 
-    from .centreline import luminance
+    from bake.specimen.centreline import luminance
     y = luminance(img)
     step = max(1, y.shape[0] // 64)
     rows = y[::step]
@@ -239,8 +239,8 @@ _DISC_CACHE: dict = {}
 
 
 def _prepare_disc(path: str, lin_top: np.ndarray, pith, flatten: bool):
-    """bake.disc.prepare_disc, cached per (file, mtime, pith, flatten) within the process."""
-    from .disc import prepare_disc
+    """bake.specimen.disc.prepare_disc, cached per (file, mtime, pith, flatten) within the process."""
+    from bake.specimen.disc import prepare_disc
     key = (path, os.path.getmtime(path), None if pith is None else tuple(pith), flatten)
     if key not in _DISC_CACHE:
         _DISC_CACHE.clear()
@@ -265,8 +265,8 @@ def _centre_cache_file(path: str, flatten: bool) -> Path | None:
 
 
 def _detected_centre(path: str, gamma: np.ndarray, flatten: bool) -> tuple[float, float]:
-    """bake.centreline.detect_centre_u of a photo, remembered per file content (0.2-0.4 s a bake saved)."""
-    from .centreline import detect_centre_u
+    """bake.specimen.centreline.detect_centre_u of a photo, remembered per file content (0.2-0.4 s a bake saved)."""
+    from bake.specimen.centreline import detect_centre_u
 
     cache = _centre_cache_file(path, flatten)
     if cache is not None and cache.is_file():
@@ -285,8 +285,8 @@ _RECOGNISED: dict = {}
 
 
 def _recognise_disc(path: str, lin_top: np.ndarray, flatten: bool):
-    """bake.disc.recognise_disc, cached per (file, mtime, flatten) within the process."""
-    from .disc import recognise_disc
+    """bake.specimen.disc.recognise_disc, cached per (file, mtime, flatten) within the process."""
+    from bake.specimen.disc import recognise_disc
     key = (path, os.path.getmtime(path), flatten)
     if key not in _RECOGNISED:
         _RECOGNISED.clear()
@@ -306,11 +306,11 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     """Load a specimen by name or path, linear and bottom-up, with its catalogue metadata.
 
     Radial specimens: an unknown centre line (not in the catalogue, not given) is detected
-    (`bake.centreline.detect_centre_u`). Discs (`kind="disc"`, end-grain photos): the pith is the
+    (`bake.specimen.centreline.detect_centre_u`). Discs (`kind="disc"`, end-grain photos): the pith is the
     given one, the catalogue's, or detected; the disc becomes an equivalent radial specimen plus
-    its measured ring shape (`bake.disc`). `flatten` divides out low-frequency uneven lighting.
+    its measured ring shape (`bake.specimen.disc`). `flatten` divides out low-frequency uneven lighting.
     """
-    from .centreline import flatten_lighting
+    from bake.specimen.centreline import flatten_lighting
 
     entry = resolve(name_or_path)
     source = "option" if kind else "catalogue" if entry.get("kind") else "default"
@@ -441,7 +441,7 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
              "centre_u": None, "width_m": width_m, "description": description or f"added from {Path(path).name}"}
     if kind == "radial":
         if centre_u is None:
-            from .centreline import detect_centre_u
+            from bake.specimen.centreline import detect_centre_u
             cu, conf = detect_centre_u(np.sqrt(np.clip(_linear_top(px, is_linear), 0, None)))
             entry.update(centre_u=round(float(cu), 2), centre_detected=True, centre_confidence=round(conf, 3))
         else:
@@ -450,7 +450,7 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
             entry["centre_u"] = float(centre_u)
     else:
         if pith is None:
-            from .disc import detect_pith
+            from bake.specimen.disc import detect_pith
             x, y, conf = detect_pith(px)
             entry.update(pith=[round(x, 1), round(y, 1)], pith_detected=True)
         else:
@@ -487,8 +487,8 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
 
 
 def enlarge_synthesize(spec: Specimen, factor: float, seed: int = 0) -> Specimen:
-    """Eq. 7 by texture synthesis (bake.synthesis): extend the specimen by C in radius and height,
+    """Eq. 7 by texture synthesis (bake.specimen.quilt): extend the specimen by C in radius and height,
     ring scale kept (image quilting along the grain, mirrored about the centre line)."""
-    from .synthesis import synthesize_enlarge
+    from bake.specimen.quilt import synthesize_enlarge
     q = synthesize_enlarge(spec.pixels, spec.uc, factor, seed=seed, max_pixels=MAX_SPECIMEN_PIXELS)
     return replace(spec, pixels=q.pixels, centre_u=q.centre_u, enlarge=float(factor), enlarge_method="synthesize")

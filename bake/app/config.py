@@ -19,7 +19,7 @@ import types
 import typing
 from pathlib import Path
 
-from .errors import UsageError
+from bake.errors import UsageError
 
 BATCH_DEFAULTS = {"jobs": None, "format": None, "skip_existing": False}
 # Bake options whose CLI parameter has another name.
@@ -85,7 +85,7 @@ def read_table(path: str | os.PathLike) -> dict:
 
 
 def _fields() -> dict:
-    from .pipeline import BakeOptions
+    from bake.pipeline import BakeOptions
 
     hints = typing.get_type_hints(BakeOptions)
     return {f.name: hints.get(f.name) for f in dataclasses.fields(BakeOptions)}
@@ -101,7 +101,7 @@ def _number(v, where: str) -> float:
 
 def coerce(key: str, value, hint, where: str):
     """A TOML value as the Python value of option `key` (type `hint`); UsageError naming `where`."""
-    from .cli import parse_pair, parse_perturb
+    from bake.app.cli import parse_pair, parse_perturb
 
     if key == "perturb":
         if isinstance(value, str):
@@ -185,7 +185,7 @@ def load_settings(options=None, explicit: typing.Iterable[str] = (), config: str
                   preset: str | None = None, batch: dict | None = None, cwd=None) -> Settings:
     """The effective settings: `options`/`batch` (the command line's values) win for the keys in
     `explicit`; every other key takes the config's value when it has one, else its default."""
-    from .pipeline import BakeOptions
+    from bake.pipeline import BakeOptions
 
     options = options or BakeOptions()
     batch = {**BATCH_DEFAULTS, **(batch or {})}

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import charts as charts_mod
-from .errors import UsageError, WoodbakeError
-from .mesh import MeshData
+from bake.atlas import charts as charts_mod
+from bake.errors import UsageError, WoodbakeError
+from bake.mesh.load import MeshData
 
 
 @dataclass
@@ -74,7 +74,7 @@ def _run_child(vertices: np.ndarray, faces: np.ndarray, options: dict, timeout: 
         src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
         np.savez(src, vertices=vertices, faces=faces, options=json.dumps(options))
         try:
-            proc = subprocess.run([sys.executable, "-m", "bake._xatlas_child", src, dst],
+            proc = subprocess.run([sys.executable, "-m", "bake.atlas._xatlas_child", src, dst],
                                   capture_output=True, timeout=timeout)
         except subprocess.TimeoutExpired:
             return {"status": "timeout"}
@@ -121,7 +121,7 @@ def _timed_out(mesh: MeshData, timeout: float, t0: float) -> None:
 def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
     """Fast charts (bake/charts.py) packed by xatlas, in this process; checked overlap-free at `resolution`.
     The timeout is checked after charting and after packing (neither is interrupted)."""
-    from .raster import uv_overlaps
+    from bake.texel.raster import uv_overlaps
 
     t0 = time.perf_counter()
     welded, wfaces = _welded(mesh)

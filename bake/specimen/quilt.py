@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from .errors import WoodbakeError
+from bake.errors import WoodbakeError
 
 TOLERANCE = 0.10   # candidates within (1 + TOLERANCE) x the least overlap error are eligible
 

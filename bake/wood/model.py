@@ -128,7 +128,7 @@ def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: Wood
     for a, f in zip(amps, freqs):                        # eq. 4: eta = sum A_i sin(alpha_i theta)
         eta = eta + a * np.sin(f * theta)
     if shape is not None and len(shape) and params.mode == "perturbed":   # disc: tabulated eta(atan2(y, x))
-        from .disc import shape_lookup
+        from bake.specimen.disc import shape_lookup
         eta = shape_lookup(np.asarray(shape, np.float64), x.astype(np.float64), y.astype(np.float64)).astype(np.float32)
     rr = r * (np.float32(1) + eta)                       # eq. 5: r -> r (1 + eta)
     v = np.float32(spec.shape[0] / 2) + z                # eq. 1: v = hs/2 + z
@@ -149,7 +149,7 @@ def ring_table(amps, freqs):
 
 @njit(cache=True, inline="always")
 def shape_eta(x, y, tab):
-    """Tabulated ring shape (end-grain disc specimens, bake.disc): (eta, d eta / d phi) as float32 at
+    """Tabulated ring shape (end-grain disc specimens, bake.specimen.disc): (eta, d eta / d phi) as float32 at
     phi = atan2(y, x) in [-pi, pi], the periodic linear interpolation of tab[j] = eta(-pi + 2 pi j / n).
 
     The one extension of the contract: when `freqs` is empty and `amps` is not, `amps` is this table

@@ -17,8 +17,8 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
 
-from .baker import _encode, _tables
-from .colour import srgb_to_linear
+from bake.texture.bake import _encode, _tables
+from bake.colour import srgb_to_linear
 
 
 def _linear(src, dec, y, x, c):

@@ -37,8 +37,8 @@ import trimesh
 from numba import njit, prange
 from PIL import Image
 
-from .errors import UsageError, WoodbakeError
-from .files import atomic_path
+from bake.errors import UsageError, WoodbakeError
+from bake.files import atomic_path
 
 __all__ = [
     "BACKGROUND_SRGB",

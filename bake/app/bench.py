@@ -41,7 +41,7 @@ def make_mesh(name: str, folder: Path) -> Path:
 
 def _child_bake(mesh: str, res: int, samples: int, out: str) -> dict:
     """One bake in this (child) process: the pipeline's timings, plus CPU time and peak RSS."""
-    from .pipeline import BakeOptions, bake_file
+    from bake.pipeline import BakeOptions, bake_file
 
     opts = BakeOptions(resolution=res, samples=samples, uv="unwrap")
     if hasattr(opts, "filter"):          # the contract's point samples (issue 3), not area sampling
@@ -57,11 +57,13 @@ def _child_bake(mesh: str, res: int, samples: int, out: str) -> dict:
 def _child_kernel(mesh: str, res: int, samples: int, numpy_samples: int) -> dict:
     """Kernel alone on the real plan (wall and CPU time), and `evaluate` (numpy) vs the compiled
     `wood_points` on a subset of the same sub-sample positions."""
-    from . import mesh as mesh_mod, specimen as specimen_mod, unwrap as unwrap_mod
-    from .baker import bake_texture
-    from .pipeline import BakeOptions, auto_axis, choose_scale
-    from .raster import TexelPlan
-    from .wood import Placement, WoodParams, evaluate, prepare_specimen, wood_points
+    from bake.mesh import load as mesh_mod
+    from bake.specimen import library as specimen_mod
+    from bake.atlas import unwrap as unwrap_mod
+    from bake.texture.bake import bake_texture
+    from bake.pipeline import BakeOptions, auto_axis, choose_scale
+    from bake.texel.raster import TexelPlan
+    from bake.wood.model import Placement, WoodParams, evaluate, prepare_specimen, wood_points
 
     m = mesh_mod.check(mesh_mod.load(mesh))
     atlas = unwrap_mod.unwrap(m, res, 8)
@@ -111,7 +113,7 @@ def _child_kernel(mesh: str, res: int, samples: int, numpy_samples: int) -> dict
 
 
 def _spawn(args: list[str], env: dict | None = None) -> dict:
-    proc = subprocess.run([sys.executable, "-m", "bake.bench", *args], capture_output=True, text=True,
+    proc = subprocess.run([sys.executable, "-m", "bake.app.bench", *args], capture_output=True, text=True,
                           env={**os.environ, **(env or {})})
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr[-2000:])
@@ -124,8 +126,8 @@ def _med(rows, key):
 
 def unwrap_tradeoffs(meshes=("20k", "100k", "1k"), resolution=2048, padding=8, repeats=1, echo=print):
     """xatlas chart/pack options: seconds and utilisation per mesh (child process, as the bake runs it)."""
-    from . import mesh as mesh_mod
-    from .unwrap import _run_child, weld
+    from bake.mesh import load as mesh_mod
+    from bake.atlas.unwrap import _run_child, weld
 
     # (bruteForce=True was measured too: 54 s instead of 3.2 s for the 1k mesh, for +4 % utilisation.)
     variants = {
@@ -161,8 +163,9 @@ SHARED_MESHES = ("stanford-bunny.obj", "spot.obj", "fandisk.obj", "teapot.obj")
 def _child_unwrap(mesh: str, charts: str, resolution: int, padding: int, repeats: int) -> dict:
     """`unwrap` of one mesh `repeats` times in this process (a warm-up run first for the compiled
     charter's cache load); seconds per run and the last atlas's figures."""
-    from . import mesh as mesh_mod, unwrap as unwrap_mod
-    from .raster import uv_overlaps
+    from bake.mesh import load as mesh_mod
+    from bake.atlas import unwrap as unwrap_mod
+    from bake.texel.raster import uv_overlaps
 
     m = mesh_mod.check(mesh_mod.load(mesh))
     if charts == "fast":
@@ -220,7 +223,7 @@ def run(full: bool = False, repeats: int = 3, echo=print, big: bool = False) -> 
              f"{k['threading_layer']}): {k['samples'] / k['wall_s'] / 1e6:.1f} M samples/s wall, "
              f"{k['samples'] / k['cpu_s'] / 1e6:.1f} M samples per CPU-s "
              f"(= {k['samples'] / k['cpu_s'] / 1e6 * k['threads']:.1f} M/s on {k['threads']} unshared cores)")
-        echo(f"numpy baseline (bake.wood.evaluate, same process, {k['numpy_samples']} of the same samples): "
+        echo(f"numpy baseline (bake.wood.model.evaluate, same process, {k['numpy_samples']} of the same samples): "
              f"{k['numpy_msps']:.2f} M samples/s; compiled wood_points on them, 1 thread: "
              f"{k['compiled_1thread_msps']:.1f} M/s; bake kernel / numpy = "
              f"{k['samples'] / k['wall_s'] / 1e6 / k['numpy_msps']:.0f}x wall")

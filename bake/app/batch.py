@@ -23,9 +23,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-from . import __version__
-from .errors import UsageError, WoodbakeError
-from .files import dumps_json, finite_or_none, write_json_atomic
+from bake import __version__
+from bake.errors import UsageError, WoodbakeError
+from bake.files import dumps_json, finite_or_none, write_json_atomic
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 OUTPUT_FORMATS = ("glb", "gltf", "obj")
@@ -51,7 +51,7 @@ def draw_placement(options, key: str, vertices, centre, axis: str) -> dict:
     """
     import numpy as np
 
-    from .wood import Placement
+    from bake.wood.model import Placement
 
     tilt_d = (2.0 * _unit(options.seed, key, 0) - 1.0) * options.max_tilt
     spin_d = 360.0 * _unit(options.seed, key, 1) - 180.0
@@ -145,7 +145,7 @@ def sidecar_path(output: Path) -> Path:
 
 def _specimen_file(options) -> Path | None:
     try:
-        from . import specimen as specimen_mod
+        from bake.specimen import library as specimen_mod
         p = specimen_mod.resolve(options.specimen).get("path")
         return Path(p) if p and Path(p).is_file() else None
     except WoodbakeError:
@@ -194,7 +194,7 @@ def _cpu_count() -> int:
 
 def _run_asset(index: int, input_path: str, output: str, options, texel_progress=None) -> dict:
     """Bake one asset; every failure becomes a record (one-line error and its exit code)."""
-    from .pipeline import bake_file
+    from bake.pipeline import bake_file
 
     t0 = time.perf_counter()
     rec = {"index": index, "input": input_path, "outputs": [], "status": "failed", "error": None,
@@ -356,13 +356,13 @@ class LocalEngine:
 
 
 class _DaskRunner:
-    """`bake.engine_dask.DaskEngine` behind the engine interface (imported only when used)."""
+    """`bake.app.dask.DaskEngine` behind the engine interface (imported only when used)."""
 
     name = "dask"
 
     def __init__(self, **kw):
         try:
-            from .engine_dask import DaskEngine
+            from bake.app.dask import DaskEngine
         except ImportError:   # pragma: no cover - engine_dask itself guards the dask import
             raise UsageError("--engine dask needs Dask: pip install 'woodbake[dask]'") from None
         self.engine = DaskEngine(**kw)
@@ -405,7 +405,7 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     Failures never raise: each is a `failed` record with its one-line `error`. Bad options
     and inputs raise UsageError before any work starts.
     """
-    from .pipeline import BakeOptions
+    from bake.pipeline import BakeOptions
 
     t_start = time.perf_counter()
     options = (options or BakeOptions()).validate()

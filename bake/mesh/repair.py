@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import WoodbakeError
-from .mesh import MeshData, Part
+from bake.errors import WoodbakeError
+from bake.mesh.load import MeshData, Part
 
 MAX_FILL_LOOP = 64  # longest hole (edges) the repair closes again
 
