@@ -7,6 +7,14 @@ object does not fit (eq. 7). This package bakes that solid texture into a mesh's
 UV atlas so any viewer shows it.
 """
 
+import hashlib
+import importlib
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
 __version__ = "0.1.0"
 
 
@@ -17,10 +25,6 @@ def _numba_cache_dir() -> None:
     other modules (wood, raster, prefilter, colour): an edit there would silently reuse a
     stale compiled kernel. One cache folder per source hash makes any edit recompile.
     """
-    import hashlib
-    import os
-    import sys
-    from pathlib import Path
 
     if os.environ.get("WOODBAKE_NUMBA_CACHE") == "off":
         return
@@ -36,11 +40,9 @@ def _numba_cache_dir() -> None:
     folder = base / digest.hexdigest()[:16]
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        import time
 
         for old in base.iterdir():  # caches of other source versions unused for a week are dead weight
             if old != folder and old.is_dir() and len(old.name) == 16 and time.time() - old.stat().st_mtime > 7 * 86400:
-                import shutil
 
                 shutil.rmtree(old, ignore_errors=True)
         os.utime(folder)
@@ -56,7 +58,7 @@ _numba_cache_dir()
 # The Python API (see README "Pipelines"), imported on first use so `import bake` stays light
 # and pool workers can size numba's threads before the kernels load.
 _API = {
-    "BakeOptions": "pipeline", "BakeResult": "pipeline", "bake_mesh": "pipeline", "bake_file": "pipeline",
+    "BakeOptions": "options", "BakeResult": "pipeline", "bake_mesh": "pipeline", "bake_file": "pipeline",
     "bake_batch": "app.batch", "expand_inputs": "app.batch", "plan_outputs": "app.batch",
     "load_settings": "app.config", "Settings": "app.config",
     "WoodbakeError": "errors", "UsageError": "errors",
@@ -66,7 +68,6 @@ __all__ = ["__version__", *_API]
 
 def __getattr__(name):
     if name in _API:
-        import importlib
 
         value = getattr(importlib.import_module(f".{_API[name]}", __name__), name)
         globals()[name] = value

@@ -36,7 +36,8 @@ if str(ROOT) not in sys.path:
 
 from bake.mesh import load as mesh_mod  # noqa: E402
 from bake.colour import linear_to_srgb  # noqa: E402
-from bake.pipeline import BakeOptions, bake_mesh  # noqa: E402
+from bake.pipeline import bake_mesh  # noqa: E402
+from bake.options import BakeOptions
 from bake.wood.prefilter import DEFAULT_FILTER, FILTERS  # noqa: E402
 
 QUAD_UNITS = 2.0        # the quad is 2 x 2 mesh units

@@ -29,7 +29,8 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 from bake.specimen import library as specimen_mod  # noqa: E402
-from bake.pipeline import BakeOptions, bake_file  # noqa: E402
+from bake.pipeline import bake_file  # noqa: E402
+from bake.options import BakeOptions
 from bake.preview.render import BACKGROUND_SRGB, render  # noqa: E402
 
 WIDTH = 1024

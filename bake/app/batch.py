@@ -14,9 +14,9 @@ import dataclasses
 import glob
 import hashlib
 import json
-import math
 import multiprocessing
 import os
+import signal
 import time
 from collections import Counter, deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -24,47 +24,16 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from bake import __version__
+from bake.app.jobs import cpu_count, run_asset
 from bake.errors import UsageError, WoodbakeError
+from bake.export.asset import OUTPUT_FORMATS
 from bake.files import dumps_json, finite_or_none, write_json_atomic
+from bake.mesh.load import MESH_SUFFIXES
+from bake.options import BakeOptions
+from bake.specimen import library as specimen_mod
 
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
-OUTPUT_FORMATS = ("glb", "gltf", "obj")
 SIDECAR_SUFFIX = ".woodbake.json"
 REPORT_FORMAT = 1
-
-
-# ---------------------------------------------------------------- seeded per-asset placement
-
-def _unit(seed: int, key: str, i: int) -> float:
-    """A uniform number in [0, 1) from sha256(seed, key, i): stable across runs, processes, machines."""
-    digest = hashlib.sha256(f"woodbake-placement\0{seed}\0{key}\0{i}".encode()).digest()
-    return int.from_bytes(digest[:8], "big") / 2.0 ** 64
-
-
-def draw_placement(options, key: str, vertices, centre, axis: str) -> dict:
-    """The per-asset placement of `--random-placement`, added to the options' offset/tilt/spin.
-
-    tilt is uniform in [-max_tilt, max_tilt] degrees, spin uniform in [-180, 180) degrees, and
-    the offset uniform over the disc of radius `max_offset` x R, where R is the object's bounding
-    radius about the trunk axis after that tilt and spin (so the bound means the same on a
-    teacup and a table). Every number comes from sha256 of (seed, key, i), never Python's hash().
-    """
-    import numpy as np
-
-    from bake.wood.model import Placement
-
-    tilt_d = (2.0 * _unit(options.seed, key, 0) - 1.0) * options.max_tilt
-    spin_d = 360.0 * _unit(options.seed, key, 1) - 180.0
-    tilt = float(options.tilt + tilt_d)
-    spin = float(options.spin + spin_d)
-    pts = Placement(tuple(centre), axis, (0.0, 0.0), tilt, spin, 1.0).apply(vertices)
-    radius = float(np.hypot(pts[:, 0], pts[:, 1]).max()) if len(pts) else 0.0
-    rho = options.max_offset * radius * math.sqrt(_unit(options.seed, key, 2))
-    phi = 2.0 * math.pi * _unit(options.seed, key, 3)
-    dx, dy = rho * math.cos(phi), rho * math.sin(phi)
-    return {"seed": options.seed, "key": key, "max_offset": options.max_offset, "max_tilt": options.max_tilt,
-            "bounding_radius": radius, "drawn": {"offset": [dx, dy], "tilt": tilt_d, "spin": spin_d},
-            "offset": [float(options.offset[0] + dx), float(options.offset[1] + dy)], "tilt": tilt, "spin": spin}
 
 
 # ---------------------------------------------------------------- inputs and outputs
@@ -145,7 +114,6 @@ def sidecar_path(output: Path) -> Path:
 
 def _specimen_file(options) -> Path | None:
     try:
-        from bake.specimen import library as specimen_mod
         p = specimen_mod.resolve(options.specimen).get("path")
         return Path(p) if p and Path(p).is_file() else None
     except WoodbakeError:
@@ -185,53 +153,17 @@ def _size(path: str) -> int:
         return 0
 
 
-def _cpu_count() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
-
-
-def _run_asset(index: int, input_path: str, output: str, options, texel_progress=None) -> dict:
-    """Bake one asset; every failure becomes a record (one-line error and its exit code)."""
-    from bake.pipeline import bake_file
-
-    t0 = time.perf_counter()
-    rec = {"index": index, "input": input_path, "outputs": [], "status": "failed", "error": None,
-           "exit_code": 0, "seconds": 0.0, "summary": None}
-    try:
-        rec["summary"] = bake_file(input_path, output, options, progress=texel_progress)
-        rec["outputs"] = list(rec["summary"]["outputs"])
-        rec["status"] = "baked"
-    except WoodbakeError as exc:
-        rec["error"], rec["exit_code"] = str(exc), exc.exit_code
-    except MemoryError:
-        rec["error"], rec["exit_code"] = "out of memory: use a smaller --resolution or --samples, or fewer --jobs", 1
-    except OSError as exc:
-        rec["error"] = f"{exc.strerror or exc}{': ' + exc.filename if getattr(exc, 'filename', None) else ''}"
-        rec["exit_code"] = 1
-    except Exception as exc:  # a bug: still one line, the batch goes on
-        if os.environ.get("WOODBAKE_DEBUG") and multiprocessing.parent_process() is None:
-            raise
-        first = (str(exc).strip().splitlines() or [""])[0]
-        rec["error"] = f"internal error ({type(exc).__name__}: {first[:200]}); please report it"
-        rec["exit_code"] = 1
-    rec["seconds"] = round(time.perf_counter() - t0, 4)
-    return rec
-
-
 def _init_worker(threads: int) -> None:
     """Pool worker start: size numba's (and BLAS's) thread pools so jobs x threads ~ cores.
 
     Ctrl-C is the parent's to handle (it stops the workers), so workers ignore SIGINT.
     """
-    import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = str(threads)
     try:
-        import numba
+        import numba  # numba: after NUMBA_NUM_THREADS is set, so the pool is sized by it
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     except Exception:  # numba missing or its pool already sized: correctness does not depend on it
         pass
@@ -287,7 +219,7 @@ def _run_pool(tasks: list[tuple], options, jobs: int, threads: int, finish) -> N
                 while pending and len(inflight) < limit:
                     task = pending.popleft()
                     with _env(NUMBA_NUM_THREADS=threads, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads):
-                        inflight[pool.submit(_run_asset, *task, options)] = task
+                        inflight[pool.submit(run_asset, *task, options)] = task
                 done, _ = wait(inflight, return_when=FIRST_COMPLETED)
                 for fut in done:
                     task = inflight.pop(fut)
@@ -338,7 +270,7 @@ class LocalEngine:
 
     def __init__(self, jobs: int | None = None, texel_progress=None):
         self.requested, self.texel_progress = jobs, texel_progress
-        self.cores = _cpu_count()
+        self.cores = cpu_count()
         self.jobs, self.threads = 1, self.cores
 
     def run(self, tasks, options, finish) -> None:
@@ -346,7 +278,7 @@ class LocalEngine:
         self.threads = max(1, self.cores // self.jobs)
         if self.jobs == 1:
             for task in sorted(tasks):   # input order in this process
-                finish(_run_asset(*task, options, self.texel_progress))
+                finish(run_asset(*task, options, self.texel_progress))
         else:
             _run_pool(tasks, options, self.jobs, self.threads, finish)
 
@@ -362,6 +294,7 @@ class _DaskRunner:
 
     def __init__(self, **kw):
         try:
+            # optional: Dask (pip install 'woodbake[dask]'), only for --engine dask
             from bake.app.dask import DaskEngine
         except ImportError:   # pragma: no cover - engine_dask itself guards the dask import
             raise UsageError("--engine dask needs Dask: pip install 'woodbake[dask]'") from None
@@ -405,7 +338,6 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     Failures never raise: each is a `failed` record with its one-line `error`. Bad options
     and inputs raise UsageError before any work starts.
     """
-    from bake.pipeline import BakeOptions
 
     t_start = time.perf_counter()
     options = (options or BakeOptions()).validate()

@@ -20,6 +20,19 @@ import time
 from pathlib import Path
 
 import numpy as np
+import trimesh
+
+from bake.atlas import unwrap as unwrap_mod
+from bake.atlas.unwrap import run_xatlas_child, weld
+from bake.mesh import load as mesh_mod
+from bake.options import BakeOptions
+from bake.pipeline import bake_file
+from bake.specimen import library as specimen_mod
+from bake.specimen.scale import choose_scale
+from bake.texel.raster import TexelPlan, uv_overlaps
+from bake.texture.bake import bake_texture
+from bake.wood.model import WoodParams, evaluate, prepare_specimen, wood_points
+from bake.wood.placement import Placement, auto_axis
 
 MESHES = {"1k": ("torus", 32, 16), "20k": ("icosphere", 5, None), "100k": ("torus", 250, 200)}
 QUICK = [("1k", 1024, 16), ("20k", 2048, 1), ("20k", 2048, 16), ("20k", 2048, 64), ("100k", 2048, 16)]
@@ -29,7 +42,6 @@ STAGES = ("load_s", "unwrap_s", "raster_s", "bake_s", "pad_s", "export_s", "tota
 
 def make_mesh(name: str, folder: Path) -> Path:
     """The benchmark meshes: 1k-face torus, 20k-face icosphere, 100k-face torus (OBJ, generated)."""
-    import trimesh
 
     path = folder / f"bench_{name}.obj"
     if not path.exists():
@@ -41,7 +53,6 @@ def make_mesh(name: str, folder: Path) -> Path:
 
 def _child_bake(mesh: str, res: int, samples: int, out: str) -> dict:
     """One bake in this (child) process: the pipeline's timings, plus CPU time and peak RSS."""
-    from bake.pipeline import BakeOptions, bake_file
 
     opts = BakeOptions(resolution=res, samples=samples, uv="unwrap")
     if hasattr(opts, "filter"):          # the contract's point samples (issue 3), not area sampling
@@ -57,13 +68,6 @@ def _child_bake(mesh: str, res: int, samples: int, out: str) -> dict:
 def _child_kernel(mesh: str, res: int, samples: int, numpy_samples: int) -> dict:
     """Kernel alone on the real plan (wall and CPU time), and `evaluate` (numpy) vs the compiled
     `wood_points` on a subset of the same sub-sample positions."""
-    from bake.mesh import load as mesh_mod
-    from bake.specimen import library as specimen_mod
-    from bake.atlas import unwrap as unwrap_mod
-    from bake.texture.bake import bake_texture
-    from bake.pipeline import BakeOptions, auto_axis, choose_scale
-    from bake.texel.raster import TexelPlan
-    from bake.wood.model import Placement, WoodParams, evaluate, prepare_specimen, wood_points
 
     m = mesh_mod.check(mesh_mod.load(mesh))
     atlas = unwrap_mod.unwrap(m, res, 8)
@@ -71,8 +75,8 @@ def _child_kernel(mesh: str, res: int, samples: int, numpy_samples: int) -> dict
     b = m.bounds
     axis = auto_axis(b)
     c = tuple((b[0] + b[1]) / 2)
-    s, *_ = choose_scale(Placement(c, axis).apply(atlas.vertices), spec, BakeOptions(), None)
-    pts = Placement(c, axis, scale=s).apply(atlas.vertices)
+    s, *_ = choose_scale(Placement(c, axis).apply(atlas.vertices), spec)
+    pts = Placement(c, axis).scaled(s).apply(atlas.vertices)
     params = WoodParams()
     amps, freqs = params.terms()
     plan = TexelPlan(atlas.uv, atlas.faces, pts, res, 128, 8)
@@ -106,7 +110,7 @@ def _child_kernel(mesh: str, res: int, samples: int, numpy_samples: int) -> dict
     t0 = time.perf_counter()
     wood_points(xyz, spec4, np.float32(spec.uc), params.mode_id, amps, freqs)
     t_nb = time.perf_counter() - t0
-    import numba
+    import numba  # after the thread count of the run is set
     return {"samples": int(count), "wall_s": wall, "cpu_s": cpu, "threads": numba.get_num_threads(),
             "threading_layer": numba.threading_layer(), "numpy_samples": len(xyz),
             "numpy_msps": len(xyz) / t_np / 1e6, "compiled_1thread_msps": len(xyz) / t_nb / 1e6}
@@ -126,8 +130,6 @@ def _med(rows, key):
 
 def unwrap_tradeoffs(meshes=("20k", "100k", "1k"), resolution=2048, padding=8, repeats=1, echo=print):
     """xatlas chart/pack options: seconds and utilisation per mesh (child process, as the bake runs it)."""
-    from bake.mesh import load as mesh_mod
-    from bake.atlas.unwrap import _run_child, weld
 
     # (bruteForce=True was measured too: 54 s instead of 3.2 s for the 1k mesh, for +4 % utilisation.)
     variants = {
@@ -147,7 +149,7 @@ def unwrap_tradeoffs(meshes=("20k", "100k", "1k"), resolution=2048, padding=8, r
                 times, util = [], 0.0
                 for _ in range(repeats):
                     t0 = time.perf_counter()
-                    r = _run_child(v.astype(np.float32), f.astype(np.uint32), {"chart": chart, "pack": {"bilinear": True, **pack}}, 600)
+                    r = run_xatlas_child(v.astype(np.float32), f.astype(np.uint32), {"chart": chart, "pack": {"bilinear": True, **pack}}, 600)
                     times.append(time.perf_counter() - t0)
                     util = float(r.get("utilization", 0.0))
                 row = {"mesh": name, "variant": label, "seconds": statistics.median(times), "utilization": util,
@@ -163,9 +165,6 @@ SHARED_MESHES = ("stanford-bunny.obj", "spot.obj", "fandisk.obj", "teapot.obj")
 def _child_unwrap(mesh: str, charts: str, resolution: int, padding: int, repeats: int) -> dict:
     """`unwrap` of one mesh `repeats` times in this process (a warm-up run first for the compiled
     charter's cache load); seconds per run and the last atlas's figures."""
-    from bake.mesh import load as mesh_mod
-    from bake.atlas import unwrap as unwrap_mod
-    from bake.texel.raster import uv_overlaps
 
     m = mesh_mod.check(mesh_mod.load(mesh))
     if charts == "fast":

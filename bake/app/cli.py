@@ -6,17 +6,28 @@ the user can fix is one line on stderr and a non-zero exit (2 for usage errors).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import click
 
 from bake import __version__
+from bake.app import bench
+from bake.app.batch import bake_batch, expand_inputs
+from bake.app.config import explicit_from_click, load_settings, to_toml
+from bake.app.previews import asset_files, check_png, preview_targets, write_previews
 from bake.errors import UsageError, WoodbakeError
+from bake.export.asset import FORMATS, OUTPUT_FORMATS
 from bake.files import dumps_json, finite_or_none
-from bake.wood.prefilter import DEFAULT_FILTER
-from bake.wood.model import MODES, PAPER_PERTURB
+from bake.options import ENLARGE, HELP, KINDS, UPS, BakeOptions, format_pair, parse_pair, parse_perturb
+from bake.preview.render import preview_file
+from bake.specimen import library as sp
+from bake.specimen import procedural as synth
+from bake.texture.bake import kernels_cached
+from bake.wood.model import PAPER_PERTURB
 
 
 def _fail(message: str, code: int) -> None:
@@ -24,35 +35,16 @@ def _fail(message: str, code: int) -> None:
     sys.exit(code)
 
 
-def parse_pair(text: str, label: str) -> tuple[float, float]:
-    """'DX,DY' -> (dx, dy)."""
-    parts = text.split(",")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        a, b = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise UsageError(f"{label} {text!r} is malformed: give two numbers as DX,DY (e.g. 0.1,-0.05)") from None
-    return a, b
+_D = BakeOptions()   # the product's defaults: the CLI never retypes them
 
 
-def parse_perturb(text: str) -> tuple[tuple[float, float], ...]:
-    """'A:alpha,A:alpha,...' or 'none' -> ((A, alpha), ...); 'paper' gives the paper's terms."""
-    t = text.strip().lower()
-    if t == "none":
-        return ()
-    if t == "paper":
-        return PAPER_PERTURB
-    terms = []
-    for item in text.split(","):
-        bits = item.split(":")
-        try:
-            if len(bits) != 2:
-                raise ValueError
-            terms.append((float(bits[0]), float(bits[1])))
-        except ValueError:
-            raise UsageError(f"--perturb {text!r} is malformed: give A:alpha pairs like 0.04:2.5,0.02:5 or none") from None
-    return tuple(terms)
+def _field(name: str, *decls, **kw):
+    """A click option for the BakeOptions field `name`: its default and help come from bake.options."""
+    kw.setdefault("default", getattr(_D, name))
+    kw.setdefault("help", HELP[name])
+    if kw["default"] is not None and not isinstance(kw["default"], bool):
+        kw.setdefault("show_default", True)
+    return click.option(*decls, **kw)
 
 
 class DefaultGroup(click.Group):
@@ -90,7 +82,7 @@ def _progress_factory(quiet: bool):
         if done == 0:              # the bake is about to start (bake.texture.bake.bake_texture)
             if not state.get("checked"):
                 state["checked"] = True
-                if not _kernels_cached():
+                if not kernels_cached():
                     click.echo(COMPILE_NOTICE, err=True)
             return
         if not tty:
@@ -113,44 +105,34 @@ def _progress_factory(quiet: bool):
 @click.argument("meshes", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path),
               help="Output file (.glb, .gltf or .obj) or, for several meshes, a folder. Default: <stem>_wood.glb here.")
-@click.option("-s", "--specimen", default=None, help="Specimen name (woodbake specimens list) or image path.")
-@click.option("--specimen-width", type=float, default=None, help="The specimen's width in mesh units (sets the scale).")
-@click.option("--centre-u", type=float, default=None, help="The specimen's centre line, px from the left (default: catalogue, else detected).")
-@click.option("--flatten", is_flag=True, help="Divide out low-frequency uneven lighting of the specimen photo.")
-@click.option("--specimen-kind", type=click.Choice(["radial", "disc"]), default=None,
-              help="radial (a cut through the pith) or disc (an end-grain cross-section). Default: catalogue, else radial.")
-@click.option("--pith", default=None, help="Disc pith X,Y in image px from the top-left (default: catalogue, else detected).")
-@click.option("--enlarge", type=click.Choice(["bspline", "synthesize"]), default="bspline", show_default=True,
-              help="Eq. 7 when the object outgrows the specimen: B-spline resize (rings grow) or quilting (ring scale kept).")
-@click.option("--units", default="auto", show_default=True,
-              help="Mesh units, for specimens of known physical width: auto (glTF = m, others unknown), none, m, cm, mm, in, ft.")
-@click.option("-r", "--resolution", type=int, default=2048, show_default=True, help="Texture size in texels (square).")
-@click.option("--samples", type=int, default=16, show_default=True, help="Samples per texel, a square number; 1 = texel centre.")
-@click.option("--filter", "filt", default=DEFAULT_FILTER, show_default=True,
-              help="Area sampling prefilter of the specimen per sub-sample footprint: box, sat, aniso, trilinear, or none "
-                   "(point samples). See README, Area sampling.")
-@click.option("--mode", default="perturbed", show_default=True, help=f"Solid texture mode: {', '.join(MODES)}.")
-@click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... (mode perturbed) or none (any mode). Default: the paper's.")
-@click.option("--axis", default="auto", show_default=True, help="Mesh axis that becomes the trunk axis: x, y, z or auto.")
-@click.option("--offset", default="0,0", show_default=True, help="DX,DY offset from the trunk axis, mesh units (eq. 6).")
-@click.option("--tilt", type=float, default=0.0, show_default=True, help="Tilt about x, degrees (eq. 6).")
-@click.option("--spin", type=float, default=0.0, show_default=True, help="Spin about the trunk axis, degrees (eq. 6).")
-@click.option("--padding", type=int, default=8, show_default=True, help="Gutter width in texels, evaluated exactly.")
-@click.option("--uv", "uv_mode", default="auto", show_default=True, help="auto (keep good UVs), keep, or unwrap.")
-@click.option("--unwrap-timeout", type=float, default=300.0, show_default=True, help="Seconds before xatlas is stopped.")
-@click.option("--charts", "charts", default="fast", show_default=True,
-              help="fast (normal-cone charts packed by xatlas: under a second on 100k faces) or xatlas (xatlas "
-                   "charts and packs: 10-100x slower, more UV area on small meshes).")
-@click.option("--no-repair", is_flag=True, help="Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.")
-@click.option("--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
-              help="The input's up axis; z turns a Z-up mesh to glTF's +Y up in GLB/glTF output (OBJ keeps its frame).")
-@click.option("--per-part", is_flag=True, help="Place the wood for each part (node / object) on its own, not once in world space.")
-@click.option("--random-placement/--no-random-placement", default=False,
-              help="Add a per-asset offset, tilt and spin drawn from --seed and the asset's file name.")
-@click.option("--max-offset", type=float, default=0.25, show_default=True,
-              help="--random-placement offset bound, a fraction of the object's bounding radius.")
-@click.option("--max-tilt", type=float, default=10.0, show_default=True, help="--random-placement tilt bound, degrees.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --random-placement.")
+@_field("specimen", "-s", "--specimen")
+@_field("specimen_width", "--specimen-width", type=float)
+@_field("centre_u", "--centre-u", type=float)
+@_field("flatten", "--flatten", is_flag=True)
+@_field("specimen_kind", "--specimen-kind", type=click.Choice(KINDS))
+@_field("pith", "--pith")
+@_field("enlarge", "--enlarge", type=click.Choice(ENLARGE))
+@_field("units", "--units")
+@_field("resolution", "-r", "--resolution", type=int)
+@_field("samples", "--samples", type=int)
+@_field("filter", "--filter", "filt")
+@_field("mode", "--mode")
+@_field("perturb", "--perturb", default=None)
+@_field("axis", "--axis")
+@_field("offset", "--offset", default=format_pair(_D.offset))
+@_field("tilt", "--tilt", type=float)
+@_field("spin", "--spin", type=float)
+@_field("padding", "--padding", type=int)
+@_field("uv", "--uv", "uv_mode")
+@_field("unwrap_timeout", "--unwrap-timeout", type=float)
+@_field("charts", "--charts", "charts")
+@_field("repair", "--no-repair", is_flag=True, default=False)
+@_field("up", "--up", type=click.Choice(UPS))
+@_field("per_part", "--per-part", is_flag=True)
+@_field("random_placement", "--random-placement/--no-random-placement")
+@_field("max_offset", "--max-offset", type=float)
+@_field("max_tilt", "--max-tilt", type=float)
+@_field("seed", "--seed", type=int)
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
               help="Assets baked in parallel (worker processes). Default: the CPU count.")
 @click.option("--engine", type=click.Choice(["local", "dask"]), default=None,
@@ -161,7 +143,7 @@ def _progress_factory(quiet: bool):
 @click.option("--shared-fs", is_flag=True,
               help="Dask workers see the client's files: they read the inputs and write the outputs directly.")
 @click.option("--dashboard", is_flag=True, help="Serve the LocalCluster's Dask dashboard on :8787 (--engine dask).")
-@click.option("--format", "fmt", type=click.Choice(["glb", "gltf", "obj"]), default=None,
+@click.option("--format", "fmt", type=click.Choice(OUTPUT_FORMATS), default=None,
               help="Output type for generated names (<stem>_wood.<format>). Default: glb.")
 @click.option("--skip-existing/--no-skip-existing", default=False,
               help="Skip assets whose outputs are newer than their inputs and were baked with the same options.")
@@ -177,8 +159,6 @@ def _progress_factory(quiet: bool):
 def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resolution, samples, mode, perturb,
              axis, offset, tilt, spin, padding, uv_mode, unwrap_timeout, charts, as_json, quiet, **prep):
     """Bake wood onto MESH files (OBJ, PLY, STL, OFF, GLB, glTF)."""
-    from bake.pipeline import BakeOptions, bake_file
-
     batch = {k: prep.pop(k) for k in BATCH_PARAMS}
     batch["preview"] = prep.pop("preview_png", None)
     options = BakeOptions(
@@ -187,7 +167,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         perturb=parse_perturb(perturb) if perturb is not None else PAPER_PERTURB,
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
         uv=uv_mode, unwrap_timeout=unwrap_timeout, charts=charts,
-        repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False), up=prep.pop("up", "y"),
+        repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", _D.per_part), up=prep.pop("up", _D.up),
         **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
 
@@ -215,18 +195,9 @@ def _check_perturb_used(options, source: str) -> None:
                      "(use --mode perturbed, or --perturb none)")
 
 
-def _kernels_cached() -> bool:
-    """Whether numba's cache for this source version already holds the bake kernel."""
-    folder = os.environ.get("NUMBA_CACHE_DIR")
-    return not folder or any(Path(folder).rglob("bake.bake_tiles*.nbi"))
-
-
 def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
     """Apply the config, bake every asset with `bake.app.batch.bake_batch`, print, and set the exit status."""
-    import dataclasses
 
-    from bake.app.batch import bake_batch, expand_inputs
-    from bake.app.config import explicit_from_click, load_settings
 
     ctx = click.get_current_context()
     options = dataclasses.replace(options, **{k: batch[k] for k in ("random_placement", "max_offset", "max_tilt",
@@ -243,13 +214,13 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
         raise UsageError(f"--{'shared-fs' if batch['shared_fs'] else 'dashboard'} only applies to --engine dask "
                          "(or --scheduler)")
     files, is_batch = expand_inputs(meshes)
-    previews = _preview_targets(files, output, settings.format, batch["preview"], is_batch)
+    previews = preview_targets(files, output, settings.format, batch["preview"], is_batch)
     total = len(files)
     show = not quiet and not as_json
     tty = sys.stderr.isatty() and not quiet
     texel, close_texel = _progress_factory(quiet) if not is_batch else (None, None)
     state = {"bar": None}
-    if is_batch and tty and not _kernels_cached():
+    if is_batch and tty and not kernels_cached():
         click.echo(COMPILE_NOTICE, err=True)
     if is_batch and tty:
         state["bar"] = click.progressbar(length=total, label=f"baking {total} assets", file=sys.stderr)
@@ -289,7 +260,7 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
             close_texel()
         if state["bar"] is not None:
             state["bar"].__exit__(None, None, None)
-    _write_previews(report["assets"], previews, say if show else None)
+    write_previews(report["assets"], previews, say if show else None)
     totals = report["totals"]
     if not is_batch:
         rec = report["assets"][0]
@@ -324,7 +295,6 @@ def config_group():
 @click.option("--json", "as_json", is_flag=True, help="Print {settings, sources, files} as JSON.")
 def config_show(config_file, preset, as_json):
     """Print the effective settings and where each comes from (a pasteable [tool.woodbake] table)."""
-    from bake.app.config import load_settings, to_toml
 
     settings = load_settings(config=config_file, preset=preset)
     settings.options.validate()
@@ -337,55 +307,6 @@ def config_show(config_file, preset, as_json):
 
 # ----------------------------------------------------------------------------- previews
 
-ASSET_SUFFIXES = (".glb", ".gltf", ".obj")
-
-
-def _check_png(png: Path, avoid: list[Path], label: str) -> None:
-    """A preview PNG must be a .png in an existing folder and none of the files in `avoid`."""
-    if png.suffix.lower() != ".png":
-        raise UsageError(f"{label} {png} must be a .png file or a folder")
-    for other in avoid:
-        if png.resolve() == Path(other).resolve():
-            raise UsageError(f"{label} {png} would overwrite {other}: choose another PNG")
-    folder = png.parent if str(png.parent) else Path(".")
-    if not folder.is_dir():
-        raise WoodbakeError(f"output folder {folder} does not exist: create it or choose another {label}")
-
-
-def _asset_files(asset: Path) -> list[Path]:
-    """An asset and the side files woodbake writes with it (an OBJ's .mtl and .png texture)."""
-    return [asset, asset.with_suffix(".mtl"), asset.with_suffix(".png")] if asset.suffix.lower() == ".obj" else [asset]
-
-
-def _preview_targets(files, output, fmt, preview: Path | None, is_batch: bool) -> list[Path | None]:
-    """The PNG each bake's --preview writes: the file itself for one mesh, else <asset stem>_preview.png
-    in the --preview folder. Checked before any baking starts."""
-    from bake.app.batch import plan_outputs
-    if preview is None:
-        return [None] * len(files)
-    if is_batch and not preview.is_dir():
-        raise UsageError(f"--preview {preview} must be an existing folder when baking several meshes")
-    pngs = []
-    for mesh_path, asset in zip(files, plan_outputs(files, output, fmt)):
-        png = preview / f"{asset.stem}_preview.png" if preview.is_dir() else preview
-        _check_png(png, [mesh_path, *_asset_files(asset)], "--preview")
-        pngs.append(png)
-    return pngs
-
-
-def _write_previews(records, pngs, say=None) -> None:
-    """Render each baked (or up-to-date) asset to its PNG; list the PNG among its outputs."""
-    from bake.preview.render import preview_file
-    for rec, png in zip(records, pngs):
-        if png is None or rec["status"] == "failed":
-            continue
-        asset = next(p for p in rec["outputs"] if Path(p).suffix.lower() in ASSET_SUFFIXES)
-        preview_file(asset, png)
-        for outputs in (rec["outputs"], rec["summary"]["outputs"]):
-            if str(png) not in outputs:
-                outputs.append(str(png))
-        if say is not None:
-            say(f"wrote {png} (preview of {asset})")
 
 
 @cli.command("preview")
@@ -398,8 +319,7 @@ def _write_previews(records, pngs, say=None) -> None:
 @click.option("-q", "--quiet", is_flag=True, help="No messages.")
 def preview_cmd(asset, output, size, turntable, quiet):
     """Render a Phong-lit 3/4 view of a baked GLB / glTF / OBJ to a PNG (headless, CPU)."""
-    from bake.preview.render import preview_file
-    if asset.suffix.lower() not in ASSET_SUFFIXES:
+    if asset.suffix.lower() not in FORMATS:
         raise UsageError(f"cannot preview {asset}: give a .glb, .gltf or .obj file")
     if not 16 <= size <= 8192:
         raise UsageError(f"--size {size} is out of range: use 16 to 8192 px")
@@ -413,7 +333,7 @@ def preview_cmd(asset, output, size, turntable, quiet):
         output = Path.cwd() / f"{asset.stem}_preview.png"
     elif output.is_dir():
         output = output / f"{asset.stem}_preview.png"
-    _check_png(output, _asset_files(asset), "-o")
+    check_png(output, asset_files(asset), "-o")
     preview_file(asset, output, size=size, turntable=turntable)
     if not quiet:
         views = f", {turntable} views" if turntable else ""
@@ -425,7 +345,7 @@ def _specimen_prep(prep: dict) -> dict:
     pith = prep.get("pith")
     return {"flatten": bool(prep.get("flatten")), "specimen_kind": prep.get("specimen_kind"),
             "pith": parse_pair(pith, "--pith") if pith is not None else None,
-            "enlarge": prep.get("enlarge") or "bspline"}
+            "enlarge": prep.get("enlarge") or _D.enlarge}
 
 
 # ----------------------------------------------------------------------------- specimen library
@@ -439,7 +359,6 @@ def specimens_group():
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON list.")
 def specimens_list(as_json):
     """List bundled and user specimens."""
-    from bake.specimen import library as sp
     rows = [sp.entry_summary(e) for e in sp.catalog()]
     if as_json:
         click.echo(dumps_json(rows))
@@ -455,7 +374,6 @@ def specimens_list(as_json):
 @click.argument("name")
 def specimens_show(name):
     """Show one specimen's catalogue entry (JSON)."""
-    from bake.specimen import library as sp
     for e in sp.catalog():
         if e["name"] == name:
             click.echo(dumps_json(sp.entry_summary(e)))
@@ -475,7 +393,6 @@ def specimens_show(name):
 @click.option("--description", default=None)
 def specimens_add(path, name, width_m, centre_u, kind, pith, label, description):
     """Copy an image into the user library and add its catalogue entry."""
-    from bake.specimen import library as sp
     if pith is not None and kind != "disc":
         raise UsageError("--pith applies to --kind disc only")
     e = sp.add_specimen(path, name, width_m=width_m, centre_u=centre_u, kind=kind,
@@ -494,7 +411,6 @@ def specimens_add(path, name, width_m, centre_u, kind, pith, label, description)
 @click.option("--centre-u", type=float, default=None, help="Centre line, px (default: width / 2).")
 def specimens_synth(style, seed, output, width, height, centre_u):
     """Synthesise a radial specimen; the same seed gives the same image."""
-    from bake.specimen import procedural as synth
     if style not in synth.STYLES:
         raise UsageError(f"unknown --style {style!r}: use one of {', '.join(synth.STYLES)}")
     if not (16 <= width <= 16384 and 16 <= height <= 16384):
@@ -513,7 +429,6 @@ def specimens_synth(style, seed, output, width, height, centre_u):
 @click.option("--json", "as_json", type=click.Path(path_type=Path), default=None, help="Also write all figures as JSON here.")
 def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
     """Benchmark: kernel samples/s vs plain numpy, stage times, peak RSS, cold vs warm compile cache."""
-    from bake.app import bench
 
     if unwrap_only:
         result = bench.unwrap_charts(repeats=repeats, echo=click.echo)
@@ -529,7 +444,6 @@ def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
 def main(argv=None) -> None:
     """Console entry: run the CLI and turn every expected failure into one line and an exit code."""
     if not os.environ.get("WOODBAKE_DEBUG"):
-        import warnings
         warnings.simplefilter("ignore")   # library warnings (numba, trimesh) are not the user's business
     try:
         cli.main(args=argv, prog_name="woodbake", standalone_mode=False)

@@ -19,7 +19,11 @@ import types
 import typing
 from pathlib import Path
 
+import click
+
 from bake.errors import UsageError
+from bake.export.asset import OUTPUT_FORMATS
+from bake.options import BakeOptions, parse_pair, parse_perturb
 
 BATCH_DEFAULTS = {"jobs": None, "format": None, "skip_existing": False}
 # Bake options whose CLI parameter has another name.
@@ -85,7 +89,6 @@ def read_table(path: str | os.PathLike) -> dict:
 
 
 def _fields() -> dict:
-    from bake.pipeline import BakeOptions
 
     hints = typing.get_type_hints(BakeOptions)
     return {f.name: hints.get(f.name) for f in dataclasses.fields(BakeOptions)}
@@ -101,7 +104,6 @@ def _number(v, where: str) -> float:
 
 def coerce(key: str, value, hint, where: str):
     """A TOML value as the Python value of option `key` (type `hint`); UsageError naming `where`."""
-    from bake.app.cli import parse_pair, parse_perturb
 
     if key == "perturb":
         if isinstance(value, str):
@@ -167,8 +169,9 @@ def config_values(config: str | os.PathLike | None = None, preset: str | None = 
                 elif isinstance(value, bool) or not isinstance(value, int) or value < 1:
                     raise UsageError(f"{where} must be a positive whole number or \"auto\"")
             elif key == "format":
-                if value not in ("glb", "gltf", "obj"):
-                    raise UsageError(f"{where} must be \"glb\", \"gltf\" or \"obj\"")
+                if value not in OUTPUT_FORMATS:
+                    raise UsageError(f"{where} must be " + ", ".join(f'"{f}"' for f in OUTPUT_FORMATS[:-1])
+                                     + f' or "{OUTPUT_FORMATS[-1]}"')
             elif key == "skip_existing":
                 if not isinstance(value, bool):
                     raise UsageError(f"{where} must be true or false")
@@ -185,7 +188,6 @@ def load_settings(options=None, explicit: typing.Iterable[str] = (), config: str
                   preset: str | None = None, batch: dict | None = None, cwd=None) -> Settings:
     """The effective settings: `options`/`batch` (the command line's values) win for the keys in
     `explicit`; every other key takes the config's value when it has one, else its default."""
-    from bake.pipeline import BakeOptions
 
     options = options or BakeOptions()
     batch = {**BATCH_DEFAULTS, **(batch or {})}
@@ -205,7 +207,6 @@ def load_settings(options=None, explicit: typing.Iterable[str] = (), config: str
 
 def explicit_from_click(ctx) -> set:
     """Option names the user gave on the command line (or in the environment) of a click command."""
-    import click
 
     given = set()
     names = dict((v, k) for k, v in PARAM_OF.items())

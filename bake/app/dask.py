@@ -22,11 +22,16 @@ so Ctrl-C (which cancels every future) leaves no partial output.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import dataclasses
 import hashlib
+import inspect
+import json
 import os
 import re
 import shutil
+import sys
 import tempfile
 import time
 import uuid
@@ -35,8 +40,10 @@ from pathlib import Path
 from urllib.parse import unquote
 
 from bake import __version__
+from bake.app.jobs import cpu_count, run_asset
 from bake.errors import UsageError, WoodbakeError
 from bake.files import write_bytes_atomic
+from bake.specimen import library as specimen_mod
 
 try:   # optional dependency: the one-line error below says how to get it
     import distributed
@@ -78,7 +85,6 @@ def _referenced(path: Path, data: bytes) -> list[Path]:
                         if tex.is_file() and tex not in refs:
                             refs.append(tex)
     elif suffix == ".gltf":
-        import json
         try:
             doc = json.loads(text)
         except ValueError:
@@ -114,7 +120,6 @@ def _sha256_file(path: str) -> str:
 def specimen_spec(options) -> dict:
     """How the worker finds the specimen: a catalogue name it resolves itself (checked by hash), or
     an image path whose bytes travel once per worker (the plugin)."""
-    from bake.specimen import library as specimen_mod
 
     try:
         entry = specimen_mod.resolve(options.specimen)
@@ -168,14 +173,12 @@ def _test_hooks(name: str) -> None:
 
 def _numba_threads(hosts: dict) -> int:
     """Threads per asset from this worker's own cores: cores // (assets at once on this host)."""
-    from bake.app.batch import _cpu_count
-
     worker = distributed.get_worker()
     host = worker.address.rsplit(":", 1)[0]
     at_once = max(1, hosts.get(host, worker.state.nthreads))
-    threads = max(1, _cpu_count() // at_once)
+    threads = max(1, cpu_count() // at_once)
     try:
-        import numba
+        import numba  # on the worker, after NUMBA_NUM_THREADS is set
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))   # per calling thread
     except Exception:   # numba's pool sized otherwise: correctness does not depend on it
         pass
@@ -209,8 +212,6 @@ def _exit_quietly_at_shutdown() -> None:
     _EXIT_HOOKED = True
     if not os.environ.get("WOODBAKE_DEBUG"):   # as bake.app.cli.main: library warnings are not the user's business
         warnings.simplefilter("ignore")
-    import atexit
-    import sys
 
     def _quit():
         with contextlib.suppress(Exception):
@@ -224,11 +225,8 @@ def _exit_quietly_at_shutdown() -> None:
 def bake_remote(index: int, input_path: str, output: str, options, payload, spec: dict, hosts: dict,
                 version: str) -> dict:
     """One asset on a worker. `payload` None: shared filesystem (paths used directly). Returns the
-    record of `bake.app.batch._run_asset`, with `worker`, and (no shared filesystem) `files`:
+    record of `bake.app.jobs.run_asset`, with `worker`, and (no shared filesystem) `files`:
     {output file name: bytes}; paths in it are still the worker's (`bake_local_paths` maps them)."""
-    import dataclasses
-
-    from bake.app.batch import _run_asset
 
     worker = distributed.get_worker().address
     _exit_quietly_at_shutdown()
@@ -248,7 +246,6 @@ def bake_remote(index: int, input_path: str, output: str, options, payload, spec
                     "seconds": 0.0, "summary": None, "worker": worker}
         options = dataclasses.replace(options, specimen=worker_spec)
     elif spec["kind"] == "name" and spec.get("sha256"):
-        from bake.specimen import library as specimen_mod
         try:
             p = specimen_mod.resolve(spec["name"]).get("path")
             ok = p and os.path.isfile(p) and _sha256_file(p) == spec["sha256"]
@@ -260,7 +257,7 @@ def bake_remote(index: int, input_path: str, output: str, options, payload, spec
                              "install the same catalogue there, or pass the specimen as an image path",
                     "seconds": 0.0, "summary": None, "worker": worker}
     if payload is None:   # shared filesystem
-        rec = _run_asset(index, input_path, output, options)
+        rec = run_asset(index, input_path, output, options)
         rec.update(worker=worker, threads=threads)
         return rec
     tmp = Path(tempfile.mkdtemp(prefix="woodbake-asset-"))
@@ -272,7 +269,7 @@ def bake_remote(index: int, input_path: str, output: str, options, payload, spec
             p.write_bytes(data)
         out_dir.mkdir()
         w_input = src_root / payload["mesh"]
-        rec = _run_asset(index, str(w_input), str(out_dir / Path(output).name), options)
+        rec = run_asset(index, str(w_input), str(out_dir / Path(output).name), options)
         rec["files"] = {p.name: p.read_bytes() for p in sorted(out_dir.iterdir()) if p.is_file()}
         rec["worker_paths"] = {"input": str(w_input), "root": str(src_root), "out": str(out_dir),
                                "specimen": worker_spec}
@@ -338,12 +335,10 @@ class DaskEngine:
 
     @contextlib.contextmanager
     def _client(self, n_tasks: int):
-        from bake.app.batch import _cpu_count
-
         t0 = time.perf_counter()
         with contextlib.ExitStack() as stack:
             if self.scheduler is None:
-                n = max(1, min(self.jobs or _cpu_count(), max(n_tasks, 1)))
+                n = max(1, min(self.jobs or cpu_count(), max(n_tasks, 1)))
                 stack.enter_context(warnings.catch_warnings())
                 warnings.filterwarnings("ignore", message="Port .* is already in use")   # the HTTP port, no dashboard
                 cluster = stack.enter_context(LocalCluster(
@@ -422,5 +417,4 @@ class DaskEngine:
 
 
 def _takes_n_workers(client) -> bool:
-    import inspect
     return "n_workers" in inspect.signature(client.scheduler_info).parameters

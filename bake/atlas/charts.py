@@ -16,39 +16,21 @@ from __future__ import annotations
 import heapq
 import math
 import os
+import pickle
+import select
+import signal
 import time
 
 import numpy as np
 from numba import njit
+
+from bake.mesh.topology import face_adjacency
 
 CONE_DEG = 40.0          # max angle between a face's (smoothed) normal and its chart's mean normal
 FLIP_COS = 0.2           # a face must be within acos(0.2) = 78 deg of its chart's projection normal
 SMOOTH_ITERS = 2         # normal smoothing rounds (face + its 3 neighbours) used for the growth test
 MERGE_FACES = 40         # charts with fewer faces try to merge into a neighbour
 MERGE_CONE_DEG = 65.0    # ... whose mean normal is within this angle of all their faces
-
-
-def face_adjacency(faces: np.ndarray, nverts: int) -> np.ndarray:
-    """(F, 3) neighbour across edge k = (corner k, corner k+1), -1 where the edge is a boundary or non-manifold."""
-    f = len(faces)
-    a = faces.reshape(-1)
-    b = faces[:, [1, 2, 0]].reshape(-1)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = lo.astype(np.int64) * np.int64(nverts) + hi
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    nbr = np.full(3 * f, -1, np.int64)
-    same = ks[1:] == ks[:-1]
-    # an edge shared by exactly two corners-edges (not three or more)
-    start = np.flatnonzero(same)
-    ok = np.ones(len(start), bool)
-    ok &= ~np.concatenate([[False], same[:-1]])[start]          # not preceded by an equal key
-    nxt = np.concatenate([same[1:], [False]])
-    ok &= ~nxt[start]                                             # not followed by a third
-    i, j = order[start[ok]], order[start[ok] + 1]
-    nbr[i] = j // 3
-    nbr[j] = i // 3
-    return nbr.reshape(f, 3)
 
 
 @njit(cache=True)
@@ -459,7 +441,7 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     """Pack the charts' planar coordinates with xatlas (`Atlas.add_uv_mesh`, no re-charting, no rotation,
     so no chart is mirrored). Returns (per-corner UV (F, 3, 2) stretched onto [0,1]^2, gap in final
     texels, xatlas's utilisation, rounds)."""
-    import xatlas
+    import xatlas  # in the packing child only: the parent never loads xatlas
 
     flat = uv.reshape(-1, 2)
     cid = np.repeat(chart, 3)
@@ -513,9 +495,6 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
     Atlas is never destroyed: its destructor joins xatlas's task threads and was seen to deadlock
     (a bake hung in xatlas::Destroy -> TaskScheduler::~TaskScheduler). A child that hangs anyway is
     killed after `timeout` and the packing tried once more. Without fork (Windows), in this process."""
-    import pickle
-    import select
-    import signal
 
     if not hasattr(os, "fork"):
         return pack_xatlas(*args, **kw)

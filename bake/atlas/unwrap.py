@@ -26,6 +26,7 @@ import numpy as np
 from bake.atlas import charts as charts_mod
 from bake.errors import UsageError, WoodbakeError
 from bake.mesh.load import MeshData
+from bake.texel.raster import uv_overlaps
 
 
 @dataclass
@@ -69,7 +70,9 @@ def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return uniq, inverse.reshape(-1)[faces]
 
 
-def _run_child(vertices: np.ndarray, faces: np.ndarray, options: dict, timeout: float) -> dict:
+def run_xatlas_child(vertices: np.ndarray, faces: np.ndarray, options: dict, timeout: float) -> dict:
+    """Run xatlas charting + packing in a child process (`_xatlas_child`), so a crash cannot take the
+    bake down; returns its arrays, raises on a crash or after `timeout` seconds."""
     with tempfile.TemporaryDirectory(prefix="woodbake-xatlas-") as tmp:
         src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
         np.savez(src, vertices=vertices, faces=faces, options=json.dumps(options))
@@ -121,7 +124,6 @@ def _timed_out(mesh: MeshData, timeout: float, t0: float) -> None:
 def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
     """Fast charts (bake/charts.py) packed by xatlas, in this process; checked overlap-free at `resolution`.
     The timeout is checked after charting and after packing (neither is interrupted)."""
-    from bake.texel.raster import uv_overlaps
 
     t0 = time.perf_counter()
     welded, wfaces = _welded(mesh)
@@ -170,7 +172,7 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
     for jitter in (0.0, *JITTERS):
         attempts += 1
         pos = welded + noise * (extent * jitter)
-        result = _run_child(pos.astype(np.float32), wfaces.astype(np.uint32), options, timeout)
+        result = run_xatlas_child(pos.astype(np.float32), wfaces.astype(np.uint32), options, timeout)
         if result["status"] == "ok":
             break
         if result["status"] == "timeout":

@@ -14,10 +14,12 @@ import trimesh
 from PIL import Image
 
 from bake.errors import UsageError
-from bake.files import atomic_path, write_bytes_atomic
+from bake.export import gltf as gltf_mod
 from bake.export.png import encode_png
+from bake.files import write_bytes_atomic
 
-FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}
+FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}   # output suffix -> format: the one table
+OUTPUT_FORMATS = tuple(FORMATS.values())
 ROUGHNESS = 0.6
 
 
@@ -66,7 +68,6 @@ def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | 
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
     input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
     """
-    from bake.export import gltf as gltf_mod
 
     png = png if png is not None else png_bytes(texture)
     path = Path(path)

@@ -1,1 +1,1 @@
-"""mesh"""
+"""The mesh stage: load any supported format (glTF with its scene), drop what cannot be baked, repair."""

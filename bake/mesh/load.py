@@ -18,8 +18,10 @@ import numpy as np
 import trimesh
 
 from bake.errors import WoodbakeError
+from bake.mesh.gltf import load_trimesh
 
-MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")   # what woodbake reads, the one list
+GLTF_SUFFIXES = (".glb", ".gltf")
 
 
 @dataclass
@@ -46,7 +48,7 @@ class MeshData:
     parts: list[Part] = field(default_factory=list)
     topology: np.ndarray | None = None  # (V,) welded vertex id for the unwrapper (set by repair)
     scene: "SceneGraph | None" = None   # node hierarchy of a scene input, for export
-    gltf: "object | None" = None        # bake.export.gltf.GltfInfo of a glTF/GLB input: its nodes and meshes, for export
+    gltf: "object | None" = None        # bake.mesh.gltf.GltfInfo of a glTF/GLB input: its nodes and meshes, for export
     parts_without_uv: tuple[str, ...] = ()  # names of the loaded parts that had no UVs (when uv is None)
 
     def with_faces(self, keep: np.ndarray) -> "MeshData":
@@ -119,8 +121,7 @@ def load(path: str | os.PathLike) -> MeshData:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            if path.suffix.lower() in (".glb", ".gltf"):
-                from bake.export.gltf import load_trimesh
+            if path.suffix.lower() in GLTF_SUFFIXES:
                 loaded, info = load_trimesh(path)
             else:
                 loaded, info = trimesh.load(str(path), process=False, maintain_order=True), None
@@ -155,7 +156,7 @@ def _check_ply_counts(path: Path, loaded) -> None:
 def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
     """Flatten a trimesh Trimesh or Scene (node transforms applied) into `MeshData`.
 
-    `gltf` (a `bake.export.gltf.GltfInfo`, with `loaded` read by `bake.export.gltf.load_trimesh`): each part
+    `gltf` (a `bake.mesh.gltf.GltfInfo`, with `loaded` read by `bake.mesh.gltf.load_trimesh`): each part
     learns its (node, primitive) and is named after the node (or its mesh), `.<k>` per primitive
     of a multi-primitive mesh.
     """

@@ -17,6 +17,7 @@ import numpy as np
 
 from bake.errors import WoodbakeError
 from bake.mesh.load import MeshData, Part
+from bake.mesh.topology import boundary_halfedges, edge_components, halfedges, unique_rows
 
 MAX_FILL_LOOP = 64  # longest hole (edges) the repair closes again
 
@@ -35,41 +36,9 @@ def _face_parts(mesh: MeshData) -> np.ndarray:
     return fp
 
 
-def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(first index of each unique row, inverse) with rows compared bit for bit.
-
-    A stable lexsort of the rows' 64-bit patterns (a void-view np.unique compares rows with memcmp
-    and took seconds on 100k-vertex scans)."""
-    a = np.ascontiguousarray(a)
-    if len(a) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    bits = a.view(np.int64) if a.dtype.itemsize == 8 else a.astype(np.int64)
-    order = np.lexsort(bits.T[::-1])
-    srt = bits[order]
-    new = np.ones(len(a), bool)
-    new[1:] = np.any(srt[1:] != srt[:-1], axis=1)
-    inverse = np.empty(len(a), np.int64)
-    inverse[order] = np.cumsum(new) - 1
-    return order[new], inverse
-
-
-def _edge_keys(und: np.ndarray) -> np.ndarray:
-    """One int64 per undirected edge (rows (a, b), a <= b), ordered as the rows are lexicographically."""
-    n = int(und.max()) + 1 if len(und) else 1
-    return und[:, 0].astype(np.int64) * n + und[:, 1]
-
-
-def _boundary_halfedges(faces: np.ndarray) -> np.ndarray:
-    """Directed edges (a, b) of `faces` whose twin (b, a) and whose copies are absent: the boundary."""
-    he = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    und = np.sort(he, axis=1)
-    _, inv, cnt = np.unique(_edge_keys(und), return_inverse=True, return_counts=True)
-    return he[cnt[inv.reshape(-1)] == 1]
-
-
 def _fill_new_holes(faces: np.ndarray, old_boundary: set) -> tuple[np.ndarray, int]:
     """Fan-fill boundary loops made only of edges that were interior before the repair."""
-    bnd = _boundary_halfedges(faces)
+    bnd = boundary_halfedges(faces)
     if not len(bnd):
         return np.empty((0, 3), np.int64), 0
     new = np.array([(min(a, b), max(a, b)) not in old_boundary for a, b in bnd])
@@ -102,23 +71,6 @@ def _fill_new_holes(faces: np.ndarray, old_boundary: set) -> tuple[np.ndarray, i
     return np.asarray(fill, np.int64).reshape(-1, 3), holes
 
 
-def _components(faces: np.ndarray, nverts: int) -> np.ndarray:
-    """Edge-connected component id of each face."""
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import connected_components
-
-    he = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    und = np.sort(he, axis=1)
-    _, inv = np.unique(_edge_keys(und), return_inverse=True)
-    inv = inv.reshape(-1)
-    fid = np.tile(np.arange(len(faces)), 3)
-    # faces sharing an edge: connect each face to a node per edge
-    n_e = int(inv.max()) + 1 if len(inv) else 0
-    g = sp.coo_matrix((np.ones(len(fid)), (fid, len(faces) + inv)), shape=(len(faces) + n_e,) * 2)
-    _, lab = connected_components(g, directed=False)
-    return lab[:len(faces)]
-
-
 def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     """Repair `mesh` (see module doc); returns (repaired mesh, counts)."""
     import pymeshlab  # heavy: imported only when a repair runs
@@ -139,7 +91,7 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
         cols.append(mesh.uv)
     key = np.concatenate(cols, axis=1)[used]
     keep_idx = np.nonzero(used)[0]
-    first, inv = _unique_rows(key)
+    first, inv = unique_rows(key)
     report["duplicate_vertices"] = int(len(keep_idx) - len(first))
     remap = np.full(len(v), -1, np.int64)
     remap[keep_idx] = inv
@@ -151,7 +103,7 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
 
     # 2. Topology copy: coincident positions of one part welded. Parts stay apart: two parts that
     # touch along a face keep both faces (each part is its own closed object).
-    tfirst, topo = _unique_rows(np.concatenate([vpart[:, None].astype(np.float64), verts], axis=1))
+    tfirst, topo = unique_rows(np.concatenate([vpart[:, None].astype(np.float64), verts], axis=1))
     tverts = verts[tfirst]
     tfaces = topo[faces]
 
@@ -177,7 +129,7 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     # Re-orient only when some edge is walked the same way by two faces: pymeshlab re-orients every
     # component from its first face and would otherwise turn consistent regions around.
     cur = np.asarray(ms.current_mesh().face_matrix(), np.int64)
-    he = np.concatenate([cur[:, [0, 1]], cur[:, [1, 2]], cur[:, [2, 0]]])
+    he = halfedges(cur)
     n_v = int(cur.max()) + 1 if len(cur) else 1
     walked = np.sort(he[:, 0] * n_v + he[:, 1])
     if np.any(walked[1:] == walked[:-1]):
@@ -204,7 +156,7 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     flipped = ((perm[:, 1] - perm[:, 0]) % 3) != 1
     # pymeshlab orients each component after its first face; keep the file's majority orientation
     # (by area) per component so consistently wound pieces are never turned inside out.
-    comp = _components(out_f, len(out_v))
+    comp = edge_components(out_f, len(out_v))
     area = np.linalg.norm(np.cross(pv[:, 1] - pv[:, 0], pv[:, 2] - pv[:, 0]), axis=1)
     flipped_area = np.bincount(comp, weights=area * flipped)
     total_area = np.bincount(comp, weights=area)
@@ -218,7 +170,7 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     # Non-manifold vertex splits: a corner's topology id is pymeshlab's vertex; an asset vertex used
     # under two ids is split so the unwrapper sees the repaired topology.
     ckey = np.stack([aligned.reshape(-1), out_f.reshape(-1)], axis=1)
-    cfirst, cinv = _unique_rows(ckey)
+    cfirst, cinv = unique_rows(ckey)
     new_src_vertex = ckey[cfirst, 0]
     weld_id = ckey[cfirst, 1]
     faces_out = cinv.reshape(-1, 3)
@@ -228,7 +180,7 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
 
     # 4. Close the holes the repair opened (found on the old topology; a fill corner reuses one
     # asset vertex at that position).
-    old_bnd = {(int(min(a, b)), int(max(a, b))) for a, b in _boundary_halfedges(tfaces)}
+    old_bnd = {(int(min(a, b)), int(max(a, b))) for a, b in boundary_halfedges(tfaces)}
     fill, holes = _fill_new_holes(topo_faces, old_bnd)
     if len(fill):
         rep_vertex = np.full(len(tverts), -1, np.int64)

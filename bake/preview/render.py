@@ -37,6 +37,7 @@ import trimesh
 from numba import njit, prange
 from PIL import Image
 
+from bake.colour import srgb8_decode_table, srgb_to_linear
 from bake.errors import UsageError, WoodbakeError
 from bake.files import atomic_path
 
@@ -84,12 +85,11 @@ FILL_SPECULAR = 0.05
 _MAX_LEVELS = 24
 
 
-def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
-    c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+_LUT8 = srgb8_decode_table(np.float64)
 
 
-_LUT8 = _srgb_to_linear(np.arange(256) / 255.0).astype(np.float32)
+def _srgb_to_linear64(c) -> np.ndarray:
+    return srgb_to_linear(c, np.float64)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -170,7 +170,7 @@ def _image_array(image) -> np.ndarray:
         return np.ascontiguousarray(arr)
     if arr.dtype == np.uint16:
         arr = arr.astype(np.float64) / 65535.0
-    return np.ascontiguousarray(_srgb_to_linear(np.clip(arr, 0.0, 1.0)), dtype=np.float32)
+    return np.ascontiguousarray(_srgb_to_linear64(np.clip(arr, 0.0, 1.0)), dtype=np.float32)
 
 
 def _mip_dims(h: int, w: int) -> list[tuple[int, int]]:
@@ -267,7 +267,7 @@ def _gather(mesh_or_scene) -> _Geometry:
     meshes = _meshes(mesh_or_scene)
     if not meshes:
         raise WoodbakeError("nothing to render: the mesh or scene has no triangles")
-    grey = _srgb_to_linear(np.asarray(GREY_ALBEDO_SRGB) / 255.0)
+    grey = _srgb_to_linear64(np.asarray(GREY_ALBEDO_SRGB) / 255.0)
     verts, norms, uvs, faces, face_mat = [], [], [], [], []
     mat_tex, mat_color = [], []
     tex_index: dict[int, int] = {}
@@ -691,7 +691,7 @@ def _render_geometry(geo: _Geometry, width: int, height: int, az: float, el: flo
     depth = np.zeros((H, W), dtype=np.float64)
     tri_id = np.full((H, W), -1, dtype=np.int64)
     _rasterize(sx, sy, iw, geo.faces, H, W, depth, tri_id)
-    bg = _srgb_to_linear(np.asarray(BACKGROUND_SRGB) / 255.0)
+    bg = _srgb_to_linear64(np.asarray(BACKGROUND_SRGB) / 255.0)
     lin = np.empty((H, W, 3), dtype=np.float32)
     _shade(tri_id, sx, sy, iw, geo.faces, np.ascontiguousarray(pos), nrm, np.ascontiguousarray(geo.uvs),
            geo.face_mat, geo.mat_tex, geo.mat_color, geo.texels, geo.levels, geo.nlevels,

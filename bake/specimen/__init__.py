@@ -1,1 +1,1 @@
-"""specimen"""
+"""Specimens: the library (bundled and user), photo reading and linearisation, centre line and disc detection, the scale on the object and eq. 7's enlargement (B-spline, quilting), the procedural specimens."""

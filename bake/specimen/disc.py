@@ -32,8 +32,8 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from bake.specimen.centreline import luminance
 from bake.errors import WoodbakeError
+from bake.specimen.centreline import luminance
 
 SHAPE_ANGLES = 360   # entries of the tabulated ring shape
 RAYS = 720           # rays sampled round the pith
@@ -405,14 +405,3 @@ def prepare_disc(lin_top: np.ndarray, pith: tuple[float, float] | None = None,
     eta = np.interp(tab_phi, ext_phi, np.tile(eta_rays, 3)).astype(np.float32)
     ktab = np.interp(tab_phi, ext_phi, np.tile(k, 3)).astype(np.float32)
     return Disc(np.ascontiguousarray(img), eta, ktab, (px, py), detected, float(conf), radius, rim)
-
-
-def shape_lookup(eta: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """eta(phi) at texture-space (x, y), phi = atan2(y, x): the table's periodic linear interpolation
-    (the numpy statement of what the kernel does)."""
-    n = eta.shape[0]
-    t = (np.arctan2(y, x) + np.pi) * (n / (2 * np.pi))
-    i0 = np.floor(t)
-    f = t - i0
-    i0 = i0.astype(np.int64) % n
-    return eta[i0] * (1 - f) + eta[(i0 + 1) % n] * f

@@ -8,17 +8,26 @@ library knows it, its physical width.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
+import re
+import shutil
+import tempfile
 from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
+from scipy import ndimage
 
 from bake.colour import srgb_to_linear
 from bake.errors import UsageError, WoodbakeError
 from bake.files import dumps_json, finite_or_none, write_json_atomic
+from bake.specimen.centreline import detect_centre_u, flatten_lighting, luminance
+from bake.specimen.disc import detect_pith, prepare_disc, recognise_disc
+from bake.specimen.quilt import synthesize_enlarge
 
 CATALOG_NAME = "catalog.json"
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]   # bake/
@@ -28,7 +37,6 @@ def bundled_dir() -> Path:
     """Where the bundled specimens are: `bake/specimens` inside an installed package (wheel or
     sdist install, package data of `bake.specimens`), else the top-level `specimens/` folder of a
     source checkout or editable install (the package's parent holds pyproject.toml)."""
-    from importlib import resources
 
     packaged = Path(str(resources.files("bake").joinpath("specimens")))
     if (packaged / CATALOG_NAME).is_file():
@@ -218,9 +226,7 @@ def has_ring_texture(img: np.ndarray, min_crossings: int = 8) -> bool:
     """Whether an image shows enough stripes across its width for a centre line to be detected:
     the median row of the high-passed luminance changes sign at least `min_crossings` times.
     (A plain or two-tone image has no mirror axis to find; it keeps the paper's w_s / 2.)"""
-    from scipy import ndimage
 
-    from bake.specimen.centreline import luminance
     y = luminance(img)
     step = max(1, y.shape[0] // 64)
     rows = y[::step]
@@ -240,7 +246,6 @@ _DISC_CACHE: dict = {}
 
 def _prepare_disc(path: str, lin_top: np.ndarray, pith, flatten: bool):
     """bake.specimen.disc.prepare_disc, cached per (file, mtime, pith, flatten) within the process."""
-    from bake.specimen.disc import prepare_disc
     key = (path, os.path.getmtime(path), None if pith is None else tuple(pith), flatten)
     if key not in _DISC_CACHE:
         _DISC_CACHE.clear()
@@ -252,7 +257,6 @@ def _centre_cache_file(path: str, flatten: bool) -> Path | None:
     """Where the detected centre line of the image file `path` is remembered between runs: keyed on
     the file's bytes, `flatten` and the detector's own source (so an edited detector re-detects);
     None when there is no cache folder to use."""
-    import hashlib
 
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     try:
@@ -266,7 +270,6 @@ def _centre_cache_file(path: str, flatten: bool) -> Path | None:
 
 def _detected_centre(path: str, gamma: np.ndarray, flatten: bool) -> tuple[float, float]:
     """bake.specimen.centreline.detect_centre_u of a photo, remembered per file content (0.2-0.4 s a bake saved)."""
-    from bake.specimen.centreline import detect_centre_u
 
     cache = _centre_cache_file(path, flatten)
     if cache is not None and cache.is_file():
@@ -286,7 +289,6 @@ _RECOGNISED: dict = {}
 
 def _recognise_disc(path: str, lin_top: np.ndarray, flatten: bool):
     """bake.specimen.disc.recognise_disc, cached per (file, mtime, flatten) within the process."""
-    from bake.specimen.disc import recognise_disc
     key = (path, os.path.getmtime(path), flatten)
     if key not in _RECOGNISED:
         _RECOGNISED.clear()
@@ -310,7 +312,6 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     given one, the catalogue's, or detected; the disc becomes an equivalent radial specimen plus
     its measured ring shape (`bake.specimen.disc`). `flatten` divides out low-frequency uneven lighting.
     """
-    from bake.specimen.centreline import flatten_lighting
 
     entry = resolve(name_or_path)
     source = "option" if kind else "catalogue" if entry.get("kind") else "default"
@@ -423,9 +424,6 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
 
     A radial specimen without `centre_u` gets its centre line detected now, a disc without `pith` its pith.
     """
-    import re
-    import shutil
-    import tempfile
 
     if not name or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
         raise UsageError(f"specimen name {name!r} is not allowed: use letters, digits, '_', '-', '.'")
@@ -441,7 +439,6 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
              "centre_u": None, "width_m": width_m, "description": description or f"added from {Path(path).name}"}
     if kind == "radial":
         if centre_u is None:
-            from bake.specimen.centreline import detect_centre_u
             cu, conf = detect_centre_u(np.sqrt(np.clip(_linear_top(px, is_linear), 0, None)))
             entry.update(centre_u=round(float(cu), 2), centre_detected=True, centre_confidence=round(conf, 3))
         else:
@@ -450,7 +447,6 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
             entry["centre_u"] = float(centre_u)
     else:
         if pith is None:
-            from bake.specimen.disc import detect_pith
             x, y, conf = detect_pith(px)
             entry.update(pith=[round(x, 1), round(y, 1)], pith_detected=True)
         else:
@@ -489,6 +485,5 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
 def enlarge_synthesize(spec: Specimen, factor: float, seed: int = 0) -> Specimen:
     """Eq. 7 by texture synthesis (bake.specimen.quilt): extend the specimen by C in radius and height,
     ring scale kept (image quilting along the grain, mirrored about the centre line)."""
-    from bake.specimen.quilt import synthesize_enlarge
     q = synthesize_enlarge(spec.pixels, spec.uc, factor, seed=seed, max_pixels=MAX_SPECIMEN_PIXELS)
     return replace(spec, pixels=q.pixels, centre_u=q.centre_u, enlarge=float(factor), enlarge_method="synthesize")

@@ -28,13 +28,15 @@ bundled specimens in ``specimens/`` and ``specimens/catalog.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import OpenImageIO as oiio
 from scipy import ndimage
+
+from bake.files import atomic_path, dumps_json
 
 # ---------------------------------------------------------------------------------------------
 # styles
@@ -449,9 +451,7 @@ def _ordinary_permissions(path) -> None:
 
 def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
     """Write an (H, W, 3) [0, 1] sRGB image as an 8-bit PNG, atomically (temp file + os.replace)."""
-    import OpenImageIO as oiio
 
-    from bake.files import atomic_path, dumps_json
 
     data = np.ascontiguousarray(to_uint8(img))
     h, w = data.shape[:2]
@@ -504,7 +504,6 @@ def generate_bundled(folder: str | os.PathLike = SPECIMENS_DIR, names: list[str]
             "centre_u": float(centre), "width_m": _PARAMS[entry["style"]].width_m,
             "description": STYLES[entry["style"]],
         })
-    from bake.files import atomic_path, dumps_json
 
     with atomic_path(folder / "catalog.json") as tmp:
         Path(tmp).write_text(dumps_json(catalog) + "\n", encoding="utf-8")

@@ -1,1 +1,1 @@
-"""texel"""
+"""Texel samples: per-triangle texel -> texture-space maps, tile lists, sub-sample and gutter owners."""

@@ -1,1 +1,1 @@
-"""texture"""
+"""The texture stage: the compiled tile kernel (samples -> linear colours -> sRGB texels) and push-pull padding."""

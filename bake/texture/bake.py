@@ -15,16 +15,18 @@ cache lines), and each texel's samples are averaged and encoded.
 from __future__ import annotations
 
 import math
+import os
 import threading
+from pathlib import Path
 
 import numba
 import numpy as np
 from numba import njit
 
-from bake.colour import encode_srgb8
+from bake.colour import encode_srgb8_lut, srgb8_luts
 from bake.texel.raster import centre_order, gutter_owners, primary_owners, raster_subsamples
-from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
 from bake.wood.model import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
+from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
 
 COVERED, GUTTER = 1, 2
 _HALF = np.float32(0.5)
@@ -74,47 +76,6 @@ def _needs_footprints(cj, tri, fp, px, py, a, m, gain, k1):
         if c > 0.5 or gain * c + 0.5 * bend > 0.5:
             return True
     return False
-
-
-@njit(cache=True, inline="always")
-def _encode(lut, thr, c):
-    """8-bit sRGB of linear c, equal to colour.encode_srgb8(c) (table + one threshold compare)."""
-    if not (c > 0.0):
-        return np.uint8(0)
-    if c >= 1.0:
-        return np.uint8(255)
-    e = lut[int(c * 4096.0)]
-    if e < 255 and c >= thr[e + 1]:
-        e += 1
-    return np.uint8(e)
-
-
-def srgb8_tables() -> tuple[np.ndarray, np.ndarray]:
-    """(lut, thr) for `_encode`: thr[e] = smallest float64 c with encode_srgb8(c) >= e (bisection
-    on encode_srgb8 itself), lut[j] = encode_srgb8(j / 4096)."""
-    lo = np.zeros(256)
-    hi = np.ones(256)
-    target = np.arange(256)
-    enc = np.vectorize(lambda c: int(encode_srgb8(c)))
-    for _ in range(64):
-        mid = (lo + hi) / 2
-        up = enc(mid) >= target
-        hi = np.where(up, mid, hi)
-        lo = np.where(up, lo, mid)
-    thr = hi
-    thr[0] = 0.0
-    lut = np.searchsorted(thr, np.arange(4097) / 4096.0, side="right") - 1
-    return lut.astype(np.int32), thr
-
-
-_TABLES = None
-
-
-def _tables():
-    global _TABLES
-    if _TABLES is None:
-        _TABLES = srgb8_tables()
-    return _TABLES
 
 
 @njit(cache=True, error_model="numpy")
@@ -220,9 +181,9 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
                 ag += g
                 ab += b
             i = cols[t]
-            rgb[k, i, 0] = _encode(lut, thr, ar * inv)
-            rgb[k, i, 1] = _encode(lut, thr, ag * inv)
-            rgb[k, i, 2] = _encode(lut, thr, ab * inv)
+            rgb[k, i, 0] = encode_srgb8_lut(lut, thr, ar * inv)
+            rgb[k, i, 1] = encode_srgb8_lut(lut, thr, ag * inv)
+            rgb[k, i, 2] = encode_srgb8_lut(lut, thr, ab * inv)
         cnt += ms
     return cnt
 
@@ -270,7 +231,7 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     mask = np.zeros((res, res), np.uint8)
     order = centre_order(n)
     spec4 = prepare_specimen(spec)
-    lut, thr = _tables()
+    lut, thr = srgb8_luts()
     tiles = tile_order(plan)
     g = plan.geom
     cj = (np.linalg.norm(g[:, 5:8], axis=1) + np.linalg.norm(g[:, 8:11], axis=1)).astype(np.float32)
@@ -297,3 +258,9 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
         if progress is not None:
             progress(min(b0 + batch, len(tiles)), len(tiles))
     return rgb, mask, total
+
+
+def kernels_cached() -> bool:
+    """Whether numba's cache for this source version already holds the bake kernel."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    return not folder or any(Path(folder).rglob("bake.bake_tiles*.nbi"))

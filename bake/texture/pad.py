@@ -17,8 +17,7 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
 
-from bake.texture.bake import _encode, _tables
-from bake.colour import srgb_to_linear
+from bake.colour import encode_srgb8_lut, srgb8_decode_table, srgb8_luts
 
 
 def _linear(src, dec, y, x, c):
@@ -93,7 +92,7 @@ def _up(src, x, y):
 
 
 def _put(dst, lut, thr, y, x, c, v):
-    """Store linear v in channel c of texel (y, x): 8-bit sRGB (`baker._encode`) into the level-0
+    """Store linear v in channel c of texel (y, x): 8-bit sRGB (`colour.encode_srgb8_lut`) into the level-0
     texture, as it is into the float levels (resolved per array type, as `_linear`)."""
 
 
@@ -101,7 +100,7 @@ def _put(dst, lut, thr, y, x, c, v):
 def _put_impl(dst, lut, thr, y, x, c, v):
     if isinstance(dst.dtype, types.Integer):
         def put8(dst, lut, thr, y, x, c, v):
-            dst[y, x, c] = _encode(lut, thr, v)
+            dst[y, x, c] = encode_srgb8_lut(lut, thr, v)
         return put8
 
     def put(dst, lut, thr, y, x, c, v):
@@ -133,8 +132,8 @@ def fill_empty(rgb: np.ndarray, mask: np.ndarray, inplace: bool = False) -> np.n
     out = rgb if inplace else rgb.copy()
     out = np.ascontiguousarray(out)
     mask = np.ascontiguousarray(mask)
-    dec = srgb_to_linear(np.arange(256, dtype=np.float32) / np.float32(255.0)).astype(np.float32)
-    lut, thr = _tables()
+    dec = srgb8_decode_table()
+    lut, thr = srgb8_luts()
     levels = [(out, mask)]            # level 0: the 8-bit texture itself
     h, w = mask.shape
     while h > 1 or w > 1:

@@ -20,58 +20,10 @@ import numpy as np
 from numba import njit
 
 MODES = ("revolve", "blend", "perturbed")
-MODE_REVOLVE, MODE_BLEND, MODE_PERTURBED = 0, 1, 2
+MODE_REVOLVE, MODE_BLEND, MODE_PERTURBED = 0, 1, 2   # MODES.index(...): the kernels branch on these
 
 # The paper's perturbation (section 3.3): k = 3, A = (0.04, 0.02, 0.01), alpha = (2.5, 5, 10).
 PAPER_PERTURB: tuple[tuple[float, float], ...] = ((0.04, 2.5), (0.02, 5.0), (0.01, 10.0))
-
-# Axis permutations that make the chosen trunk axis texture z:
-# axis z -> (x, y, z), axis x -> (y, z, x), axis y -> (z, x, y).
-AXIS_PERMUTATION = {"z": (0, 1, 2), "x": (1, 2, 0), "y": (2, 0, 1)}
-
-
-def rotation(tilt_deg: float, spin_deg: float) -> np.ndarray:
-    """Rz(spin) @ Rx(tilt), degrees: the rotation of eq. 6."""
-    t, s = math.radians(tilt_deg), math.radians(spin_deg)
-    rx = np.array([[1, 0, 0], [0, math.cos(t), -math.sin(t)], [0, math.sin(t), math.cos(t)]])
-    rz = np.array([[math.cos(s), -math.sin(s), 0], [math.sin(s), math.cos(s), 0], [0, 0, 1]])
-    return rz @ rx
-
-
-@dataclass(frozen=True)
-class Placement:
-    """Where the object sits in the log: eq. 6 plus the axis choice and the pixel scale.
-
-    `centre` is the mesh's bounding-box centre (mesh units); `offset` (dx, dy) is in mesh
-    units; `tilt` and `spin` in degrees; `scale` is specimen pixels per mesh unit (s).
-    """
-
-    centre: tuple[float, float, float]
-    axis: str = "z"
-    offset: tuple[float, float] = (0.0, 0.0)
-    tilt: float = 0.0
-    spin: float = 0.0
-    scale: float = 1.0
-
-    def affine(self) -> tuple[np.ndarray, np.ndarray]:
-        """(A, b) with texture-space point X = A @ p + b, in specimen pixels (float64)."""
-        perm = np.zeros((3, 3))
-        for row, col in enumerate(AXIS_PERMUTATION[self.axis]):
-            perm[row, col] = 1.0
-        rot = rotation(self.tilt, self.spin)
-        a = self.scale * rot @ perm
-        b = self.scale * (np.array([self.offset[0], self.offset[1], 0.0]) - rot @ perm @ np.asarray(self.centre))
-        return a, b
-
-    def apply(self, points: np.ndarray) -> np.ndarray:
-        """Texture-space positions (specimen px) of mesh points (N, 3)."""
-        a, b = self.affine()
-        return np.asarray(points, dtype=np.float64) @ a.T + b
-
-    def unscaled(self) -> "Placement":
-        """The same placement at s = 1 (mesh units), used to measure the bounding cylinder."""
-        return Placement(self.centre, self.axis, self.offset, self.tilt, self.spin, 1.0)
-
 
 @dataclass(frozen=True)
 class WoodParams:
@@ -128,7 +80,6 @@ def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: Wood
     for a, f in zip(amps, freqs):                        # eq. 4: eta = sum A_i sin(alpha_i theta)
         eta = eta + a * np.sin(f * theta)
     if shape is not None and len(shape) and params.mode == "perturbed":   # disc: tabulated eta(atan2(y, x))
-        from bake.specimen.disc import shape_lookup
         eta = shape_lookup(np.asarray(shape, np.float64), x.astype(np.float64), y.astype(np.float64)).astype(np.float32)
     rr = r * (np.float32(1) + eta)                       # eq. 5: r -> r (1 + eta)
     v = np.float32(spec.shape[0] / 2) + z                # eq. 1: v = hs/2 + z
@@ -138,6 +89,17 @@ def evaluate(points: np.ndarray, spec: np.ndarray, centre_u: float, params: Wood
     t2 = bilinear(spec, np.float32(centre_u) + rr, v)    # eq. 1: u2 = ws/2 + r
     w = (theta / np.float32(math.pi))[:, None]
     return t1 * w + t2 * (1 - w)                         # eq. 3: T = tex(u1) th/pi + tex(u2) (pi-th)/pi
+
+
+def shape_lookup(eta: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """eta(phi) at texture-space (x, y), phi = atan2(y, x): the table's periodic linear interpolation
+    (the numpy statement of what the kernel does)."""
+    n = eta.shape[0]
+    t = (np.arctan2(y, x) + np.pi) * (n / (2 * np.pi))
+    i0 = np.floor(t)
+    f = t - i0
+    i0 = i0.astype(np.int64) % n
+    return eta[i0] * (1 - f) + eta[(i0 + 1) % n] * f
 
 
 @njit(cache=True, inline="always")
@@ -250,10 +212,10 @@ def wood_coords(px, py, pz, m, centre_u, half_h, mode, amps, freqs, u1, u2, v, w
         wt[s] = atan2_pos(abs(y), x)                     # eq. 3: theta = arccos(x/r)
         u2[s] = _F0
         v[s] = half_h + pz[s]                            # eq. 1: v = hs/2 + z
-    if mode == 2 and ring_table(amps, freqs):           # tabulated ring shape (disc): eta(atan2(y, x))
+    if mode == MODE_PERTURBED and ring_table(amps, freqs):           # tabulated ring shape (disc): eta(atan2(y, x))
         for s in range(m):
             u2[s] = shape_eta(px[s], py[s], amps)[0]
-    elif mode == 2:
+    elif mode == MODE_PERTURBED:
         for i in range(amps.shape[0]):                   # eq. 4: eta = sum A_i sin(alpha_i theta)
             a = amps[i]
             f = freqs[i]
@@ -312,7 +274,7 @@ def wood_gather_one(spec4, mode, u1, u2, v, wt):
     j0, fy = _axis(v, h)
     i0, fx = _axis(u1, w)
     r1, g1, b1 = _tap4_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
-    if mode == 0:
+    if mode == MODE_REVOLVE:
         return r1, g1, b1
     i2, fx2 = _axis(u2, w)
     r2, g2, b2 = _tap4_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
@@ -368,7 +330,7 @@ def wood_gather_bspline(spec4, mode, u1, u2, v, wt):
     eq. 7 by B-spline interpolation at lookup time. With u, v in original pixels divided by C, this
     is the lookup of the specimen resized C times with the B-spline filter, without building it."""
     r1, g1, b1 = _tap_bspline(spec4, u1, v)
-    if mode == 0:
+    if mode == MODE_REVOLVE:
         return r1, g1, b1
     r2, g2, b2 = _tap_bspline(spec4, u2, v)
     q = _F1 - wt                                         # eq. 3

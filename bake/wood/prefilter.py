@@ -45,8 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bake.wood.model import ring_table, shape_eta, sin32
-
+from bake.wood.model import MODE_PERTURBED, MODE_REVOLVE, ring_table, shape_eta, sin32
 
 FILTERS = ("none", "trilinear", "aniso", "sat", "box")
 DEFAULT_FILTER = "box"       # best PSNR at 1-64 samples of the measured filters, and the cheapest (benchmarks/aliasing.py)
@@ -239,7 +238,7 @@ def footprint_gain(amps: np.ndarray, freqs: np.ndarray) -> tuple[float, float]:
     bend <= K min(c^2 / 2r, c) (the rings' bending), and a v half width <= c."""
     amps = np.asarray(amps, np.float64)
     freqs = np.asarray(freqs, np.float64)
-    if len(freqs) == 0 and len(amps) > 0:       # disc table: eta(phi) at len(amps) steps over 2 pi
+    if ring_table.py_func(amps, freqs):        # disc table: eta(phi) at len(amps) steps over 2 pi
         k1 = 1.0 + float(np.max(np.abs(amps)))
         slope = float(np.max(np.abs(np.diff(np.append(amps, amps[:1]))))) * len(amps) / (2.0 * math.pi)
     else:
@@ -669,8 +668,8 @@ def footprint_row(px, py, tri, a, m, geom, centre_u, mode, amps, freqs, u1, u2, 
     write the footprint half-axes du_x, du_y, dv_x, dv_y of (u2, v) into fp[0:4, s] (fp[4] is
     scratch). The cell's half extents are fp[5, s] (= 1 / 2n for n x n cells per texel) times
     dX/dx and dX/dy of its own triangle (geom[t, 5:11]). Split into straight loops (eta' per term, then the rest) so LLVM vectorises."""
-    table = mode == 2 and ring_table(amps, freqs)   # tabulated ring shape (disc)
-    nterm = freqs.shape[0] if mode == 2 else 0
+    table = mode == MODE_PERTURBED and ring_table(amps, freqs)   # tabulated ring shape (disc)
+    nterm = freqs.shape[0] if mode == MODE_PERTURBED else 0
     deta = fp[4]
     for s in range(a, m):
         deta[s] = _F0
@@ -729,7 +728,7 @@ def gather_filtered(fid, pyr, levels, scales, sat, params, mode, u1, u2, v, wt, 
     """Pass 2 for prefiltered bakes: eq. 3 of the two footprint-averaged half-lookups (float32 rgb).
     The footprint of (u1, v) is that of (u2, v) mirrored in u."""
     r1, g1, b1 = _filtered_tap(fid, pyr, levels, scales, sat, params, u1, v, -dux, dvx, -duy, dvy, base)
-    if mode == 0:
+    if mode == MODE_REVOLVE:
         return np.float32(r1), np.float32(g1), np.float32(b1)
     r2, g2, b2 = _filtered_tap(fid, pyr, levels, scales, sat, params, u2, v, dux, dvx, duy, dvy, base)
     q = np.float32(1.0) - wt

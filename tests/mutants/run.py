@@ -5,7 +5,7 @@ repo, run the fast tests there and report which test caught it. Every mutant mus
     python tests/mutants/run.py --check          # only check that every patch applies exactly once
     python tests/mutants/run.py --only v-sign-flipped,tilt-sign
     python tests/mutants/run.py --baseline       # also run the fast tests on the unmutated copy first
-    python tests/mutants/run.py --only kernel-u1-u2-swapped --tests tests/test_contract_rich.py
+    python tests/mutants/run.py --only kernel-u1-u2-swapped --tests tests/e2e/test_contract_rich.py
 
 Exit status 0 only when every mutant run was caught. Not part of the default test run (too slow).
 
@@ -34,7 +34,7 @@ sys.path.insert(0, str(HERE))
 from mutants import MUTANTS  # noqa: E402
 
 # The fast subset, cheapest catchers first (-x stops at the first failure).
-FAST = ["tests/test_kernel.py", "tests/test_contract_rich.py", "tests/test_continuity.py", "tests/test_bake.py"]
+FAST = ["tests/texture/test_kernel.py", "tests/e2e/test_contract_rich.py", "tests/e2e/test_continuity.py", "tests/e2e/test_bake.py"]
 COPY = ["bake", "tests", "examples", "benchmarks", "specimens", "pyproject.toml"]
 
 

@@ -1,0 +1,48 @@
+"""One asset as a batch runs it, on this machine or a Dask worker: a bake whose every failure is a
+record (a one-line error and its exit code), and the CPU count the engines size their pools by."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+
+from bake.errors import WoodbakeError
+
+
+def cpu_count() -> int:
+    """The CPUs this process may run on (its affinity), else the machine's count."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def run_asset(index: int, input_path: str, output: str, options, texel_progress=None) -> dict:
+    """Bake one asset; every failure becomes a record (one-line error and its exit code)."""
+    # heavy (numba kernels): imported when the first asset runs, so a pool worker has sized numba's
+    # thread pool (batch._init_worker) before the kernels load
+    from bake.pipeline import bake_file
+
+    t0 = time.perf_counter()
+    rec = {"index": index, "input": input_path, "outputs": [], "status": "failed", "error": None,
+           "exit_code": 0, "seconds": 0.0, "summary": None}
+    try:
+        rec["summary"] = bake_file(input_path, output, options, progress=texel_progress)
+        rec["outputs"] = list(rec["summary"]["outputs"])
+        rec["status"] = "baked"
+    except WoodbakeError as exc:
+        rec["error"], rec["exit_code"] = str(exc), exc.exit_code
+    except MemoryError:
+        rec["error"], rec["exit_code"] = "out of memory: use a smaller --resolution or --samples, or fewer --jobs", 1
+    except OSError as exc:
+        rec["error"] = f"{exc.strerror or exc}{': ' + exc.filename if getattr(exc, 'filename', None) else ''}"
+        rec["exit_code"] = 1
+    except Exception as exc:  # a bug: still one line, the batch goes on
+        if os.environ.get("WOODBAKE_DEBUG") and multiprocessing.parent_process() is None:
+            raise
+        first = (str(exc).strip().splitlines() or [""])[0]
+        rec["error"] = f"internal error ({type(exc).__name__}: {first[:200]}); please report it"
+        rec["exit_code"] = 1
+    rec["seconds"] = round(time.perf_counter() - t0, 4)
+    return rec

@@ -1,0 +1,197 @@
+"""Every choice of a bake in one place: `BakeOptions` (the product's defaults, each field's help,
+validation) and the parsers of its text forms. The CLI and the config take defaults and help from here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from bake.atlas.unwrap import CHARTS, DEFAULT_TIMEOUT_S
+from bake.errors import UsageError
+from bake.specimen.scale import UNITS_M
+from bake.wood.model import MODES, PAPER_PERTURB
+from bake.wood.prefilter import DEFAULT_FILTER, FILTERS
+
+MAX_RESOLUTION = 16384
+BYTES_PER_TEXEL = 48  # texture + mask + push-pull buffers, measured order of magnitude
+
+
+@dataclass
+class BakeOptions:
+    """Every choice of a bake; defaults are the product's defaults."""
+
+    specimen: str | None = None          # bundled/user name or image path; None = default
+    specimen_width: float | None = None  # specimen width in mesh units (sets s = w_s / W)
+    centre_u: float | None = None        # centre line in specimen px; None = catalogue or w_s / 2
+    units: str = "auto"                  # mesh units for physical specimen widths: auto|m|cm|mm|in|ft|none
+    resolution: int = 2048
+    samples: int = 16                    # per texel, a square number
+    mode: str = "perturbed"
+    perturb: tuple[tuple[float, float], ...] = PAPER_PERTURB
+    axis: str = "auto"
+    offset: tuple[float, float] = (0.0, 0.0)
+    tilt: float = 0.0
+    spin: float = 0.0
+    padding: int = 8
+    uv: str = "auto"
+    unwrap_timeout: float = DEFAULT_TIMEOUT_S
+    charts: str = "fast"                 # fast (bake/charts.py + xatlas packing) | xatlas (xatlas charts and packs)
+    repair: bool = True                  # pymeshlab repair before unwrapping (--no-repair skips it)
+    per_part: bool = False               # each part its own placement (default: one world-space placement)
+    tile: int = 128
+    filter: str = DEFAULT_FILTER         # area sampling prefilter (bake.wood.prefilter.FILTERS); none = point samples
+    random_placement: bool = False       # add a per-asset offset/tilt/spin drawn from seed + asset name
+    max_offset: float = 0.25             # drawn offset bound: a fraction of the bounding radius
+    max_tilt: float = 10.0               # drawn tilt bound, degrees
+    seed: int = 0                        # seed of the drawn placement
+    flatten: bool = False                # divide out low-frequency uneven lighting of the specimen photo
+    specimen_kind: str | None = None     # radial | disc (end-grain photo); None = catalogue kind, else radial
+    pith: tuple[float, float] | None = None  # disc pith, image px from the top-left; None = catalogue or detected
+    enlarge: str = "bspline"             # eq. 7: bspline (rings grow) | synthesize (quilting, ring scale kept)
+    up: str = "y"                        # the input's up axis: z = turn to glTF's +Y up on glTF export (OBJ keeps it)
+
+    def validate(self) -> "BakeOptions":
+        """Raise UsageError for an impossible option, before any work starts."""
+        if not isinstance(self.resolution, int) or self.resolution < 16 or self.resolution > MAX_RESOLUTION:
+            raise UsageError(f"--resolution {self.resolution} is out of range: use 16 to {MAX_RESOLUTION} texels")
+        need = self.resolution ** 2 * BYTES_PER_TEXEL
+        avail = _available_memory()
+        if avail and need > avail:
+            raise UsageError(f"--resolution {self.resolution} needs about {need / 2**30:.1f} GiB, more than the "
+                             f"{avail / 2**30:.1f} GiB available: use a smaller --resolution")
+        n = int(round(math.sqrt(self.samples))) if isinstance(self.samples, int) and self.samples > 0 else 0
+        if n < 1 or n * n != self.samples or n > 32:
+            raise UsageError(f"--samples {self.samples} is not a square number from 1 to 1024: use 1, 4, 9, 16, 64 ...")
+        if self.mode not in MODES:
+            raise UsageError(f"--mode {self.mode!r} is unknown: use one of {', '.join(MODES)}")
+        if self.axis not in ("x", "y", "z", "auto"):
+            raise UsageError(f"--axis {self.axis!r} is unknown: use x, y, z or auto")
+        if self.uv not in ("auto", "keep", "unwrap"):
+            raise UsageError(f"--uv {self.uv!r} is unknown: use auto, keep or unwrap")
+        if self.units not in ("auto", "none", *UNITS_M):
+            raise UsageError(f"--units {self.units!r} is unknown: use auto, none, {', '.join(UNITS_M)}")
+        if not (0 <= self.padding <= 256):
+            raise UsageError(f"--padding {self.padding} is out of range: use 0 to 256 px")
+        for label, value in (("--tilt", self.tilt), ("--spin", self.spin), ("--offset", self.offset[0]),
+                             ("--offset", self.offset[1])):
+            if not math.isfinite(value):
+                raise UsageError(f"{label} must be a finite number: pass a plain number such as 0 or 8.5")
+        if self.specimen_width is not None and not (self.specimen_width > 0 and math.isfinite(self.specimen_width)):
+            raise UsageError(f"--specimen-width {self.specimen_width} must be a positive number of mesh units")
+        for a, f in self.perturb:
+            if not (math.isfinite(a) and math.isfinite(f)) or abs(a) >= 1:
+                raise UsageError(f"--perturb term {a}:{f} is invalid: amplitudes must satisfy |A| < 1")
+        if self.charts not in CHARTS:
+            raise UsageError(f"--charts {self.charts!r} is unknown: use fast or xatlas")
+        if not (self.unwrap_timeout > 0):
+            raise UsageError(f"--unwrap-timeout {self.unwrap_timeout} must be a positive number of seconds: "
+                             f"use e.g. --unwrap-timeout {DEFAULT_TIMEOUT_S:g}")
+        if self.specimen_kind not in (None, "radial", "disc"):
+            raise UsageError(f"--specimen-kind {self.specimen_kind!r} is unknown: use radial or disc")
+        if self.up not in ("y", "z"):
+            raise UsageError(f"--up {self.up!r} is unknown: use y (the input is Y up, as glTF) or z")
+        if self.enlarge not in ("bspline", "synthesize"):
+            raise UsageError(f"--enlarge {self.enlarge!r} is unknown: use bspline or synthesize")
+        if self.pith is not None and self.specimen_kind not in (None, "disc"):
+            raise UsageError("--pith applies to --specimen-kind disc only")
+        if self.filter not in FILTERS:
+            raise UsageError(f"--filter {self.filter!r} is unknown: use one of {', '.join(FILTERS)}")
+        if not (0 <= self.max_offset <= 10):
+            raise UsageError(f"--max-offset {self.max_offset} is out of range: use 0 to 10 (fractions of the bounding radius)")
+        if not (0 <= self.max_tilt <= 90):
+            raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise UsageError(f"--seed {self.seed!r} must be an integer")
+        return self
+
+
+def _available_memory() -> int:
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
+
+def parse_pair(text: str, label: str) -> tuple[float, float]:
+    """'DX,DY' -> (dx, dy)."""
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise UsageError(f"{label} {text!r} is malformed: give two numbers as DX,DY (e.g. 0.1,-0.05)") from None
+    return a, b
+
+
+def parse_perturb(text: str) -> tuple[tuple[float, float], ...]:
+    """'A:alpha,A:alpha,...' or 'none' -> ((A, alpha), ...); 'paper' gives the paper's terms."""
+    t = text.strip().lower()
+    if t == "none":
+        return ()
+    if t == "paper":
+        return PAPER_PERTURB
+    terms = []
+    for item in text.split(","):
+        bits = item.split(":")
+        try:
+            if len(bits) != 2:
+                raise ValueError
+            terms.append((float(bits[0]), float(bits[1])))
+        except ValueError:
+            raise UsageError(f"--perturb {text!r} is malformed: give A:alpha pairs like 0.04:2.5,0.02:5 or none") from None
+    return tuple(terms)
+
+
+# The choices of the option fields that take a name from a fixed set (validated above; the CLI offers them).
+AXES = ("auto", "x", "y", "z")
+UV_MODES = ("auto", "keep", "unwrap")
+UPS = ("y", "z")
+ENLARGE = ("bspline", "synthesize")
+KINDS = ("radial", "disc")
+UNITS = ("auto", "none", *UNITS_M)
+
+# Each field's one-line help: `woodbake bake --help`, the README's options table and the config share it.
+HELP = {
+    "specimen": "Specimen name (woodbake specimens list) or image path.",
+    "specimen_width": "The specimen's width in mesh units (sets the scale).",
+    "centre_u": "The specimen's centre line, px from the left (default: catalogue, else detected).",
+    "flatten": "Divide out low-frequency uneven lighting of the specimen photo.",
+    "specimen_kind": "radial (a cut through the pith) or disc (an end-grain cross-section). Default: catalogue, else radial.",
+    "pith": "Disc pith X,Y in image px from the top-left (default: catalogue, else detected).",
+    "enlarge": "Eq. 7 when the object outgrows the specimen: B-spline resize (rings grow) or quilting (ring scale kept).",
+    "units": "Mesh units, for specimens of known physical width: auto (glTF = m, others unknown), none, m, cm, mm, in, ft.",
+    "resolution": "Texture size in texels (square).",
+    "samples": "Samples per texel, a square number; 1 = texel centre.",
+    "filter": "Area sampling prefilter of the specimen per sub-sample footprint: box, sat, aniso, trilinear, or none "
+              "(point samples). See README, Area sampling.",
+    "mode": f"Solid texture mode: {', '.join(MODES)}.",
+    "perturb": "Ring perturbation terms A:alpha,... (mode perturbed) or none (any mode). Default: the paper's.",
+    "axis": "Mesh axis that becomes the trunk axis: x, y, z or auto.",
+    "offset": "DX,DY offset from the trunk axis, mesh units (eq. 6).",
+    "tilt": "Tilt about x, degrees (eq. 6).",
+    "spin": "Spin about the trunk axis, degrees (eq. 6).",
+    "padding": "Gutter width in texels, evaluated exactly.",
+    "uv": "auto (keep good UVs), keep, or unwrap.",
+    "unwrap_timeout": "Seconds before xatlas is stopped.",
+    "charts": "fast (normal-cone charts packed by xatlas: under a second on 100k faces) or xatlas (xatlas "
+              "charts and packs: 10-100x slower, more UV area on small meshes).",
+    "repair": "Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.",
+    "up": "The input's up axis; z turns a Z-up mesh to glTF's +Y up in GLB/glTF output (OBJ keeps its frame).",
+    "per_part": "Place the wood for each part (node / object) on its own, not once in world space.",
+    "random_placement": "Add a per-asset offset, tilt and spin drawn from --seed and the asset's file name.",
+    "max_offset": "--random-placement offset bound, a fraction of the object's bounding radius.",
+    "max_tilt": "--random-placement tilt bound, degrees.",
+    "seed": "Seed of --random-placement.",
+}
+
+
+def format_pair(pair) -> str:
+    """(dx, dy) -> 'DX,DY', the text form `parse_pair` reads (CLI defaults, config output)."""
+    return ",".join(f"{float(x):g}" for x in pair)
