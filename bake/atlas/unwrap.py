@@ -1,0 +1,221 @@
+"""UV atlas: charts packed into ONE atlas.
+
+`charts="xatlas"` (default): xatlas charts and packs, in a child process so it cannot take us down.
+`charts="fast"` (`--charts fast`): bake/charts.py grows normal-cone charts and projects each onto its
+plane (compiled, verified injective), and xatlas packs them in this process (`Atlas.add_uv_mesh`:
+packing only).
+
+xatlas's `resolution` does not fix the atlas size (it may come back larger or smaller), so its
+normalised UVs are stretched onto the requested square texture; the chart gap it was asked
+for shrinks or grows by that stretch and is reported as `gap_px`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from bake.atlas import charts as charts_mod
+from bake.errors import UsageError, WoodbakeError
+from bake.mesh.load import MeshData
+from bake.texel.raster import uv_overlaps
+
+
+@dataclass
+class Atlas:
+    """The mesh split along UV seams: per-vertex positions, normals, UVs (V up, [0,1])."""
+
+    vertices: np.ndarray      # (N, 3) float64
+    faces: np.ndarray         # (F, 3) int64, same face order as the input mesh
+    normals: np.ndarray       # (N, 3) float32
+    uv: np.ndarray            # (N, 2) float64, OBJ-style (v up)
+    source_vertex: np.ndarray  # (N,) index of the input vertex each atlas vertex came from
+    charts: int
+    utilization: float
+    gap_px: float
+    method: str               # "xatlas" or "kept"
+    attempts: int = 1         # xatlas runs (> 1: it crashed and was retried with jitter)
+    charting: str = "xatlas"  # who made the charts: "fast" (bake/charts.py) or "xatlas"; "" when kept
+    uv_area: float = float("nan")        # fraction of [0,1]^2 covered by UV triangles
+    stretch_mean: float = float("nan")   # texel stretch (3D area / UV area, normalised), mean by 3D area
+    stretch_p95: float = float("nan")    # ... its 95th percentile by 3D area
+    charting_s: float | None = None      # seconds making the charts / packing them (--charts fast; xatlas
+    packing_s: float | None = None       # does both in one call, reported as charting_s)
+
+
+DEFAULT_TIMEOUT_S = 300.0
+# xatlas option defaults (README "Performance", measured with `woodbake bench --unwrap`): pack at
+# resolution / PACK_SCALE with the padding scaled alike (the UVs are stretched onto the requested
+# square afterwards, so the gap in final texels stays ~padding); packing time falls ~2x on small
+# meshes with no loss of utilisation. Chart options are xatlas's own (max_iterations 1 already).
+PACK_SCALE = 2
+DEFAULT_CHART: dict = {}
+DEFAULT_PACK: dict = {"bruteForce": False, "blockAlign": False}
+# Relative jitter (of the mesh extent) of the retries after a crash; deterministic (seed 0).
+# xatlas's known segfault on icosphere(6) needs about 1e-4: smaller ones still crash or run for minutes.
+JITTERS = (1e-4, 1e-3)
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merge coincident positions so xatlas sees the surface's topology (STL soups, split normals)."""
+    uniq, inverse = np.unique(vertices, axis=0, return_inverse=True)
+    return uniq, inverse.reshape(-1)[faces]
+
+
+def run_xatlas_child(vertices: np.ndarray, faces: np.ndarray, options: dict, timeout: float) -> dict:
+    """Run xatlas charting + packing in a child process (`_xatlas_child`), so a crash cannot take the
+    bake down; returns its arrays, raises on a crash or after `timeout` seconds."""
+    with tempfile.TemporaryDirectory(prefix="woodbake-xatlas-") as tmp:
+        src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
+        np.savez(src, vertices=vertices, faces=faces, options=json.dumps(options))
+        try:
+            proc = subprocess.run([sys.executable, "-m", "bake.atlas._xatlas_child", src, dst],
+                                  capture_output=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return {"status": "timeout"}
+        if proc.returncode != 0 or not os.path.exists(dst):
+            return {"status": "crash", "code": proc.returncode, "stderr": proc.stderr.decode(errors="replace")[-300:]}
+        with np.load(dst) as out:
+            return {"status": "ok", **{k: out[k] for k in out.files}}
+
+
+CHARTS = ("fast", "xatlas")
+
+
+def _welded(mesh: MeshData) -> tuple[np.ndarray, np.ndarray]:
+    if mesh.topology is not None:   # the repair's welded topology (non-manifold vertices split)
+        ids, inverse = np.unique(mesh.topology, return_inverse=True)
+        first = np.zeros(len(ids), np.int64)
+        first[inverse[::-1]] = np.arange(len(inverse))[::-1]
+        return mesh.vertices[first], inverse.reshape(-1)[mesh.faces]
+    return weld(mesh.vertices, mesh.faces)
+
+
+def _split_atlas(mesh: MeshData, corner_key: np.ndarray, corner_uv: np.ndarray):
+    """Atlas vertex = (chart vertex, input vertex): keeps the file's own hard-edge normals."""
+    keys = corner_key.reshape(-1).astype(np.int64) * np.int64(len(mesh.vertices)) + mesh.faces.reshape(-1)
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    sv = uniq % len(mesh.vertices)
+    uv = np.zeros((len(uniq), 2))
+    uv[inverse] = corner_uv.reshape(-1, 2)
+    return sv.astype(np.int64), inverse.reshape(-1, 3).astype(np.int64), uv
+
+
+def _with_stats(atlas: Atlas) -> Atlas:
+    st = charts_mod.uv_stats(atlas.vertices, atlas.faces, atlas.uv)
+    atlas.uv_area, atlas.stretch_mean, atlas.stretch_p95 = st["uv_area"], st["stretch_mean"], st["stretch_p95"]
+    return atlas
+
+
+def _timed_out(mesh: MeshData, timeout: float, t0: float) -> None:
+    if time.perf_counter() - t0 > timeout:
+        raise WoodbakeError(f"unwrapping {mesh.name} (--charts fast) took longer than {timeout:g} s and was stopped: "
+                            "raise --unwrap-timeout, simplify the mesh, or bake its own UVs with --uv keep")
+
+
+def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
+    """Fast charts (bake/charts.py) packed by xatlas, in this process; checked overlap-free at `resolution`.
+    The timeout is checked after charting and after packing (neither is interrupted)."""
+
+    t0 = time.perf_counter()
+    welded, wfaces = _welded(mesh)
+    chart, planar, nc, _splits = charts_mod.make_charts(welded, wfaces)
+    _timed_out(mesh, timeout, t0)
+    t1 = time.perf_counter()
+    _keys, cv = charts_mod.chart_vertices(chart, wfaces, len(welded))
+    packed, gap, util, _rounds = charts_mod.pack_xatlas_isolated(planar, chart, nc, cv, resolution, padding)
+    _timed_out(mesh, timeout, t0)
+    sv, faces, uv = _split_atlas(mesh, cv, packed)
+    if uv_overlaps(uv, faces, resolution):
+        raise RuntimeError("fast charts overlap")
+    return _with_stats(Atlas(vertices=mesh.vertices[sv], faces=faces, normals=mesh.normals[sv], uv=uv,
+                             source_vertex=sv, charts=int(nc), utilization=util, gap_px=gap, method="xatlas",
+                             charting="fast", charting_s=t1 - t0, packing_s=time.perf_counter() - t1))
+
+
+def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S,
+           chart: dict | None = None, pack: dict | None = None, charts: str = "xatlas") -> Atlas:
+    """Chart and pack `mesh` into one atlas of `resolution` x `resolution` texels.
+
+    charts="fast": bake/charts.py's charts, xatlas packing (falls back to xatlas charting if the
+    result is not overlap-free, which the charter's checks should make impossible).
+    charts="xatlas": xatlas charts and packs in a child process. On a crash the positions are
+    jittered by a tiny deterministic amount and xatlas retried (a known upstream segfault is avoided
+    so); a timeout stops with advice.
+    """
+    if charts not in CHARTS:
+        raise UsageError(f"--charts {charts!r} is unknown: use fast or xatlas")
+    if charts == "fast":
+        try:
+            return unwrap_fast(mesh, resolution, padding, timeout)
+        except (RuntimeError, ValueError, IndexError) as exc:
+            atlas = unwrap(mesh, resolution, padding, timeout, chart, pack, charts="xatlas")
+            atlas.charting = f"xatlas (fast charts failed: {exc})"
+            return atlas
+    welded, wfaces = _welded(mesh)
+    pack_res, pack_pad = max(16, int(resolution) // PACK_SCALE), -(-int(padding) // PACK_SCALE)
+    options = {"chart": {**DEFAULT_CHART, **(chart or {})},
+               "pack": {"resolution": pack_res, "padding": pack_pad, "bilinear": True, **DEFAULT_PACK, **(pack or {})}}
+    pack_pad = int(options["pack"]["padding"])
+    extent = float(np.ptp(welded, axis=0).max()) or 1.0
+    noise = np.random.default_rng(0).uniform(-1, 1, welded.shape)
+    result = None
+    attempts = 0
+    for jitter in (0.0, *JITTERS):
+        attempts += 1
+        pos = welded + noise * (extent * jitter)
+        result = run_xatlas_child(pos.astype(np.float32), wfaces.astype(np.uint32), options, timeout)
+        if result["status"] == "ok":
+            break
+        if result["status"] == "timeout":
+            raise WoodbakeError(f"unwrapping {mesh.name} with xatlas took longer than {timeout:g} s and was stopped: "
+                                "raise --unwrap-timeout, simplify the mesh, or bake its own UVs with --uv keep")
+    if result["status"] != "ok":
+        raise WoodbakeError(f"xatlas crashed unwrapping {mesh.name} (exit {result.get('code')}), also after "
+                            f"{attempts - 1} jittered retries: repair or simplify the mesh, or bake its own UVs "
+                            "with --uv keep")
+    if int(result["atlas_count"]) != 1:
+        raise WoodbakeError(f"xatlas made {int(result['atlas_count'])} atlases for {mesh.name}, not one: "
+                            "raise --resolution or lower --padding")
+    vmap, xfaces, uvn = result["vmap"], result["faces"], result["uv"]
+    sv, faces, uv = _split_atlas(mesh, xfaces, np.asarray(uvn, np.float64)[xfaces])
+    width, height = int(result["width"]), int(result["height"])
+    gap = pack_pad * min(resolution / max(width, 1), resolution / max(height, 1))
+    return _with_stats(Atlas(
+        vertices=mesh.vertices[sv],
+        faces=faces,
+        normals=mesh.normals[sv],
+        uv=uv,
+        source_vertex=sv,
+        charts=int(result["charts"]),
+        utilization=float(result["utilization"]),
+        gap_px=float(gap),
+        method="xatlas",
+        attempts=attempts,
+    ))
+
+
+def keep_uvs(mesh: MeshData, charts: int = 0, gap_px: float = math.inf) -> Atlas:
+    """Use the asset's own UVs as the atlas (they were checked by the caller: in [0, 1], no overlaps).
+
+    Utilisation is the UV area of the triangles (the fraction of the square they cover, as
+    xatlas reports it); `charts` and `gap_px` are the caller's measures (the gap between charts is
+    measured only up to a texel, the least a kept atlas needs: infinite, i.e. null in the summary,
+    when no two charts are closer).
+    """
+    if mesh.uv is None:
+        raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
+    q = mesh.uv[mesh.faces]
+    e1, e2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    area = float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() / 2.0)
+    return _with_stats(Atlas(mesh.vertices, mesh.faces, mesh.normals, mesh.uv, np.arange(len(mesh.vertices)),
+                             charts=int(charts), utilization=min(area, 1.0), gap_px=float(gap_px), method="kept",
+                             charting=""))

@@ -1,0 +1,323 @@
+"""Eq. 7 by texture synthesis as an indirection evaluated at lookup time (issue 17).
+
+The specimen enlarged C times is never built. A lookup at ring radius r and height z (specimen px,
+z from the specimen's middle) of the enlarged specimen reads the original specimen at a source
+radius and a source height given by two small tables, so memory does not grow with the image
+(the tables are a few kB; the cell table grows with C^2 but at one int per cell of 128 x 512 px).
+
+1. **Radius: a synthetic ring sequence.** Ring boundaries of the specimen's stationary rim zone
+   (`synthesis.stationary_rim`: outside the heartwood boundary, in the outer half) are found on the
+   rim's mean radial profile (upward zero crossings of the high-passed luminance: the latewood to
+   earlywood step). Beyond the specimen's last whole ring the extension is a sequence of rings whose
+   widths follow an AR(1) process on log width with the rim's own mean, spread and lag-1
+   correlation (seeded); each synthetic ring is a source ring of the nearest width (never the same
+   ring twice running), copied whole, phase within the ring kept. The table holds, per px of
+   extension radius, the shift to the source radius: the map is a translation within each ring.
+2. **Along the trunk: randomised cells.** Cells of `cr` x `cv` px over (radius, z), the cells of
+   each radial column staggered by a seeded phase; each cell reads the source at its own height
+   window (seeded choice among windows whose top joins the cell below it best, as quilting chooses,
+   and which hold no knot in the source radii the cell reads). Cells overlap by half a cell and are
+   blended with the variance-preserving blend of Heitz and Neyret 2018 (mean + sum w_i (x_i - mean)
+   / sqrt(sum w_i^2), the mean being the specimen's column mean at that radius), so an overlap is not
+   a washed-out band and has no visible period. The cells covering the original specimen read it
+   where it is (identity), so the middle of the enlarged specimen is the specimen itself.
+3. **Knots** are left out of the extension (windows are chosen knot-free); they are not placed.
+
+Everything is seeded (`seed`), so the same call gives the same bytes. `SynthMap.args()` is what the
+bake kernel takes; `synth_gather` is the lookup (point samples or prefiltered footprints: each cell
+is a translation, so a footprint stays what it is); `materialise` renders the enlarged specimen on
+a grid C times the specimen (`woodbake specimens prepare`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from bake.errors import WoodbakeError
+from bake.specimen.quilt import ring_frequency, stationary_rim
+from bake.wood.model import prepare_specimen
+from bake.wood.prefilter import no_prefilter
+from bake.wood.synthesis import KNOT_R, LOW, _render, disabled_args  # noqa: F401  (disabled_args: the kernel's "off")
+
+LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)
+CELL_R = 32          # px of radius of a cell (narrow: many independent columns, whose reuses of the
+                     # source rows fall at different lags)
+CELL_V = 128         # px along the trunk of a cell (short: a reuse of source rows spans little)
+
+
+@dataclass
+class SynthMap:
+    shift: np.ndarray        # float32 (n,): source radius - extension radius, per px of (straightened) radius
+    offsets: np.ndarray      # float32 (na, nb): source row at the start of cell (a, b)
+    phase: np.ndarray        # float32 (na,): z lattice phase of radial column a
+    low: np.ndarray          # float32 (H/4 + 2, W/4 + 2, 3): the specimen blurred (sigma 6 px) every 4 px (blend mean)
+    wander: np.ndarray       # float32 (nbands, H): ring displacement (px of radius) of each source row, per band
+    band: np.ndarray         # int32 (na,): the wander band radial column a reads
+    ext_wander: np.ndarray   # float32 (nbands, n): the wander the enlarged specimen's rings follow, per px of
+                             # height from params[8]: the specimen's own inside it, synthetic beyond
+    params: np.ndarray       # float64: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u
+    factor: float
+    seed: int
+    rim: tuple               # source radii [lo, r_in) the rings come from
+    rings: np.ndarray        # source ring boundaries (px of radius) found in the rim zone
+    ext_start: int           # extension radius from which the synthetic ring sequence runs
+
+    def args(self):
+        return (self.shift, self.offsets, self.phase, self.low, self.wander, self.band, self.ext_wander, self.params)
+
+
+def ring_wander(halves, period: float) -> np.ndarray:
+    """Ring displacement d(v) (px of radius, mean 0) of each row of half-profile bands (rows, radii[, 3]),
+    radius growing outwards in each: rings at row v sit d(v) further out than on average. The rows'
+    optical flow along radius (d'(v) = -sum P_v P_r / sum P_r^2 of the ring-band-passed luminance,
+    both halves pooled), integrated along v."""
+    num = 0.0
+    den = 0.0
+    for half in halves:
+        a = np.asarray(half, np.float32)
+        if a.ndim == 3:
+            a = a @ LUM
+        a = ndimage.gaussian_filter1d(a.astype(np.float64), 1.0, axis=1, mode="nearest")
+        a = a - ndimage.gaussian_filter1d(a, max(4.0, 2.0 * period), axis=1, mode="nearest")
+        a = ndimage.gaussian_filter1d(a, 3.0, axis=0, mode="nearest")
+        pr = np.gradient(a, axis=1)
+        pv = np.gradient(a, axis=0)
+        num = num + (pv * pr).sum(axis=1)
+        den = den + (pr * pr).sum(axis=1)
+    dd = np.clip(-num / np.maximum(den, 1e-12), -1.0, 1.0)
+    d = np.concatenate([[0.0], np.cumsum(0.5 * (dd[1:] + dd[:-1]))])
+    return (d - d.mean()).astype(np.float32)
+
+
+def _halves(pixels: np.ndarray, uc: float):
+    u = int(round(uc))
+    w = pixels.shape[1]
+    r_in = min(u, w - u)
+    right = pixels[:, u:u + r_in]
+    left = pixels[:, u - r_in:u][:, ::-1]
+    return right, left, r_in
+
+
+def ring_boundaries(profile: np.ndarray, period: float) -> np.ndarray:
+    """Ring boundaries (px, fractional) of a mean radial luminance profile: upward zero crossings of
+    the profile high-passed at twice the ring period (smoothed over 1.5 px: pores are not rings)."""
+    p = ndimage.gaussian_filter1d(profile.astype(np.float64), 1.5, mode="nearest")
+    p = p - ndimage.gaussian_filter1d(p, max(4.0, 2.0 * period), mode="nearest")
+    i = np.nonzero((p[:-1] < 0) & (p[1:] >= 0))[0]
+    frac = -p[i] / (p[i + 1] - p[i])
+    b = i + frac
+    keep = [b[0]] if b.size else []
+    for x in b[1:]:                       # crossings closer than a third of a ring are noise
+        if x - keep[-1] >= period / 3.0:
+            keep.append(x)
+    return np.array(keep, np.float64)
+
+
+def knot_mask(pixels: np.ndarray, k: float = 6.0, min_area: int = 12) -> np.ndarray:
+    """Where the specimen has knots (H, W) bool: dark blobs against the rings. Rings run along v, so
+    the median along v over ~120 px is the wood without its knots; a knot is where the luminance
+    (at half resolution, blurred 1.5 px) is below it by more than k robust standard deviations, in a
+    component of at least `min_area` half-resolution px; the mask is dilated by 6 px."""
+    y = np.asarray(pixels, np.float32) @ LUM
+    h, w = y.shape
+    y2 = y[:h // 2 * 2, :w // 2 * 2].reshape(h // 2, 2, w // 2, 2).mean(axis=(1, 3))
+    bg = ndimage.median_filter(y2, size=(61, 1), mode="reflect")
+    res = ndimage.gaussian_filter(y2 - bg, 1.5)
+    mad = ndimage.uniform_filter1d(np.median(np.abs(res - np.median(res, axis=0)), axis=0), 9) * 1.4826 + 1e-6
+    m = res < -k * mad[None, :]            # the column's own spread: fibres of the sapwood are no knots
+    lab, n = ndimage.label(m)
+    if n:
+        area = ndimage.sum(m, lab, np.arange(1, n + 1))
+        m = np.isin(lab, 1 + np.nonzero(area >= min_area)[0])
+    m = ndimage.binary_dilation(m, iterations=3)
+    full = np.zeros((h, w), bool)
+    full[:h // 2 * 2, :w // 2 * 2] = m.repeat(2, axis=0).repeat(2, axis=1)
+    return full
+
+
+def synthetic_wander(d: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """A random wander of n px like d: Gaussian-smoothed white noise with d's standard deviation and
+    correlation length (the lag where d's autocorrelation falls to 1/2). Smooth as the specimen's own
+    and, unlike a sum of its dominant sines, periodic at no lag."""
+    x = np.asarray(d, np.float64) - float(np.mean(d))
+    h = x.size
+    sd = float(x.std())
+    if sd < 1e-6:
+        return np.zeros(n, np.float32)
+    ac = np.correlate(x, x, "full")[h - 1:] / (np.arange(h, 0, -1))
+    ac = ac / max(ac[0], 1e-30)
+    below = np.nonzero(ac[:h // 2] < 0.5)[0]
+    ell = float(np.clip(below[0] if below.size else h / 2, 32, h / 2))
+    sigma = ell / 1.67                     # Gaussian-filtered noise: autocorrelation 1/2 at 1.67 sigma
+    pad = int(4 * sigma)
+    w = ndimage.gaussian_filter1d(rng.standard_normal(n + 2 * pad), sigma)[pad:pad + n]
+    return (w * sd / max(float(w.std()), 1e-12)).astype(np.float32)
+
+
+def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
+    """The specimen with each row v moved by -d(v) in radius (both halves): rings straight along v."""
+    h, w = img.shape[:2]
+    u = np.arange(w) + 0.5
+    out = np.empty_like(img)
+    side = np.where(u >= uc, 1.0, -1.0)
+    for j in range(h):
+        src = u + side * d[j]
+        for ch in range(3):
+            out[j, :, ch] = np.interp(src - 0.5, np.arange(w), img[j, :, ch])
+    return out
+
+
+def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> SynthMap:
+    """The synthesis map of a radial specimen (H, W, 3 linear, row 0 bottom) enlarged `factor` times."""
+    img = np.asarray(pixels, np.float32)
+    h, w = img.shape[:2]
+    right, left, r_in = _halves(img, centre_u)
+    if r_in < 32 or h < 64:
+        raise WoodbakeError(f"the specimen's usable radius ({r_in} px) or height ({h} px) is too small to synthesise "
+                            "from: use --enlarge bspline")
+    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 17])
+    lo0 = stationary_rim(right, left)
+    period = 1.0 / max(ring_frequency((right[:, lo0:] + left[:, lo0:]) * 0.5), 1e-3)
+    d_rim = ring_wander((right[:, lo0:], left[:, lo0:]), period)
+    straight = _straighten(img, centre_u, d_rim)
+    sr, sl, _ = _halves(straight, centre_u)
+    # the rim zone in the straightened specimen: stationary in every band of rows, and inside the
+    # image at every row once the wander is put back
+    nbd = max(1, h // 256)
+    lo = max(stationary_rim(sr[j * h // nbd:(j + 1) * h // nbd], sl[j * h // nbd:(j + 1) * h // nbd])
+             for j in range(nbd))
+    hi = int(math.floor(r_in - max(0.0, float(d_rim.max())) - 1))
+    lo = int(max(0, min(lo, hi - max(24, 4 * period))))
+    zone = (sr[:, lo:hi] + sl[:, lo:hi]) * 0.5
+    prof = (zone @ LUM).mean(axis=0)
+    b = ring_boundaries(prof, period) + lo
+    r_need = int(math.ceil(factor * max(centre_u, w - centre_u))) + 8
+    shift = np.zeros(r_need + 1, np.float32)
+    if b.size >= 3:
+        starts, widths = b[:-1], np.diff(b)
+        ext0 = int(math.floor(b[-1]))          # the extension starts at the specimen's last whole ring
+    else:                                      # no rings found: whole-zone pieces
+        starts, widths = np.array([float(lo)]), np.array([float(r_in - lo)])
+        ext0 = r_in
+    lw = np.log(widths)
+    mu, sd = float(lw.mean()), float(lw.std())
+    phi = float(np.clip(np.corrcoef(lw[:-1], lw[1:])[0, 1], 0.0, 0.8)) if lw.size >= 4 else 0.0
+    if not math.isfinite(phi):
+        phi = 0.0
+    x, prev, prev2 = mu, -1, -1
+    pos = ext0
+    while pos < r_need + 1:
+        x = mu + phi * (x - mu) + sd * math.sqrt(1 - phi * phi) * rng.standard_normal()
+        wgt = np.exp(-0.5 * ((lw - x) / max(0.5 * sd, 0.05)) ** 2) + 1e-12
+        if starts.size >= 3:
+            wgt[[k for k in (prev, prev2) if k >= 0]] = 0.0
+        k = int(rng.choice(starts.size, p=wgt / wgt.sum()))
+        n = max(1, int(round(starts[k] + widths[k])) - int(round(starts[k])))
+        shift[pos:min(pos + n, shift.size)] = np.float32(round(starts[k]) - pos)   # integer-px translation
+        pos += n
+        prev2, prev = prev, k
+
+    # trunk: cells over (radius, z)
+    n_r = max(2, int(round(r_in / CELL_R)))
+    cr = r_in / n_r
+    n_v = max(2, int(round(h / CELL_V)))
+    cv = h / n_v
+    ov_r, ov_v = 0.5 * cr, 0.5 * cv
+    z_half = 0.5 * factor * h + cv
+    kb = int(math.ceil((z_half - 0.5 * h) / cv)) + 1
+    z0 = -0.5 * h - kb * cv
+    na = int(math.ceil((r_need + cr) / cr)) + 1
+    nb = int(math.ceil((z_half + cv - z0) / cv)) + 1
+    phase = np.zeros(na, np.float32)
+    ext_col = int(math.floor(ext0 / cr))       # columns from here on read the synthetic rings
+    phase[ext_col:] = rng.uniform(0, cv, na - ext_col).astype(np.float32)
+    band = np.minimum(np.arange(na), ext_col).astype(np.int32)
+    wander = np.zeros((ext_col + 1, h), np.float32)
+    for a in range(ext_col):
+        r0, r1 = int(a * cr), int(min((a + 1) * cr, r_in))
+        wander[a] = ring_wander((right[:, r0:r1], left[:, r0:r1]), period) if r1 - r0 >= 8 else 0.0
+    wander[ext_col] = d_rim
+    # the wander the rings follow: each band's own inside the specimen's height, synthetic beyond, the
+    # two cross-faded over 2 cells at either end (the specimen's own mirrored there, as its rows are)
+    vlo = int(math.floor(0.5 * h - z_half - 2 * cv))
+    nrow = int(math.ceil(2 * z_half + 4 * cv)) + 2
+    ve = vlo + np.arange(nrow) + 0.5
+    outside = np.maximum(np.maximum(-ve, ve - h), 0.0)
+    t = np.clip(outside / (2 * cv), 0.0, 1.0)
+    t = t * t * (3 - 2 * t)
+    vm = np.abs(ve)
+    vm = np.where(vm > h, 2 * h - vm, vm).clip(0, h - 1)
+    # beyond the specimen's last ring, independent realisations every KNOT_R px of radius (the
+    # first one the specimen's own), interpolated across radius (wavy grain is coherent over a few
+    # rings, not across the log)
+    nk = int(math.ceil((r_need + cr - ext_col * cr) / KNOT_R)) + 2
+    ext_wander = np.empty((ext_col + nk, nrow), np.float32)
+    for row in range(ext_col + nk):
+        bd = min(row, ext_col)
+        syn = synthetic_wander(wander[bd], nrow, rng)
+        if row <= ext_col:     # the specimen's own radii (and the first knot, where the extension
+            own = np.interp(vm - 0.5, np.arange(h), wander[bd])      # joins them): its own wander
+            syn = (1 - t) * own + t * syn
+        ext_wander[row] = syn
+    knots = knot_mask(img)
+    u = int(round(centre_u))
+    margin = int(0.5 * ov_v) + 4
+    cand = np.arange(margin, int(h - cv - margin) + 1, 4)
+    if cand.size == 0:
+        raise WoodbakeError(f"the specimen ({h} px high) is too short to synthesise from: use --enlarge bspline")
+    offsets = np.zeros((na, nb), np.float32)
+    for a in range(na):
+        ra = np.arange(max(0.0, a * cr - ov_r / 2), (a + 1) * cr + ov_r / 2)
+        rs = np.clip((ra + shift[np.clip(ra.astype(int), 0, shift.size - 1)]).astype(int), 0, r_in - 1)
+        cols = np.unique(np.concatenate([u + rs, u - 1 - rs]))
+        cols = cols[(cols >= 0) & (cols < w)]
+        krow = knots[:, cols].any(axis=1).astype(np.int32)
+        ck = np.concatenate([[0], np.cumsum(krow)])
+        bad = ck[np.minimum(cand + int(cv) + margin, h)] - ck[cand - margin]
+        ok = cand[bad == 0] if (bad == 0).any() else cand[bad <= np.quantile(bad, 0.1)]
+        used: list = []
+        for bi in range(nb):
+            zb = z0 + phase[a] + bi * cv
+            if a < ext_col and -0.5 * h - 1e-6 <= zb < 0.5 * h - 1e-6:
+                offsets[a, bi] = zb + 0.5 * h            # the specimen itself
+                used.append(offsets[a, bi])
+                continue
+            pool = ok
+            if used:              # neither the cell below's window nor its continuation (reading the
+                far = np.abs(ok - used[-1]) >= 0.5 * cv               # source in order is tiling)
+                far &= np.abs(ok - (used[-1] + cv)) >= 0.5 * cv
+                if far.sum() >= 4:
+                    pool = ok[far]
+            # a uniform choice: a choice by best join would follow the source in order (smooth along
+            # the grain) and so repeat it at one period in every column
+            s = float(pool[int(rng.integers(pool.size))])
+            offsets[a, bi] = s
+            used.append(s)
+    blur = ndimage.gaussian_filter(img, (6.0, 6.0, 0.0), mode="nearest")
+    low = np.ascontiguousarray(blur[np.clip(np.arange(0, h + 8, LOW) , 0, h - 1)][:, np.clip(np.arange(0, w + 8, LOW), 0, w - 1)],
+                               np.float32)
+    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo], np.float64)
+    return SynthMap(np.ascontiguousarray(shift), offsets, phase, low, np.ascontiguousarray(wander), band,
+                    ext_wander, params, float(factor), int(seed), (int(lo), int(hi)), b, ext0)
+
+
+def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels: int | None = None,
+                columns: tuple[int, int] | None = None):
+    """(image (H', W', 3) float32 linear, row 0 bottom; its centre line) of the specimen enlarged
+    smap.factor times by synthesis, on a grid C times the specimen's size; `columns` (c0, c1) renders
+    only those columns of it (the centre line is then counted from c0)."""
+    h, w = pixels.shape[:2]
+    c = smap.factor
+    nw, nh = int(round(w * c)), int(round(h * c))
+    if max_pixels and nw * nh > max_pixels:
+        raise WoodbakeError(f"the specimen synthesised {c:.1f}x is {nw}x{nh} px, more than memory allows "
+                            f"({max_pixels} px): use a smaller --enlarge")
+    uc_out = float(centre_u) * c
+    i0, i1 = (0, nw) if columns is None else (max(0, int(columns[0])), min(nw, int(columns[1])))
+    out = np.empty((nh, max(0, i1 - i0), 3), np.float32)
+    _render(prepare_specimen(pixels), smap.args(), no_prefilter().args(), nw, nh, uc_out, out, i0)
+    return out, uc_out - i0
