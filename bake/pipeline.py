@@ -31,7 +31,7 @@ from bake.texture.bake import bake_texture
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
 from bake.wood.placement import Placement, auto_axis, bounding_cylinder, draw_placement
-from bake.wood.prefilter import MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
+from bake.wood.prefilter import MAX_HALF_PX, footprint_bound, footprint_gain, no_prefilter, sub_grid
 from bake.wood.prefilter import prepare as prepare_prefilter
 
 
@@ -130,6 +130,10 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     bound = footprint_bound(plan.geom, sub, amps, freqs) if options.filter == "box" else MAX_HALF_PX
     prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound,   # table builds count as bake time
                                   gain=footprint_gain(amps, freqs))
+    if synth is not None:
+        # issue 17: area-sampled taps through the synthesis map showed brightness steps between charts
+        # (4 m box at 1024^2, box filter); until that is found, --enlarge synthesize takes point samples
+        prefilter = no_prefilter()
     rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
                                         amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
                                         bspline=bspline, synth=synth)
