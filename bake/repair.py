@@ -17,6 +17,7 @@ import numpy as np
 
 from .errors import WoodbakeError
 from .mesh import MeshData, Part
+from .repair_check import pymeshlab_noop
 
 MAX_FILL_LOOP = 64  # longest hole (edges) the repair closes again
 
@@ -119,10 +120,24 @@ def _components(faces: np.ndarray, nverts: int) -> np.ndarray:
     return lab[:len(faces)]
 
 
-def repair(mesh: MeshData) -> tuple[MeshData, dict]:
-    """Repair `mesh` (see module doc); returns (repaired mesh, counts)."""
-    import pymeshlab  # heavy: imported only when a repair runs
+def _regroup(mesh: MeshData, verts, normals, uv, faces_out, fpart_out, weld_id) -> MeshData:
+    """5. Faces grouped by part again (stable), parts renumbered."""
+    order = np.argsort(fpart_out, kind="stable")
+    faces_out, fpart_out = faces_out[order], fpart_out[order]
+    parts = []
+    for i, p in enumerate(mesh.parts):
+        idx = np.nonzero(fpart_out == i)[0]
+        if len(idx):
+            parts.append(Part(p.name, int(idx[0]), int(idx[-1]) + 1, p.node, p.transform, p.gltf))
+    if not mesh.parts:
+        parts = [Part(mesh.name, 0, len(faces_out))]
+    return MeshData(vertices=verts, faces=faces_out, normals=normals, uv=uv, name=mesh.name, parts=parts,
+                    topology=np.asarray(weld_id, np.int64), scene=mesh.scene, gltf=mesh.gltf)
 
+
+def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
+    """Repair `mesh` (see module doc); returns (repaired mesh, counts). With `quick`, a mesh that the
+    pymeshlab filters would leave as it is (bake/repair_check.py) skips them: same result, less time."""
     report = {"duplicate_vertices": 0, "unreferenced_vertices": 0, "duplicate_faces": 0, "zero_area_faces": 0,
               "non_manifold_faces_removed": 0, "non_manifold_vertices_split": 0, "faces_flipped": 0,
               "holes_closed": 0, "faces_added": 0}
@@ -154,7 +169,10 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
     tfirst, topo = _unique_rows(np.concatenate([vpart[:, None].astype(np.float64), verts], axis=1))
     tverts = verts[tfirst]
     tfaces = topo[faces]
+    if quick and pymeshlab_noop(tverts, tfaces):   # nothing for pymeshlab: its result is known
+        return _regroup(mesh, verts, normals, uv, faces, fpart, topo), report
 
+    import pymeshlab  # heavy: imported only when a repair runs
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=tverts, face_matrix=tfaces.astype(np.int32),
                                f_scalar_array=np.arange(len(tfaces), dtype=np.float64)))
@@ -244,19 +262,4 @@ def repair(mesh: MeshData) -> tuple[MeshData, dict]:
         report["holes_closed"] = int(holes)
         report["faces_added"] = int(len(fill))
 
-    # 5. Faces grouped by part again (stable), parts renumbered.
-    order = np.argsort(fpart_out, kind="stable")
-    faces_out, fpart_out = faces_out[order], fpart_out[order]
-    parts = []
-    for i, p in enumerate(mesh.parts):
-        idx = np.nonzero(fpart_out == i)[0]
-        if len(idx):
-            parts.append(Part(p.name, int(idx[0]), int(idx[-1]) + 1, p.node, p.transform, p.gltf))
-    if not mesh.parts:
-        parts = [Part(mesh.name, 0, len(faces_out))]
-    if len(fill):
-        weld_id = np.asarray(weld_id, np.int64)
-    repaired = MeshData(vertices=verts, faces=faces_out, normals=normals, uv=uv, name=mesh.name, parts=parts,
-                        topology=np.asarray(weld_id, np.int64), scene=mesh.scene,
-                        gltf=mesh.gltf)
-    return repaired, report
+    return _regroup(mesh, verts, normals, uv, faces_out, fpart_out, weld_id), report
