@@ -21,11 +21,14 @@ import time
 import numpy as np
 from numba import njit
 
-CONE_DEG = 40.0          # max angle between a face's (smoothed) normal and its chart's mean normal
+CONE_DEG = 45.0          # max angle between a face's (smoothed) normal and its chart's mean normal
 FLIP_COS = 0.2           # a face must be within acos(0.2) = 78 deg of its chart's projection normal
 SMOOTH_ITERS = 2         # normal smoothing rounds (face + its 3 neighbours) used for the growth test
-MERGE_FACES = 40         # charts with fewer faces try to merge into a neighbour
+MERGE_FACES = 200        # charts with fewer faces try to merge into a neighbour
 MERGE_CONE_DEG = 65.0    # ... whose mean normal is within this angle of all their faces
+SMOOTH_PASSES = 8        # boundary smoothing passes (0: off)
+SMOOTH_SLACK_DEG = 10.0  # a boundary tooth may join a chart this much beyond the cone
+SMOOTH_FLIP_COS = 0.5    # ... if its true normal is within acos(0.5) = 60 deg of the chart's mean
 
 
 def face_adjacency(faces: np.ndarray, nverts: int) -> np.ndarray:
@@ -182,6 +185,56 @@ def _merge_small(chart, nc, nrm, area, nbr, cos_cone, min_faces):
             n += 1
         out[f] = label[r]
     return out, n
+
+
+@njit(cache=True)
+def _smooth_boundary(chart, nc, nrm, fn, area, nbr, cos_cone, cos_flip, passes):
+    """Move "teeth" off chart boundaries, in place: a face with two or three of its edge neighbours in
+    one other chart joins that chart when its (smoothed) normal is within the cone of that chart's
+    mean and its true normal within `cos_flip` of the chart's mean true normal. Such a face hangs on
+    its own chart by at most one edge, so no chart is cut in two. Fewer, shorter boundaries: less
+    padding per chart in the atlas. Returns the faces moved."""
+    nf = chart.shape[0]
+    sm = np.zeros((nc, 3))
+    st = np.zeros((nc, 3))
+    for f in range(nf):
+        c = chart[f]
+        for a in range(3):
+            sm[c, a] += nrm[f, a] * area[f]
+            st[c, a] += fn[f, a] * area[f]
+    moved = 0
+    for _ in range(passes):
+        changed = 0
+        for f in range(nf):
+            c = chart[f]
+            g0, g1, g2 = nbr[f, 0], nbr[f, 1], nbr[f, 2]
+            c0 = chart[g0] if g0 >= 0 else -1
+            c1 = chart[g1] if g1 >= 0 else -1
+            c2 = chart[g2] if g2 >= 0 else -1
+            t = -1
+            if c0 >= 0 and c0 != c and (c0 == c1 or c0 == c2):
+                t = c0
+            elif c1 >= 0 and c1 != c and c1 == c2:
+                t = c1
+            if t < 0:
+                continue
+            ls = math.sqrt(sm[t, 0] ** 2 + sm[t, 1] ** 2 + sm[t, 2] ** 2) + 1e-300
+            lt = math.sqrt(st[t, 0] ** 2 + st[t, 1] ** 2 + st[t, 2] ** 2) + 1e-300
+            ds = (nrm[f, 0] * sm[t, 0] + nrm[f, 1] * sm[t, 1] + nrm[f, 2] * sm[t, 2]) / ls
+            dt = (fn[f, 0] * st[t, 0] + fn[f, 1] * st[t, 1] + fn[f, 2] * st[t, 2]) / lt
+            if ds < cos_cone or dt < cos_flip:
+                continue
+            for a in range(3):
+                sm[c, a] -= nrm[f, a] * area[f]
+                st[c, a] -= fn[f, a] * area[f]
+                sm[t, a] += nrm[f, a] * area[f]
+                st[t, a] += fn[f, a] * area[f]
+            chart[f] = t
+            changed += 1
+        moved += changed
+        if changed == 0:
+            break
+    return moved
 
 
 @njit(cache=True)
@@ -401,6 +454,22 @@ def _split(chart, nc, uv, bad):
     return chart, nc
 
 
+EQUALISE = True          # scale each chart to the atlas's mean texel density (see _equalise)
+
+
+def _equalise(uv: np.ndarray, chart: np.ndarray, nc: int, area: np.ndarray) -> np.ndarray:
+    """Scale each chart's projection about its origin so its UV area / 3D area is 1: a projected chart
+    is denser the flatter it is (cos of its faces), and equal chart densities leave only the spread
+    within each chart in the atlas's texel stretch."""
+    e1 = uv[:, 1] - uv[:, 0]
+    e2 = uv[:, 2] - uv[:, 0]
+    auv = np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]))
+    a3 = np.bincount(chart, weights=area, minlength=nc)
+    a2 = np.bincount(chart, weights=auv, minlength=nc)
+    k = np.sqrt(np.where(a2 > 0, a3 / np.where(a2 > 0, a2, 1.0), 1.0))
+    return uv * k[chart][:, None, None]
+
+
 def make_charts(verts: np.ndarray, faces: np.ndarray, cone_deg: float = CONE_DEG, merge_faces: int = MERGE_FACES,
                 merge_cone_deg: float = MERGE_CONE_DEG,
                 max_rounds: int = 32):
@@ -424,6 +493,8 @@ def make_charts(verts: np.ndarray, faces: np.ndarray, cone_deg: float = CONE_DEG
     order = np.arange(nf, dtype=np.int64)
     nc = _grow(sm, area, nbr, cos_cone, order, chart, 0)
     chart, nc = _merge_small(chart, nc, sm, area, nbr, math.cos(math.radians(merge_cone_deg)), merge_faces)
+    if SMOOTH_PASSES:
+        _smooth_boundary(chart, nc, sm, fn, area, nbr, math.cos(math.radians(cone_deg + SMOOTH_SLACK_DEG)), SMOOTH_FLIP_COS, SMOOTH_PASSES)
     splits = 0
     for _ in range(max_rounds):
         chart, nc = _components(chart, nbr)
@@ -436,7 +507,7 @@ def make_charts(verts: np.ndarray, faces: np.ndarray, cone_deg: float = CONE_DEG
             continue
         bad = _crossing_charts(uv, faces, nbr, chart, nc)
         if not bad.any():
-            return chart, uv, nc, splits
+            return chart, (_equalise(uv, chart, nc, area) if EQUALISE else uv), nc, splits
         splits += int(bad.sum())
         chart, nc = _split(chart, nc, uv, bad)
     raise RuntimeError("charting did not converge")
@@ -444,6 +515,8 @@ def make_charts(verts: np.ndarray, faces: np.ndarray, cone_deg: float = CONE_DEG
 
 
 PACK_SCALE = 4      # xatlas packs the charts at resolution / PACK_SCALE (padding scaled alike, rounded up)
+HALF_PAD = True     # xatlas dilates every chart raster by the padding and keeps them disjoint: gap = 2 x pad
+BRUTE_FORCE = True  # xatlas tries every position for every chart (else 4096 random ones)
 PACK_FILL = 0.45    # first guess of UV area / atlas area that sets the packing scale
 
 
@@ -474,7 +547,7 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     e2 = uv[:, 2] - uv[:, 0]
     total = float(np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])).sum())
     target = max(16, int(resolution) // scale)
-    pad = -(-int(padding) // scale)
+    pad = -(-int(padding) // (2 * scale)) if HALF_PAD else -(-int(padding) // scale)
     nv = int(corner_vertex.max()) + 1
     vert_uv = np.zeros((nv, 2))
     vert_uv[corner_vertex.reshape(-1)] = local
@@ -492,6 +565,7 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
         po.texels_per_unit = 1.0
         po.rotate_charts = False
         po.rotate_charts_to_axis = False
+        po.bruteForce = BRUTE_FORCE
         atlas.generate(xatlas.ChartOptions(), po)
         w, h = int(atlas.width), int(atlas.height)
         if max(w, h) <= target or rounds == max_rounds:
@@ -501,7 +575,7 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     packed = np.asarray(out, np.float64)[np.asarray(ix, np.int64)]      # (F, 3, 2), normalised by w, h
     if not np.array_equal(np.asarray(vmap, np.int64)[np.asarray(ix, np.int64)], corner_vertex):
         raise RuntimeError("xatlas reordered the charts' vertices")
-    gap = pad * min(resolution / max(w, 1), resolution / max(h, 1))
+    gap = (2 if HALF_PAD else 1) * pad * min(resolution / max(w, 1), resolution / max(h, 1))
     return packed, float(gap), float(np.mean(atlas.utilization)), rounds
 
 
@@ -557,6 +631,35 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
             raise RuntimeError(value)
         last = last or "xatlas packing died"
     raise RuntimeError(last)
+
+
+PACK_FILLS = (0.45, 0.5)   # pack_xatlas_best: one packing per fill, side by side; the largest UV area wins
+
+
+def _uv_area(packed: np.ndarray) -> float:
+    e1 = packed[:, 1] - packed[:, 0]
+    e2 = packed[:, 2] - packed[:, 0]
+    return float(np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])).sum())
+
+
+def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
+                     padding: int, fills=PACK_FILLS, timeout: float = PACK_TIMEOUT_S):
+    """`pack_xatlas` once per packing scale guess in `fills`, in forked children at the same time (one
+    per core; bake/forked.py), and the packing that covers the most of the square kept (ties: the
+    first). xatlas's layout is sensitive to the scale (its chart rasters change), so two tries lift
+    the UV area by ~0.01-0.03 for the wall time of one. If no child answers, `pack_xatlas_isolated`
+    (which tries once more) with the first fill."""
+    from .forked import run_forked
+
+    args = (uv, chart, nc, corner_vertex, resolution, padding)
+    results = run_forked([(pack_xatlas, args, {"fill": float(f)}) for f in fills], timeout)
+    best = None
+    for kind, value in results:
+        if kind == "ok" and (best is None or _uv_area(value[0]) > _uv_area(best[0])):
+            best = value
+    if best is None:
+        return pack_xatlas_isolated(*args, fill=float(fills[0]), timeout=timeout)
+    return best
 
 
 def uv_stats(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> dict:

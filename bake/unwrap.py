@@ -129,7 +129,7 @@ def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = 
     _timed_out(mesh, timeout, t0)
     t1 = time.perf_counter()
     _keys, cv = charts_mod.chart_vertices(chart, wfaces, len(welded))
-    packed, gap, util, _rounds = charts_mod.pack_xatlas_isolated(planar, chart, nc, cv, resolution, padding)
+    packed, gap, util, _rounds = charts_mod.pack_xatlas_best(planar, chart, nc, cv, resolution, padding)
     _timed_out(mesh, timeout, t0)
     sv, faces, uv = _split_atlas(mesh, cv, packed)
     if uv_overlaps(uv, faces, resolution):

@@ -44,3 +44,41 @@ def test_an_error_in_the_child_is_raised_here(monkeypatch):
     monkeypatch.setattr(charts, "pack_xatlas", boom)
     with pytest.raises(RuntimeError, match="ValueError: bad charts"):
         charts.pack_xatlas_isolated(*_charted(), 512, 4)
+
+
+def test_best_of_parallel_packings_is_the_largest_uv_area():
+    """pack_xatlas_best = the in-process packing (per fill) with the largest UV area, first on ties."""
+    args = (*_charted(), 512, 4)
+    fills = (0.35, 0.45, 0.55)
+    single = [charts.pack_xatlas(*args, fill=f) for f in fills]
+    areas = [charts._uv_area(s[0]) for s in single]
+    best = charts.pack_xatlas_best(*args, fills=fills)
+    want = single[int(np.argmax(areas))]
+    assert np.array_equal(best[0], want[0]) and best[1:] == want[1:]
+
+
+def test_best_packing_survives_a_failing_or_hung_child(monkeypatch):
+    real = charts.pack_xatlas
+    args = (*_charted(), 512, 4)
+
+    def flaky(*a, fill=0.45, **k):
+        if fill == 0.5:
+            raise ValueError("boom")
+        if fill == 0.55:
+            time.sleep(60)
+        return real(*a, fill=fill, **k)
+    monkeypatch.setattr(charts, "pack_xatlas", flaky)
+    t0 = time.monotonic()
+    got = charts.pack_xatlas_best(*args, fills=(0.5, 0.45, 0.55), timeout=3)
+    assert time.monotonic() - t0 < 15
+    want = real(*args, fill=0.45)
+    assert np.array_equal(got[0], want[0])
+
+
+def test_run_forked_order_and_errors():
+    from bake.forked import run_forked
+
+    def fail():
+        raise KeyError("x")
+    out = run_forked([(pow, (2, 10), {}), (fail, (), {}), (sorted, ([3, 1, 2],), {})], timeout=20)
+    assert out[0] == ("ok", 1024) and out[1][0] == "error" and "KeyError" in out[1][1] and out[2] == ("ok", [1, 2, 3])
