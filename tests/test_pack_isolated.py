@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from bake import charts
+from bake.atlas import charts
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork on this platform")
 
@@ -76,7 +76,7 @@ def test_best_packing_survives_a_failing_or_hung_child(monkeypatch):
 
 
 def test_run_forked_order_and_errors():
-    from bake.forked import run_forked
+    from bake.atlas.forked import run_forked
 
     def fail():
         raise KeyError("x")

@@ -11,9 +11,9 @@ import trimesh
 
 from conftest import shared_path, two_part_scene
 
-from bake import mesh as mesh_mod
-from bake import repair as repair_mod
-from bake.repair_check import pymeshlab_noop
+from bake.mesh import load as mesh_mod
+from bake.mesh import repair as repair_mod
+from bake.mesh.repair_check import pymeshlab_noop
 
 
 def _md(v, f, name="m", uv=None):

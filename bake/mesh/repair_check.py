@@ -1,7 +1,7 @@
 """The cheap check before repair's pymeshlab work (issue 12): does the welded topology have anything
 pymeshlab's filters would change?
 
-`repair` (bake/repair.py) runs four pymeshlab filters on the topology copy (duplicate faces, null
+`repair` (bake/mesh/repair.py) runs four pymeshlab filters on the topology copy (duplicate faces, null
 faces, non-manifold edges, non-manifold vertices) and re-orients only when some edge is walked the
 same way twice. `pymeshlab_noop` is True only when none of them can act: every face has three
 different vertices and a clearly positive area, no two faces have the same vertex set, every edge

@@ -645,11 +645,11 @@ def _uv_area(packed: np.ndarray) -> float:
 def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
                      padding: int, fills=PACK_FILLS, timeout: float = PACK_TIMEOUT_S):
     """`pack_xatlas` once per packing scale guess in `fills`, in forked children at the same time (one
-    per core; bake/forked.py), and the packing that covers the most of the square kept (ties: the
+    per core; bake/atlas/forked.py), and the packing that covers the most of the square kept (ties: the
     first). xatlas's layout is sensitive to the scale (its chart rasters change), so two tries lift
     the UV area by ~0.01-0.03 for the wall time of one. If no child answers, `pack_xatlas_isolated`
     (which tries once more) with the first fill."""
-    from .forked import run_forked
+    from bake.atlas.forked import run_forked
 
     args = (uv, chart, nc, corner_vertex, resolution, padding)
     results = run_forked([(pack_xatlas, args, {"fill": float(f)}) for f in fills], timeout)

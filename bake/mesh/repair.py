@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import WoodbakeError
-from .mesh import MeshData, Part
-from .repair_check import pymeshlab_noop
+from bake.errors import WoodbakeError
+from bake.mesh.load import MeshData, Part
+from bake.mesh.repair_check import pymeshlab_noop
 
 MAX_FILL_LOOP = 64  # longest hole (edges) the repair closes again
 
@@ -137,7 +137,7 @@ def _regroup(mesh: MeshData, verts, normals, uv, faces_out, fpart_out, weld_id) 
 
 def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
     """Repair `mesh` (see module doc); returns (repaired mesh, counts). With `quick`, a mesh that the
-    pymeshlab filters would leave as it is (bake/repair_check.py) skips them: same result, less time."""
+    pymeshlab filters would leave as it is (bake/mesh/repair_check.py) skips them: same result, less time."""
     report = {"duplicate_vertices": 0, "unreferenced_vertices": 0, "duplicate_faces": 0, "zero_area_faces": 0,
               "non_manifold_faces_removed": 0, "non_manifold_vertices_split": 0, "faces_flipped": 0,
               "holes_closed": 0, "faces_added": 0}
