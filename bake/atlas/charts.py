@@ -8,7 +8,11 @@ on a face is cos(angle to that normal): the cone bounds the stretch. A chart is 
 projected triangle has positive area (a face at more than `FLIP_COS` to the projection normal is cut
 off into its own chart) and no two of its boundary edges cross (else it is split in two along its
 principal axis, repeatedly). Small charts are merged into a neighbour when the union still fits the
-cone. Everything is deterministic (no randomness, fixed orders).
+cone, and boundary "teeth" (a face with two or three neighbours in another chart that fits its cone)
+move over, which shortens the boundaries (less padding in the atlas). Each chart is then scaled to
+the same texel density (UV area = 3D area), so only the spread within a chart shows as stretch.
+xatlas packs the charts (brute force, at most PACK_RES^2, two scale guesses side by side, the larger
+UV area kept). Everything is deterministic (no randomness, fixed orders).
 """
 
 from __future__ import annotations
@@ -514,7 +518,8 @@ def make_charts(verts: np.ndarray, faces: np.ndarray, cone_deg: float = CONE_DEG
 
 
 
-PACK_SCALE = 4      # xatlas packs the charts at resolution / PACK_SCALE (padding scaled alike, rounded up)
+PACK_RES = 512      # xatlas packs the charts at resolution / scale, scale = ceil(resolution / PACK_RES) (padding
+                    # scaled alike, rounded up): brute-force packing costs the same at every resolution
 HALF_PAD = True     # xatlas dilates every chart raster by the padding and keeps them disjoint: gap = 2 x pad
 BRUTE_FORCE = True  # xatlas tries every position for every chart (else 4096 random ones)
 PACK_FILL = 0.45    # first guess of UV area / atlas area that sets the packing scale
@@ -528,7 +533,7 @@ def chart_vertices(chart: np.ndarray, faces: np.ndarray, nverts: int):
 
 
 def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
-                padding: int, scale: int = PACK_SCALE, fill: float = PACK_FILL, max_rounds: int = 4):
+                padding: int, scale: int | None = None, fill: float = PACK_FILL, max_rounds: int = 4):
     """Pack the charts' planar coordinates with xatlas (`Atlas.add_uv_mesh`, no re-charting, no rotation,
     so no chart is mirrored). Returns (per-corner UV (F, 3, 2) stretched onto [0,1]^2, gap in final
     texels, xatlas's utilisation, rounds)."""
@@ -546,6 +551,7 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     e1 = uv[:, 1] - uv[:, 0]
     e2 = uv[:, 2] - uv[:, 0]
     total = float(np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])).sum())
+    scale = int(scale) if scale else max(1, -(-int(resolution) // PACK_RES))
     target = max(16, int(resolution) // scale)
     pad = -(-int(padding) // (2 * scale)) if HALF_PAD else -(-int(padding) // scale)
     nv = int(corner_vertex.max()) + 1
