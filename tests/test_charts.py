@@ -257,3 +257,32 @@ def test_charts_option_is_validated():
     BakeOptions(charts="xatlas").validate()
     with pytest.raises(UsageError, match="--charts"):
         BakeOptions(charts="smart").validate()
+
+
+def _boundary_edges(chart, nbr):
+    g = nbr
+    return int(((g < 0) | (chart[np.maximum(g, 0)] != chart[:, None])).sum())
+
+
+def test_charts_have_equal_texel_density():
+    """Every chart's UV area equals its 3D area (each chart scaled to the same mean density)."""
+    m = mesh_mod.check(mesh_mod.load(shared_path("meshes", "spot.obj")))
+    v, f = unwrap_mod._welded(m)
+    chart, planar, nc, _ = charts_mod.make_charts(v, f)
+    p = v[f]
+    a3 = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    e1, e2 = planar[:, 1] - planar[:, 0], planar[:, 2] - planar[:, 0]
+    a2 = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    np.testing.assert_allclose(np.bincount(chart, a2, nc), np.bincount(chart, a3, nc), rtol=1e-9)
+
+
+def test_boundary_smoothing_shortens_boundaries(monkeypatch):
+    """Boundary smoothing moves teeth over: fewer chart-boundary edges on a scan, charts stay connected."""
+    m = mesh_mod.check(mesh_mod.load(shared_path("meshes", "spot.obj")))
+    v, f = unwrap_mod._welded(m)
+    nbr = charts_mod.face_adjacency(f, len(v))
+    smooth = charts_mod.make_charts(v, f)
+    monkeypatch.setattr(charts_mod, "SMOOTH_PASSES", 0)
+    rough = charts_mod.make_charts(v, f)
+    assert _boundary_edges(smooth[0], nbr) < 0.95 * _boundary_edges(rough[0], nbr)
+    assert charts_mod._components(smooth[0], nbr)[1] == smooth[2]
