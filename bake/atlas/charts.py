@@ -20,10 +20,15 @@ from __future__ import annotations
 import heapq
 import math
 import os
+import pickle
+import select
+import signal
 import time
 
 import numpy as np
 from numba import njit
+
+from bake.mesh.topology import face_adjacency
 
 CONE_DEG = 45.0          # max angle between a face's (smoothed) normal and its chart's mean normal
 FLIP_COS = 0.2           # a face must be within acos(0.2) = 78 deg of its chart's projection normal
@@ -33,29 +38,6 @@ MERGE_CONE_DEG = 65.0    # ... whose mean normal is within this angle of all the
 SMOOTH_PASSES = 8        # boundary smoothing passes (0: off)
 SMOOTH_SLACK_DEG = 10.0  # a boundary tooth may join a chart this much beyond the cone
 SMOOTH_FLIP_COS = 0.5    # ... if its true normal is within acos(0.5) = 60 deg of the chart's mean
-
-
-def face_adjacency(faces: np.ndarray, nverts: int) -> np.ndarray:
-    """(F, 3) neighbour across edge k = (corner k, corner k+1), -1 where the edge is a boundary or non-manifold."""
-    f = len(faces)
-    a = faces.reshape(-1)
-    b = faces[:, [1, 2, 0]].reshape(-1)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = lo.astype(np.int64) * np.int64(nverts) + hi
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    nbr = np.full(3 * f, -1, np.int64)
-    same = ks[1:] == ks[:-1]
-    # an edge shared by exactly two corners-edges (not three or more)
-    start = np.flatnonzero(same)
-    ok = np.ones(len(start), bool)
-    ok &= ~np.concatenate([[False], same[:-1]])[start]          # not preceded by an equal key
-    nxt = np.concatenate([same[1:], [False]])
-    ok &= ~nxt[start]                                             # not followed by a third
-    i, j = order[start[ok]], order[start[ok] + 1]
-    nbr[i] = j // 3
-    nbr[j] = i // 3
-    return nbr.reshape(f, 3)
 
 
 @njit(cache=True)
@@ -537,7 +519,7 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     """Pack the charts' planar coordinates with xatlas (`Atlas.add_uv_mesh`, no re-charting, no rotation,
     so no chart is mirrored). Returns (per-corner UV (F, 3, 2) stretched onto [0,1]^2, gap in final
     texels, xatlas's utilisation, rounds)."""
-    import xatlas
+    import xatlas  # in the packing child only: the parent never loads xatlas
 
     flat = uv.reshape(-1, 2)
     cid = np.repeat(chart, 3)
@@ -593,9 +575,6 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
     Atlas is never destroyed: its destructor joins xatlas's task threads and was seen to deadlock
     (a bake hung in xatlas::Destroy -> TaskScheduler::~TaskScheduler). A child that hangs anyway is
     killed after `timeout` and the packing tried once more. Without fork (Windows), in this process."""
-    import pickle
-    import select
-    import signal
 
     if not hasattr(os, "fork"):
         return pack_xatlas(*args, **kw)
