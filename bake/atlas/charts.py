@@ -634,7 +634,7 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     first). xatlas's layout is sensitive to the scale (its chart rasters change), so two tries lift
     the UV area by ~0.01-0.03 for the wall time of one. If no child answers, `pack_xatlas_isolated`
     (which tries once more) with the first fill."""
-    from bake.atlas.forked import run_forked
+    from bake.atlas.forked import run_forked  # lazy: only the fast unwrap packs, like pack_xatlas_isolated
 
     args = (uv, chart, nc, corner_vertex, resolution, padding)
     results = run_forked([(pack_xatlas, args, {"fill": float(f)}) for f in fills], timeout)

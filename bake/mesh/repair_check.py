@@ -28,8 +28,8 @@ def _sorted_rows_unique(rows: np.ndarray) -> bool:
 
 def pymeshlab_noop(tverts: np.ndarray, tfaces: np.ndarray) -> bool:
     """True when repair's pymeshlab filters would leave (tverts, tfaces) exactly as they are."""
-    import scipy.sparse as sp
-    from scipy.sparse.csgraph import connected_components
+    import scipy.sparse as sp  # lazy: scipy only when a repair runs (as repair.py's own imports)
+    from scipy.sparse.csgraph import connected_components  # lazy: as above
 
     f = np.asarray(tfaces, np.int64)
     nf = len(f)
