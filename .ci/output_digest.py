@@ -57,11 +57,12 @@ def _clean(obj, tmp: str):
     """The summary without what legitimately changes between runs: timings, versions, the temp folder."""
     if isinstance(obj, dict):
         return {k: _clean(v, tmp) for k, v in obj.items()
-                if not (k.endswith("_s") or k in ("timings", "version", "versions", "numba_threads"))}
+                if not (k.endswith("_s") or k in ("timings", "version", "versions", "numba_threads", "seconds",
+                                                  "asset_seconds"))}
     if isinstance(obj, list):
         return [_clean(v, tmp) for v in obj]
     if isinstance(obj, str):
-        return obj.replace(tmp, "{out}")
+        return obj.replace(tmp, "{out}").replace(str(ROOT), "{root}")
     return obj
 
 
@@ -107,6 +108,7 @@ def run(only: list[str] | None) -> dict:
 
 def compare(a: dict, b: dict) -> int:
     bad = 0
+    a, b = _clean(a, "\0"), _clean(b, "\0")     # files written by an older version of this script
     for name in sorted(set(a) | set(b)):
         if a.get(name) != b.get(name):
             bad += 1

@@ -457,9 +457,9 @@ def test_resolution_beyond_memory_is_refused_before_work(tmp_path, cube, monkeyp
     """A resolution whose buffers would not fit in memory stops before loading anything."""
     import bake.app.cli as cli
     import bake.mesh.load as mesh_mod
-    import bake.pipeline as pipeline
+    import bake.options as options
 
-    monkeypatch.setattr(pipeline, "_available_memory", lambda: 64 * 2**20)   # 64 MiB free
+    monkeypatch.setattr(options, "_available_memory", lambda: 64 * 2**20)   # 64 MiB free
 
     def no_load(*a, **k):
         raise AssertionError("the mesh was loaded although the resolution cannot fit")

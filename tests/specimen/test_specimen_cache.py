@@ -24,7 +24,7 @@ def test_detected_centre_is_cached_by_content(tmp_path, monkeypatch):
     files = list((tmp_path / "cache" / "woodbake" / "centres").glob("*.json"))
     assert len(files) == 1
     calls = []
-    monkeypatch.setattr("bake.specimen.centreline.detect_centre_u", lambda *a: calls.append(a) or (1.0, 0.0))
+    monkeypatch.setattr("bake.specimen.library.detect_centre_u", lambda *a: calls.append(a) or (1.0, 0.0))
     again = sp.load(str(photo))
     assert calls == [] and again.uc == first.uc and again.centre_confidence == first.centre_confidence
     files[0].write_text("{not json")                      # a damaged entry is detected again

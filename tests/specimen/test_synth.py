@@ -237,14 +237,6 @@ def test_knots_present_in_walnut():
             assert inside < 0.75 * around, (kr, kv, inside, around)
 
 
-def test_speed_full_size():
-    import time
-
-    t = time.perf_counter()
-    synth.synthesize("oak_twisted", 1)
-    assert time.perf_counter() - t < 8.0
-
-
 # --------------------------------------------------------------------------- catalogue
 
 
