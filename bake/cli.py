@@ -129,6 +129,11 @@ def _progress_factory(quiet: bool):
 @click.option("--filter", "filt", default=DEFAULT_FILTER, show_default=True,
               help="Area sampling prefilter of the specimen per sub-sample footprint: box, sat, aniso, trilinear, or none "
                    "(point samples). See README, Area sampling.")
+@click.option("--maps", default="auto", show_default=True,
+              help="Maps to bake in the one pass: a comma list of base, roughness, normal, anisotropy; base = colour "
+                   "only; auto = base,roughness,normal (+anisotropy for a glossy finish). See README, PBR maps.")
+@click.option("--finish", type=click.Choice(["raw", "oiled", "varnished"]), default="raw", show_default=True,
+              help="Surface finish: raw wood, oiled (smoother, fibre glint) or varnished (+clearcoat).")
 @click.option("--mode", default="perturbed", show_default=True, help=f"Solid texture mode: {', '.join(MODES)}.")
 @click.option("--perturb", default=None, help="Ring perturbation terms A:alpha,... (mode perturbed) or none (any mode). Default: the paper's.")
 @click.option("--axis", default="auto", show_default=True, help="Mesh axis that becomes the trunk axis: x, y, z or auto.")
@@ -188,7 +193,7 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
         uv=uv_mode, unwrap_timeout=unwrap_timeout, charts=charts,
         repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", False), up=prep.pop("up", "y"),
-        **_specimen_prep(prep)).validate()
+        maps=prep.pop("maps", "auto"), finish=prep.pop("finish", "raw"), **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
 
 

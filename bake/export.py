@@ -58,13 +58,14 @@ def _obj_name(name: str) -> str:
 
 
 def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | os.PathLike, parts=None,
-                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None) -> list[str]:
+                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None, pbr: dict | None = None) -> list[str]:
     """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
 
     GLB / glTF: written here (`bake.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
     (nodes, names, transforms, one mesh per input mesh with one primitive per input primitive),
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
     input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
+    `pbr`: the PBR maps of `bake.pbr` (None: the colour-only asset, as before); see bake.pbr_export.
     """
     from . import gltf as gltf_mod
 
@@ -72,8 +73,17 @@ def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | 
     path = Path(path)
     fmt = format_of(path)
     if fmt == "obj":
-        return export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts, png=png)
-    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf, png, name, up)
+        files = export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts, png=png)
+        if pbr is not None:
+            from .pbr_export import obj_maps
+            files += obj_maps(path, pbr)
+        return files
+    extra = None
+    if pbr is not None:
+        from .pbr_export import gltf_extra
+        extra = gltf_extra(pbr)
+    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf, png, name, up,
+                                     extra=extra)
     data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
     write_bytes_atomic(path, data)
     return [str(path)]

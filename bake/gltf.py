@@ -204,8 +204,10 @@ class _Buffer:
         return len(self.accessors) - 1
 
 
-def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray, rot: np.ndarray | None) -> dict:
-    """One triangle primitive of `faces` (world-space arrays), in the frame `to_local` (4x4 world -> node)."""
+def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray, rot: np.ndarray | None,
+               tangents=None) -> dict:
+    """One triangle primitive of `faces` (world-space arrays), in the frame `to_local` (4x4 world -> node).
+    `tangents` (V, 4): also a TANGENT attribute, turned like directions (w flips with a mirroring frame)."""
     used, inverse = np.unique(faces.reshape(-1), return_inverse=True)
     v = np.asarray(vertices, np.float64)[used]
     n = np.asarray(normals, np.float64)[used]
@@ -221,17 +223,24 @@ def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray,
     t = np.column_stack([t[:, 0], 1.0 - t[:, 1]]).astype(np.float32)   # glTF: v down
     v32 = v.astype(np.float32)
     idx = inverse.reshape(-1).astype(np.uint32)
-    return {"attributes": {"POSITION": buf.accessor(v32, "VEC3", 5126, 34962, minmax=True),
-                           "NORMAL": buf.accessor(n, "VEC3", 5126, 34962),
-                           "TEXCOORD_0": buf.accessor(t, "VEC2", 5126, 34962)},
+    attributes = {"POSITION": buf.accessor(v32, "VEC3", 5126, 34962, minmax=True),
+                  "NORMAL": buf.accessor(n, "VEC3", 5126, 34962)}
+    if tangents is not None:
+        from .pbr_export import local_tangents
+        attributes["TANGENT"] = buf.accessor(local_tangents(np.asarray(tangents)[used], to_local, rot, n),
+                                             "VEC4", 5126, 34962)
+    attributes["TEXCOORD_0"] = buf.accessor(t, "VEC2", 5126, 34962)
+    return {"attributes": attributes,
             "indices": buf.accessor(idx, "SCALAR", 5125, 34963),
             "material": 0, "mode": 4}
 
 
 def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: bytes, name: str,
-              up: str = "y") -> tuple[dict, bytes]:
-    """The glTF JSON and binary buffer of the baked asset (the input's scene when `info` is known)."""
+              up: str = "y", extra: dict | None = None) -> tuple[dict, bytes]:
+    """The glTF JSON and binary buffer of the baked asset (the input's scene when `info` is known).
+    `extra` (bake.pbr_export.gltf_extra): the PBR maps' tangents, material and images."""
     rot = UP_Z_TO_Y if up == "z" else None
+    tangents = extra["tangents"] if extra else None
     buf = _Buffer()
     meshes: list[dict] = []
     if info is not None:
@@ -260,7 +269,7 @@ def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: b
             to_local = np.linalg.inv(got[0].transform)
             for p in got:
                 mesh["primitives"].append(_primitive(buf, vertices, faces[p.face_start:p.face_stop], normals, uv,
-                                                     to_local, rot))
+                                                     to_local, rot, tangents))
             meshes.append(mesh)
             node["mesh"] = len(meshes) - 1
         cameras = doc.get("cameras")
@@ -279,7 +288,7 @@ def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: b
             label = name if p is None else p.name
             tf = np.eye(4) if p is None else np.asarray(p.transform, np.float64)
             meshes.append({"name": label, "primitives": [_primitive(buf, vertices, sel, normals, uv,
-                                                                    np.linalg.inv(tf), rot)]})
+                                                                    np.linalg.inv(tf), rot, tangents)]})
             node = {"name": label, "mesh": len(meshes) - 1}
             if not np.allclose(tf, np.eye(4)):
                 node["matrix"] = [float(c) for c in tf.T.reshape(-1)]
@@ -298,6 +307,9 @@ def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: b
            "images": [{"bufferView": image_view, "mimeType": "image/png"}],
            "accessors": buf.accessors, "bufferViews": buf.views,
            "buffers": [{"byteLength": len(buf.data)}]}
+    if extra:
+        from .pbr_export import add_material
+        add_material(out, buf, extra)
     if cameras:
         out["cameras"] = copy.deepcopy(cameras)
     else:

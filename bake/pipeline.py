@@ -66,6 +66,8 @@ class BakeOptions:
     pith: tuple[float, float] | None = None  # disc pith, image px from the top-left; None = catalogue or detected
     enlarge: str = "bspline"             # eq. 7: bspline (rings grow) | synthesize (quilting, ring scale kept)
     up: str = "y"                        # the input's up axis: z = turn to glTF's +Y up on glTF export (OBJ keeps it)
+    maps: str = "auto"                   # maps baked (bake.pbr): auto = base,roughness,normal (+anisotropy if glossy); base = colour only
+    finish: str = "raw"                  # raw | oiled | varnished (bake.pbr.FINISHES)
 
     def validate(self) -> "BakeOptions":
         """Raise UsageError for an impossible option, before any work starts."""
@@ -119,6 +121,8 @@ class BakeOptions:
             raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise UsageError(f"--seed {self.seed!r} must be an integer")
+        from .pbr import parse_maps
+        parse_maps(self.maps, self.finish)
         return self
 
 
@@ -201,6 +205,7 @@ class BakeResult:
     atlas: unwrap_mod.Atlas
     summary: dict = field(default_factory=dict)
     mesh: mesh_mod.MeshData | None = None   # the (repaired) mesh the atlas was made from: parts, scene
+    pbr: dict | None = None                 # bake.pbr maps (padded), tangents, maps and finish; None = colour only
 
 
 def _uv_charts(mesh: mesh_mod.MeshData) -> np.ndarray:
@@ -405,12 +410,25 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     bound = footprint_bound(plan.geom, sub, amps, freqs) if options.filter == "box" else MAX_HALF_PX
     prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound,   # table builds count as bake time
                                   gain=footprint_gain(amps, freqs))
-    rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
-                                        amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
-                                        bspline=bspline)
+    from . import pbr as pbr_mod
+    maps = pbr_mod.parse_maps(options.maps, options.finish)
+    pbr = None
+    if maps == ("base",):
+        rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
+                                            amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
+                                            bspline=bspline)
+    else:
+        tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
+        frames = pbr_mod.frame_table(points, atlas.vertices, atlas.faces, atlas.normals, tangents)
+        rgb, mask, evaluated, images = pbr_mod.bake_pbr(
+            plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames,
+            pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline)
+        pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)
+    if pbr is not None:
+        pbr["images"] = {k: (fill_empty(v, mask) if v is not None else None) for k, v in pbr["images"].items()}
     t["pad_s"] = time.perf_counter() - t2
     summary = {
         "texture": {"width": options.resolution, "height": options.resolution,
@@ -439,13 +457,15 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                   "stretch_mean": atlas.stretch_mean, "stretch_p95": atlas.stretch_p95, "vertices": int(len(atlas.vertices)),
                   "faces": int(len(atlas.faces))},
         "samples_per_texel": options.samples,
+        "maps": list(maps),
+        "finish": options.finish,
         "filter": prefilter.name,
         "samples_evaluated": int(evaluated),
         "padding": options.padding,
         "notes": notes,
         "timings": t,
     }
-    return BakeResult(texture, mask, atlas, finite_or_none(summary), mesh)   # strict JSON: undefined -> null
+    return BakeResult(texture, mask, atlas, finite_or_none(summary), mesh, pbr)   # strict JSON: undefined -> null
 
 
 def _per_part_points(mesh, atlas, points, spec, options, scale_source, s_global, c_global):
@@ -530,7 +550,7 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
                                       parts=baked.parts if baked is not None else None,
                                       gltf=baked.gltf if baked is not None else None,
                                       name=baked.name if baked is not None else input_path.stem, up=options.up,
-                                      png=png)
+                                      png=png, pbr=result.pbr)
     summary = {"input": str(input_path), "outputs": outputs, "version": __version__, **result.summary}
     timings = summary["timings"]
     timings["load_s"] = load_s

@@ -232,8 +232,12 @@ def _density(t: np.ndarray, late_start: np.ndarray, p: _Style) -> np.ndarray:
 # the synthesiser
 
 
-def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, centre_u: float | None = None) -> np.ndarray:
+def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, centre_u: float | None = None,
+               density: bool = False) -> np.ndarray:
     """A radial wood specimen, (height, width, 3) float32 sRGB in [0, 1], row 0 = top.
+
+    ``density``: return (image, latewood density (height, width)) instead: the model's own
+    earlywood (0) -> latewood (~1) indicator, the exact companion the PBR tests compare with.
 
     ``centre_u`` is the pith line in px from the left edge (default ``width / 2``).  Lengths of
     the style are given for a 1024 px wide image and scale with ``width / 1024``.
@@ -355,7 +359,8 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     if knots:
         img = _paint_knots(img, r_col, knots, heart, p, s, seed)
 
-    return np.clip(img, 0.0, 1.0).astype(np.float32)
+    out = np.clip(img, 0.0, 1.0).astype(np.float32)
+    return (out, dens) if density else out
 
 
 def knot_positions(style: str, seed: int, width: int = 1024, height: int = 2048,

@@ -1,0 +1,558 @@
+"""PBR maps baked beside the base colour (issue 15): roughness, a tangent-space normal map and the
+fibre direction (anisotropy), from the same texture-space points (eq. 1-6) and the same lookups.
+
+The solid functions
+    L(X)  latewood indicator in [0, 1], a documented transfer from the specimen itself (`latewood`):
+          its luminance, high-passed across the rings (u) and normalised by the local contrast, so
+          dark bands (latewood) read ~1 and light ones (earlywood) ~0, whatever the heart/sap colour.
+          It rides in the 4th (free) channel of the prepared specimen: no extra lookup for it.
+    h(X)  height = depth * L (latewood stands proud: earlywood wears and is brushed out first).
+    rho   roughness = a - b L (earlywood is porous and duller), per finish (`FINISHES`).
+The gradient of h in texture space is the chain rule through eq. 1-5 (`_sample`): the bilinear
+tap of the specimen's dL/du, dL/dv images (central differences, so the gradient is continuous)
+times d(u1, u2, v, theta/pi)/dX. It is a function of the 3D point only, so both sides of a UV seam
+see the same gradient; it is projected on the surface's tangent plane and perturbs the normal
+interpolated from the vertex normals, and the result is encoded against the interpolated tangent
+frame (vertex tangents from the UVs, `vertex_tangents`, exactly the ones written into the file).
+
+Averaging per texel: roughness as roughness^2 (the sqrt of the mean of rho^2, as filtering tools
+do); the height gradient is averaged over the texel's sub-samples (the gradient of the box-filtered
+height) and the perturbed normal renormalised. The texture-space frame is a similarity of object
+space (rotation and the scale s), so tangent-space coefficients computed there are the ones a
+viewer decodes in object space.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit
+
+from .errors import UsageError
+from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
+from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
+from .wood import (_F0, _F1, _INV_PI, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, sin32,
+                   wood_coords, wood_gather_bspline, wood_gather_one)
+from .baker import COVERED, GUTTER, _encode, _HALF, _needs_footprints, _tables, _texel, tile_order
+
+MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
+FINISH_NAMES = ("raw", "oiled", "varnished")
+
+
+@dataclass(frozen=True)
+class Finish:
+    """Roughness rho = rough - rough_span * L; relief depth (specimen px); anisotropy strength (0: none);
+    clearcoat (factor, roughness) or None."""
+
+    rough: float
+    rough_span: float
+    depth: float
+    anisotropy: float
+    clearcoat: tuple[float, float] | None = None
+
+
+FINISHES = {
+    "raw": Finish(rough=0.82, rough_span=0.30, depth=0.6, anisotropy=0.0),
+    "oiled": Finish(rough=0.48, rough_span=0.12, depth=0.45, anisotropy=0.45),
+    "varnished": Finish(rough=0.50, rough_span=0.15, depth=0.3, anisotropy=0.3, clearcoat=(1.0, 0.06)),
+}
+BASE_ROUGHNESS = 0.6      # the constant of a colour-only bake (bake.export.ROUGHNESS)
+
+
+def parse_maps(text: str | None, finish: str) -> tuple[str, ...]:
+    """The maps a bake makes, in MAP_NAMES order: `--maps` as given (comma separated; base is always
+    made) or, for None / "auto", base, roughness, normal and, for a glossy finish, anisotropy."""
+    if finish not in FINISHES:
+        raise UsageError(f"--finish {finish!r} is unknown: use one of {', '.join(FINISH_NAMES)}")
+    if text is None or str(text).strip() in ("", "auto"):
+        want = {"base", "roughness", "normal"} | ({"anisotropy"} if FINISHES[finish].anisotropy > 0 else set())
+    else:
+        want = {w.strip() for w in str(text).split(",") if w.strip()}
+        bad = sorted(want - set(MAP_NAMES))
+        if bad:
+            raise UsageError(f"--maps {text!r}: unknown map {bad[0]!r}: use a comma list of {', '.join(MAP_NAMES)} "
+                             "(or auto)")
+        if "base" not in want:
+            raise UsageError(f"--maps {text!r} lacks base: the base colour is always baked (e.g. --maps base,normal)")
+        if "anisotropy" in want and FINISHES[finish].anisotropy <= 0:
+            raise UsageError(f"--maps anisotropy needs a glossy finish: add --finish oiled or --finish varnished")
+    return tuple(m for m in MAP_NAMES if m in want)
+
+
+# ----------------------------------------------------------------------------- the solid functions
+
+def latewood(lin: np.ndarray) -> np.ndarray:
+    """The latewood indicator L (H, W) float32 in (0, 1) of a linear (H, W, 3) specimen: luminance
+    (perceptual, sqrt of linear), high-passed across the rings by a Gaussian of sigma = 1.2 % of the
+    width (>= 2 px), divided by the local standard deviation, through a logistic (dark = latewood)."""
+    from scipy import ndimage
+
+    lin = np.asarray(lin, np.float32)
+    lum = 0.2126 * lin[..., 0] + 0.7152 * lin[..., 1] + 0.0722 * lin[..., 2]
+    g = np.sqrt(np.maximum(lum, 0.0)).astype(np.float32)
+    sigma = max(2.0, 0.012 * lin.shape[1])
+    hp = g - ndimage.gaussian_filter1d(g, sigma, axis=1, mode="nearest")
+    sd = np.sqrt(ndimage.gaussian_filter1d(hp * hp, sigma, axis=1, mode="nearest") + np.float32(1e-8))
+    return (1.0 / (1.0 + np.exp(2.0 * hp / sd))).astype(np.float32)
+
+
+def prepare_pbr_specimen(lin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(spec4 with L in its 4th channel, grad (H+3, W+3, 2) float32 = dL/du, dL/dv), both laid out as
+    wood.prepare_specimen (edge-replicated, row 0 at the bottom)."""
+    spec4 = prepare_specimen(lin)
+    lw = latewood(lin)
+    h, w = lw.shape
+    lw4 = prepare_specimen(np.repeat(lw[..., None], 3, axis=2))[..., 0]
+    spec4[..., 3] = lw4
+    gv, gu = np.gradient(lw.astype(np.float64))          # rows = v (bottom up), columns = u
+    grad = np.zeros((h + 3, w + 3, 2), np.float32)
+    grad[1:h + 1, 1:w + 1, 0] = gu
+    grad[1:h + 1, 1:w + 1, 1] = gv
+    grad[0] = grad[1]
+    grad[h + 1:] = grad[h]
+    grad[:, 0] = grad[:, 1]
+    grad[:, w + 1:] = grad[:, w:w + 1]
+    return spec4, grad
+
+
+# ----------------------------------------------------------------------------- tangent frames
+
+def vertex_tangents(vertices, faces, normals, uv) -> np.ndarray:
+    """Per-vertex tangents (V, 4) float32 from the UVs (OBJ style, v up): T along +u, w = +-1 with the
+    bitangent cross(N, T) w along +v (the glTF convention). Per face dP/du, dP/dv (Lengyel), summed at
+    the vertices weighted by corner angle, Gram-Schmidt against the vertex normal (MikkTSpace-like).
+    A vertex with no usable UV gradient gets any unit vector perpendicular to its normal."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    n = np.asarray(normals, np.float64)
+    t = np.asarray(uv, np.float64)
+    p0, p1, p2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    w0, w1, w2 = t[f[:, 0]], t[f[:, 1]], t[f[:, 2]]
+    e1, e2 = p1 - p0, p2 - p0
+    d1, d2 = w1 - w0, w2 - w0
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    ok = np.abs(det) > 1e-20
+    r = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
+    su = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r           # dP/du
+    sv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r           # dP/dv
+
+    def unit(a):
+        ln = np.linalg.norm(a, axis=1, keepdims=True)
+        return a / np.maximum(ln, 1e-300)
+
+    su, sv = unit(su), unit(sv)
+    tan = np.zeros_like(v)
+    bit = np.zeros_like(v)
+    corners = ((0, e1, e2), (1, p2 - p1, p0 - p1), (2, p0 - p2, p1 - p2))
+    for c, a, b in corners:
+        ang = np.arccos(np.clip(np.sum(unit(a) * unit(b), axis=1), -1.0, 1.0))[:, None]
+        np.add.at(tan, f[:, c], su * ang)
+        np.add.at(bit, f[:, c], sv * ang)
+    nn = unit(n)
+    tan = tan - np.sum(tan * nn, axis=1, keepdims=True) * nn
+    bad = np.linalg.norm(tan, axis=1) < 1e-12
+    if bad.any():                                        # any perpendicular
+        helper = np.where(np.abs(nn[bad, 0:1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        tan[bad] = helper - np.sum(helper * nn[bad], axis=1, keepdims=True) * nn[bad]
+    tan = unit(tan)
+    w = np.where(np.sum(np.cross(nn, tan) * bit, axis=1) < 0.0, -1.0, 1.0)
+    return np.column_stack([tan, w]).astype(np.float32)
+
+
+def frame_table(points, vertices, faces, normals, tangents) -> np.ndarray:
+    """Per face (F, 36) float32: how the shader's frame varies over the face, in texture space.
+
+    [0:3] the texture-space corner P_a, [3:9] W (2 x 3) with barycentrics (b, c) = W (P - P_a), then
+    N, T, B (bitangent cross(N, T) w) at corner a and their differences to corners b and c (9 each).
+    Vectors are turned from object to texture space by the face's own rotation (texture space is a
+    similarity of object space per placement), so the frame matches the placement of each part."""
+    X = np.asarray(points, np.float64)
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    n = np.asarray(normals, np.float64)
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    tg = np.asarray(tangents, np.float64)
+    b = np.cross(n, tg[:, :3]) * tg[:, 3:4]
+    Ea = np.stack([X[f[:, 1]] - X[f[:, 0]], X[f[:, 2]] - X[f[:, 0]]], axis=2)     # (F, 3, 2) texture
+    Eo = np.stack([v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]], axis=2)     # object
+    ca = np.cross(Ea[:, :, 0], Ea[:, :, 1])
+    co = np.cross(Eo[:, :, 0], Eo[:, :, 1])
+    la = np.linalg.norm(ca, axis=1)
+    lo = np.linalg.norm(co, axis=1)
+    ok = (la > 1e-30) & (lo > 1e-30)
+    ma = np.concatenate([Ea, (ca / np.where(ok, la, 1.0)[:, None])[:, :, None]], axis=2)
+    mo = np.concatenate([Eo, (co / np.where(ok, lo, 1.0)[:, None])[:, :, None]], axis=2)
+    mo[~ok] = np.eye(3)
+    ma[~ok] = np.eye(3)
+    R = ma @ np.linalg.inv(mo)                            # texture <- object, scaled in-plane
+    U, _, Vt = np.linalg.svd(R)                           # nearest rotation (the similarity's)
+    R = U @ Vt
+    g = np.einsum("fij,fjk->fik", np.transpose(Ea, (0, 2, 1)), Ea)               # E^T E (F, 2, 2)
+    det = g[:, 0, 0] * g[:, 1, 1] - g[:, 0, 1] ** 2
+    det = np.where(np.abs(det) > 1e-300, det, 1.0)
+    gi = np.stack([np.stack([g[:, 1, 1], -g[:, 0, 1]], 1), np.stack([-g[:, 1, 0], g[:, 0, 0]], 1)], 1) / det[:, None, None]
+    W = gi @ np.transpose(Ea, (0, 2, 1))                 # (F, 2, 3)
+    out = np.zeros((len(f), 36), np.float64)
+    out[:, 0:3] = X[f[:, 0]]
+    out[:, 3:9] = W.reshape(len(f), 6)
+    for k, attr in enumerate((n, tg[:, :3], b)):
+        a = np.einsum("fij,fcj->fci", R, attr[f])        # (F, 3 corners, 3)
+        out[:, 9 + 9 * k: 12 + 9 * k] = a[:, 0]
+        out[:, 12 + 9 * k: 15 + 9 * k] = a[:, 1] - a[:, 0]
+        out[:, 15 + 9 * k: 18 + 9 * k] = a[:, 2] - a[:, 0]
+    return out.astype(np.float32)
+
+
+# ----------------------------------------------------------------------------- the kernel
+
+@njit(cache=True, error_model="numpy")
+def _sample(spec4, grad, mode, amps, freqs, x, y, u1, u2, v, wt):
+    """(L, dL/dX) at one point from its pass-1 values: the latewood indicator (4th channel of the
+    taps the colour made) and its texture-space gradient by the chain rule through eq. 1-5."""
+    w = np.float32(spec4.shape[1] - 3)
+    hh = np.float32(spec4.shape[0] - 3)
+    j0, fy = _axis(v, hh)
+    i0, fx = _axis(u1, w)
+    j1 = j0 + np.uint64(1)
+    gx_ = _F1 - fx
+    gy_ = _F1 - fy
+    i1 = i0 + np.uint64(1)
+    l1 = (spec4[j0, i0, 3] * gx_ + spec4[j0, i1, 3] * fx) * gy_ + (spec4[j1, i0, 3] * gx_ + spec4[j1, i1, 3] * fx) * fy
+    a1 = (grad[j0, i0, 0] * gx_ + grad[j0, i1, 0] * fx) * gy_ + (grad[j1, i0, 0] * gx_ + grad[j1, i1, 0] * fx) * fy
+    b1 = (grad[j0, i0, 1] * gx_ + grad[j0, i1, 1] * fx) * gy_ + (grad[j1, i0, 1] * gx_ + grad[j1, i1, 1] * fx) * fy
+    r = math.sqrt(x * x + y * y)
+    r = max(r, 1e-6)
+    cx = x / r
+    cy = y / r
+    if mode == 0:
+        return l1, -a1 * cx, -a1 * cy, b1
+    i2, fx2 = _axis(u2, w)
+    i3 = i2 + np.uint64(1)
+    gx2 = _F1 - fx2
+    l2 = (spec4[j0, i2, 3] * gx2 + spec4[j0, i3, 3] * fx2) * gy_ + (spec4[j1, i2, 3] * gx2 + spec4[j1, i3, 3] * fx2) * fy
+    a2 = (grad[j0, i2, 0] * gx2 + grad[j0, i3, 0] * fx2) * gy_ + (grad[j1, i2, 0] * gx2 + grad[j1, i3, 0] * fx2) * fy
+    b2 = (grad[j0, i2, 1] * gx2 + grad[j0, i3, 1] * fx2) * gy_ + (grad[j1, i2, 1] * gx2 + grad[j1, i3, 1] * fx2) * fy
+    r2 = r * r
+    ay = abs(y)
+    tx = -ay / r2                                        # d theta / dx, theta = atan2(|y|, x)
+    ty = (x / r2) if y >= 0 else (-x / r2)
+    drx = cx
+    dry = cy
+    if mode == 2 and ring_table(amps, freqs):          # tabulated eta(phi), phi = atan2(y, x)
+        eta, deta = shape_eta(x, y, amps)
+        drx = (_F1 + eta) * cx + r * deta * (-y / r2)
+        dry = (_F1 + eta) * cy + r * deta * (x / r2)
+    elif mode == 2:                                      # eq. 4: eta = sum A sin(alpha theta)
+        th = wt * np.float32(math.pi)
+        eta = _F0
+        deta = _F0
+        for i in range(amps.shape[0]):
+            eta += amps[i] * sin32(freqs[i] * th)
+            deta += amps[i] * freqs[i] * sin32(freqs[i] * th + np.float32(math.pi / 2))
+        drx = (_F1 + eta) * cx + r * deta * tx
+        dry = (_F1 + eta) * cy + r * deta * ty
+    q = _F1 - wt
+    dl = (l1 - l2) * _INV_PI                             # eq. 3: d(theta / pi) of the blend
+    gx = wt * (-a1 * drx) + q * (a2 * drx) + dl * tx     # u1 = uc - rr, u2 = uc + rr (eq. 1, 5)
+    gy = wt * (-a1 * dry) + q * (a2 * dry) + dl * ty
+    gz = wt * b1 + q * b2                                # v = hs/2 + z
+    return wt * l1 + q * l2, gx, gy, gz
+
+
+@njit(cache=True, error_model="numpy")
+def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
+              freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, grad, frames, fin, mr, nrm, ani):
+    """`baker._bake_tile` with the PBR maps: the same colour (same code path, bit for bit), and per
+    texel the roughness (mr G channel), the normal map and the anisotropy direction/strength.
+    fin = (rough, rough_span, depth, anisotropy > 0)."""
+    fid, pyr, levels, scales, sat, pfp = pf
+    gain = pfp[3]
+    bend_k = pfp[4]
+    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))
+    nt = (resolution + tile - 1) // tile
+    nn = n * n
+    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
+    ty = tid // nt
+    tx = tid % nt
+    x0 = tx * tile
+    y0 = ty * tile
+    x1 = min(x0 + tile, resolution)
+    y1 = min(y0 + tile, resolution)
+    wx0 = max(x0 - padding, 0)
+    wy0 = max(y0 - padding, 0)
+    wx1 = min(x1 + padding, resolution)
+    wy1 = min(y1 + padding, resolution)
+    if start[tid] == start[tid + 1]:
+        for k in range(y0, y1):
+            for i in range(x0, x1):
+                mask[k, i] = 0
+        return 0
+    sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
+    for it in range(start[tid], start[tid + 1]):
+        raster_subsamples(q, items[it], sid, wx0, wy0, n)
+    prim = primary_owners(sid, n, order)
+    gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+    cap = (x1 - x0) * nn
+    px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
+    cols = np.empty(x1 - x0, np.int64)
+    own = np.empty(x1 - x0, np.int64)
+    tri = np.empty(cap, np.int32)
+    fp = np.empty((6, cap if fid != 0 else 1), np.float32)
+    beg = np.empty(x1 - x0 + 1, np.int64)
+    need = np.zeros(x1 - x0, np.bool_)
+    r0 = np.float32(fin[0])
+    rs = np.float32(fin[1])
+    depth = np.float32(fin[2])
+    do_ani = fin[3] > 0
+    cnt = 0
+    for k in range(y0, y1):
+        m = 0
+        ms = 0
+        for i in range(x0, x1):
+            owner = prim[k - wy0, i - wx0]
+            fixed = False
+            mk = COVERED
+            if owner < 0:
+                owner = gut[k - y0, i - x0]
+                fixed = True
+                mk = GUTTER
+            if owner < 0:
+                mask[k, i] = 0
+                continue
+            mask[k, i] = mk
+            nsub = sub[owner]
+            _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
+            if fid != 0:
+                for s in range(ms, ms + nsub * nsub):
+                    fp[5, s] = np.float32(0.5 / nsub)
+            beg[m] = ms
+            cols[m] = i
+            own[m] = owner
+            m += 1
+            ms += nsub * nsub
+        if m == 0:
+            continue
+        beg[m] = ms
+        wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
+        if fid != 0:
+            t = 0
+            while t < m:
+                t0 = t
+                while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, px, py, beg[t], beg[t + 1],
+                                                                  gain, bend_k)):
+                    need[t] = True
+                    t += 1
+                if t > t0:
+                    footprint_row(px, py, tri, beg[t0], beg[t], geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
+                if t < m:
+                    need[t] = False
+                    t += 1
+        for t in range(m):
+            ar = np.float32(0.0)
+            ag = np.float32(0.0)
+            ab = np.float32(0.0)
+            a2 = np.float32(0.0)
+            gx = np.float32(0.0)
+            gy = np.float32(0.0)
+            gz = np.float32(0.0)
+            cx = np.float32(0.0)
+            cy = np.float32(0.0)
+            cz = np.float32(0.0)
+            inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
+            for s in range(beg[t], beg[t + 1]):
+                if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
+                                and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
+                    if bsp:
+                        r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                    else:
+                        r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                else:
+                    r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
+                                              wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
+                ar += r
+                ag += g
+                ab += b
+                lw, dx, dy, dz = _sample(spec4, grad, mode, amps, freqs, px[s], py[s], u1[s], u2[s], vv[s], wt[s])
+                rho = r0 - rs * lw
+                a2 += rho * rho
+                gx += dx
+                gy += dy
+                gz += dz
+                cx += px[s]
+                cy += py[s]
+                cz += pz[s]
+            i = cols[t]
+            rgb[k, i, 0] = _encode(lut, thr, ar * inv)
+            rgb[k, i, 1] = _encode(lut, thr, ag * inv)
+            rgb[k, i, 2] = _encode(lut, thr, ab * inv)
+            rho = math.sqrt(max(a2 * inv, 0.0))
+            mr[k, i, 0] = 255
+            mr[k, i, 1] = np.uint8(min(max(int(rho * 255.0 + 0.5), 0), 255))
+            mr[k, i, 2] = 0
+            # the shader's frame at the texel (owner face, interpolated at the samples' mean point)
+            fr = frames[own[t]]
+            qx = cx * inv - fr[0]
+            qy = cy * inv - fr[1]
+            qz = cz * inv - fr[2]
+            bb = fr[3] * qx + fr[4] * qy + fr[5] * qz
+            bc = fr[6] * qx + fr[7] * qy + fr[8] * qz
+            nx = fr[9] + bb * fr[12] + bc * fr[15]
+            ny = fr[10] + bb * fr[13] + bc * fr[16]
+            nz = fr[11] + bb * fr[14] + bc * fr[17]
+            tx_ = fr[18] + bb * fr[21] + bc * fr[24]
+            ty_ = fr[19] + bb * fr[22] + bc * fr[25]
+            tz_ = fr[20] + bb * fr[23] + bc * fr[26]
+            bx = fr[27] + bb * fr[30] + bc * fr[33]
+            by = fr[28] + bb * fr[31] + bc * fr[34]
+            bz = fr[29] + bb * fr[32] + bc * fr[35]
+            ln = math.sqrt(nx * nx + ny * ny + nz * nz) + 1e-30
+            nx, ny, nz = nx / ln, ny / ln, nz / ln
+            ln = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_) + 1e-30
+            tx_, ty_, tz_ = tx_ / ln, ty_ / ln, tz_ / ln
+            ln = math.sqrt(bx * bx + by * by + bz * bz) + 1e-30
+            bx, by, bz = bx / ln, by / ln, bz / ln
+            # inverse of the frame [T B N] by its cofactors: rows B x N, N x T, T x B over det
+            c1x = by * nz - bz * ny
+            c1y = bz * nx - bx * nz
+            c1z = bx * ny - by * nx
+            c2x = ny * tz_ - nz * ty_
+            c2y = nz * tx_ - nx * tz_
+            c2z = nx * ty_ - ny * tx_
+            c3x = ty_ * bz - tz_ * by
+            c3y = tz_ * bx - tx_ * bz
+            c3z = tx_ * by - ty_ * bx
+            det = tx_ * c1x + ty_ * c1y + tz_ * c1z
+            if abs(det) < 1e-6:
+                det = 1e-6
+            # perturbed normal: N - depth * (gradient of h on the tangent plane)
+            sx = gx * inv * depth
+            sy = gy * inv * depth
+            sz = gz * inv * depth
+            dn = sx * nx + sy * ny + sz * nz
+            px_ = nx - (sx - dn * nx)
+            py_ = ny - (sy - dn * ny)
+            pz_ = nz - (sz - dn * nz)
+            mx = (c1x * px_ + c1y * py_ + c1z * pz_) / det
+            my = (c2x * px_ + c2y * py_ + c2z * pz_) / det
+            mz = (c3x * px_ + c3y * py_ + c3z * pz_) / det
+            ln = math.sqrt(mx * mx + my * my + mz * mz) + 1e-30
+            nrm[k, i, 0] = np.uint8(min(max(int((mx / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+            nrm[k, i, 1] = np.uint8(min(max(int((my / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+            nrm[k, i, 2] = np.uint8(min(max(int((mz / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+            if do_ani:   # fibre direction: the trunk axis (texture z) on the tangent plane
+                ex = -nz * nx
+                ey = -nz * ny
+                ez = 1.0 - nz * nz
+                st = math.sqrt(max(ez, 0.0))                  # |axis on the plane| = sin(axis, normal)
+                ax = (c1x * ex + c1y * ey + c1z * ez) / det
+                ay = (c2x * ex + c2y * ey + c2z * ez) / det
+                la = math.sqrt(ax * ax + ay * ay)
+                if la < 1e-9:
+                    ax, ay, la = 1.0, 0.0, 1.0
+                ani[k, i, 0] = np.uint8(min(max(int((ax / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+                ani[k, i, 1] = np.uint8(min(max(int((ay / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+                ani[k, i, 2] = np.uint8(min(max(int(st * 255.0 + 0.5), 0), 255))
+        cnt += ms
+    return cnt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bake_tiles_pbr(q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps, freqs,
+                   lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts, grad, frames, fin, mr, nrm, ani):
+    """`baker.bake_tiles` for `_pbr_tile` (worker w of nw)."""
+    for j in range(w, tile_ids.shape[0], nw):
+        counts[j] = _pbr_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
+                              centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, grad, frames,
+                              fin, mr, nrm, ani)
+
+
+def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish: Finish, progress=None,
+             prefilter=None, sub=None, bspline=False):
+    """`baker.bake_texture` with the PBR maps, in the same one pass: (rgb, mask, samples evaluated,
+    maps) with maps = {"mr": (R, R, 3) metallicRoughness (R 255, G roughness, B metallic 0),
+    "normal": (R, R, 3) tangent-space normal map, "anisotropy": (R, R, 3) or None}. `frames` is
+    `frame_table` of the plan's faces."""
+    prefilter = prefilter or no_prefilter()
+    pf = prefilter.args()
+    n = int(round(math.sqrt(samples)))
+    if sub is None:
+        sub = sub_grid(plan.geom, n, prefilter.name)
+    res = plan.resolution
+    rgb = np.zeros((res, res, 3), np.uint8)
+    mask = np.zeros((res, res), np.uint8)
+    mr = np.zeros((res, res, 3), np.uint8)
+    nrm = np.zeros((res, res, 3), np.uint8)
+    ani = np.zeros((res, res, 3) if finish.anisotropy > 0 else (1, 1, 3), np.uint8)
+    order = centre_order(n)
+    spec4, grad = prepare_pbr_specimen(spec)
+    lut, thr = _tables()
+    tiles = tile_order(plan)
+    g = plan.geom
+    cj = (np.linalg.norm(g[:, 5:8], axis=1) + np.linalg.norm(g[:, 8:11], axis=1)).astype(np.float32)
+    fin = np.array([finish.rough, finish.rough_span, finish.depth, 1.0 if finish.anisotropy > 0 else 0.0],
+                   np.float64)
+    frames = np.ascontiguousarray(frames, np.float32)
+    batches = 8 if progress is not None else 1
+    batch = max(1, -(-len(tiles) // batches))
+    total = 0
+    nw = max(1, numba.get_num_threads())
+    if progress is not None:
+        progress(0, len(tiles))
+    for b0 in range(0, len(tiles), batch):
+        ids = tiles[b0:b0 + batch]
+        counts = np.zeros(len(ids), np.int64)
+        args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
+                np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask, ids, pf)
+        tail = (grad, frames, fin, mr, nrm, ani)
+        workers = [threading.Thread(target=bake_tiles_pbr, args=(*args, w, nw, sub, cj, bool(bspline), counts, *tail))
+                   for w in range(1, nw)]
+        for t in workers:
+            t.start()
+        bake_tiles_pbr(*args, 0, nw, sub, cj, bool(bspline), counts, *tail)
+        for t in workers:
+            t.join()
+        total += int(counts.sum())
+        if progress is not None:
+            progress(min(b0 + batch, len(tiles)), len(tiles))
+    return rgb, mask, total, {"mr": mr, "normal": nrm, "anisotropy": ani if finish.anisotropy > 0 else None}
+
+
+# ----------------------------------------------------------------------------- the material
+
+def material(maps: tuple[str, ...], finish_name: str, first_texture: int = 1) -> tuple[dict, list[str], list[str]]:
+    """(glTF material, the maps in texture order after the base colour, extensionsUsed) of a PBR bake."""
+    fin = FINISHES[finish_name]
+    pbr = {"baseColorTexture": {"index": 0}, "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0,
+           "roughnessFactor": BASE_ROUGHNESS if finish_name == "raw" else round(fin.rough - fin.rough_span / 2, 4)}
+    mat = {"name": "wood", "pbrMetallicRoughness": pbr}
+    order, ext = [], {}
+    idx = first_texture
+    if "roughness" in maps:
+        pbr["metallicRoughnessTexture"] = {"index": idx}
+        pbr["roughnessFactor"] = 1.0
+        pbr["metallicFactor"] = 1.0           # the texture's B (0) is the metallic
+        order.append("roughness")
+        idx += 1
+    if "normal" in maps:
+        mat["normalTexture"] = {"index": idx, "scale": 1.0}
+        order.append("normal")
+        idx += 1
+    if fin.clearcoat is not None:
+        ext["KHR_materials_clearcoat"] = {"clearcoatFactor": fin.clearcoat[0],
+                                          "clearcoatRoughnessFactor": fin.clearcoat[1]}
+    if "anisotropy" in maps:
+        ext["KHR_materials_anisotropy"] = {"anisotropyStrength": fin.anisotropy, "anisotropyRotation": 0.0,
+                                           "anisotropyTexture": {"index": idx}}
+        order.append("anisotropy")
+        idx += 1
+    if ext:
+        mat["extensions"] = ext
+    return mat, order, sorted(ext)
+
+
+def needs_tangents(maps: tuple[str, ...]) -> bool:
+    return "normal" in maps or "anisotropy" in maps

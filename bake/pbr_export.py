@@ -1,0 +1,91 @@
+"""Writing the PBR maps of bake.pbr: glTF material, textures and TANGENT; OBJ MTL PBR lines.
+
+glTF: baseColorTexture (sRGB), metallicRoughnessTexture (linear: G roughness, B metallic 0, R 1),
+normalTexture (tangent space, OpenGL convention: green along the bitangent cross(N, T) w, which
+runs along +v of the image), KHR_materials_clearcoat (varnished) and KHR_materials_anisotropy
+(anisotropyTexture: RG the fibre direction in tangent/bitangent space, B its strength), and the
+TANGENT attribute the normal and anisotropy maps were encoded against (so viewers need not
+generate MikkTSpace and glTF-Validator has nothing to warn about).
+
+OBJ: `<stem>_roughness.png` (grey) and `<stem>_normal.png` beside the colour, with the MTL PBR
+extension lines `Pm 0`, `map_Pr` and `norm` (OBJ has no tangents: a viewer makes its own).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .files import write_bytes_atomic
+from .png import encode_png
+from .pbr import material
+
+
+def local_tangents(tangents: np.ndarray, to_local: np.ndarray, rot: np.ndarray | None, normals: np.ndarray) -> np.ndarray:
+    """Tangents (V, 4) in a primitive's frame: xyz turned like directions by `to_local` and `rot`,
+    made perpendicular to the written (unit) `normals` and unit; w flips where the frame mirrors."""
+    t = np.asarray(tangents[:, :3], np.float64)
+    w = np.asarray(tangents[:, 3], np.float64)
+    lin = np.asarray(to_local, np.float64)[:3, :3]
+    if not np.allclose(lin, np.eye(3)):
+        t = t @ lin.T
+        if np.linalg.det(lin) < 0:
+            w = -w
+    if rot is not None:
+        t = t @ rot.T
+    n = np.asarray(normals, np.float64)
+    t = t - np.sum(t * n, axis=1, keepdims=True) * n
+    ln = np.linalg.norm(t, axis=1, keepdims=True)
+    helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    alt = helper - np.sum(helper * n, axis=1, keepdims=True) * n
+    t = np.where(ln > 1e-9, t / np.maximum(ln, 1e-300), alt / np.maximum(np.linalg.norm(alt, axis=1, keepdims=True), 1e-300))
+    out = np.column_stack([t, np.where(w < 0, -1.0, 1.0)]).astype(np.float32)
+    out[:, :3] /= np.linalg.norm(out[:, :3], axis=1, keepdims=True)
+    return out
+
+
+def gltf_extra(pbr: dict) -> dict:
+    """What bake.gltf.scene_doc needs of a PBR bake: tangents (when a map needs them), material, images."""
+    from .pbr import needs_tangents
+
+    mat, order, used = material(pbr["maps"], pbr["finish"])
+    key = {"roughness": "mr", "normal": "normal", "anisotropy": "anisotropy"}
+    images = [encode_png(pbr["images"][key[m]]) for m in order]
+    return {"tangents": pbr["tangents"] if needs_tangents(pbr["maps"]) else None, "material": mat,
+            "images": images, "extensions": used}
+
+
+def add_material(doc: dict, buf, extra: dict) -> None:
+    """Put the PBR material, its textures and images into a scene_doc document (image 0 is the colour)."""
+    doc["materials"] = [extra["material"]]
+    for png in extra["images"]:
+        view = buf.view(png)
+        doc["images"].append({"bufferView": view, "mimeType": "image/png"})
+        doc["textures"].append({"sampler": 0, "source": len(doc["images"]) - 1})
+    if extra["extensions"]:
+        doc["extensionsUsed"] = list(extra["extensions"])
+    doc["buffers"] = [{"byteLength": len(buf.data)}]
+
+
+def obj_maps(path, pbr: dict) -> list[str]:
+    """The OBJ's roughness and normal PNGs and their MTL lines (appended to the MTL written already)."""
+    path = Path(path)
+    stem = path.stem
+    mtl = path.parent / f"{stem}.mtl"
+    lines = ["Pm 0.000"]
+    files = []
+    if "roughness" in pbr["maps"]:
+        name = f"{stem}_roughness.png"
+        grey = np.repeat(pbr["images"]["mr"][..., 1:2], 3, axis=2)
+        write_bytes_atomic(path.parent / name, encode_png(np.ascontiguousarray(grey)))
+        lines.append(f"map_Pr {name}")
+        files.append(str(path.parent / name))
+    if "normal" in pbr["maps"]:
+        name = f"{stem}_normal.png"
+        write_bytes_atomic(path.parent / name, encode_png(pbr["images"]["normal"]))
+        lines.append(f"norm {name}")
+        files.append(str(path.parent / name))
+    text = mtl.read_text() + "\n".join(lines) + "\n"
+    write_bytes_atomic(mtl, text.encode())
+    return files
