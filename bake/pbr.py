@@ -56,9 +56,9 @@ class Finish:
 
 
 FINISHES = {
-    "raw": Finish(rough=0.82, rough_span=0.30, depth=0.6, anisotropy=0.0),
-    "oiled": Finish(rough=0.48, rough_span=0.12, depth=0.45, anisotropy=0.45),
-    "varnished": Finish(rough=0.50, rough_span=0.15, depth=0.3, anisotropy=0.3, clearcoat=(1.0, 0.06)),
+    "raw": Finish(rough=0.82, rough_span=0.30, depth=1.2, anisotropy=0.0),
+    "oiled": Finish(rough=0.48, rough_span=0.12, depth=0.9, anisotropy=0.45),
+    "varnished": Finish(rough=0.50, rough_span=0.15, depth=0.6, anisotropy=0.3, clearcoat=(1.0, 0.06)),
 }
 BASE_ROUGHNESS = 0.6      # the constant of a colour-only bake (bake.export.ROUGHNESS)
 

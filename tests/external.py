@@ -315,6 +315,8 @@ class RenderJob:
     filter: str = "nearest"
     side: str = "front"  # 'front' (back faces culled) or 'double'
     name: str | None = None  # file name stem for keep_dir
+    lit: bool = False        # the file's PBR material (as MeshPhysicalMaterial) under lights, not unlit
+    normal_map: bool = True  # lit: keep the material's normal map (False: drop it)
 
 
 def render_many(jobs: Sequence[RenderJob], *, timeout: float = 60.0, keep_dir=None,
@@ -354,6 +356,7 @@ def render_many(jobs: Sequence[RenderJob], *, timeout: float = 60.0, keep_dir=No
                     "filter": job.filter,
                     "side": job.side,
                     "camera": job.camera.to_json(),
+                    **({"lit": True, "normalMap": bool(job.normal_map)} if job.lit else {}),
                 },
             })
         with serve_directory(site) as base_url:

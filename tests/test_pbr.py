@@ -1,0 +1,327 @@
+"""PBR maps (issue 15): roughness, normal and anisotropy maps baked beside the colour.
+
+Everything is read back from the written GLB, as a viewer reads it: the images, and POSITION,
+NORMAL, TANGENT, TEXCOORD_0 and the indices, decoded with the glTF conventions (v down, bitangent
+cross(N, T) w, OpenGL green). The references are independent of the kernel: the procedural
+specimens' own latewood density (bake.synth) evaluated by the numpy statement of eq. 1-6
+(bake.wood.evaluate), the Khronos glTF-Validator, and the two sides of every UV seam.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+try:
+    import external as ext
+except ImportError:  # tests/ turned into a package
+    from tests import external as ext
+
+from bake import synth
+from bake.gltf import read_doc
+from bake.pipeline import BakeOptions, bake_file
+from bake.wood import Placement, WoodParams, evaluate
+
+ROOT = Path(__file__).resolve().parent.parent
+SPHERE = ROOT / "examples" / "sphere.obj"
+VASE = ROOT / "examples" / "vase.obj"
+SMALL = dict(resolution=256, samples=4)
+_COMP = {5126: np.float32, 5125: np.uint32, 5123: np.uint16}
+_N = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+
+
+class Glb:
+    """The JSON, images and first primitive's arrays of a GLB."""
+
+    def __init__(self, path):
+        self.doc, self.bin = read_doc(Path(path))
+
+    def image(self, i: int) -> np.ndarray:
+        v = self.doc["bufferViews"][self.doc["images"][i]["bufferView"]]
+        data = self.bin[v.get("byteOffset", 0): v.get("byteOffset", 0) + v["byteLength"]]
+        return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
+
+    def texture(self, ref: dict) -> np.ndarray:
+        return self.image(self.doc["textures"][ref["index"]]["source"])
+
+    def accessor(self, i: int) -> np.ndarray:
+        a = self.doc["accessors"][i]
+        v = self.doc["bufferViews"][a["bufferView"]]
+        n = _N[a["type"]]
+        arr = np.frombuffer(self.bin, _COMP[a["componentType"]], a["count"] * n, v.get("byteOffset", 0))
+        return arr.reshape(a["count"], n) if n > 1 else arr
+
+    def primitive(self, mesh: int = 0, prim: int = 0) -> dict:
+        p = self.doc["meshes"][mesh]["primitives"][prim]
+        out = {k: self.accessor(i).astype(np.float64) for k, i in p["attributes"].items()}
+        out["indices"] = self.accessor(p["indices"]).reshape(-1, 3).astype(np.int64)
+        return out
+
+    @property
+    def material(self) -> dict:
+        return self.doc["materials"][0]
+
+
+def _bake(tmp_path, src, name="a.glb", **kw) -> tuple[Path, dict]:
+    out = tmp_path / name
+    opts = {**SMALL, **kw}
+    return out, bake_file(src, out, BakeOptions(**opts))
+
+
+def _bilinear(img: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The viewer's bilinear (clamped) lookup at glTF UVs (s right, t down), float (N, C)."""
+    h, w = img.shape[:2]
+    x = np.clip(s * w - 0.5, 0, w - 1)
+    y = np.clip(t * h - 0.5, 0, h - 1)
+    x0 = np.minimum(np.floor(x).astype(int), w - 2)
+    y0 = np.minimum(np.floor(y).astype(int), h - 2)
+    fx = (x - x0)[:, None]
+    fy = (y - y0)[:, None]
+    f = img.astype(np.float64)
+    return ((f[y0, x0] * (1 - fx) + f[y0, x0 + 1] * fx) * (1 - fy)
+            + (f[y0 + 1, x0] * (1 - fx) + f[y0 + 1, x0 + 1] * fx) * fy)
+
+
+def _unit(a):
+    return a / np.linalg.norm(a, axis=-1, keepdims=True)
+
+
+def decoded_normals(glb: Glb, faces: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """Object-space shading normals at points (face, barycentrics) as a viewer decodes the normal map:
+    n = normalize(m.x T + m.y B + m.z N), T, B = cross(N, T) w and N interpolated and normalised."""
+    p = glb.primitive()
+    tri = p["indices"][faces]                                  # (K, 3)
+    w = bary[:, :, None]
+    uv = np.sum(p["TEXCOORD_0"][tri] * w, axis=1)
+    n = _unit(np.sum(p["NORMAL"][tri] * w, axis=1))
+    tg = p["TANGENT"][tri]
+    t = _unit(np.sum(tg[..., :3] * w, axis=1))
+    b = _unit(np.sum(np.cross(p["NORMAL"][tri], tg[..., :3]) * tg[..., 3:4] * w, axis=1))
+    m = _bilinear(glb.texture(glb.material["normalTexture"]), uv[:, 0], uv[:, 1]) / 255.0 * 2.0 - 1.0
+    return _unit(m[:, :1] * t + m[:, 1:2] * b + m[:, 2:3] * n)
+
+
+def seam_points(glb: Glb, per_edge: int = 7):
+    """Points on UV seams: for every edge whose two faces have different UVs for the same positions,
+    `per_edge` points along it, as (face, barycentrics) on each side."""
+    p = glb.primitive()
+    f = p["indices"]
+    key = np.round(p["POSITION"] * 1e5).astype(np.int64)
+    _, pid = np.unique(key, axis=0, return_inverse=True)
+    pid = pid.reshape(-1)
+    edges = {}
+    for fi, tri in enumerate(f):
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            k = tuple(sorted((pid[tri[a]], pid[tri[b]])))
+            edges.setdefault(k, []).append((fi, a, b))
+    ts = (np.arange(per_edge) + 0.5) / per_edge
+    fa, fb, ba, bb = [], [], [], []
+    for k, sides in edges.items():
+        if len(sides) != 2:
+            continue
+        (f1, a1, b1), (f2, a2, b2) = sides
+        v1 = (f[f1][a1], f[f1][b1])
+        v2 = (f[f2][a2], f[f2][b2])
+        if set(v1) == set(v2):        # same vertices: not a seam
+            continue
+        if pid[v2[0]] != pid[v1[0]]:  # orient side 2 like side 1
+            a2, b2 = b2, a2
+        for t in ts:
+            x1 = np.zeros(3)
+            x1[a1], x1[b1] = 1 - t, t
+            x2 = np.zeros(3)
+            x2[a2], x2[b2] = 1 - t, t
+            fa.append(f1)
+            fb.append(f2)
+            ba.append(x1)
+            bb.append(x2)
+    return np.array(fa), np.array(ba), np.array(fb), np.array(bb)
+
+
+def covered(glb: Glb) -> np.ndarray:
+    """Texels inside some UV triangle (texel centres), from the file's own UVs."""
+    p = glb.primitive()
+    img = glb.image(0)
+    h, w = img.shape[:2]
+    mask = np.zeros((h, w), bool)
+    uv = p["TEXCOORD_0"] * [w, h]
+    ys, xs = np.mgrid[0:h, 0:w]
+    cx, cy = xs.ravel() + 0.5, ys.ravel() + 0.5
+    for tri in p["indices"]:
+        a, b, c = uv[tri]
+        x0, x1 = int(max(min(a[0], b[0], c[0]), 0)), int(min(max(a[0], b[0], c[0]) + 1, w))
+        y0, y1 = int(max(min(a[1], b[1], c[1]), 0)), int(min(max(a[1], b[1], c[1]) + 1, h))
+        if x1 <= x0 or y1 <= y0:
+            continue
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        px, py = xx + 0.5, yy + 0.5
+        d = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
+        if abs(d) < 1e-12:
+            continue
+        l1 = ((b[1] - c[1]) * (px - c[0]) + (c[0] - b[0]) * (py - c[1])) / d
+        l2 = ((c[1] - a[1]) * (px - c[0]) + (a[0] - c[0]) * (py - c[1])) / d
+        inside = (l1 >= 0) & (l2 >= 0) & (1 - l1 - l2 >= 0)
+        mask[y0:y1, x0:x1] |= inside
+    del cx, cy
+    return mask
+
+
+# ----------------------------------------------------------------------------- tests
+
+
+def test_maps_base_is_the_colour_only_bake(tmp_path):
+    """--maps base writes the colour-only asset (no TANGENT, one image, roughnessFactor 0.6), and the
+    full bake's base colour is that very texture, byte for byte (the one pass changes no colour)."""
+    base, s0 = _bake(tmp_path, VASE, "base.glb", maps="base")
+    full, s1 = _bake(tmp_path, VASE, "full.glb")
+    g0, g1 = Glb(base), Glb(full)
+    assert s0["maps"] == ["base"] and s1["maps"] == ["base", "roughness", "normal"]
+    assert len(g0.doc["images"]) == 1 and "TANGENT" not in g0.doc["meshes"][0]["primitives"][0]["attributes"]
+    assert g0.material["pbrMetallicRoughness"]["roughnessFactor"] == 0.6 and "normalTexture" not in g0.material
+    assert "extensionsUsed" not in g0.doc
+    assert np.array_equal(g0.image(0), g1.image(0))
+    assert len(g1.doc["images"]) == 3 and "TANGENT" in g1.doc["meshes"][0]["primitives"][0]["attributes"]
+    assert s0["samples_evaluated"] == s1["samples_evaluated"]
+
+
+@pytest.mark.parametrize("finish", ["raw", "oiled", "varnished"])
+def test_pbr_glb_passes_the_validator(tmp_path, finish):
+    """glTF-Validator: 0 errors, 0 warnings, with TANGENT and (glossy) clearcoat + anisotropy."""
+    out, s = _bake(tmp_path, VASE, f"{finish}.glb", finish=finish)
+    report = ext.assert_valid_gltf(out)
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, ext.issue_summary(report)
+    g = Glb(out)
+    ext_used = set(g.doc.get("extensionsUsed", []))
+    assert ext_used == {"raw": set(), "oiled": {"KHR_materials_anisotropy"},
+                        "varnished": {"KHR_materials_anisotropy", "KHR_materials_clearcoat"}}[finish]
+    assert "metallicRoughnessTexture" in g.material["pbrMetallicRoughness"] and "normalTexture" in g.material
+    t = g.primitive()["TANGENT"]
+    assert np.allclose(np.linalg.norm(t[:, :3], axis=1), 1, atol=1e-5) and set(np.unique(t[:, 3])) <= {-1.0, 1.0}
+    assert np.allclose(np.sum(t[:, :3] * g.primitive()["NORMAL"], axis=1), 0, atol=1e-4)
+    mr = g.texture(g.material["pbrMetallicRoughness"]["metallicRoughnessTexture"])
+    assert mr[..., 2].max() == 0                                 # metallic 0
+
+
+def test_gltf_text_output_with_maps_is_valid(tmp_path):
+    out, _ = _bake(tmp_path, SPHERE, "s.gltf", finish="varnished")
+    report = ext.assert_valid_gltf(out)
+    assert report["issues"]["numWarnings"] == 0
+
+
+def _plane_obj(path: Path, y0: float) -> Path:
+    """A 2 x 4 quad in the x-z plane at height y0 (off the pith), UVs over [0, 1]^2."""
+    path.write_text(f"v -1 {y0} -2\nv 1 {y0} -2\nv 1 {y0} 2\nv -1 {y0} 2\n"
+                    "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 1 0\nf 1/1/1 3/3/1 2/2/1\nf 1/1/1 4/4/1 3/3/1\n")
+    return path
+
+
+@pytest.mark.parametrize("entry", synth.BUNDLED, ids=lambda e: e["name"])
+def test_roughness_follows_the_latewood(tmp_path, entry):
+    """On every bundled specimen the baked roughness correlates with the procedural model's own
+    latewood density at the same 3D points (|r| >= 0.5): eq. 1-6 of the density image (numpy)."""
+    mesh = _plane_obj(tmp_path / "plane.obj", 0.35)
+    out, s = _bake(tmp_path, mesh, "p.glb", specimen=entry["name"], uv="keep", axis="z", resolution=192,
+                   samples=4, specimen_width=2.4)
+    g = Glb(out)
+    rough = g.texture(g.material["pbrMetallicRoughness"]["metallicRoughnessTexture"])[..., 1] / 255.0
+    h, w = rough.shape
+    ys, xs = np.mgrid[0:h, 0:w]
+    su, tv = (xs.ravel() + 0.5) / w, (ys.ravel() + 0.5) / h       # glTF UVs of the texel centres
+    pts = np.column_stack([-1 + 2 * su, np.full(su.shape, 0.35), -2 + 4 * (1 - tv)])   # the quad's map
+    pl = s["placement"]
+    place = Placement(tuple(pl["centre"]), pl["axis"], tuple(pl["offset"]), pl["tilt"], pl["spin"],
+                      s["specimen"]["px_per_unit"])
+    _, dens = synth.synthesize(entry["style"], entry["seed"], 1024, 2048, 512.0, density=True)
+    dens3 = np.repeat(dens[::-1, :, None], 3, axis=2).astype(np.float32)        # row 0 at the bottom
+    late = evaluate(place.apply(pts), dens3, s["specimen"]["centre_u"], WoodParams())[:, 0]
+    r = np.corrcoef(rough.ravel(), late)[0, 1]
+    assert abs(r) >= 0.5, r
+    assert r < 0                    # latewood is the smoother
+
+
+def test_normal_map_tilts_and_agrees_across_seams(tmp_path):
+    """The decoded normal map is not flat (mean tilt >= 2 deg on covered texels) and its object-space
+    normals on the two sides of every UV seam agree within 2 deg at the 95th percentile, at the default
+    resolution (the disagreement is the texel footprint's: measured p95 3.7 / 2.2 / 0.8 deg at 512 / 1024 /
+    2048 texels on this vase)."""
+    out, s = _bake(tmp_path, VASE, "v.glb", resolution=2048, samples=4)
+    g = Glb(out)
+    m = g.texture(g.material["normalTexture"]) / 255.0 * 2.0 - 1.0
+    cov = covered(g)
+    tilt = np.degrees(np.arccos(np.clip(m[..., 2] / np.linalg.norm(m, axis=-1), -1, 1)))[cov]
+    assert tilt.mean() >= 2.0, tilt.mean()
+    fa, ba, fb, bb = seam_points(g)
+    assert len(fa) > 100
+    na, nb = decoded_normals(g, fa, ba), decoded_normals(g, fb, bb)
+    ang = np.degrees(np.arccos(np.clip(np.sum(na * nb, axis=1), -1, 1)))
+    assert np.percentile(ang, 95) <= 2.0, np.percentile(ang, [50, 95, 99])
+    # and the map matters at the seams: the perturbed normals differ from the geometric ones there
+    p = g.primitive()
+    tri = p["indices"][fa]
+    n0 = _unit(np.sum(p["NORMAL"][tri] * ba[:, :, None], axis=1))
+    assert np.degrees(np.arccos(np.clip(np.sum(na * n0, axis=1), -1, 1))).mean() > 0.5
+
+
+def test_anisotropy_follows_the_trunk_axis(tmp_path):
+    """The anisotropy map's direction, decoded against TANGENT, is the trunk axis on the tangent plane."""
+    out, s = _bake(tmp_path, VASE, "o.glb", finish="oiled", resolution=128)
+    g = Glb(out)
+    p = g.primitive()
+    a = g.texture(g.material["extensions"]["KHR_materials_anisotropy"]["anisotropyTexture"]) / 255.0
+    rng = np.random.default_rng(0)
+    faces = rng.integers(0, len(p["indices"]), 400)
+    bary = rng.dirichlet((3, 3, 3), 400)
+    tri = p["indices"][faces]
+    w = bary[:, :, None]
+    uv = np.sum(p["TEXCOORD_0"][tri] * w, axis=1)
+    n = _unit(np.sum(p["NORMAL"][tri] * w, axis=1))
+    t = _unit(np.sum(p["TANGENT"][tri][..., :3] * w, axis=1))
+    b = _unit(np.sum(np.cross(p["NORMAL"][tri], p["TANGENT"][tri][..., :3]) * p["TANGENT"][tri][..., 3:4] * w, axis=1))
+    v = _bilinear(a, uv[:, 0], uv[:, 1])
+    d = _unit((v[:, :1] * 2 - 1) * t + (v[:, 1:2] * 2 - 1) * b)
+    axis = np.zeros(3)
+    axis["xyz".index(s["placement"]["axis"])] = 1.0
+    proj = axis - np.sum(n * axis, axis=1, keepdims=True) * n
+    strong = np.linalg.norm(proj, axis=1) > 0.5
+    cosang = np.abs(np.sum(d * _unit(proj), axis=1))[strong]
+    assert strong.sum() > 100 and np.median(cosang) > 0.99, np.median(cosang)
+    assert np.allclose(v[strong, 2], np.linalg.norm(proj, axis=1)[strong], atol=0.05)
+
+
+def test_obj_gets_the_pbr_mtl_lines(tmp_path):
+    out, s = _bake(tmp_path, SPHERE, "s.obj")
+    mtl = (tmp_path / "s.mtl").read_text()
+    assert "map_Pr s_roughness.png" in mtl and "norm s_normal.png" in mtl and "map_Kd s.png" in mtl
+    assert {Path(p).name for p in s["outputs"]} == {"s.obj", "s.mtl", "s.png", "s_roughness.png", "s_normal.png"}
+    rough = np.asarray(Image.open(tmp_path / "s_roughness.png"))
+    assert rough.std() > 1
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--maps", "base,gloss"], "unknown map 'gloss'"),
+    (["--maps", "normal"], "lacks base"),
+    (["--maps", "base,anisotropy"], "needs a glossy finish"),
+    (["--finish", "waxed"], "waxed"),
+])
+def test_bad_maps_and_finish_are_one_line(tmp_path, args, message):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "bake", "bake", str(SPHERE), "-o", str(tmp_path / "x.glb"),
+                           "-r", "32", "--samples", "1", *args], capture_output=True, text=True)
+    assert proc.returncode != 0 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert not (tmp_path / "x.glb").exists()
+
+
+def test_maps_and_finish_reach_the_summary(tmp_path):
+    out, s = _bake(tmp_path, SPHERE, "s.glb", maps="base,normal", finish="varnished", resolution=64)
+    assert s["maps"] == ["base", "normal"] and s["finish"] == "varnished"
+    g = Glb(out)
+    assert "metallicRoughnessTexture" not in g.material["pbrMetallicRoughness"]
+    assert g.doc["extensionsUsed"] == ["KHR_materials_clearcoat"]
+    json.dumps(s, allow_nan=False)
