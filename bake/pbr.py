@@ -8,9 +8,11 @@ The solid functions
           It rides in the 4th (free) channel of the prepared specimen: no extra lookup for it.
     h(X)  height = depth * L (latewood stands proud: earlywood wears and is brushed out first).
     rho   roughness = a - b L (earlywood is porous and duller), per finish (`FINISHES`).
-The gradient of h in texture space is the chain rule through eq. 1-5 (`_sample`): the bilinear
-tap of the specimen's dL/du, dL/dv images (central differences, so the gradient is continuous)
-times d(u1, u2, v, theta/pi)/dX. It is a function of the 3D point only, so both sides of a UV seam
+The gradient of h in texture space is the chain rule through eq. 1-5: dL/du, dL/dv of the very
+bilinear taps that gave L (no extra lookups) times d(u1, u2, v, theta/pi)/dX (`_chain`; its
+factors, smooth over the object, once per texel). Averaged over a texel's sub-samples this is the
+difference of the bilinear height across the texel's footprint, so it is continuous from texel to
+texel; with --samples 1 under magnification the specimen's pixel grid shows as facets. It is a function of the 3D point only, so both sides of a UV seam
 see the same gradient; it is projected on the surface's tangent plane and perturbs the normal
 interpolated from the vertex normals, and the result is encoded against the interpolated tangent
 frame (vertex tangents from the UVs, `vertex_tangents`, exactly the ones written into the file).
@@ -35,8 +37,8 @@ from numba import njit
 from .errors import UsageError
 from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
-from .wood import (_F0, _F1, _INV_PI, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, sin32,
-                   wood_coords, wood_gather_bspline, wood_gather_one)
+from .wood import (_F1, _INV_PI, _U1, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, wood_coords,
+                   wood_gather_bspline, wood_gather_one)
 from .baker import COVERED, GUTTER, _encode, _HALF, _needs_footprints, _tables, _texel, tile_order
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
@@ -87,36 +89,38 @@ def parse_maps(text: str | None, finish: str) -> tuple[str, ...]:
 
 def latewood(lin: np.ndarray) -> np.ndarray:
     """The latewood indicator L (H, W) float32 in (0, 1) of a linear (H, W, 3) specimen: luminance
-    (perceptual, sqrt of linear), high-passed across the rings by a Gaussian of sigma = 1.2 % of the
-    width (>= 2 px), divided by the local standard deviation, through a logistic (dark = latewood)."""
+    (perceptual, sqrt of linear), high-passed across the rings by a Gaussian (three box passes) of
+    sigma = 1.2 % of the width (>= 2 px), divided by the local standard deviation, through a logistic (dark = latewood)."""
     from scipy import ndimage
 
     lin = np.asarray(lin, np.float32)
     lum = 0.2126 * lin[..., 0] + 0.7152 * lin[..., 1] + 0.0722 * lin[..., 2]
     g = np.sqrt(np.maximum(lum, 0.0)).astype(np.float32)
     sigma = max(2.0, 0.012 * lin.shape[1])
-    hp = g - ndimage.gaussian_filter1d(g, sigma, axis=1, mode="nearest")
-    sd = np.sqrt(ndimage.gaussian_filter1d(hp * hp, sigma, axis=1, mode="nearest") + np.float32(1e-8))
-    return (1.0 / (1.0 + np.exp(2.0 * hp / sd))).astype(np.float32)
+    width = max(3, int(round(2.0 * sigma)) | 1)           # three box passes ~ a Gaussian of this sigma
+
+    def smooth(a):
+        for _ in range(3):
+            a = ndimage.uniform_filter1d(a, width, axis=1, mode="nearest")
+        return a
+
+    hp = g - smooth(g)
+    sd = np.sqrt(smooth(hp * hp) + np.float32(1e-8))
+    return (np.float32(1.0) / (np.float32(1.0) + np.exp(np.float32(2.0) * hp / sd))).astype(np.float32)
 
 
-def prepare_pbr_specimen(lin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(spec4 with L in its 4th channel, grad (H+3, W+3, 2) float32 = dL/du, dL/dv), both laid out as
-    wood.prepare_specimen (edge-replicated, row 0 at the bottom)."""
+def prepare_pbr_specimen(lin: np.ndarray) -> np.ndarray:
+    """wood.prepare_specimen with L in its 4th (free) channel, edge-replicated the same way."""
     spec4 = prepare_specimen(lin)
     lw = latewood(lin)
     h, w = lw.shape
-    lw4 = prepare_specimen(np.repeat(lw[..., None], 3, axis=2))[..., 0]
-    spec4[..., 3] = lw4
-    gv, gu = np.gradient(lw.astype(np.float64))          # rows = v (bottom up), columns = u
-    grad = np.zeros((h + 3, w + 3, 2), np.float32)
-    grad[1:h + 1, 1:w + 1, 0] = gu
-    grad[1:h + 1, 1:w + 1, 1] = gv
-    grad[0] = grad[1]
-    grad[h + 1:] = grad[h]
-    grad[:, 0] = grad[:, 1]
-    grad[:, w + 1:] = grad[:, w:w + 1]
-    return spec4, grad
+    c = spec4[..., 3]
+    c[1:h + 1, 1:w + 1] = lw
+    c[0] = c[1]
+    c[h + 1:] = c[h]
+    c[:, 0] = c[:, 1]
+    c[:, w + 1:] = c[:, w:w + 1]
+    return spec4
 
 
 # ----------------------------------------------------------------------------- tangent frames
@@ -210,62 +214,38 @@ def frame_table(points, vertices, faces, normals, tangents) -> np.ndarray:
 # ----------------------------------------------------------------------------- the kernel
 
 @njit(cache=True, error_model="numpy")
-def _sample(spec4, grad, mode, amps, freqs, x, y, u1, u2, v, wt):
-    """(L, dL/dX) at one point from its pass-1 values: the latewood indicator (4th channel of the
-    taps the colour made) and its texture-space gradient by the chain rule through eq. 1-5."""
-    w = np.float32(spec4.shape[1] - 3)
-    hh = np.float32(spec4.shape[0] - 3)
-    j0, fy = _axis(v, hh)
-    i0, fx = _axis(u1, w)
-    j1 = j0 + np.uint64(1)
-    gx_ = _F1 - fx
-    gy_ = _F1 - fy
-    i1 = i0 + np.uint64(1)
-    l1 = (spec4[j0, i0, 3] * gx_ + spec4[j0, i1, 3] * fx) * gy_ + (spec4[j1, i0, 3] * gx_ + spec4[j1, i1, 3] * fx) * fy
-    a1 = (grad[j0, i0, 0] * gx_ + grad[j0, i1, 0] * fx) * gy_ + (grad[j1, i0, 0] * gx_ + grad[j1, i1, 0] * fx) * fy
-    b1 = (grad[j0, i0, 1] * gx_ + grad[j0, i1, 1] * fx) * gy_ + (grad[j1, i0, 1] * gx_ + grad[j1, i1, 1] * fx) * fy
-    r = math.sqrt(x * x + y * y)
-    r = max(r, 1e-6)
+def _chain(x, y, mode, amps, freqs):
+    """The chain-rule factors of eq. 1-5 at texture-space (x, y): (d rr/dx, d rr/dy, d theta/dx,
+    d theta/dy), rr = r (1 + eta) the perturbed radius (u1 = uc - rr, u2 = uc + rr) and theta =
+    atan2(|y|, x) the blend angle of eq. 3. Evaluated once per texel (at its samples' mean point):
+    they vary on the scale of the object, not of the rings."""
+    r = max(math.sqrt(x * x + y * y), 1e-6)
+    r2 = r * r
     cx = x / r
     cy = y / r
-    if mode == 0:
-        return l1, -a1 * cx, -a1 * cy, b1
-    i2, fx2 = _axis(u2, w)
-    i3 = i2 + np.uint64(1)
-    gx2 = _F1 - fx2
-    l2 = (spec4[j0, i2, 3] * gx2 + spec4[j0, i3, 3] * fx2) * gy_ + (spec4[j1, i2, 3] * gx2 + spec4[j1, i3, 3] * fx2) * fy
-    a2 = (grad[j0, i2, 0] * gx2 + grad[j0, i3, 0] * fx2) * gy_ + (grad[j1, i2, 0] * gx2 + grad[j1, i3, 0] * fx2) * fy
-    b2 = (grad[j0, i2, 1] * gx2 + grad[j0, i3, 1] * fx2) * gy_ + (grad[j1, i2, 1] * gx2 + grad[j1, i3, 1] * fx2) * fy
-    r2 = r * r
-    ay = abs(y)
-    tx = -ay / r2                                        # d theta / dx, theta = atan2(|y|, x)
+    tx = -abs(y) / r2                                    # d theta / dx
     ty = (x / r2) if y >= 0 else (-x / r2)
     drx = cx
     dry = cy
     if mode == 2 and ring_table(amps, freqs):          # tabulated eta(phi), phi = atan2(y, x)
         eta, deta = shape_eta(x, y, amps)
-        drx = (_F1 + eta) * cx + r * deta * (-y / r2)
-        dry = (_F1 + eta) * cy + r * deta * (x / r2)
+        drx = (1.0 + eta) * cx + r * deta * (-y / r2)
+        dry = (1.0 + eta) * cy + r * deta * (x / r2)
     elif mode == 2:                                      # eq. 4: eta = sum A sin(alpha theta)
-        th = wt * np.float32(math.pi)
-        eta = _F0
-        deta = _F0
+        th = math.atan2(abs(y), x)
+        eta = 0.0
+        deta = 0.0
         for i in range(amps.shape[0]):
-            eta += amps[i] * sin32(freqs[i] * th)
-            deta += amps[i] * freqs[i] * sin32(freqs[i] * th + np.float32(math.pi / 2))
-        drx = (_F1 + eta) * cx + r * deta * tx
-        dry = (_F1 + eta) * cy + r * deta * ty
-    q = _F1 - wt
-    dl = (l1 - l2) * _INV_PI                             # eq. 3: d(theta / pi) of the blend
-    gx = wt * (-a1 * drx) + q * (a2 * drx) + dl * tx     # u1 = uc - rr, u2 = uc + rr (eq. 1, 5)
-    gy = wt * (-a1 * dry) + q * (a2 * dry) + dl * ty
-    gz = wt * b1 + q * b2                                # v = hs/2 + z
-    return wt * l1 + q * l2, gx, gy, gz
+            eta += amps[i] * math.sin(freqs[i] * th)
+            deta += amps[i] * freqs[i] * math.cos(freqs[i] * th)
+        drx = (1.0 + eta) * cx + r * deta * tx
+        dry = (1.0 + eta) * cy + r * deta * ty
+    return drx, dry, tx, ty
 
 
 @njit(cache=True, error_model="numpy")
 def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
-              freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, grad, frames, fin, mr, nrm, ani):
+              freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, frames, fin, mr, nrm, ani):
     """`baker._bake_tile` with the PBR maps: the same colour (same code path, bit for bit), and per
     texel the roughness (mr G channel), the normal map and the anisotropy direction/strength.
     fin = (rough, rough_span, depth, anisotropy > 0)."""
@@ -308,6 +288,8 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
     rs = np.float32(fin[1])
     depth = np.float32(fin[2])
     do_ani = fin[3] > 0
+    ww = np.float32(spec4.shape[1] - 3)
+    hh = np.float32(spec4.shape[0] - 3)
     cnt = 0
     for k in range(y0, y1):
         m = 0
@@ -376,12 +358,43 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
                 ar += r
                 ag += g
                 ab += b
-                lw, dx, dy, dz = _sample(spec4, grad, mode, amps, freqs, px[s], py[s], u1[s], u2[s], vv[s], wt[s])
+                # the latewood indicator (4th channel of the taps just made) and its u, v gradient
+                j0, fy = _axis(vv[s], hh)
+                j1 = j0 + _U1
+                gy_ = _F1 - fy
+                i0, fx = _axis(u1[s], ww)
+                i1 = i0 + _U1
+                gx_ = _F1 - fx
+                c00 = spec4[j0, i0, 3]
+                c10 = spec4[j0, i1, 3]
+                c01 = spec4[j1, i0, 3]
+                c11 = spec4[j1, i1, 3]
+                l1 = (c00 * gx_ + c10 * fx) * gy_ + (c01 * gx_ + c11 * fx) * fy
+                da = (c10 - c00) * gy_ + (c11 - c01) * fy          # d/du, d/dv of the bilinear tap
+                db = (c01 - c00) * gx_ + (c11 - c10) * fx
+                if mode == 0:
+                    lw = l1
+                    gx -= da                                  # u1 = uc - r
+                    gz += db
+                else:
+                    i2, fx2 = _axis(u2[s], ww)
+                    i3 = i2 + _U1
+                    gx2 = _F1 - fx2
+                    e00 = spec4[j0, i2, 3]
+                    e10 = spec4[j0, i3, 3]
+                    e01 = spec4[j1, i2, 3]
+                    e11 = spec4[j1, i3, 3]
+                    l2 = (e00 * gx2 + e10 * fx2) * gy_ + (e01 * gx2 + e11 * fx2) * fy
+                    da2 = (e10 - e00) * gy_ + (e11 - e01) * fy
+                    db2 = (e01 - e00) * gx2 + (e11 - e10) * fx2
+                    w1 = wt[s]
+                    w2 = _F1 - w1
+                    lw = w1 * l1 + w2 * l2
+                    gx += w2 * da2 - w1 * da                  # d/d rr: u1 = uc - rr, u2 = uc + rr
+                    gz += w1 * db + w2 * db2                  # v = hs/2 + z
+                    gy += l1 - l2                             # d/d(theta / pi) of eq. 3
                 rho = r0 - rs * lw
                 a2 += rho * rho
-                gx += dx
-                gy += dy
-                gz += dz
                 cx += px[s]
                 cy += py[s]
                 cz += pz[s]
@@ -428,9 +441,13 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
             det = tx_ * c1x + ty_ * c1y + tz_ * c1z
             if abs(det) < 1e-6:
                 det = 1e-6
+            # texture-space gradient of L by the chain rule (factors at the mean point), then the
             # perturbed normal: N - depth * (gradient of h on the tangent plane)
-            sx = gx * inv * depth
-            sy = gy * inv * depth
+            drx, dry, dtx, dty = _chain(cx * inv, cy * inv, mode, amps, freqs)
+            hr = gx * inv * depth
+            ht = gy * inv * depth * _INV_PI
+            sx = hr * drx + ht * dtx
+            sy = hr * dry + ht * dty
             sz = gz * inv * depth
             dn = sx * nx + sy * ny + sz * nz
             px_ = nx - (sx - dn * nx)
@@ -462,11 +479,11 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def bake_tiles_pbr(q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps, freqs,
-                   lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts, grad, frames, fin, mr, nrm, ani):
+                   lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts, frames, fin, mr, nrm, ani):
     """`baker.bake_tiles` for `_pbr_tile` (worker w of nw)."""
     for j in range(w, tile_ids.shape[0], nw):
         counts[j] = _pbr_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
-                              centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, grad, frames,
+                              centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, frames,
                               fin, mr, nrm, ani)
 
 
@@ -488,7 +505,7 @@ def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish: F
     nrm = np.zeros((res, res, 3), np.uint8)
     ani = np.zeros((res, res, 3) if finish.anisotropy > 0 else (1, 1, 3), np.uint8)
     order = centre_order(n)
-    spec4, grad = prepare_pbr_specimen(spec)
+    spec4 = prepare_pbr_specimen(spec)
     lut, thr = _tables()
     tiles = tile_order(plan)
     g = plan.geom
@@ -507,7 +524,7 @@ def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish: F
         counts = np.zeros(len(ids), np.int64)
         args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
                 np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask, ids, pf)
-        tail = (grad, frames, fin, mr, nrm, ani)
+        tail = (frames, fin, mr, nrm, ani)
         workers = [threading.Thread(target=bake_tiles_pbr, args=(*args, w, nw, sub, cj, bool(bspline), counts, *tail))
                    for w in range(1, nw)]
         for t in workers:
