@@ -1,0 +1,62 @@
+"""PBR bakes in a real viewer: three.js (GLTFLoader, MeshPhysicalMaterial, lit) in headless Chromium.
+
+The vase is baked raw, oiled and varnished with every map; each GLB is rendered lit with and
+without its normal map in one browser launch. The page must load every bake without a console
+error or warning (but SwiftShader's performance notes), see TANGENT and the maps, and the normal map must change the lit wood.
+Set WOODBAKE_KEEP_RENDERS=DIR to keep the screenshots.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+try:
+    import external as ext
+except ImportError:  # tests/ turned into a package
+    from tests import external as ext
+
+from bake.pipeline import BakeOptions, bake_file
+
+pytestmark = pytest.mark.browser
+
+ROOT = Path(__file__).resolve().parent.parent
+FINISHES = ("raw", "oiled", "varnished")
+SIZE = 256
+
+
+def test_three_js_loads_and_lights_the_maps(tmp_path):
+    jobs, index = [], []
+    for finish in FINISHES:
+        out = tmp_path / f"vase_{finish}.glb"
+        bake_file(ROOT / "examples" / "vase.obj", out, BakeOptions(resolution=512, samples=4, finish=finish))
+        import trimesh
+        bounds = trimesh.load(str(out), force="mesh").bounds
+        cam = ext.Camera.framing(bounds, direction=(1.0, 0.5, 1.2))
+        for nm in (True, False):
+            jobs.append(ext.RenderJob(out, kind="glb", size=SIZE, camera=cam, background=(0, 0, 0), lit=True,
+                                      normal_map=nm, name=f"vase_{finish}_{'normal' if nm else 'flat'}"))
+            index.append((finish, nm))
+    results = ext.render_many(jobs, return_info=True, keep_dir=os.environ.get("WOODBAKE_KEEP_RENDERS") or None)
+    imgs = {}
+    for (finish, nm), (img, info) in zip(index, results):
+        bad = [c for c in info.get("console", []) if c.startswith(("error", "warning", "pageerror"))
+               and "GL Driver Message (OpenGL, Performance" not in c]     # SwiftShader's ReadPixels stall note
+        assert not bad, (finish, bad)
+        assert info["meshes"] >= 1 and info["tangents"] == info["meshes"] and info["textured"] == info["meshes"]
+        assert all(m.startswith("MeshPhysicalMaterial") for m in info["materials"]), info["materials"]
+        if finish == "varnished":
+            assert all("+clearcoat" in m and "+anisotropy" in m for m in info["materials"]), info["materials"]
+        assert (info["normalMaps"] == info["meshes"]) == nm
+        imgs[finish, nm] = img
+    for finish in FINISHES:
+        a, b = imgs[finish, True], imgs[finish, False]
+        obj = ext.object_mask(a) & ext.object_mask(b)
+        assert obj.mean() > 0.05
+        diff = np.abs(a.astype(int) - b.astype(int)).max(axis=-1)[obj]
+        # measured: 35 / 25 / 14 % of the vase's pixels change by more than 2 levels (raw / oiled /
+        # varnished: the clearcoat's own smooth reflection is the same with and without)
+        assert (diff > 2).mean() > 0.08 and diff.mean() > 0.7, (finish, (diff > 2).mean(), diff.mean())
