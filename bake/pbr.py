@@ -37,8 +37,8 @@ from numba import njit
 from .errors import UsageError
 from .prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
 from .raster import centre_order, gutter_owners, primary_owners, raster_subsamples
-from .wood import (_F1, _INV_PI, _U1, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, wood_coords,
-                   wood_gather_bspline, wood_gather_one)
+from .wood import (_F1, _INV_PI, _U1, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, sin32,
+                   wood_coords, wood_gather_bspline, wood_gather_one)
 from .baker import COVERED, GUTTER, _encode, _HALF, _needs_footprints, _tables, _texel, tile_order
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
@@ -214,11 +214,11 @@ def frame_table(points, vertices, faces, normals, tangents) -> np.ndarray:
 # ----------------------------------------------------------------------------- the kernel
 
 @njit(cache=True, error_model="numpy")
-def _chain(x, y, mode, amps, freqs):
+def _chain(x, y, wbar, mode, amps, freqs):
     """The chain-rule factors of eq. 1-5 at texture-space (x, y): (d rr/dx, d rr/dy, d theta/dx,
     d theta/dy), rr = r (1 + eta) the perturbed radius (u1 = uc - rr, u2 = uc + rr) and theta =
-    atan2(|y|, x) the blend angle of eq. 3. Evaluated once per texel (at its samples' mean point):
-    they vary on the scale of the object, not of the rings."""
+    atan2(|y|, x) the blend angle of eq. 3 (`wbar` = theta / pi, the samples' mean). Evaluated once
+    per texel (at its samples' mean point): they vary on the scale of the object, not of the rings."""
     r = max(math.sqrt(x * x + y * y), 1e-6)
     r2 = r * r
     cx = x / r
@@ -232,12 +232,12 @@ def _chain(x, y, mode, amps, freqs):
         drx = (1.0 + eta) * cx + r * deta * (-y / r2)
         dry = (1.0 + eta) * cy + r * deta * (x / r2)
     elif mode == 2:                                      # eq. 4: eta = sum A sin(alpha theta)
-        th = math.atan2(abs(y), x)
+        th = np.float32(wbar * math.pi)
         eta = 0.0
         deta = 0.0
         for i in range(amps.shape[0]):
-            eta += amps[i] * math.sin(freqs[i] * th)
-            deta += amps[i] * freqs[i] * math.cos(freqs[i] * th)
+            eta += amps[i] * sin32(freqs[i] * th)
+            deta += amps[i] * freqs[i] * sin32(freqs[i] * th + np.float32(math.pi / 2))
         drx = (1.0 + eta) * cx + r * deta * tx
         dry = (1.0 + eta) * cy + r * deta * ty
     return drx, dry, tx, ty
@@ -344,6 +344,7 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
             cx = np.float32(0.0)
             cy = np.float32(0.0)
             cz = np.float32(0.0)
+            sw = np.float32(0.0)
             inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
             for s in range(beg[t], beg[t + 1]):
                 if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
@@ -395,6 +396,7 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
                     gy += l1 - l2                             # d/d(theta / pi) of eq. 3
                 rho = r0 - rs * lw
                 a2 += rho * rho
+                sw += wt[s]
                 cx += px[s]
                 cy += py[s]
                 cz += pz[s]
@@ -443,7 +445,7 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
                 det = 1e-6
             # texture-space gradient of L by the chain rule (factors at the mean point), then the
             # perturbed normal: N - depth * (gradient of h on the tangent plane)
-            drx, dry, dtx, dty = _chain(cx * inv, cy * inv, mode, amps, freqs)
+            drx, dry, dtx, dty = _chain(cx * inv, cy * inv, sw * inv, mode, amps, freqs)
             hr = gx * inv * depth
             ht = gy * inv * depth * _INV_PI
             sx = hr * drx + ht * dtx

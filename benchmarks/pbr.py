@@ -3,8 +3,10 @@ against the colour-only bake (--maps base), 2048² / 16 samples on a 20k-face me
 
     python benchmarks/pbr.py [REPEATS]
 
-Prints the median of REPEATS (default 3) of the summary's bake_s (the kernel pass, including the
-PBR specimen preparation) and pad_s for each variant, run alternately, and their ratio to base.
+Prints the median of REPEATS (default 3) of the summary's bake_s (wall: the kernel pass, including
+the PBR specimen preparation) and pad_s for each variant, run alternately, and their ratio to base;
+and the process CPU time (user + sys) of the pass itself (baker.bake_texture / pbr.bake_pbr), which
+other work on a shared machine disturbs much less than the wall time.
 """
 
 from __future__ import annotations
@@ -12,11 +14,30 @@ from __future__ import annotations
 import statistics
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import trimesh
 
+import bake.pbr as pbr_mod
+import bake.pipeline as pipeline_mod
 from bake.pipeline import BakeOptions, bake_file
+
+CPU: list[float] = []
+
+
+def _timed(fn):
+    def run(*a, **k):
+        t0 = time.process_time()
+        try:
+            return fn(*a, **k)
+        finally:
+            CPU.append(time.process_time() - t0)
+    return run
+
+
+pipeline_mod.bake_texture = _timed(pipeline_mod.bake_texture)
+pbr_mod.bake_pbr = _timed(pbr_mod.bake_pbr)
 
 VARIANTS = {"base": dict(maps="base"), "full raw": dict(), "full varnished": dict(finish="varnished")}
 
@@ -34,13 +55,16 @@ def main(reps: int = 3) -> None:
         for _ in range(reps):
             for name, kw in VARIANTS.items():
                 s = bake_file(src, Path(tmp) / "o.glb", BakeOptions(resolution=2048, samples=16, **kw))
-                times[name].append((s["timings"]["bake_s"], s["timings"]["pad_s"], s["timings"]["total_s"]))
+                times[name].append((s["timings"]["bake_s"], s["timings"]["pad_s"], s["timings"]["total_s"], CPU[-1]))
         base = statistics.median(t[0] for t in times["base"])
+        base_cpu = statistics.median(t[3] for t in times["base"])
         for name, ts in times.items():
             b = statistics.median(t[0] for t in ts)
             p = statistics.median(t[1] for t in ts)
             tot = statistics.median(t[2] for t in ts)
-            print(f"{name:15s} bake_s {b:7.2f}  ({b / base:4.2f}x base)   pad_s {p:5.2f}   total_s {tot:6.2f}")
+            cpu = statistics.median(t[3] for t in ts)
+            print(f"{name:15s} bake_s {b:7.2f}  ({b / base:4.2f}x base)   pass CPU {cpu:7.2f} s ({cpu / base_cpu:4.2f}x)"
+                  f"   pad_s {p:5.2f}   total_s {tot:6.2f}")
 
 
 if __name__ == "__main__":
