@@ -5,6 +5,8 @@ contract on a specimen with detail everywhere in test_contract_rich.py (issue 18
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
@@ -104,7 +106,8 @@ def test_glb_and_obj_agree(tmp_path):
     opts = BakeOptions(resolution=128, samples=1, padding=2)
     bake_file(path, tmp_path / "s.glb", opts)
     summary = bake_file(path, tmp_path / "s2.obj", opts)
-    assert sorted(p.rsplit(".", 1)[1] for p in summary["outputs"]) == ["mtl", "obj", "png"]
+    assert sorted(Path(p).name for p in summary["outputs"]) == ["s2.mtl", "s2.obj", "s2.png", "s2_normal.png",
+                                                                 "s2_roughness.png"]   # the PBR maps (bake.pbr)
     g, gtex = load_baked(tmp_path / "s.glb")
     o, otex = load_baked(tmp_path / "s2.obj")
     assert np.array_equal(gtex, otex)

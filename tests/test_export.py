@@ -33,7 +33,7 @@ def test_baked_gltf_validates(tmp_path, shape, suffix):
     assert info["totalTriangleCount"] == summary["atlas"]["faces"], info
     assert info["totalVertexCount"] == summary["atlas"]["vertices"], info
     images = [r["image"] for r in info["resources"] if r["pointer"].startswith("/images/")]
-    assert len(images) == 1, info["resources"]
+    assert len(images) == 3, info["resources"]        # base colour, metallicRoughness, normal (bake.pbr)
     assert (images[0]["width"], images[0]["height"]) == (128, 128), images
     assert (images[0]["format"], images[0]["transfer"], images[0]["bits"]) == ("rgb", "srgb", 8), images
 

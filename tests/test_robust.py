@@ -129,7 +129,7 @@ def test_multipart_keeps_node_tree(tmp_path):
     mats_out = {n["name"]: np.array(n.get("matrix", np.eye(4).ravel())) for n in gout["nodes"]}
     for k in mats_in:
         assert np.allclose(mats_in[k], mats_out[k]), k
-    assert len(gout["materials"]) == 1 and len(gout["images"]) == 1
+    assert len(gout["materials"]) == 1 and len(gout["images"]) == 3      # colour, roughness, normal
 
     # continuity across the shared face: tests/test_continuity.py (a bound set from measured values,
     # shown to refuse --per-part)

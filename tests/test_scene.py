@@ -110,7 +110,7 @@ def test_scene_names_structure_and_transforms_survive(tmp_path, src_kind, out_ki
     dout, _ = read_doc(out)
     assert _structure(dout) == _structure(din)
     assert len(dout["meshes"]) == 2 and [len(m["primitives"]) for m in dout["meshes"]] == [3, 1]
-    assert len(dout["materials"]) == 1 and len(dout["images"]) == 1 and len(dout["textures"]) == 1
+    assert len(dout["materials"]) == 1 and len(dout["images"]) == 3 and len(dout["textures"]) == 3  # + PBR maps
     assert all(p["material"] == 0 and "TEXCOORD_0" in p["attributes"] and "NORMAL" in p["attributes"]
                for m in dout["meshes"] for p in m["primitives"])
     assert sorted(summary["parts"]) == ["chair.0", "chair.1", "chair.2", "handle"]
