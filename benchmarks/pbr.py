@@ -19,9 +19,10 @@ from pathlib import Path
 
 import trimesh
 
-import bake.pbr as pbr_mod
 import bake.pipeline as pipeline_mod
-from bake.pipeline import BakeOptions, bake_file
+import bake.texture.pbr as pbr_mod
+from bake.options import BakeOptions
+from bake.pipeline import bake_file
 
 CPU: list[float] = []
 

@@ -1,0 +1,133 @@
+"""Export the baked asset: GLB / glTF (PBR baseColor texture) or OBJ + MTL + PNG, atomically.
+
+UVs are kept OBJ-style (v up) throughout; the glTF writer (`bake.export.gltf`) flips v, so the GLB and
+the OBJ of one bake show the same texel at the same surface point.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from PIL import Image
+
+from bake.errors import UsageError
+from bake.export import gltf as gltf_mod
+from bake.export.png import encode_png
+from bake.files import write_bytes_atomic
+from bake.export.pbr import gltf_extra, obj_maps
+
+FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}   # output suffix -> format: the one table
+OUTPUT_FORMATS = tuple(FORMATS.values())
+ROUGHNESS = 0.6
+
+
+def textured_mesh(vertices, faces, normals, uv, texture: np.ndarray, name: str = "wood") -> trimesh.Trimesh:
+    """A trimesh mesh carrying the baked texture as a PBR baseColor map (metallic 0, rough 0.6)."""
+    image = Image.fromarray(np.ascontiguousarray(texture), mode="RGB")
+    material = trimesh.visual.material.PBRMaterial(
+        name=name, baseColorTexture=image, baseColorFactor=[255, 255, 255, 255],
+        metallicFactor=0.0, roughnessFactor=ROUGHNESS)
+    mesh = trimesh.Trimesh(vertices=np.asarray(vertices, np.float64), faces=np.asarray(faces, np.int64),
+                           vertex_normals=np.asarray(normals, np.float64), process=False)
+    mesh.visual = trimesh.visual.TextureVisuals(uv=np.asarray(uv, np.float64), material=material)
+    return mesh
+
+
+def wood_material(texture: np.ndarray, name: str = "wood"):
+    """The one PBR material every part shares (trimesh writes it, and its image, once)."""
+    image = Image.fromarray(np.ascontiguousarray(texture), mode="RGB")
+    return trimesh.visual.material.PBRMaterial(
+        name=name, baseColorTexture=image, baseColorFactor=[255, 255, 255, 255],
+        metallicFactor=0.0, roughnessFactor=ROUGHNESS)
+
+
+def png_bytes(texture: np.ndarray) -> bytes:
+    """The texture as PNG (bake.export.png: parallel deflate)."""
+    return encode_png(texture)
+
+
+def format_of(path: str | os.PathLike) -> str:
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        raise UsageError(f"output {path} has an unknown type {suffix or '(none)'}: use .glb, .gltf or .obj")
+    return FORMATS[suffix]
+
+
+def _obj_name(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name)) or "part"
+
+
+def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | os.PathLike, parts=None,
+                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None, pbr: dict | None = None) -> list[str]:
+    """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
+
+    GLB / glTF: written here (`bake.export.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
+    (nodes, names, transforms, one mesh per input mesh with one primitive per input primitive),
+    else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
+    input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
+    `pbr`: the PBR maps of `bake.texture.pbr` (None: the colour-only asset, as before); see bake.export.pbr.
+    """
+
+    png = png if png is not None else png_bytes(texture)
+    path = Path(path)
+    fmt = format_of(path)
+    if fmt == "obj":
+        files = export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts, png=png)
+        if pbr is not None:
+            files += obj_maps(path, pbr)
+        return files
+    extra = None
+    if pbr is not None:
+        extra = gltf_extra(pbr)
+    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf, png, name, up,
+                                     extra=extra)
+    data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
+    write_bytes_atomic(path, data)
+    return [str(path)]
+
+
+def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str | os.PathLike,
+           parts=None, png: bytes | None = None) -> list[str]:
+    """Write `mesh` to `path` in the format its suffix names; returns every file written.
+
+    `parts` (OBJ, one mesh): an `o NAME` line before each part's run of faces.
+    """
+    path = Path(path)
+    fmt = format_of(path)
+    if fmt == "glb":
+        write_bytes_atomic(path, trimesh.exchange.gltf.export_glb(mesh, include_normals=True))
+        return [str(path)]
+    if fmt == "gltf":
+        # One self-contained .gltf (buffers and image as data URIs): no side files to clash.
+        files = trimesh.exchange.gltf.export_gltf(mesh, include_normals=True, embed_buffers=True)
+        write_bytes_atomic(path, files["model.gltf"])
+        return [str(path)]
+    # OBJ + MTL + PNG, named after the output's stem.
+    stem = path.stem
+    mtl_name, png_name = f"{stem}.mtl", f"{stem}.png"
+    geom = mesh if isinstance(mesh, trimesh.Trimesh) else mesh.to_geometry()
+    text, _ = trimesh.exchange.obj.export_obj(geom, include_normals=True, include_color=False,
+                                              include_texture=True, return_texture=True,
+                                              mtl_name=mtl_name, write_texture=False)
+    mtl = (f"# woodbake: baked wood, sRGB baseColor\nnewmtl wood\nKa 1.000 1.000 1.000\nKd 1.000 1.000 1.000\n"
+           f"Ks 0.040 0.040 0.040\nNs 20\nillum 2\nmap_Kd {png_name}\n")
+    lines = [("usemtl wood" if ln.startswith("usemtl ") else ln) for ln in text.splitlines()
+             if not (parts and ln.startswith(("o ", "g ")))]
+    if parts and len(parts) > 1:
+        starts = {p.face_start: p.name for p in parts}
+        out, nface = [], 0
+        for ln in lines:
+            if ln.startswith("f ") and nface in starts:
+                out.append(f"o {_obj_name(starts[nface])}")
+            if ln.startswith("f "):
+                nface += 1
+            out.append(ln)
+        lines = out
+    text = "\n".join(lines) + "\n"
+    write_bytes_atomic(path.parent / png_name, png if png is not None else png_bytes(texture))
+    write_bytes_atomic(path.parent / mtl_name, mtl.encode())
+    write_bytes_atomic(path, text.encode())
+    return [str(path), str(path.parent / mtl_name), str(path.parent / png_name)]

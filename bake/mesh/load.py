@@ -1,0 +1,240 @@
+"""Mesh loading and checking: any file trimesh reads becomes one world-space triangle mesh.
+
+Scenes (glTF, multi-object OBJ) are flattened with their node transforms applied; each
+face remembers the part it came from so exports can keep parts apart.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import random
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from bake.errors import WoodbakeError
+from bake.mesh.gltf import load_trimesh
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")   # what woodbake reads, the one list
+GLTF_SUFFIXES = (".glb", ".gltf")
+
+
+@dataclass
+class Part:
+    """One geometry instance of the asset: its name and its run of faces in the flat mesh."""
+
+    name: str
+    face_start: int
+    face_stop: int
+    node: str | None = None                         # scene node the part hangs under (glTF / scenes)
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # node -> world
+    gltf: tuple[int, int] | None = None             # (node index, primitive index) of a glTF input
+
+
+@dataclass
+class MeshData:
+    """A triangle mesh in world space, with per-vertex normals and optional UVs (V up)."""
+
+    vertices: np.ndarray            # (V, 3) float64
+    faces: np.ndarray               # (F, 3) int64
+    normals: np.ndarray             # (V, 3) float32, unit
+    uv: np.ndarray | None = None    # (V, 2) float64, OBJ-style: v up
+    name: str = "mesh"
+    parts: list[Part] = field(default_factory=list)
+    topology: np.ndarray | None = None  # (V,) welded vertex id for the unwrapper (set by repair)
+    scene: "SceneGraph | None" = None   # node hierarchy of a scene input, for export
+    gltf: "object | None" = None        # bake.mesh.gltf.GltfInfo of a glTF/GLB input: its nodes and meshes, for export
+    parts_without_uv: tuple[str, ...] = ()  # names of the loaded parts that had no UVs (when uv is None)
+
+    def with_faces(self, keep: np.ndarray) -> "MeshData":
+        """This mesh with only the faces `keep` (bool mask); parts follow."""
+        starts = np.cumsum(np.concatenate([[0], keep]))
+        parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop]), p.node, p.transform, p.gltf)
+                 for p in self.parts]
+        return MeshData(self.vertices, self.faces[keep], self.normals, self.uv, self.name,
+                        [p for p in parts if p.face_stop > p.face_start], self.topology, self.scene, self.gltf)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+
+@dataclass
+class SceneGraph:
+    """A scene's node tree: edges (parent, child, local 4x4) in file order, and the root frame."""
+
+    base_frame: str
+    edges: list[tuple[str, str, np.ndarray]]
+
+
+def _uv_of(geom: trimesh.Trimesh) -> np.ndarray | None:
+    uv = getattr(geom.visual, "uv", None)
+    if uv is None or len(uv) != len(geom.vertices):
+        return None
+    return np.asarray(uv, dtype=np.float64)
+
+
+def _normals_of(geom: trimesh.Trimesh) -> np.ndarray:
+    """The file's vertex normals when present and sane, else area-weighted from the faces."""
+    cached = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
+    if cached is not None and len(cached) == len(geom.vertices) and np.all(np.isfinite(cached)):
+        n = np.asarray(cached, dtype=np.float64)
+    else:
+        n = np.asarray(geom.vertex_normals, dtype=np.float64)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), [0.0, 0.0, 1.0])
+    return n.astype(np.float32)
+
+
+@contextlib.contextmanager
+def deterministic_names(key: str):
+    """Seed Python's `random` from `key` while trimesh runs, restoring it afterwards.
+
+    trimesh names unnamed scene nodes (e.g. Duck.glb's camera) with random bits on load and
+    export; seeding from the asset's name makes those names, and so the output bytes, repeatable.
+    """
+    state = random.getstate()
+    random.seed(hashlib.sha256(f"woodbake-names\0{key}".encode()).digest())
+    try:
+        yield
+    finally:
+        random.setstate(state)
+
+
+def load(path: str | os.PathLike) -> MeshData:
+    """Read a mesh file (OBJ, PLY, STL, OFF, GLB/glTF) into one world-space `MeshData`."""
+    path = Path(path)
+    if not path.exists():
+        raise WoodbakeError(f"mesh {path} not found: check the path")
+    if path.is_dir():
+        raise WoodbakeError(f"mesh {path} is a folder: pass a mesh file (OBJ, PLY, STL, OFF, GLB, glTF)")
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        raise WoodbakeError(f"mesh {path} has an unsupported type {path.suffix or '(none)'}: "
+                            "use OBJ, PLY, STL, OFF, GLB or glTF")
+    if path.stat().st_size == 0:
+        raise WoodbakeError(f"mesh {path} is empty (0 bytes): re-export it")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if path.suffix.lower() in GLTF_SUFFIXES:
+                loaded, info = load_trimesh(path)
+            else:
+                loaded, info = trimesh.load(str(path), process=False, maintain_order=True), None
+    except Exception as exc:  # trimesh raises many kinds on corrupt files
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise WoodbakeError(f"mesh {path} could not be read ({msg[:120]}): the file is corrupt or truncated: re-export it") from None
+    if path.suffix.lower() == ".ply":
+        _check_ply_counts(path, loaded)
+    return from_trimesh(loaded, name=path.stem, gltf=info)
+
+
+def _check_ply_counts(path: Path, loaded) -> None:
+    """trimesh reads a truncated ASCII PLY silently: compare with the header's element counts."""
+    with open(path, "rb") as fh:
+        head = fh.read(65536)
+    end = head.find(b"end_header")
+    if end < 0:
+        raise WoodbakeError(f"mesh {path} has no PLY end_header line: the file is corrupt or truncated: re-export it")
+    counts = {}
+    for line in head[:end].decode("ascii", errors="replace").splitlines():
+        bits = line.split()
+        if len(bits) == 3 and bits[0] == "element" and bits[2].isdigit():
+            counts[bits[1]] = int(bits[2])
+    geoms = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
+    nv = sum(len(getattr(g, "vertices", ())) for g in geoms)
+    nf = sum(len(getattr(g, "faces", ()) if getattr(g, "faces", None) is not None else ()) for g in geoms)
+    if nv < counts.get("vertex", 0) or nf < counts.get("face", 0):
+        raise WoodbakeError(f"mesh {path} is truncated: its header promises {counts.get('vertex', 0)} vertices and "
+                            f"{counts.get('face', 0)} faces, the file holds {nv} and {nf}: re-export it")
+
+
+def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
+    """Flatten a trimesh Trimesh or Scene (node transforms applied) into `MeshData`.
+
+    `gltf` (a `bake.mesh.gltf.GltfInfo`, with `loaded` read by `bake.mesh.gltf.load_trimesh`): each part
+    learns its (node, primitive) and is named after the node (or its mesh), `.<k>` per primitive
+    of a multi-primitive mesh.
+    """
+    graph = None
+    if isinstance(loaded, trimesh.Scene):
+        items = []
+        for node in loaded.graph.nodes_geometry:
+            transform, geom_name = loaded.graph[node]
+            geom = loaded.geometry[geom_name]
+            if isinstance(geom, trimesh.Trimesh):
+                items.append((str(node), geom, np.asarray(transform, dtype=np.float64)))
+        edges = []
+        for parent, child, data in loaded.graph.to_edgelist():
+            edges.append((str(parent), str(child), np.asarray(data.get("matrix", np.eye(4)), np.float64)))
+        graph = SceneGraph(str(loaded.graph.base_frame), edges)
+    elif isinstance(loaded, trimesh.Trimesh):
+        items = [(name, loaded, np.eye(4))]
+    else:
+        items = []
+    items = [(n, g, t) for n, g, t in items if len(g.faces) > 0]
+    if gltf is not None:   # the file's order: node, then primitive
+        items.sort(key=lambda it: gltf.part_key(it[0]) or (1 << 62, 0))
+    if not items:
+        raise WoodbakeError(f"mesh {name} has no triangles (a point cloud, lines or an empty file): "
+                            "export it with faces")
+    verts, faces, normals, uvs, parts = [], [], [], [], []
+    offset = nface = 0
+    has_uv = all(_uv_of(g) is not None for _, g, _ in items)
+    without_uv = []
+    for node, geom, tf in items:
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        f = np.asarray(geom.faces, dtype=np.int64)
+        if f.size and (f.min() < 0 or f.max() >= len(v)):
+            raise WoodbakeError(f"mesh {name} has faces that index past its {len(v)} vertices: the file is corrupt: re-export it")
+        if not np.all(np.isfinite(v)):
+            raise WoodbakeError(f"mesh {name} has NaN or infinite vertex positions: fix the export")
+        if not np.all(np.isfinite(tf)) or abs(np.linalg.det(tf[:3, :3])) < 1e-300:
+            raise WoodbakeError(f"mesh {name}: node {node} has a singular or non-finite transform: fix the export")
+        vw = v @ tf[:3, :3].T + tf[:3, 3]
+        nrm = _normals_of(geom).astype(np.float64) @ np.linalg.inv(tf[:3, :3]).T
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+        verts.append(vw)
+        faces.append(f + offset)
+        normals.append(nrm.astype(np.float32))
+        if has_uv:
+            uvs.append(_uv_of(geom))
+        key = gltf.part_key(node) if gltf is not None else None
+        label = node
+        if key is not None:
+            label = gltf.node_label(key[0]) + (f".{key[1]}" if gltf.primitive_count(key[0]) > 1 else "")
+        parts.append(Part(label, nface, nface + len(f), label if graph is not None else None, tf, key))
+        if _uv_of(geom) is None:
+            without_uv.append(label)
+        offset += len(v)
+        nface += len(f)
+    return MeshData(
+        vertices=np.concatenate(verts),
+        faces=np.concatenate(faces),
+        normals=np.concatenate(normals),
+        uv=np.concatenate(uvs) if has_uv else None,
+        name=name,
+        parts=parts,
+        scene=graph,
+        gltf=gltf,
+        parts_without_uv=tuple(without_uv),
+    )
+
+
+def check(mesh: MeshData) -> MeshData:
+    """Drop faces that cannot be baked (repeated corners, zero area); refuse a mesh with none left."""
+    v, f = mesh.vertices, mesh.faces
+    e1 = v[f[:, 1]] - v[f[:, 0]]
+    e2 = v[f[:, 2]] - v[f[:, 0]]
+    area2 = np.linalg.norm(np.cross(e1, e2), axis=1)
+    scale = float(np.ptp(v, axis=0).max()) if len(v) else 0.0
+    keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]) & (area2 > (scale * 1e-9) ** 2)
+    if not keep.any():
+        raise WoodbakeError(f"mesh {mesh.name} has only degenerate (zero-area) faces: nothing to bake: export it with faces of non-zero area")
+    if keep.all():
+        return mesh
+    return mesh.with_faces(keep)

@@ -1,0 +1,1 @@
+"""Headless Phong previews of baked assets (CPU rasteriser and trilinear texture sampling)."""

@@ -1,0 +1,1 @@
+"""The texture stage: the compiled tile kernel (samples -> linear colours -> sRGB texels) and push-pull padding."""

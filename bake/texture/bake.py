@@ -1,0 +1,266 @@
+"""The bake kernel: per tile, rasterise sub-samples, find gutter owners, evaluate the wood at
+every sub-sample, average in linear light and store 8-bit sRGB. Compiled, tiles in parallel.
+
+Tiles are independent (each rasterises its own window = tile + padding halo), and every texel's
+value depends only on the texel and its owner triangles, so the output is identical whatever the
+tile size, and peak memory is bounded by the tile, not the atlas.
+
+Within a tile, texels are visited row by row in scan order. For each row the sub-sample
+positions of all its texels are generated into a small buffer (`_texel`), then the wood is
+evaluated over the whole buffer in two passes (`wood_coords`: vectorised arithmetic;
+`wood_gather_one`: bilinear taps, in scan order so consecutive samples hit the same specimen
+cache lines), and each texel's samples are averaged and encoded.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba import njit
+
+from bake.colour import encode_srgb8_lut, srgb8_luts
+from bake.texel.raster import centre_order, gutter_owners, primary_owners, raster_subsamples
+from bake.wood.model import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
+from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
+
+COVERED, GUTTER = 1, 2
+_HALF = np.float32(0.5)
+
+
+@njit(cache=True, inline="always")
+def _texel(geom, n, ns, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
+    """Texture-space positions of the ns x ns sub-samples of texel (i, k) into px/py/pz[o:o+ns*ns]
+    (ns <= n; `sid` holds the owners of its n x n raster).
+
+    Sub-sample (a, b) sits at (i + (a+1/2)/ns, k + (b+1/2)/ns). It uses the triangle owning the raster
+    sub-sample there in `sid`, else (or always, when `fixed`) `owner`, extrapolated on that triangle's
+    plane. A per-sample footprint (for prefiltered lookups) is geom[t, 5:11] / ns: the same owner's map.
+    """
+    inv_n = 1.0 / ns
+    for b in range(ns):
+        sy = k + (b + 0.5) * inv_n
+        rb = (2 * b + 1) * n // (2 * ns)
+        for a in range(ns):
+            sx = i + (a + 0.5) * inv_n
+            t = owner
+            if not fixed:
+                s = sid[sy0 + rb, sx0 + (2 * a + 1) * n // (2 * ns)]
+                if s >= 0:
+                    t = s
+            dx = sx - geom[t, 0]
+            dy = sy - geom[t, 1]
+            px[o] = np.float32(geom[t, 2] + geom[t, 5] * dx + geom[t, 8] * dy)
+            py[o] = np.float32(geom[t, 3] + geom[t, 6] * dx + geom[t, 9] * dy)
+            pz[o] = np.float32(geom[t, 4] + geom[t, 7] * dx + geom[t, 10] * dy)
+            tri[o] = t
+            o += 1
+
+
+@njit(cache=True, inline="always")
+def _needs_footprints(cj, tri, fp, px, py, a, m, gain, k1):
+    """False when every sub-sample a..m-1 (a texel's) has a footprint certain to stay within the 1 x 1 px
+    box that equals the plain bilinear tap (by the bounds of prefilter.footprint_gain: radial half
+    width <= gain c + k1 min(c^2 / 2r, c) / 2, v half width <= c, c = |hx| + |hy| = cj[t] fp[5]):
+    then the footprint pass is skipped and the texel is baked as plain point samples, the same result."""
+    for s in range(a, m):
+        c = cj[tri[s]] * fp[5, s]
+        if c * (gain + 0.5 * k1) <= 0.5:      # even at the pith's full bend
+            continue
+        r = math.sqrt(px[s] * px[s] + py[s] * py[s])
+        bend = k1 * (min(c * c / (2.0 * r), c) if r > 1e-6 else c)
+        if c > 0.5 or gain * c + 0.5 * bend > 0.5:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
+               freqs, lut, thr, rgb, mask, pf, sub, cj, bsp):
+    """Bake one tile into `rgb` and `mask`; returns the wood samples evaluated. Tiles run on plain
+    threads (`bake_texture`), not in a numba prange: the tile body compiled under numba's parallel
+    passes took ~3 minutes on the first run; as an ordinary function it takes seconds."""
+    fid, pyr, levels, scales, sat, pfp = pf
+    gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
+    bend_k = pfp[4]
+    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
+    nt = (resolution + tile - 1) // tile
+    nn = n * n
+    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
+    ty = tid // nt
+    tx = tid % nt
+    x0 = tx * tile
+    y0 = ty * tile
+    x1 = min(x0 + tile, resolution)
+    y1 = min(y0 + tile, resolution)
+    wx0 = max(x0 - padding, 0)
+    wy0 = max(y0 - padding, 0)
+    wx1 = min(x1 + padding, resolution)
+    wy1 = min(y1 + padding, resolution)
+    if start[tid] == start[tid + 1]:
+        for k in range(y0, y1):
+            for i in range(x0, x1):
+                mask[k, i] = 0
+        return 0
+    sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
+    for it in range(start[tid], start[tid + 1]):
+        raster_subsamples(q, items[it], sid, wx0, wy0, n)
+    prim = primary_owners(sid, n, order)
+    gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+    cap = (x1 - x0) * nn
+    px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
+    cols = np.empty(x1 - x0, np.int64)
+    tri = np.empty(cap, np.int32)
+    fp = np.empty((6, cap if fid != 0 else 1), np.float32)
+    beg = np.empty(x1 - x0 + 1, np.int64)
+    need = np.zeros(x1 - x0, np.bool_)
+    cnt = 0
+    for k in range(y0, y1):
+        m = 0
+        ms = 0
+        for i in range(x0, x1):
+            owner = prim[k - wy0, i - wx0]
+            fixed = False
+            mk = COVERED
+            if owner < 0:
+                owner = gut[k - y0, i - x0]
+                fixed = True
+                mk = GUTTER
+            if owner < 0:
+                mask[k, i] = 0
+                continue
+            mask[k, i] = mk
+            nsub = sub[owner]
+            _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
+            if fid != 0:
+                for s in range(ms, ms + nsub * nsub):
+                    fp[5, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
+            beg[m] = ms
+            cols[m] = i
+            m += 1
+            ms += nsub * nsub
+        if m == 0:
+            continue
+        beg[m] = ms
+        wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
+        if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.wood.prefilter), by runs
+            t = 0      # of texels not certain to stay under the plain tap's 1 px box
+            while t < m:
+                t0 = t
+                while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, px, py, beg[t], beg[t + 1],
+                                                                  gain, bend_k)):
+                    need[t] = True
+                    t += 1
+                if t > t0:
+                    footprint_row(px, py, tri, beg[t0], beg[t], geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
+                if t < m:
+                    need[t] = False
+                    t += 1
+        for t in range(m):
+            ar = np.float32(0.0)
+            ag = np.float32(0.0)
+            ab = np.float32(0.0)
+            inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
+            for s in range(beg[t], beg[t + 1]):
+                if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
+                                and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
+                    # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
+                    # same bilinear tap (prefilter.tap_sat), only cheaper
+                    if bsp:    # eq. 7 by B-spline, at lookup time
+                        r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                    else:
+                        r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                else:
+                    r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
+                                              wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
+                ar += r
+                ag += g
+                ab += b
+            i = cols[t]
+            rgb[k, i, 0] = encode_srgb8_lut(lut, thr, ar * inv)
+            rgb[k, i, 1] = encode_srgb8_lut(lut, thr, ag * inv)
+            rgb[k, i, 2] = encode_srgb8_lut(lut, thr, ab * inv)
+        cnt += ms
+    return cnt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
+               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts):
+    """Bake tiles tile_ids[w], tile_ids[w + nw], ... into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8,
+    their sample counts into `counts`. Worker w of nw (`bake_texture` runs one thread per worker:
+    nogil, so they run in parallel, and no parallel compiler pass is needed).
+
+    `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.wood.prefilter.Prefilter.args()
+    (filter 0 = point samples, the contract); per triangle t, a texel it owns takes sub[t] x sub[t]
+    sub-samples (prefilter.sub_grid; <= n) and cj[t] = |dX/dx| + |dX/dy| (float32); `bsp` reads
+    the point samples from the specimen's cubic B-spline (eq. 7 at lookup time) instead of bilinear.
+    """
+    for j in range(w, tile_ids.shape[0], nw):
+        counts[j] = _bake_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
+                               centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp)
+
+
+def tile_order(plan) -> np.ndarray:
+    """Tiles with triangles first, heaviest first (longest-processing-time order, dealt round-robin
+    to the workers by `bake_tiles`), then the empty ones; stable so the order is deterministic."""
+    load = np.diff(plan.start)
+    return np.argsort(-load, kind="stable").astype(np.int64)
+
+
+def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None, sub=None,
+                 bspline=False):
+    """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
+    samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
+    the bottom; `progress(done, total)` is called before the first batch of tiles (done = 0) and after each; `prefilter` is a
+    bake.wood.prefilter.Prefilter (None: point samples, the contract); `sub` its per-triangle sub-sample
+    grid (prefilter.sub_grid, made here when not given); `bspline` makes point samples read the
+    specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space divided by C).
+    """
+    prefilter = prefilter or no_prefilter()
+    pf = prefilter.args()
+    n = int(round(math.sqrt(samples)))
+    if sub is None:
+        sub = sub_grid(plan.geom, n, prefilter.name)
+    res, nt = plan.resolution, plan.tiles_per_side
+    rgb = np.zeros((res, res, 3), np.uint8)
+    mask = np.zeros((res, res), np.uint8)
+    order = centre_order(n)
+    spec4 = prepare_specimen(spec)
+    lut, thr = srgb8_luts()
+    tiles = tile_order(plan)
+    g = plan.geom
+    cj = (np.linalg.norm(g[:, 5:8], axis=1) + np.linalg.norm(g[:, 8:11], axis=1)).astype(np.float32)
+    batches = 8 if progress is not None else 1
+    batch = max(1, -(-len(tiles) // batches))
+    total = 0
+    nw = max(1, numba.get_num_threads())
+    if progress is not None:
+        progress(0, len(tiles))
+    for b0 in range(0, len(tiles), batch):
+        ids = tiles[b0:b0 + batch]
+        counts = np.zeros(len(ids), np.int64)
+        args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
+                np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask, ids, pf)
+        # Static round-robin over the heaviest-first list: worker w bakes tiles w, w + nw, ...
+        workers = [threading.Thread(target=bake_tiles, args=(*args, w, nw, sub, cj, bool(bspline), counts))
+                   for w in range(1, nw)]
+        for t in workers:
+            t.start()
+        bake_tiles(*args, 0, nw, sub, cj, bool(bspline), counts)
+        for t in workers:
+            t.join()
+        total += int(counts.sum())
+        if progress is not None:
+            progress(min(b0 + batch, len(tiles)), len(tiles))
+    return rgb, mask, total
+
+
+def kernels_cached() -> bool:
+    """Whether numba's cache for this source version already holds the bake kernel."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    return not folder or any(Path(folder).rglob("bake.bake_tiles*.nbi"))
