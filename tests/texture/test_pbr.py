@@ -251,7 +251,7 @@ def test_normal_map_tilts_and_agrees_across_seams(tmp_path):
     normals on the two sides of every UV seam agree within 2 deg at the 95th percentile, at the default
     resolution (the disagreement is the texel footprint's: measured p95 3.7 / 2.2 / 0.8 deg at 512 / 1024 /
     2048 texels on this vase)."""
-    out, s = _bake(tmp_path, VASE, "v.glb", resolution=2048, samples=4)
+    out, s = _bake(tmp_path, VASE, "v.glb", resolution=2048, samples=16)
     g = Glb(out)
     m = g.texture(g.material["normalTexture"]) / 255.0 * 2.0 - 1.0
     cov = covered(g)
