@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from bake.atlas.unwrap import CHARTS, DEFAULT_TIMEOUT_S
 from bake.errors import UsageError
 from bake.specimen.scale import UNITS_M
+from bake.texture.pbr import parse_maps
 from bake.wood.model import MODES, PAPER_PERTURB
 from bake.wood.prefilter import DEFAULT_FILTER, FILTERS
 
@@ -50,6 +51,8 @@ class BakeOptions:
     pith: tuple[float, float] | None = None  # disc pith, image px from the top-left; None = catalogue or detected
     enlarge: str = "bspline"             # eq. 7: bspline (rings grow) | synthesize (quilting, ring scale kept)
     up: str = "y"                        # the input's up axis: z = turn to glTF's +Y up on glTF export (OBJ keeps it)
+    maps: str = "auto"                   # maps baked (bake.texture.pbr): auto = base,roughness,normal (+anisotropy if glossy); base = colour only
+    finish: str = "raw"                  # raw | oiled | varnished (bake.texture.pbr.FINISHES)
 
     def validate(self) -> "BakeOptions":
         """Raise UsageError for an impossible option, before any work starts."""
@@ -103,6 +106,7 @@ class BakeOptions:
             raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise UsageError(f"--seed {self.seed!r} must be an integer")
+        parse_maps(self.maps, self.finish)
         return self
 
 
@@ -189,7 +193,11 @@ HELP = {
     "max_offset": "--random-placement offset bound, a fraction of the object's bounding radius.",
     "max_tilt": "--random-placement tilt bound, degrees.",
     "seed": "Seed of --random-placement.",
+    "maps": "Maps to bake in the one pass: a comma list of base, roughness, normal, anisotropy; base = colour only; "
+            "auto = base,roughness,normal (+anisotropy for a glossy finish). See README, PBR maps.",
+    "finish": "Surface finish: raw wood, oiled (smoother, fibre glint) or varnished (+clearcoat).",
 }
+FINISHES = ("raw", "oiled", "varnished")
 
 
 def format_pair(pair) -> str:

@@ -28,6 +28,7 @@ from bake.specimen.synthmap import build as build_synthesis
 from bake.specimen.scale import choose_scale, enlargement, fit_scale, mesh_units_m, ring_reach
 from bake.texel.raster import TexelPlan
 from bake.texture.bake import bake_texture
+from bake.texture import pbr as pbr_mod
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
 from bake.wood.placement import Placement, auto_axis, bounding_cylinder, draw_placement
@@ -44,6 +45,7 @@ class BakeResult:
     atlas: unwrap_mod.Atlas
     summary: dict = field(default_factory=dict)
     mesh: mesh_mod.MeshData | None = None   # the (repaired) mesh the atlas was made from: parts, scene
+    pbr: dict | None = None                 # bake.texture.pbr maps (padded), tangents, maps and finish; None = colour only
 
 
 def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str = ".obj",
@@ -134,12 +136,28 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         # issue 17: area-sampled taps through the synthesis map showed brightness steps between charts
         # (4 m box at 1024^2, box filter); until that is found, --enlarge synthesize takes point samples
         prefilter = no_prefilter()
-    rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
-                                        amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
-                                        bspline=bspline, synth=synth)
+    maps = pbr_mod.parse_maps(options.maps, options.finish)
+    if synth is not None and maps != ("base",):
+        # the PBR pass does not read through the synthesis map yet: colour only, said in the notes
+        notes.append("--enlarge synthesize bakes the base colour only for now (no roughness/normal maps)")
+        maps = ("base",)
+    pbr = None
+    if maps == ("base",):
+        rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
+                                            amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
+                                            bspline=bspline, synth=synth)
+    else:
+        tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
+        frames = pbr_mod.frame_table(points, atlas.vertices, atlas.faces, atlas.normals, tangents)
+        rgb, mask, evaluated, images = pbr_mod.bake_pbr(
+            plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames,
+            pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline)
+        pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)
+    if pbr is not None:
+        pbr["images"] = {k: (fill_empty(v, mask) if v is not None else None) for k, v in pbr["images"].items()}
     t["pad_s"] = time.perf_counter() - t2
     summary = {
         "texture": summary_mod.texture(mask, options.resolution),
@@ -149,13 +167,15 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         "parts": part_summaries or [p.name for p in mesh.parts],
         "atlas": summary_mod.atlas(atlas, uv_note),
         "samples_per_texel": options.samples,
+        "maps": list(maps),
+        "finish": options.finish,
         "filter": prefilter.name,
         "samples_evaluated": int(evaluated),
         "padding": options.padding,
         "notes": notes,
         "timings": t,
     }
-    return BakeResult(texture, mask, atlas, finite_or_none(summary), mesh)   # strict JSON: undefined -> null
+    return BakeResult(texture, mask, atlas, finite_or_none(summary), mesh, pbr)   # strict JSON: undefined -> null
 
 
 def _per_part_points(mesh, atlas, points, spec, options, scale_source, s_global, c_global):
@@ -234,7 +254,7 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
                                       parts=baked.parts if baked is not None else None,
                                       gltf=baked.gltf if baked is not None else None,
                                       name=baked.name if baked is not None else input_path.stem, up=options.up,
-                                      png=png)
+                                      png=png, pbr=result.pbr)
     summary = {"input": str(input_path), "outputs": outputs, "version": __version__, **result.summary}
     timings = summary["timings"]
     timings["load_s"] = load_s

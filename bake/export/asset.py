@@ -17,6 +17,7 @@ from bake.errors import UsageError
 from bake.export import gltf as gltf_mod
 from bake.export.png import encode_png
 from bake.files import write_bytes_atomic
+from bake.export.pbr import gltf_extra, obj_maps
 
 FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}   # output suffix -> format: the one table
 OUTPUT_FORMATS = tuple(FORMATS.values())
@@ -60,21 +61,29 @@ def _obj_name(name: str) -> str:
 
 
 def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | os.PathLike, parts=None,
-                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None) -> list[str]:
+                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None, pbr: dict | None = None) -> list[str]:
     """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
 
     GLB / glTF: written here (`bake.export.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
     (nodes, names, transforms, one mesh per input mesh with one primitive per input primitive),
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
     input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
+    `pbr`: the PBR maps of `bake.texture.pbr` (None: the colour-only asset, as before); see bake.export.pbr.
     """
 
     png = png if png is not None else png_bytes(texture)
     path = Path(path)
     fmt = format_of(path)
     if fmt == "obj":
-        return export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts, png=png)
-    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf, png, name, up)
+        files = export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts, png=png)
+        if pbr is not None:
+            files += obj_maps(path, pbr)
+        return files
+    extra = None
+    if pbr is not None:
+        extra = gltf_extra(pbr)
+    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf, png, name, up,
+                                     extra=extra)
     data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
     write_bytes_atomic(path, data)
     return [str(path)]
