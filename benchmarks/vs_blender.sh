@@ -13,7 +13,7 @@ SPEC=$here/specimens/pine_straight.png
 out=$(mktemp -d)
 for i in $(seq "$reps"); do
   /usr/bin/time -f "woodbake $mesh $res $spp %e" woodbake "$mesh" -o "$out/wb.glb" -s "$SPEC" --specimen-width 2.5 \
-      --axis z -r "$res" --samples "$spp" -q 2>&1 | tail -1
+      --axis z -r "$res" --samples "$spp" --maps base -q 2>&1 | tail -1   # colour only, as the peer bakes
   /usr/bin/time -f "blender $mesh $res $spp %e" "$BPY" "$PEER" "$mesh" "$SPEC" --width 2.5 --axis z --res "$res" \
       --samples "$spp" --threads 2 --margin 16 --margin-type ADJACENT_FACES --out "$out/bl.glb" 2>&1 | tail -1
 done
