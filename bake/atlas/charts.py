@@ -19,15 +19,11 @@ from __future__ import annotations
 
 import heapq
 import math
-import os
-import pickle
-import select
-import signal
-import time
 
 import numpy as np
 from numba import njit
 
+from bake.atlas.forked import run_forked
 from bake.mesh.topology import face_adjacency
 
 CONE_DEG = 45.0          # max angle between a face's (smoothed) normal and its chart's mean normal
@@ -576,46 +572,17 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
     (a bake hung in xatlas::Destroy -> TaskScheduler::~TaskScheduler). A child that hangs anyway is
     killed after `timeout` and the packing tried once more. Without fork (Windows), in this process."""
 
-    if not hasattr(os, "fork"):
-        return pack_xatlas(*args, **kw)
-    last = None
     for _attempt in range(2):
-        r, w = os.pipe()
-        pid = os.fork()
-        if pid == 0:                                   # the child: compute, send, leave without cleanup
-            status = 1
-            try:
-                os.close(r)
-                try:
-                    data = pickle.dumps(("ok", pack_xatlas(*args, **kw)))
-                except BaseException as exc:           # noqa: BLE001 - carried to the parent as text
-                    data = pickle.dumps(("error", f"{type(exc).__name__}: {exc}"))
-                with os.fdopen(w, "wb") as f:
-                    f.write(data)
-                status = 0
-            finally:
-                os._exit(status)
-        os.close(w)
-        chunks, deadline = [], time.monotonic() + timeout
-        with os.fdopen(r, "rb") as f:
-            while True:
-                left = deadline - time.monotonic()
-                if left <= 0 or not select.select([f], [], [], left)[0]:
-                    last = f"xatlas packing did not answer within {timeout:g} s"
-                    os.kill(pid, signal.SIGKILL)
-                    break
-                chunk = os.read(f.fileno(), 1 << 20)
-                if not chunk:
-                    break
-                chunks.append(chunk)
-        os.waitpid(pid, 0)
-        if chunks:
-            kind, value = pickle.loads(b"".join(chunks))
-            if kind == "ok":
-                return value
-            raise RuntimeError(value)
-        last = last or "xatlas packing died"
-    raise RuntimeError(last)
+        kind, value = run_forked([(pack_xatlas, args, kw)], timeout)[0]
+        if kind == "ok":
+            return value
+        if value.startswith("no answer"):
+            value = f"xatlas packing did not answer within {timeout:g} s"
+        elif value == "the child died" or value.startswith("unreadable answer"):
+            value = "xatlas packing died"
+        else:
+            raise RuntimeError(value)                 # pack_xatlas itself failed: again would not help
+    raise RuntimeError(value)
 
 
 PACK_FILLS = (0.45, 0.5)   # pack_xatlas_best: one packing per fill, side by side; the largest UV area wins
@@ -634,7 +601,6 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     first). xatlas's layout is sensitive to the scale (its chart rasters change), so two tries lift
     the UV area by ~0.01-0.03 for the wall time of one. If no child answers, `pack_xatlas_isolated`
     (which tries once more) with the first fill."""
-    from bake.atlas.forked import run_forked  # lazy: only the fast unwrap packs, like pack_xatlas_isolated
 
     args = (uv, chart, nc, corner_vertex, resolution, padding)
     results = run_forked([(pack_xatlas, args, {"fill": float(f)}) for f in fills], timeout)
