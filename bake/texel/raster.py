@@ -182,6 +182,30 @@ def gutter_owners(prim, ix0, ix1, iy0, iy1, padding):
     return out
 
 
+@njit(cache=True)
+def tile_window(tid, resolution, tile, padding):
+    """Tile `tid`'s texels [x0, x1) x [y0, y1) and its window grown by the gutter (wx0, wy0, wx1, wy1)."""
+    nt = (resolution + tile - 1) // tile
+    x0 = (tid % nt) * tile
+    y0 = (tid // nt) * tile
+    x1 = min(x0 + tile, resolution)
+    y1 = min(y0 + tile, resolution)
+    return (x0, y0, x1, y1, max(x0 - padding, 0), max(y0 - padding, 0), min(x1 + padding, resolution),
+            min(y1 + padding, resolution))
+
+
+@njit(cache=True)
+def tile_owners(q, start, items, tid, n, order, win, padding):
+    """The owners of tile `tid`'s texels: (triangle of each sub-sample of the window, N x N per texel;
+    primary owner per window texel; exact gutter owner per tile texel)."""
+    x0, y0, x1, y1, wx0, wy0, wx1, wy1 = win
+    sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
+    for it in range(start[tid], start[tid + 1]):
+        raster_subsamples(q, items[it], sid, wx0, wy0, n)
+    prim = primary_owners(sid, n, order)
+    return sid, prim, gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+
+
 class TexelPlan:
     """The rasteriser's set-up for one atlas: triangle corners and maps, and per-tile triangle lists."""
 

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from bake.colour import encode_srgb8_lut, srgb8_luts
-from bake.texel.raster import centre_order, gutter_owners, primary_owners, raster_subsamples
+from bake.texel.raster import centre_order, tile_owners, tile_window
 from bake.wood.model import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
 from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
 from bake.wood.synthesis import disabled_args, synth_gather
@@ -89,29 +89,16 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
     gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
     bend_k = pfp[4]
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
-    nt = (resolution + tile - 1) // tile
     nn = n * n
     half_h = np.float32((spec4.shape[0] - 3) * 0.5)
-    ty = tid // nt
-    tx = tid % nt
-    x0 = tx * tile
-    y0 = ty * tile
-    x1 = min(x0 + tile, resolution)
-    y1 = min(y0 + tile, resolution)
-    wx0 = max(x0 - padding, 0)
-    wy0 = max(y0 - padding, 0)
-    wx1 = min(x1 + padding, resolution)
-    wy1 = min(y1 + padding, resolution)
+    win = tile_window(tid, resolution, tile, padding)
+    x0, y0, x1, y1, wx0, wy0 = win[0], win[1], win[2], win[3], win[4], win[5]
     if start[tid] == start[tid + 1]:
         for k in range(y0, y1):
             for i in range(x0, x1):
                 mask[k, i] = 0
         return 0
-    sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
-    for it in range(start[tid], start[tid + 1]):
-        raster_subsamples(q, items[it], sid, wx0, wy0, n)
-    prim = primary_owners(sid, n, order)
-    gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+    sid, prim, gut = tile_owners(q, start, items, tid, n, order, win, padding)
     cap = (x1 - x0) * nn
     px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
     cols = np.empty(x1 - x0, np.int64)
@@ -221,6 +208,38 @@ def tile_order(plan) -> np.ndarray:
     return np.argsort(-load, kind="stable").astype(np.int64)
 
 
+def texel_reach(geom: np.ndarray) -> np.ndarray:
+    """Per triangle |dX/dx| + |dX/dy| (float32): how far one texel reaches in texture space."""
+    return (np.linalg.norm(geom[:, 5:8], axis=1) + np.linalg.norm(geom[:, 8:11], axis=1)).astype(np.float32)
+
+
+def run_tiles(plan, bake_share, progress=None) -> int:
+    """Bake every tile of `plan`, heaviest first, in up to 8 batches (one `progress(done, total)` call
+    before the first and after each); `bake_share(ids, w, nw, counts)` bakes worker w's tiles
+    ids[w], ids[w + nw], ... (a nogil kernel: the numba thread count's plain threads run side by
+    side) and writes their sample counts into `counts`. Returns the samples evaluated."""
+    tiles = tile_order(plan)
+    batch = max(1, -(-len(tiles) // (8 if progress is not None else 1)))
+    nw = max(1, numba.get_num_threads())
+    total = 0
+    if progress is not None:
+        progress(0, len(tiles))
+    for b0 in range(0, len(tiles), batch):
+        ids = tiles[b0:b0 + batch]
+        counts = np.zeros(len(ids), np.int64)
+        # Static round-robin over the heaviest-first list: worker w bakes tiles w, w + nw, ...
+        workers = [threading.Thread(target=bake_share, args=(ids, w, nw, counts)) for w in range(1, nw)]
+        for t in workers:
+            t.start()
+        bake_share(ids, 0, nw, counts)
+        for t in workers:
+            t.join()
+        total += int(counts.sum())
+        if progress is not None:
+            progress(min(b0 + batch, len(tiles)), len(tiles))
+    return total
+
+
 def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None, sub=None,
                  bspline=False, synth=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
@@ -236,39 +255,18 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     n = int(round(math.sqrt(samples)))
     if sub is None:
         sub = sub_grid(plan.geom, n, prefilter.name)
-    res, nt = plan.resolution, plan.tiles_per_side
+    res = plan.resolution
     rgb = np.zeros((res, res, 3), np.uint8)
     mask = np.zeros((res, res), np.uint8)
     order = centre_order(n)
     spec4 = prepare_specimen(spec)
     lut, thr = srgb8_luts()
-    tiles = tile_order(plan)
-    g = plan.geom
-    cj = (np.linalg.norm(g[:, 5:8], axis=1) + np.linalg.norm(g[:, 8:11], axis=1)).astype(np.float32)
-    batches = 8 if progress is not None else 1
-    batch = max(1, -(-len(tiles) // batches))
-    total = 0
-    nw = max(1, numba.get_num_threads())
+    cj = texel_reach(plan.geom)
     syn = synth.args() if synth is not None else disabled_args()
-    if progress is not None:
-        progress(0, len(tiles))
-    for b0 in range(0, len(tiles), batch):
-        ids = tiles[b0:b0 + batch]
-        counts = np.zeros(len(ids), np.int64)
-        args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
-                np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask, ids, pf)
-        # Static round-robin over the heaviest-first list: worker w bakes tiles w, w + nw, ...
-        workers = [threading.Thread(target=bake_tiles, args=(*args, w, nw, sub, cj, bool(bspline), counts,
-                                                                  syn, synth is not None))
-                   for w in range(1, nw)]
-        for t in workers:
-            t.start()
-        bake_tiles(*args, 0, nw, sub, cj, bool(bspline), counts, syn, synth is not None)
-        for t in workers:
-            t.join()
-        total += int(counts.sum())
-        if progress is not None:
-            progress(min(b0 + batch, len(tiles)), len(tiles))
+    args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
+            np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask)
+    total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles(
+        *args, ids, pf, w, nw, sub, cj, bool(bspline), counts, syn, synth is not None), progress)
     return rgb, mask, total
 
 

@@ -27,21 +27,19 @@ viewer decodes in object space.
 from __future__ import annotations
 
 import math
-import threading
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numba import njit
 
 from bake.errors import UsageError
 from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
-from bake.texel.raster import centre_order, gutter_owners, primary_owners, raster_subsamples
+from bake.texel.raster import centre_order, tile_owners, tile_window
 from bake.wood.model import (_F1, _INV_PI, _U1, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, sin32,
                    wood_coords, wood_gather_bspline, wood_gather_one)
 from bake.colour import encode_srgb8_lut as _encode
 from bake.colour import srgb8_luts as _tables
-from bake.texture.bake import COVERED, GUTTER, _HALF, _needs_footprints, _texel, tile_order
+from bake.texture.bake import COVERED, GUTTER, _HALF, _needs_footprints, _texel, run_tiles, texel_reach
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
 FINISH_NAMES = ("raw", "oiled", "varnished")
@@ -255,29 +253,16 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
     gain = pfp[3]
     bend_k = pfp[4]
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))
-    nt = (resolution + tile - 1) // tile
     nn = n * n
     half_h = np.float32((spec4.shape[0] - 3) * 0.5)
-    ty = tid // nt
-    tx = tid % nt
-    x0 = tx * tile
-    y0 = ty * tile
-    x1 = min(x0 + tile, resolution)
-    y1 = min(y0 + tile, resolution)
-    wx0 = max(x0 - padding, 0)
-    wy0 = max(y0 - padding, 0)
-    wx1 = min(x1 + padding, resolution)
-    wy1 = min(y1 + padding, resolution)
+    win = tile_window(tid, resolution, tile, padding)
+    x0, y0, x1, y1, wx0, wy0 = win[0], win[1], win[2], win[3], win[4], win[5]
     if start[tid] == start[tid + 1]:
         for k in range(y0, y1):
             for i in range(x0, x1):
                 mask[k, i] = 0
         return 0
-    sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
-    for it in range(start[tid], start[tid + 1]):
-        raster_subsamples(q, items[it], sid, wx0, wy0, n)
-    prim = primary_owners(sid, n, order)
-    gut = gutter_owners(prim, x0 - wx0, x1 - wx0, y0 - wy0, y1 - wy0, padding)
+    sid, prim, gut = tile_owners(q, start, items, tid, n, order, win, padding)
     cap = (x1 - x0) * nn
     px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
     cols = np.empty(x1 - x0, np.int64)
@@ -511,34 +496,14 @@ def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish: F
     order = centre_order(n)
     spec4 = prepare_pbr_specimen(spec)
     lut, thr = _tables()
-    tiles = tile_order(plan)
-    g = plan.geom
-    cj = (np.linalg.norm(g[:, 5:8], axis=1) + np.linalg.norm(g[:, 8:11], axis=1)).astype(np.float32)
+    cj = texel_reach(plan.geom)
     fin = np.array([finish.rough, finish.rough_span, finish.depth, 1.0 if finish.anisotropy > 0 else 0.0],
                    np.float64)
     frames = np.ascontiguousarray(frames, np.float32)
-    batches = 8 if progress is not None else 1
-    batch = max(1, -(-len(tiles) // batches))
-    total = 0
-    nw = max(1, numba.get_num_threads())
-    if progress is not None:
-        progress(0, len(tiles))
-    for b0 in range(0, len(tiles), batch):
-        ids = tiles[b0:b0 + batch]
-        counts = np.zeros(len(ids), np.int64)
-        args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
-                np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask, ids, pf)
-        tail = (frames, fin, mr, nrm, ani)
-        workers = [threading.Thread(target=bake_tiles_pbr, args=(*args, w, nw, sub, cj, bool(bspline), counts, *tail))
-                   for w in range(1, nw)]
-        for t in workers:
-            t.start()
-        bake_tiles_pbr(*args, 0, nw, sub, cj, bool(bspline), counts, *tail)
-        for t in workers:
-            t.join()
-        total += int(counts.sum())
-        if progress is not None:
-            progress(min(b0 + batch, len(tiles)), len(tiles))
+    args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
+            np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask)
+    total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles_pbr(
+        *args, ids, pf, w, nw, sub, cj, bool(bspline), counts, frames, fin, mr, nrm, ani), progress)
     return rgb, mask, total, {"mr": mr, "normal": nrm, "anisotropy": ani if finish.anisotropy > 0 else None}
 
 
