@@ -37,8 +37,7 @@ from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_p
 from bake.texel.raster import centre_order, tile_owners, tile_window
 from bake.wood.model import (_F1, _INV_PI, _U1, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, sin32,
                    wood_coords, wood_gather_bspline, wood_gather_one)
-from bake.colour import encode_srgb8_lut as _encode
-from bake.colour import srgb8_luts as _tables
+from bake.colour import encode_srgb8_lut, srgb8_luts
 from bake.texture.bake import COVERED, GUTTER, _HALF, _needs_footprints, _texel, run_tiles, texel_reach
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
@@ -388,9 +387,9 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
                 cy += py[s]
                 cz += pz[s]
             i = cols[t]
-            rgb[k, i, 0] = _encode(lut, thr, ar * inv)
-            rgb[k, i, 1] = _encode(lut, thr, ag * inv)
-            rgb[k, i, 2] = _encode(lut, thr, ab * inv)
+            rgb[k, i, 0] = encode_srgb8_lut(lut, thr, ar * inv)
+            rgb[k, i, 1] = encode_srgb8_lut(lut, thr, ag * inv)
+            rgb[k, i, 2] = encode_srgb8_lut(lut, thr, ab * inv)
             rho = math.sqrt(max(a2 * inv, 0.0))
             mr[k, i, 0] = 255
             mr[k, i, 1] = np.uint8(min(max(int(rho * 255.0 + 0.5), 0), 255))
@@ -495,7 +494,7 @@ def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish: F
     ani = np.zeros((res, res, 3) if finish.anisotropy > 0 else (1, 1, 3), np.uint8)
     order = centre_order(n)
     spec4 = prepare_pbr_specimen(spec)
-    lut, thr = _tables()
+    lut, thr = srgb8_luts()
     cj = texel_reach(plan.geom)
     fin = np.array([finish.rough, finish.rough_span, finish.depth, 1.0 if finish.anisotropy > 0 else 0.0],
                    np.float64)

@@ -64,7 +64,7 @@ def test_tiles_list_every_triangle_whose_box_touches_them():
 def test_overlap_count_is_the_doubly_covered_texel_centres():
     res = 64
     a = np.array([[0.1, 0.1], [0.6, 0.1], [0.1, 0.6]])
-    disjoint = np.concatenate([a, a + [0.3, 0.3]]) if False else np.concatenate([a, [[0.9, 0.9], [0.65, 0.9], [0.9, 0.65]]])
+    disjoint = np.concatenate([a, [[0.9, 0.9], [0.65, 0.9], [0.9, 0.65]]])
     faces = np.array([[0, 1, 2], [3, 4, 5]])
     assert uv_overlaps(disjoint, faces, res) == 0
     same = np.concatenate([a, a])

@@ -35,10 +35,8 @@ def test_between_black_and_white_the_mix_is_linear_not_srgb():
     sRGB encoding of linear 0.5 (188), not sRGB 128 (what averaging the codes would give)."""
     rgb = np.zeros((2, 4, 3), np.uint8)
     mask = np.zeros((2, 4), np.uint8)
-    rgb[:, 0:2] = 0
-    rgb[:, 2:4] = 255
-    mask[:, 0] = mask[:, 3] = 1
-    rgb[:, 0], rgb[:, 3] = 0, 255
+    mask[:, 0] = mask[:, 3] = 1            # black covered at x = 0, white at x = 3, x = 1, 2 empty
+    rgb[:, 3] = 255
     out = fill_empty(rgb, mask)
     want = int(linear_to_srgb8(np.float32(0.5)))
     mid = out[:, 1:3].astype(int)
