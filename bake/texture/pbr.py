@@ -242,6 +242,23 @@ def _chain(x, y, wbar, mode, amps, freqs):
     return drx, dry, tx, ty
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _tap_l(spec4, j0, fy, u, ww):
+    """The latewood indicator (channel 3 of the prepared specimen) by the colour's bilinear tap at
+    column u, rows j0 and j0 + 1 (`_axis` of v): (L, dL/du, dL/dv)."""
+    j1 = j0 + _U1
+    gy_ = _F1 - fy
+    i0, fx = _axis(u, ww)
+    i1 = i0 + _U1
+    gx_ = _F1 - fx
+    c00 = spec4[j0, i0, 3]
+    c10 = spec4[j0, i1, 3]
+    c01 = spec4[j1, i0, 3]
+    c11 = spec4[j1, i1, 3]
+    return ((c00 * gx_ + c10 * fx) * gy_ + (c01 * gx_ + c11 * fx) * fy,
+            (c10 - c00) * gy_ + (c11 - c01) * fy, (c01 - c00) * gx_ + (c11 - c10) * fx)
+
+
 @njit(cache=True, error_model="numpy")
 def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
               freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, frames, fin, mr, nrm, ani):
@@ -347,33 +364,13 @@ def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, s
                 ab += b
                 # the latewood indicator (4th channel of the taps just made) and its u, v gradient
                 j0, fy = _axis(vv[s], hh)
-                j1 = j0 + _U1
-                gy_ = _F1 - fy
-                i0, fx = _axis(u1[s], ww)
-                i1 = i0 + _U1
-                gx_ = _F1 - fx
-                c00 = spec4[j0, i0, 3]
-                c10 = spec4[j0, i1, 3]
-                c01 = spec4[j1, i0, 3]
-                c11 = spec4[j1, i1, 3]
-                l1 = (c00 * gx_ + c10 * fx) * gy_ + (c01 * gx_ + c11 * fx) * fy
-                da = (c10 - c00) * gy_ + (c11 - c01) * fy          # d/du, d/dv of the bilinear tap
-                db = (c01 - c00) * gx_ + (c11 - c10) * fx
+                l1, da, db = _tap_l(spec4, j0, fy, u1[s], ww)
                 if mode == 0:
                     lw = l1
                     gx -= da                                  # u1 = uc - r
                     gz += db
                 else:
-                    i2, fx2 = _axis(u2[s], ww)
-                    i3 = i2 + _U1
-                    gx2 = _F1 - fx2
-                    e00 = spec4[j0, i2, 3]
-                    e10 = spec4[j0, i3, 3]
-                    e01 = spec4[j1, i2, 3]
-                    e11 = spec4[j1, i3, 3]
-                    l2 = (e00 * gx2 + e10 * fx2) * gy_ + (e01 * gx2 + e11 * fx2) * fy
-                    da2 = (e10 - e00) * gy_ + (e11 - e01) * fy
-                    db2 = (e01 - e00) * gx2 + (e11 - e10) * fx2
+                    l2, da2, db2 = _tap_l(spec4, j0, fy, u2[s], ww)
                     w1 = wt[s]
                     w2 = _F1 - w1
                     lw = w1 * l1 + w2 * l2
