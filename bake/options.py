@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 from bake.atlas.unwrap import CHARTS, DEFAULT_TIMEOUT_S
 from bake.errors import UsageError
+from bake.export.encode import TEXTURE_FORMATS
 from bake.specimen.scale import UNITS_M
 from bake.texture.pbr import parse_maps
 from bake.wood.model import MODES, PAPER_PERTURB
@@ -53,6 +54,7 @@ class BakeOptions:
     up: str = "y"                        # the input's up axis: z = turn to glTF's +Y up on glTF export (OBJ keeps it)
     maps: str = "auto"                   # maps baked (bake.texture.pbr): auto = base,roughness,normal (+anisotropy if glossy); base = colour only
     finish: str = "raw"                  # raw | oiled | varnished (bake.texture.pbr.FINISHES)
+    texture_format: str = "png"          # png | jpeg | webp: every texture file of the bake (bake.export.encode)
 
     def validate(self) -> "BakeOptions":
         """Raise UsageError for an impossible option, before any work starts."""
@@ -107,6 +109,8 @@ class BakeOptions:
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise UsageError(f"--seed {self.seed!r} must be an integer")
         parse_maps(self.maps, self.finish)
+        if self.texture_format not in TEXTURE_FORMATS:
+            raise UsageError(f"--texture-format {self.texture_format!r} is unknown: use png, jpeg or webp")
         return self
 
 
@@ -196,6 +200,8 @@ HELP = {
     "maps": "Maps to bake in the one pass: a comma list of base, roughness, normal, anisotropy; base = colour only; "
             "auto = base,roughness,normal (+anisotropy for a glossy finish). See README, PBR maps.",
     "finish": "Surface finish: raw wood, oiled (smoother, fibre glint) or varnished (+clearcoat).",
+    "texture_format": "Image type of every texture: png (lossless, default), jpeg (colour q92, maps q98 4:4:4) or "
+                      "webp (colour q90, maps lossless; glTF: EXT_texture_webp over PNG fallbacks).",
 }
 FINISHES = ("raw", "oiled", "varnished")
 

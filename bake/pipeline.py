@@ -19,6 +19,7 @@ from bake.atlas import unwrap as unwrap_mod
 from bake.atlas.uvcheck import uv_decision
 from bake.errors import UsageError, WoodbakeError
 from bake.export import asset as export_mod
+from bake.export.encode import SUFFIX
 from bake.files import finite_or_none, probe_writable
 from bake.mesh import load as mesh_mod
 from bake.mesh import repair as repair_mod
@@ -210,11 +211,11 @@ def default_output(input_path: str | os.PathLike) -> Path:
     return Path.cwd() / f"{Path(input_path).stem}_wood.glb"
 
 
-def _check_output(input_path: Path, output: Path) -> None:
+def _check_output(input_path: Path, output: Path, texture_format: str = "png") -> None:
     fmt = export_mod.format_of(output)
     targets = [output]
     if fmt == "obj":
-        targets += [output.with_suffix(".mtl"), output.with_suffix(".png")]
+        targets += [output.with_suffix(".mtl"), output.with_suffix(SUFFIX[texture_format])]
     for tgt in targets:
         if tgt.exists() and input_path.exists() and os.path.samefile(tgt, input_path):
             raise UsageError(f"output {tgt} is the input mesh: choose another -o (woodbake never overwrites its input)")
@@ -234,7 +235,7 @@ def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = 
     options = (options or BakeOptions()).validate()
     input_path = Path(input_path)
     output = Path(output) if output is not None else default_output(input_path)
-    _check_output(input_path, output)
+    _check_output(input_path, output, options.texture_format)
     with mesh_mod.deterministic_names(input_path.name):
         return _bake_file(input_path, output, options, progress)
 
@@ -247,18 +248,19 @@ def _bake_file(input_path: Path, output: Path, options: BakeOptions, progress) -
     t1 = time.perf_counter()
     atlas = result.atlas
     baked = result.mesh
-    png = export_mod.png_bytes(result.texture)
+    tf = options.texture_format
+    png, coded = export_mod.colour_bytes(result.texture, tf, export_mod.format_of(output))
     encode_s = time.perf_counter() - t1
     t1 = time.perf_counter()
     outputs = export_mod.export_asset(atlas.vertices, atlas.faces, atlas.normals, atlas.uv, result.texture, output,
                                       parts=baked.parts if baked is not None else None,
                                       gltf=baked.gltf if baked is not None else None,
                                       name=baked.name if baked is not None else input_path.stem, up=options.up,
-                                      png=png, pbr=result.pbr)
+                                      png=png, pbr=result.pbr, texture_format=tf, coded=coded)
     summary = {"input": str(input_path), "outputs": outputs, "version": __version__, **result.summary}
     timings = summary["timings"]
     timings["load_s"] = load_s
-    timings["encode_s"] = encode_s                  # the texture's PNG
+    timings["encode_s"] = encode_s                  # the colour texture's file (PNG, JPEG or WebP)
     timings["export_s"] = time.perf_counter() - t1  # the files: mesh data, containers, atomic writes
     timings["total_s"] = time.perf_counter() - t0
     summary["timings"] = {k: round(timings.get(k, 0.0), 4) for k in

@@ -26,7 +26,8 @@ from bake.export.asset import FORMATS, OUTPUT_FORMATS
 from bake.colour import linear_to_srgb8
 from bake.export.png import encode_png
 from bake.files import dumps_json, finite_or_none, write_bytes_atomic
-from bake.options import ENLARGE, FINISHES, HELP, KINDS, UPS, BakeOptions, format_pair, parse_pair, parse_perturb
+from bake.options import (ENLARGE, FINISHES, HELP, KINDS, TEXTURE_FORMATS, UPS, BakeOptions, format_pair, parse_pair,
+                          parse_perturb)
 from bake.preview.render import preview_file
 from bake.specimen import library as sp
 from bake.specimen import procedural as synth
@@ -122,6 +123,7 @@ def _progress_factory(quiet: bool):
 @_field("filter", "--filter", "filt")
 @_field("maps", "--maps")
 @_field("finish", "--finish", type=click.Choice(FINISHES))
+@_field("texture_format", "--texture-format", type=click.Choice(TEXTURE_FORMATS))
 @_field("mode", "--mode")
 @_field("perturb", "--perturb", default=None)
 @_field("axis", "--axis")
@@ -174,7 +176,8 @@ def bake_cmd(meshes, output, specimen, specimen_width, centre_u, units, resoluti
         axis=axis, offset=parse_pair(offset, "--offset"), tilt=tilt, spin=spin, padding=padding,
         uv=uv_mode, unwrap_timeout=unwrap_timeout, charts=charts,
         repair=not prep.pop("no_repair", False), per_part=prep.pop("per_part", _D.per_part), up=prep.pop("up", _D.up),
-        maps=prep.pop("maps", _D.maps), finish=prep.pop("finish", _D.finish), **_specimen_prep(prep)).validate()
+        maps=prep.pop("maps", _D.maps), finish=prep.pop("finish", _D.finish),
+        texture_format=prep.pop("texture_format", _D.texture_format), **_specimen_prep(prep)).validate()
     _run_bake(meshes, output, options, as_json, quiet, batch)
 
 

@@ -1,5 +1,8 @@
 """Export the baked asset: GLB / glTF (PBR baseColor texture) or OBJ + MTL + PNG, atomically.
 
+Textures in the bake's `texture_format` (bake.export.encode): png (default), jpeg (glTF core
+`image/jpeg`), webp (glTF: EXT_texture_webp over PNG fallbacks; OBJ: .webp files).
+
 UVs are kept OBJ-style (v up) throughout; the glTF writer (`bake.export.gltf`) flips v, so the GLB and
 the OBJ of one bake show the same texel at the same surface point.
 """
@@ -15,9 +18,10 @@ from PIL import Image
 
 from bake.errors import UsageError
 from bake.export import gltf as gltf_mod
+from bake.export.encode import MIME, SUFFIX, encode
 from bake.export.png import encode_png
 from bake.files import write_bytes_atomic
-from bake.export.pbr import gltf_extra, obj_maps
+from bake.export.pbr import gltf_extra, map_images, obj_maps
 
 FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}   # output suffix -> format: the one table
 OUTPUT_FORMATS = tuple(FORMATS.values())
@@ -60,8 +64,17 @@ def _obj_name(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name)) or "part"
 
 
+def colour_bytes(texture: np.ndarray, texture_format: str, fmt: str) -> tuple[bytes | None, bytes | None]:
+    """(PNG bytes, other-format bytes) of the colour a bake of output format `fmt` needs: PNG for png
+    and for a glTF's WebP fallback; the JPEG / WebP file for jpeg and webp."""
+    png = png_bytes(texture) if texture_format == "png" or (texture_format == "webp" and fmt != "obj") else None
+    coded = encode(texture, texture_format, "colour") if texture_format != "png" else None
+    return png, coded
+
+
 def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | os.PathLike, parts=None,
-                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None, pbr: dict | None = None) -> list[str]:
+                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None, pbr: dict | None = None,
+                 texture_format: str = "png", coded: bytes | None = None) -> list[str]:
     """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
 
     GLB / glTF: written here (`bake.export.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
@@ -69,31 +82,41 @@ def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | 
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
     input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
     `pbr`: the PBR maps of `bake.texture.pbr` (None: the colour-only asset, as before); see bake.export.pbr.
+    `texture_format`: png, jpeg or webp for every texture; `coded`: the colour already in that format
+    (`colour_bytes`).
     """
-
-    png = png if png is not None else png_bytes(texture)
     path = Path(path)
     fmt = format_of(path)
+    tf = texture_format
+    if tf != "png" and coded is None:
+        coded = encode(texture, tf, "colour")
+    if tf == "png" or (tf == "webp" and fmt != "obj"):
+        png = png if png is not None else png_bytes(texture)
     if fmt == "obj":
-        files = export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts, png=png)
+        files = export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts,
+                       png=png if tf == "png" else coded, suffix=SUFFIX[tf])
         if pbr is not None:
-            files += obj_maps(path, pbr)
+            files += obj_maps(path, pbr, tf)
         return files
-    extra = None
+    extra, webp = None, None
     if pbr is not None:
-        extra = gltf_extra(pbr)
-    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf, png, name, up,
-                                     extra=extra)
+        extra = gltf_extra(pbr, "jpeg" if tf == "jpeg" else "png")
+    if tf == "webp":
+        webp = [coded] + ([encode(img, "webp", "data") for img in map_images(pbr)] if pbr is not None else [])
+    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf,
+                                     coded if tf == "jpeg" else png, name, up, extra=extra,
+                                     mime=MIME["jpeg" if tf == "jpeg" else "png"], webp=webp)
     data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
     write_bytes_atomic(path, data)
     return [str(path)]
 
 
 def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str | os.PathLike,
-           parts=None, png: bytes | None = None) -> list[str]:
+           parts=None, png: bytes | None = None, suffix: str = ".png") -> list[str]:
     """Write `mesh` to `path` in the format its suffix names; returns every file written.
 
-    `parts` (OBJ, one mesh): an `o NAME` line before each part's run of faces.
+    `parts` (OBJ, one mesh): an `o NAME` line before each part's run of faces. OBJ: `png` is the
+    texture file's bytes, `suffix` its type (.png, .jpg or .webp).
     """
     path = Path(path)
     fmt = format_of(path)
@@ -107,7 +130,7 @@ def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str
         return [str(path)]
     # OBJ + MTL + PNG, named after the output's stem.
     stem = path.stem
-    mtl_name, png_name = f"{stem}.mtl", f"{stem}.png"
+    mtl_name, png_name = f"{stem}.mtl", f"{stem}{suffix}"
     geom = mesh if isinstance(mesh, trimesh.Trimesh) else mesh.to_geometry()
     text, _ = trimesh.exchange.obj.export_obj(geom, include_normals=True, include_color=False,
                                               include_texture=True, return_texture=True,

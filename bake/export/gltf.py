@@ -19,7 +19,7 @@ import struct
 import numpy as np
 
 from bake.mesh.gltf import CHUNK_BIN, CHUNK_JSON, GLB_MAGIC, GltfInfo
-from bake.export.pbr import add_material, local_tangents
+from bake.export.pbr import add_material, add_webp, local_tangents
 
 UP_Z_TO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])   # (x, y, z) -> (x, z, -y)
 
@@ -130,9 +130,13 @@ def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray,
 
 
 def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: bytes, name: str,
-              up: str = "y", extra: dict | None = None) -> tuple[dict, bytes]:
+              up: str = "y", extra: dict | None = None, mime: str = "image/png",
+              webp: list[bytes] | None = None) -> tuple[dict, bytes]:
     """The glTF JSON and binary buffer of the baked asset (the input's scene when `info` is known).
-    `extra` (bake.export.pbr.gltf_extra): the PBR maps' tangents, material and images."""
+    `extra` (bake.export.pbr.gltf_extra): the PBR maps' tangents, material and images.
+    `png`: the colour image's bytes, of type `mime` (PNG or JPEG: every image of a bake has one type).
+    `webp`: the WebP of every image (colour first, then the maps in order): each texture's `source`
+    stays the PNG (the fallback) and `extensions.EXT_texture_webp.source` names the WebP."""
     rot = UP_Z_TO_Y if up == "z" else None
     tangents = extra["tangents"] if extra else None
     buf = _Buffer()
@@ -198,11 +202,13 @@ def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: b
                "metallicFactor": 0.0, "roughnessFactor": 0.6}}],
            "textures": [{"sampler": 0, "source": 0}],
            "samplers": [{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}],
-           "images": [{"bufferView": image_view, "mimeType": "image/png"}],
+           "images": [{"bufferView": image_view, "mimeType": mime}],
            "accessors": buf.accessors, "bufferViews": buf.views,
            "buffers": [{"byteLength": len(buf.data)}]}
     if extra:
-        add_material(out, buf, extra)
+        add_material(out, buf, extra, mime)
+    if webp:
+        add_webp(out, buf, webp)
     if cameras:
         out["cameras"] = copy.deepcopy(cameras)
     else:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bake.export.png import encode_png
+from bake.export.encode import SUFFIX, encode
 from bake.files import write_bytes_atomic
 from bake.texture.pbr import material, needs_tangents
 
@@ -45,43 +45,65 @@ def local_tangents(tangents: np.ndarray, to_local: np.ndarray, rot: np.ndarray |
     return out
 
 
-def gltf_extra(pbr: dict) -> dict:
-    """What bake.gltf.scene_doc needs of a PBR bake: tangents (when a map needs them), material, images."""
-    mat, order, used = material(pbr["maps"], pbr["finish"])
-    key = {"roughness": "mr", "normal": "normal", "anisotropy": "anisotropy"}
-    images = [encode_png(pbr["images"][key[m]]) for m in order]
+KEY = {"roughness": "mr", "normal": "normal", "anisotropy": "anisotropy"}   # map name -> pbr["images"] key
+
+
+def map_images(pbr: dict) -> list[np.ndarray]:
+    """The map images of a PBR bake in texture order after the base colour (bake.texture.pbr.material)."""
+    _, order, _ = material(pbr["maps"], pbr["finish"])
+    return [pbr["images"][KEY[m]] for m in order]
+
+
+def gltf_extra(pbr: dict, fmt: str = "png") -> dict:
+    """What bake.gltf.scene_doc needs of a PBR bake: tangents (when a map needs them), material, images
+    (encoded as `fmt`: png or jpeg; webp's fallback is the PNG, its WebP images come by `add_webp`)."""
+    mat, _, used = material(pbr["maps"], pbr["finish"])
+    images = [encode(img, fmt, "data") for img in map_images(pbr)]
     return {"tangents": pbr["tangents"] if needs_tangents(pbr["maps"]) else None, "material": mat,
             "images": images, "extensions": used}
 
 
-def add_material(doc: dict, buf, extra: dict) -> None:
+def add_material(doc: dict, buf, extra: dict, mime: str = "image/png") -> None:
     """Put the PBR material, its textures and images into a scene_doc document (image 0 is the colour)."""
     doc["materials"] = [extra["material"]]
     for png in extra["images"]:
         view = buf.view(png)
-        doc["images"].append({"bufferView": view, "mimeType": "image/png"})
+        doc["images"].append({"bufferView": view, "mimeType": mime})
         doc["textures"].append({"sampler": 0, "source": len(doc["images"]) - 1})
     if extra["extensions"]:
         doc["extensionsUsed"] = list(extra["extensions"])
     doc["buffers"] = [{"byteLength": len(buf.data)}]
 
 
-def obj_maps(path, pbr: dict) -> list[str]:
-    """The OBJ's roughness and normal PNGs and their MTL lines (appended to the MTL written already)."""
+def add_webp(doc: dict, buf, webp: list[bytes]) -> None:
+    """EXT_texture_webp with the PNG fallback: texture i keeps its PNG `source` and gets
+    `extensions.EXT_texture_webp.source` = the WebP of the same image (`webp[i]`), appended after the
+    PNGs; the extension is used, not required, so a viewer without WebP loads the PNGs."""
+    if len(webp) != len(doc["textures"]):
+        raise ValueError(f"{len(webp)} WebP images for {len(doc['textures'])} textures")
+    for tex, data in zip(doc["textures"], webp):
+        doc["images"].append({"bufferView": buf.view(data), "mimeType": "image/webp"})
+        tex["extensions"] = {"EXT_texture_webp": {"source": len(doc["images"]) - 1}}
+    doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | {"EXT_texture_webp"})
+    doc["buffers"] = [{"byteLength": len(buf.data)}]
+
+
+def obj_maps(path, pbr: dict, fmt: str = "png") -> list[str]:
+    """The OBJ's roughness and normal maps (`fmt` files) and their MTL lines (appended to the MTL written already)."""
     path = Path(path)
     stem = path.stem
     mtl = path.parent / f"{stem}.mtl"
     lines = ["Pm 0.000"]
     files = []
     if "roughness" in pbr["maps"]:
-        name = f"{stem}_roughness.png"
+        name = f"{stem}_roughness{SUFFIX[fmt]}"
         grey = np.repeat(pbr["images"]["mr"][..., 1:2], 3, axis=2)
-        write_bytes_atomic(path.parent / name, encode_png(np.ascontiguousarray(grey)))
+        write_bytes_atomic(path.parent / name, encode(np.ascontiguousarray(grey), fmt, "data"))
         lines.append(f"map_Pr {name}")
         files.append(str(path.parent / name))
     if "normal" in pbr["maps"]:
-        name = f"{stem}_normal.png"
-        write_bytes_atomic(path.parent / name, encode_png(pbr["images"]["normal"]))
+        name = f"{stem}_normal{SUFFIX[fmt]}"
+        write_bytes_atomic(path.parent / name, encode(pbr["images"]["normal"], fmt, "data"))
         lines.append(f"norm {name}")
         files.append(str(path.parent / name))
     text = mtl.read_text() + "\n".join(lines) + "\n"

@@ -61,3 +61,66 @@ def test_three_js_loads_and_lights_the_maps(tmp_path):
         # measured: 35 / 25 / 14 % of the vase's pixels change by more than 2 levels (raw / oiled /
         # varnished: the clearcoat's own smooth reflection is the same with and without)
         assert (diff > 2).mean() > 0.08 and diff.mean() > 0.7, (finish, (diff > 2).mean(), diff.mean())
+
+
+def _with_grey_fallbacks(src: Path, dst: Path, drop_webp: bool = False) -> None:
+    """A copy of a WebP GLB whose PNG fallbacks are flat grey: a viewer that shows the wood read the WebP.
+    `drop_webp`: also without EXT_texture_webp (a viewer must then show the grey)."""
+    import io
+
+    from PIL import Image
+
+    from bake.export.gltf import glb_bytes
+    from bake.mesh.gltf import read_doc
+
+    doc, binary = read_doc(src)
+    binary = bytearray(binary)
+    for tex in doc["textures"]:
+        png = doc["images"][tex["source"]]
+        view = doc["bufferViews"][png["bufferView"]]
+        img = Image.open(io.BytesIO(bytes(binary[view["byteOffset"]:view["byteOffset"] + view["byteLength"]])))
+        grey = io.BytesIO()
+        Image.new("RGB", img.size, (128, 128, 128) if tex is doc["textures"][0] else (128, 128, 255)).save(grey, "PNG")
+        binary += b"\0" * (-len(binary) % 4)
+        doc["bufferViews"].append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(grey.getvalue())})
+        binary += grey.getvalue()
+        png["bufferView"] = len(doc["bufferViews"]) - 1
+        if drop_webp:
+            tex.pop("extensions")
+    if drop_webp:
+        doc["extensionsUsed"].remove("EXT_texture_webp")
+    doc["buffers"] = [{"byteLength": len(binary)}]
+    dst.write_bytes(glb_bytes(doc, bytes(binary)))
+
+
+def test_three_js_reads_the_webp_textures(tmp_path):
+    """--texture-format webp: three.js loads the GLB without console errors and shows the WebP images
+    (EXT_texture_webp): with grey PNG fallbacks it still matches the PNG bake, and JPEG does too."""
+    import trimesh
+
+    outs = {}
+    for tf in ("png", "webp", "jpeg"):
+        outs[tf] = tmp_path / f"vase_{tf}.glb"
+        bake_file(ROOT / "examples" / "vase.obj", outs[tf], BakeOptions(resolution=512, samples=4, finish="oiled",
+                                                                        texture_format=tf))
+    outs["grey"] = tmp_path / "vase_grey.glb"
+    _with_grey_fallbacks(outs["webp"], outs["grey"])
+    outs["fallback"] = tmp_path / "vase_fallback.glb"
+    _with_grey_fallbacks(outs["webp"], outs["fallback"], drop_webp=True)
+    cam = ext.Camera.framing(trimesh.load(str(outs["png"]), force="mesh").bounds, direction=(1.0, 0.5, 1.2))
+    names = ["png", "webp", "jpeg", "grey", "fallback"]
+    jobs = [ext.RenderJob(outs[n], kind="glb", size=SIZE, camera=cam, background=(0, 0, 0), lit=True, name=f"vase_{n}")
+            for n in names]
+    results = dict(zip(names, ext.render_many(jobs, return_info=True,
+                                              keep_dir=os.environ.get("WOODBAKE_KEEP_RENDERS") or None)))
+    for n, (img, info) in results.items():
+        bad = [c for c in info.get("console", []) if c.startswith(("error", "warning", "pageerror"))
+               and "GL Driver Message (OpenGL, Performance" not in c]
+        assert not bad, (n, bad)
+        assert info["meshes"] >= 1 and info["textured"] == info["meshes"] and info["normalMaps"] == info["meshes"]
+    ref = results["png"][0]
+    obj = ext.object_mask(ref)
+    assert obj.mean() > 0.05
+    got = {n: ext.psnr(ref, results[n][0], obj) for n in names[1:]}
+    # measured: webp 46.5, jpeg 45.8, grey 46.5 (the WebP shown), fallback 9.6 dB (the grey PNGs shown)
+    assert min(got["webp"], got["jpeg"], got["grey"]) >= 35.0 and got["fallback"] < 25.0, got

@@ -1,0 +1,164 @@
+"""--texture-format png|jpeg|webp: every texture of a bake in one image type.
+
+References: the PNG bake of the same options (the textures are baked before they are encoded, so
+the PNG is the exact value), the images decoded by PIL (not by the OpenImageIO that wrote them),
+the Khronos glTF-Validator, and the EXT_texture_webp rule that the fallback is the same texture.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+try:
+    import external as ext
+except ImportError:  # tests/ turned into a package
+    from tests import external as ext
+
+from bake.mesh.gltf import read_doc
+from bake.options import BakeOptions
+from bake.pipeline import bake_file
+
+ROOT = Path(__file__).resolve().parents[2]
+VASE = ROOT / "examples" / "vase.obj"
+SPHERE = ROOT / "examples" / "sphere.obj"
+SMALL = dict(resolution=256, samples=4)
+
+
+def _bake(folder: Path, name: str, **kw) -> tuple[Path, dict]:
+    out = folder / name
+    return out, bake_file(VASE, out, BakeOptions(**{**SMALL, **kw}))
+
+
+@pytest.fixture(scope="module")
+def bakes(tmp_path_factory):
+    """The varnished vase (every map: roughness, normal, anisotropy, clearcoat) as png, jpeg and webp GLBs."""
+    folder = tmp_path_factory.mktemp("tf")
+    return {tf: _bake(folder, f"v_{tf}.glb", finish="varnished", texture_format=tf)[0] for tf in ("png", "jpeg", "webp")}
+
+
+class Doc:
+    def __init__(self, path: Path):
+        self.doc, self.bin = read_doc(path)
+
+    def raw(self, image: int) -> bytes:
+        v = self.doc["bufferViews"][self.doc["images"][image]["bufferView"]]
+        return self.bin[v.get("byteOffset", 0): v.get("byteOffset", 0) + v["byteLength"]]
+
+    def decoded(self, image: int) -> np.ndarray:
+        return np.asarray(Image.open(io.BytesIO(self.raw(image))).convert("RGB")).astype(np.float64)
+
+
+def _psnr(a: np.ndarray, b: np.ndarray) -> float:
+    mse = np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2)
+    return float("inf") if mse == 0 else 10 * np.log10(255.0 ** 2 / mse)
+
+
+def _normal_error_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles between the normals two encoded normal maps decode to (glTF: n = 2 c / 255 - 1, renormalised)."""
+    na, nb = a / 127.5 - 1.0, b / 127.5 - 1.0
+    na /= np.linalg.norm(na, axis=2, keepdims=True)
+    nb /= np.linalg.norm(nb, axis=2, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.sum(na * nb, axis=2), -1.0, 1.0)))
+
+
+@pytest.mark.parametrize("tf", ["jpeg", "webp"])
+@pytest.mark.parametrize("suffix", [".glb", ".gltf"])
+def test_validator_passes_jpeg_and_webp(tmp_path, bakes, tf, suffix):
+    """glTF-Validator: 0 errors, 0 warnings (and no infos / hints) for JPEG and WebP, GLB and .gltf."""
+    out = bakes[tf] if suffix == ".glb" else _bake(tmp_path, f"v{suffix}", finish="varnished", texture_format=tf)[0]
+    report = ext.assert_valid_gltf(out)
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, ext.issue_summary(report)
+    assert not ext.issue_summary(report), ext.issue_summary(report)
+    doc = Doc(out).doc if suffix == ".glb" else json.loads(out.read_text())
+    mimes = [im["mimeType"] for im in doc["images"]]
+    if tf == "jpeg":
+        assert mimes == ["image/jpeg"] * 4 and "EXT_texture_webp" not in doc.get("extensionsUsed", [])
+    else:
+        assert mimes == ["image/png"] * 4 + ["image/webp"] * 4
+        assert "EXT_texture_webp" in doc["extensionsUsed"] and "extensionsRequired" not in doc
+
+
+def test_decoded_textures_match_the_png_bake(bakes):
+    """Same texture order and material; each decoded texture within a PSNR bound of the PNG bake's;
+    WebP's maps (lossless) exactly the PNG's; the normal map's decoded error in degrees, as documented."""
+    ref, jpg, webp = Doc(bakes["png"]), Doc(bakes["jpeg"]), Doc(bakes["webp"])
+    assert jpg.doc["materials"] == ref.doc["materials"] == webp.doc["materials"]
+    assert [t["source"] for t in jpg.doc["textures"]] == [t["source"] for t in ref.doc["textures"]] == [0, 1, 2, 3]
+    normal = ref.doc["materials"][0]["normalTexture"]["index"]
+    for i in range(4):
+        a = ref.decoded(i)
+        pj = _psnr(a, jpg.decoded(i))
+        pw = _psnr(a, webp.decoded(webp.doc["textures"][i]["extensions"]["EXT_texture_webp"]["source"]))
+        # measured at 256^2 (vase, varnished): colour 36.7 / 37.6 dB (JPEG q92 / WebP q90),
+        # maps 45.8-48.8 dB (JPEG q98 4:4:4), WebP maps lossless
+        assert pj >= (35.0 if i == 0 else 40.0), (i, pj)
+        assert pw >= 34.0 if i == 0 else pw == float("inf"), (i, pw)
+    err = _normal_error_deg(ref.decoded(normal), jpg.decoded(normal))
+    tilt = _normal_error_deg(ref.decoded(normal), np.full_like(ref.decoded(normal), [127.5, 127.5, 255.0]))
+    # measured at 256^2: mean 0.71 deg, p95 1.62 deg, against a mean tilt of 1.62 deg (quality 95:
+    # 1.21 / 3.24 deg; 4:2:0 subsampling about doubles it)
+    assert err.mean() < 1.0 and np.percentile(err, 95) < 2.5, (err.mean(), np.percentile(err, 95))
+    assert err.mean() < 0.6 * tilt.mean()
+
+
+def test_webp_fallback_is_the_same_texture(bakes):
+    """Every texture's `source` is the PNG fallback: byte for byte the PNG bake's image, and its WebP
+    (`extensions.EXT_texture_webp.source`) decodes to the same picture (colour lossy, maps exact)."""
+    ref, webp = Doc(bakes["png"]), Doc(bakes["webp"])
+    assert len(webp.doc["textures"]) == len(ref.doc["textures"]) == 4
+    for i, tex in enumerate(webp.doc["textures"]):
+        src, alt = tex["source"], tex["extensions"]["EXT_texture_webp"]["source"]
+        assert webp.doc["images"][src]["mimeType"] == "image/png" and webp.doc["images"][alt]["mimeType"] == "image/webp"
+        assert webp.raw(src) == ref.raw(ref.doc["textures"][i]["source"])
+        assert webp.raw(alt)[:4] == b"RIFF" and webp.raw(alt)[8:12] == b"WEBP"
+        assert _psnr(webp.decoded(src), webp.decoded(alt)) >= (33.0 if i == 0 else float("inf"))
+
+
+def test_obj_maps_in_the_format(tmp_path):
+    """OBJ + MTL: the colour and the maps as .jpg / .webp files the MTL names, decodable, near the PNG bake's."""
+    ref, _ = _bake(tmp_path, "p.obj", resolution=128)
+    for tf, suffix in (("jpeg", ".jpg"), ("webp", ".webp")):
+        out, s = _bake(tmp_path, f"{tf}.obj", resolution=128, texture_format=tf)
+        names = {f"{tf}{suffix}", f"{tf}_roughness{suffix}", f"{tf}_normal{suffix}"}
+        assert {Path(p).name for p in s["outputs"]} == {f"{tf}.obj", f"{tf}.mtl"} | names
+        mtl = (tmp_path / f"{tf}.mtl").read_text()
+        assert f"map_Kd {tf}{suffix}" in mtl and f"map_Pr {tf}_roughness{suffix}" in mtl and f"norm {tf}_normal{suffix}" in mtl
+        for part in ("", "_roughness", "_normal"):
+            a = np.asarray(Image.open(tmp_path / f"p{part}.png").convert("RGB"))
+            b = np.asarray(Image.open(tmp_path / f"{tf}{part}{suffix}").convert("RGB"))
+            assert a.shape == b.shape and _psnr(a, b) >= 33.0, (tf, part, _psnr(a, b))
+        assert not list(tmp_path.glob(f"{tf}*.png"))
+
+
+def test_jpeg_and_webp_bakes_are_deterministic(tmp_path):
+    for tf in ("jpeg", "webp"):
+        a, _ = _bake(tmp_path, f"a_{tf}.glb", resolution=64, texture_format=tf)
+        b, _ = _bake(tmp_path, f"b_{tf}.glb", resolution=64, texture_format=tf)
+        assert a.read_bytes() == b.read_bytes()
+
+
+def test_png_is_the_default_and_reaches_the_summary(tmp_path):
+    a, s = _bake(tmp_path, "a.glb", resolution=64)
+    b, t = _bake(tmp_path, "b.glb", resolution=64, texture_format="png")
+    assert a.read_bytes() == b.read_bytes() and s["options"]["texture_format"] == "png"
+    assert [im["mimeType"] for im in Doc(a).doc["images"]] == ["image/png"] * 3
+    _, j = _bake(tmp_path, "c.glb", resolution=64, texture_format="jpeg", maps="base")
+    assert j["options"]["texture_format"] == "jpeg"
+
+
+def test_bad_texture_format_is_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "bake", "bake", str(SPHERE), "-o", str(tmp_path / "x.glb"),
+                           "-r", "32", "--samples", "1", "--texture-format", "gif"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "gif" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not (tmp_path / "x.glb").exists()
+    with pytest.raises(Exception, match="--texture-format 'tga' is unknown"):
+        BakeOptions(texture_format="tga").validate()
