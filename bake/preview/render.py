@@ -17,6 +17,16 @@ No GPU, display or EGL is needed. The pipeline is what a real-time engine does, 
 * lighting (linear light): Phong reflection model with Blinn's half vector: ambient + diffuse
   + modest white specular (shininess 32) from a key light and a weaker fill light, both fixed
   relative to the camera; two-sided (normals are turned towards the viewer);
+* PBR maps (a glTF material's, issue 15): the `normalTexture` (tangent space, decoded against the
+  file's TANGENT attribute, else tangents from the UVs as the bake makes them: n = x T + y B + z N,
+  B = cross(N, T) w, x and y times the texture's scale) perturbs the shading normal; the
+  `metallicRoughnessTexture`'s G times `roughnessFactor` sets the specular lobe: Blinn-Phong with
+  the exponent of GGX's width, n = 2 / alpha^2 - 2 (alpha = roughness^2, at least `MIN_ALPHA`: the
+  lights are not points), normalised as (n + 8) / (32 + 8), so n = 32 is the old lobe;
+  `KHR_materials_clearcoat` adds a second lobe of its own roughness on the geometric normal (the
+  glTF rule without a clearcoat normal map). Metallic, anisotropy and occlusion are not shaded. A
+  material without a metallicRoughnessTexture keeps the old lobe and one without a normal map the
+  interpolated normal, so a colour-only bake renders as before, bit for bit;
 * output: supersampled `ssaa` x `ssaa` per pixel, averaged in linear light, encoded to sRGB.
 
 Untextured meshes (no texture image or no UVs) use a neutral grey material; texture alpha is
@@ -28,9 +38,13 @@ atomically).
 
 from __future__ import annotations
 
+import io
+import json
 import math
 import os
+import struct
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -40,11 +54,14 @@ from PIL import Image
 from bake.colour import srgb8_decode_table, srgb_to_linear
 from bake.errors import UsageError, WoodbakeError
 from bake.files import atomic_path
+from bake.mesh.gltf import CHUNK_BIN, CHUNK_JSON, GLB_MAGIC, read_doc
+from bake.texture.pbr import vertex_tangents
 
 __all__ = [
     "BACKGROUND_SRGB",
     "GREY_ALBEDO_SRGB",
     "VIEWS",
+    "load_scene",
     "preview_file",
     "render",
     "turntable",
@@ -74,6 +91,11 @@ GREY_ALBEDO_SRGB = (150, 150, 150)
 
 AMBIENT = 0.14
 SHININESS = 32.0
+#: Narrowest specular lobe shaded (GGX alpha): the key and fill lights stand for small area lights,
+#: so a mirror-like clearcoat shows a glint a few pixels wide rather than a sub-pixel spark.
+MIN_ALPHA = 0.1
+#: Specular weight of a clearcoat lobe relative to the light's specular (a dielectric coat, as the base).
+CLEARCOAT_SPECULAR = 1.0
 # Directions *towards* the light in camera space (x right, y up, z towards the viewer).
 KEY_DIR = (-0.45, 0.65, 0.62)  # upper left, in front
 KEY_DIFFUSE = 0.85
@@ -112,16 +134,57 @@ class _Geometry:
     levels: np.ndarray  # (ntex, _MAX_LEVELS, 3) int64 [offset, width, height]
     nlevels: np.ndarray  # (ntex,) int64
     used: np.ndarray  # (V,) bool: vertex referenced by a drawn triangle
+    tangents: np.ndarray  # (V, 4) float64 world-space tangents, w = +-1 (zeros where no normal map)
+    mat_maps: np.ndarray  # (M, 2) int64 texture index of the normal map, the metallicRoughness map (-1: none)
+    mat_params: np.ndarray  # (M, 4) float64 normal scale, roughnessFactor, clearcoat factor, clearcoat roughness
 
 
-def _meshes(mesh_or_scene) -> list[trimesh.Trimesh]:
+TANGENT_KEY = "_TANGENT"   # a Trimesh's vertex_attributes entry with its glTF TANGENT (V, 4), local frame
+PREVIEW_KEY = "woodbake_preview"   # a Trimesh's metadata entry: its glTF material's normal scale and clearcoat
+
+
+def _meshes(mesh_or_scene) -> list[tuple[trimesh.Trimesh, np.ndarray | None]]:
+    """(mesh in world space, its world-space tangents (V, 4) or None) of every drawable geometry."""
     if isinstance(mesh_or_scene, trimesh.Scene):
         geoms = mesh_or_scene.dump(concatenate=False)
+        mats = [mesh_or_scene.graph[node][0] for node in mesh_or_scene.graph.nodes_geometry]
+        if len(mats) != len(geoms):   # dump skipped something: no tangents rather than wrong ones
+            mats = [None] * len(geoms)
     elif isinstance(mesh_or_scene, trimesh.Trimesh):
-        geoms = [mesh_or_scene]
+        geoms, mats = [mesh_or_scene], [np.eye(4)]
     else:
         raise TypeError(f"render needs a trimesh.Trimesh or trimesh.Scene, not {type(mesh_or_scene).__name__}")
-    return [g for g in geoms if isinstance(g, trimesh.Trimesh) and len(g.faces) and len(g.vertices)]
+    out = []
+    for g, m in zip(geoms, mats):
+        if not (isinstance(g, trimesh.Trimesh) and len(g.faces) and len(g.vertices)):
+            continue
+        t = getattr(g, "vertex_attributes", {}).get(TANGENT_KEY)
+        tangents = None
+        if m is not None and t is not None and np.shape(t) == (len(g.vertices), 4):
+            t = np.asarray(t, np.float64)
+            lin = np.asarray(m, np.float64)[:3, :3]
+            w = np.where(t[:, 3] < 0, -1.0, 1.0) * (-1.0 if np.linalg.det(lin) < 0 else 1.0)
+            tangents = np.column_stack([t[:, :3] @ lin.T, w])   # directions turn with the node transform
+        out.append((g, tangents))
+    return out
+
+
+def _maps_of(mesh: trimesh.Trimesh):
+    """(normal map image or None, metallicRoughness image or None, [normal scale, roughnessFactor,
+    clearcoat factor, clearcoat roughness]) of a PBR-textured mesh."""
+    vis = mesh.visual
+    mat = getattr(vis, "material", None)
+    params = [1.0, 1.0, 0.0, 0.0]
+    if not isinstance(vis, trimesh.visual.texture.TextureVisuals) or not isinstance(
+            mat, trimesh.visual.material.PBRMaterial) or vis.uv is None or len(vis.uv) != len(mesh.vertices):
+        return None, None, params
+    if mat.roughnessFactor is not None:
+        params[1] = float(mat.roughnessFactor)
+    extra = mesh.metadata.get(PREVIEW_KEY) or {}     # set by load_scene from the glTF material
+    params[0] = float(extra.get("normal_scale", 1.0))
+    params[2] = float(extra.get("clearcoat", 0.0))
+    params[3] = float(extra.get("clearcoat_roughness", 0.0))
+    return mat.normalTexture, mat.metallicRoughnessTexture, params
 
 
 def _texture_of(mesh: trimesh.Trimesh):
@@ -147,9 +210,9 @@ def _texture_of(mesh: trimesh.Trimesh):
     return image, factor
 
 
-def _image_array(image) -> np.ndarray:
+def _image_array(image, data: bool = False) -> np.ndarray:
     """A texture image (PIL or array; 8/16-bit or float) as (h, w, 3): uint8 sRGB codes or
-    float32 linear light."""
+    float32 linear light; `data` (normal, metallicRoughness maps): float32 values as stored."""
     if isinstance(image, Image.Image):
         if image.mode in ("I;16", "I;16B", "I;16L", "I"):
             arr = np.asarray(image).astype(np.float64) / 65535.0
@@ -166,6 +229,9 @@ def _image_array(image) -> np.ndarray:
     if arr.shape[2] == 1:
         arr = np.repeat(arr, 3, axis=2)
     arr = arr[:, :, :3]
+    if data:
+        scale = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0}.get(arr.dtype, 1.0)
+        return np.ascontiguousarray(arr.astype(np.float64) / scale, dtype=np.float32)
     if arr.dtype == np.uint8:
         return np.ascontiguousarray(arr)
     if arr.dtype == np.uint16:
@@ -269,11 +335,21 @@ def _gather(mesh_or_scene) -> _Geometry:
         raise WoodbakeError("nothing to render: the mesh or scene has no triangles")
     grey = _srgb_to_linear64(np.asarray(GREY_ALBEDO_SRGB) / 255.0)
     verts, norms, uvs, faces, face_mat = [], [], [], [], []
-    mat_tex, mat_color = [], []
-    tex_index: dict[int, int] = {}
+    mat_tex, mat_color, mat_maps, mat_params, tans = [], [], [], [], []
+    tex_index: dict[tuple[int, bool], int] = {}
     tex_images: list[np.ndarray] = []
+
+    def texture(image, data=False) -> int:
+        if image is None:
+            return -1
+        key = (id(image), data)
+        if key not in tex_index:
+            tex_index[key] = len(tex_images)
+            tex_images.append(_image_array(image, data))
+        return tex_index[key]
+
     offset = 0
-    for mesh in meshes:
+    for mesh, tangents in meshes:
         v = np.asarray(mesh.vertices, dtype=np.float64)
         n = np.asarray(mesh.vertex_normals, dtype=np.float64)
         if n.shape != v.shape:
@@ -281,18 +357,21 @@ def _gather(mesh_or_scene) -> _Geometry:
         length = np.linalg.norm(n, axis=1, keepdims=True)
         n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), 0.0)
         image, factor = _texture_of(mesh)
+        normal_map, mr_map, params = _maps_of(mesh)
         if image is None:
             uv = np.zeros((len(v), 2))
             mat_tex.append(-1)
             mat_color.append(grey)
         else:
             uv = np.asarray(mesh.visual.uv, dtype=np.float64)[:, :2]
-            key = id(image)
-            if key not in tex_index:
-                tex_index[key] = len(tex_images)
-                tex_images.append(_image_array(image))
-            mat_tex.append(tex_index[key])
+            mat_tex.append(texture(image))
             mat_color.append(factor)
+        if normal_map is not None and tangents is None:
+            # no TANGENT in the file: the tangents the bake makes from the UVs (glTF would take MikkTSpace)
+            tangents = vertex_tangents(v, np.asarray(mesh.faces, np.int64), n, np.nan_to_num(uv)).astype(np.float64)
+        mat_maps.append([texture(normal_map, True), texture(mr_map, True)])
+        mat_params.append(params)
+        tans.append(tangents if tangents is not None else np.zeros((len(v), 4)))
         verts.append(v)
         norms.append(n)
         uvs.append(np.nan_to_num(uv))
@@ -324,6 +403,9 @@ def _gather(mesh_or_scene) -> _Geometry:
         used=used,
         mat_tex=np.asarray(mat_tex, dtype=np.int64),
         mat_color=np.asarray(mat_color, dtype=np.float64).reshape(-1, 3),
+        tangents=np.nan_to_num(np.concatenate(tans)),
+        mat_maps=np.asarray(mat_maps, dtype=np.int64).reshape(-1, 2),
+        mat_params=np.asarray(mat_params, dtype=np.float64).reshape(-1, 4),
         texels=texels,
         levels=levels,
         nlevels=nlevels,
@@ -503,19 +585,32 @@ def _sample_trilinear(texels, levels, nlev, tex, u, v, dudx, dvdx, dudy, dvdy):
     return r, g, b
 
 
+@njit(cache=True)
+def _lobe(rough, min_alpha, shininess):
+    """(Blinn-Phong exponent, peak normalisation) of a lobe of roughness `rough`: GGX's alpha =
+    rough^2 (at least min_alpha), n = 2 / alpha^2 - 2, scaled by (n + 8) / (shininess + 8)."""
+    alpha = max(rough * rough, min_alpha)
+    n = max(2.0 / (alpha * alpha) - 2.0, 1.0)
+    return n, (n + 8.0) / (shininess + 8.0)
+
+
 @njit(cache=True, parallel=True)
 def _shade(tri_id, sx, sy, iw, faces, pos, nrm, uv, face_mat, mat_tex, mat_color,
-           texels, levels, nlev, lights, bg, out):
+           texels, levels, nlev, lights, bg, out, tan, mat_maps, mat_params):
     """Deferred shading: per pixel, re-derive perspective-correct attributes and their
     screen-space derivatives from the triangle, sample the texture, light with Blinn-Phong.
 
     lights: one row [dir_x, dir_y, dir_z, diffuse, specular] per light (unit direction towards
-    the light, camera space), then a last row [ambient, shininess, 0, 0, 0].
+    the light, camera space), then a last row [ambient, shininess, min_alpha, clearcoat_specular, 0].
+    tan (V, 4): view-space tangents; mat_maps (M, 2): normal / metallicRoughness texture (-1 none);
+    mat_params (M, 4): normal scale, roughnessFactor, clearcoat factor, clearcoat roughness.
     """
     height, width = tri_id.shape
     nlights = lights.shape[0] - 1
     ambient = lights[nlights, 0]
     shininess = lights[nlights, 1]
+    min_alpha = lights[nlights, 2]
+    cc_spec = lights[nlights, 3]
     for y in prange(height):
         py = y + 0.5
         for x in range(width):
@@ -578,17 +673,24 @@ def _shade(tri_id, sx, sy, iw, faces, pos, nrm, uv, face_mat, mat_tex, mat_color
             N0 /= nl
             N1 /= nl
             N2 /= nl
-            if N0 * g0 + N1 * g1 + N2 * g2 < 0.0:  # two-sided: shading normal on the visible side
+            flip = N0 * g0 + N1 * g1 + N2 * g2 < 0.0
+            if flip:  # two-sided: shading normal on the visible side
                 N0 = -N0
                 N1 = -N1
                 N2 = -N2
             # albedo
             m = face_mat[t]
             tex = mat_tex[m]
+            ntex = mat_maps[m, 0]
+            rtex = mat_maps[m, 1]
             cr = mat_color[m, 0]
             cg = mat_color[m, 1]
             cb = mat_color[m, 2]
-            if tex >= 0:
+            G0 = N0  # the interpolated normal (the clearcoat's)
+            G1 = N1
+            G2 = N2
+            rough = -1.0
+            if tex >= 0 or ntex >= 0 or rtex >= 0:
                 ua, ub, uc = uv[a, 0], uv[b, 0], uv[c, 0]
                 va, vb, vc = uv[a, 1], uv[b, 1], uv[c, 1]
                 u = b0 * ua + b1 * ub + b2 * uc
@@ -600,13 +702,57 @@ def _shade(tri_id, sx, sy, iw, faces, pos, nrm, uv, face_mat, mat_tex, mat_color
                 dudy = (l0y * wa * ua + l1y * wb * ub + l2y * wc * uc - u * qy) / q
                 dvdx = (l0x * wa * va + l1x * wb * vb + l2x * wc * vc - v * qx) / q
                 dvdy = (l0y * wa * va + l1y * wb * vb + l2y * wc * vc - v * qy) / q
-                tr, tg, tb = _sample_trilinear(texels, levels, nlev, tex, u, v, dudx, dvdx, dudy, dvdy)
-                cr *= tr
-                cg *= tg
-                cb *= tb
+                if tex >= 0:
+                    tr, tg, tb = _sample_trilinear(texels, levels, nlev, tex, u, v, dudx, dvdx, dudy, dvdy)
+                    cr *= tr
+                    cg *= tg
+                    cb *= tb
+                if rtex >= 0:
+                    _, rg, _ = _sample_trilinear(texels, levels, nlev, rtex, u, v, dudx, dvdx, dudy, dvdy)
+                    rough = min(max(rg * mat_params[m, 1], 0.0), 1.0)
+                if ntex >= 0:
+                    # tangent frame on the unflipped normal: T Gram-Schmidt'ed, B = cross(N, T) w
+                    s0 = -1.0 if flip else 1.0
+                    M0 = s0 * N0
+                    M1 = s0 * N1
+                    M2 = s0 * N2
+                    T0 = b0 * tan[a, 0] + b1 * tan[b, 0] + b2 * tan[c, 0]
+                    T1 = b0 * tan[a, 1] + b1 * tan[b, 1] + b2 * tan[c, 1]
+                    T2 = b0 * tan[a, 2] + b1 * tan[b, 2] + b2 * tan[c, 2]
+                    tw = 1.0 if tan[a, 3] >= 0.0 else -1.0
+                    d = T0 * M0 + T1 * M1 + T2 * M2
+                    T0 -= d * M0
+                    T1 -= d * M1
+                    T2 -= d * M2
+                    tl = math.sqrt(T0 * T0 + T1 * T1 + T2 * T2)
+                    if tl > 1e-12:
+                        T0 /= tl
+                        T1 /= tl
+                        T2 /= tl
+                        B0 = tw * (M1 * T2 - M2 * T1)
+                        B1 = tw * (M2 * T0 - M0 * T2)
+                        B2 = tw * (M0 * T1 - M1 * T0)
+                        x_, y_, z_ = _sample_trilinear(texels, levels, nlev, ntex, u, v, dudx, dvdx, dudy, dvdy)
+                        x_ = (2.0 * x_ - 1.0) * mat_params[m, 0]
+                        y_ = (2.0 * y_ - 1.0) * mat_params[m, 0]
+                        z_ = 2.0 * z_ - 1.0
+                        P0 = x_ * T0 + y_ * B0 + z_ * M0
+                        P1 = x_ * T1 + y_ * B1 + z_ * M1
+                        P2 = x_ * T2 + y_ * B2 + z_ * M2
+                        pl2 = math.sqrt(P0 * P0 + P1 * P1 + P2 * P2)
+                        if pl2 > 1e-12:
+                            N0 = s0 * P0 / pl2
+                            N1 = s0 * P1 / pl2
+                            N2 = s0 * P2 / pl2
             # Blinn-Phong
             dif = ambient
             spec = 0.0
+            n_exp = shininess
+            n_norm = 1.0
+            if rough >= 0.0:
+                n_exp, n_norm = _lobe(rough, min_alpha, shininess)
+            cc = mat_params[m, 2]
+            c_exp, c_norm = _lobe(mat_params[m, 3], min_alpha, shininess)
             for k in range(nlights):
                 L0 = lights[k, 0]
                 L1 = lights[k, 1]
@@ -622,7 +768,14 @@ def _shade(tri_id, sx, sy, iw, faces, pos, nrm, uv, face_mat, mat_tex, mat_color
                 if hl > 1e-12:
                     ndh = (N0 * H0 + N1 * H1 + N2 * H2) / hl
                     if ndh > 0.0:
-                        spec += lights[k, 4] * ndh ** shininess
+                        if rough >= 0.0:
+                            spec += lights[k, 4] * n_norm * ndh ** n_exp
+                        else:
+                            spec += lights[k, 4] * ndh ** shininess
+                    if cc > 0.0 and G0 * L0 + G1 * L1 + G2 * L2 > 0.0:
+                        gdh = (G0 * H0 + G1 * H1 + G2 * H2) / hl
+                        if gdh > 0.0:
+                            spec += cc * cc_spec * lights[k, 4] * c_norm * gdh ** c_exp
             out[y, x, 0] = cr * dif + spec
             out[y, x, 1] = cg * dif + spec
             out[y, x, 2] = cb * dif + spec
@@ -658,7 +811,7 @@ def _lights() -> np.ndarray:
         d = np.asarray(d, dtype=np.float64)
         d = d / np.linalg.norm(d)
         rows.append([d[0], d[1], d[2], kd, ks])
-    rows.append([AMBIENT, SHININESS, 0.0, 0.0, 0.0])
+    rows.append([AMBIENT, SHININESS, MIN_ALPHA, CLEARCOAT_SPECULAR, 0.0])
     return np.asarray(rows, dtype=np.float64)
 
 
@@ -683,6 +836,7 @@ def _render_geometry(geo: _Geometry, width: int, height: int, az: float, el: flo
     W, H = width * ssaa, height * ssaa
     pos = (geo.vertices - eye) @ rot.T  # view space: camera looks down -z
     nrm = np.ascontiguousarray(geo.normals @ rot.T)
+    tan = np.ascontiguousarray(np.column_stack([geo.tangents[:, :3] @ rot.T, geo.tangents[:, 3]]))
     w = -pos[:, 2]
     with np.errstate(divide="ignore"):
         iw = np.where(w > 1e-12, 1.0 / w, 0.0)
@@ -695,7 +849,7 @@ def _render_geometry(geo: _Geometry, width: int, height: int, az: float, el: flo
     lin = np.empty((H, W, 3), dtype=np.float32)
     _shade(tri_id, sx, sy, iw, geo.faces, np.ascontiguousarray(pos), nrm, np.ascontiguousarray(geo.uvs),
            geo.face_mat, geo.mat_tex, geo.mat_color, geo.texels, geo.levels, geo.nlevels,
-           _lights(), bg, lin)
+           _lights(), bg, lin, tan, geo.mat_maps, geo.mat_params)
     out = np.empty((height, width, 3), dtype=np.uint8)
     _resolve_srgb(lin, ssaa, out)
     return out
@@ -751,6 +905,50 @@ def turntable(mesh_or_scene, n: int, size=(400, 400), *, elevation_deg: float | 
     return sheet
 
 
+_MAT_PREFIX = "woodbake-preview-material-"
+
+
+def load_scene(asset_path) -> trimesh.Scene:
+    """A GLB / glTF / OBJ as a trimesh scene, with what trimesh drops that the shading uses: a glTF's
+    TANGENT (kept as the vertex attribute `TANGENT_KEY`), its normal texture scale and its
+    KHR_materials_clearcoat (a dict in each geometry's `metadata[PREVIEW_KEY]`)."""
+    asset_path = os.fspath(asset_path)
+    suffix = os.path.splitext(asset_path)[1].lower()
+    if suffix not in (".glb", ".gltf"):
+        return trimesh.load_scene(asset_path)
+    doc, binary = read_doc(Path(asset_path))
+    extras = []
+    for i, mat in enumerate(doc.get("materials", [])):
+        coat = (mat.get("extensions") or {}).get("KHR_materials_clearcoat") or {}
+        extras.append({"name": mat.get("name"), "normal_scale": float((mat.get("normalTexture") or {}).get("scale", 1.0)),
+                       "clearcoat": float(coat.get("clearcoatFactor", 0.0)) if coat else 0.0,
+                       "clearcoat_roughness": float(coat.get("clearcoatRoughnessFactor", 0.0)) if coat else 0.0})
+        mat["name"] = f"{_MAT_PREFIX}{i}"   # how the trimesh material is told apart (restored below)
+    for mesh in doc.get("meshes", []):
+        for prim in mesh.get("primitives", []):
+            attrs = prim.get("attributes", {})
+            if "TANGENT" in attrs:
+                attrs[TANGENT_KEY] = attrs["TANGENT"]   # trimesh keeps "_" attributes as vertex_attributes
+    resolver = trimesh.resolvers.FilePathResolver(asset_path)
+    text = json.dumps(doc).encode("utf-8")
+    if binary is None:
+        scene = trimesh.load_scene(io.BytesIO(text), file_type="gltf", resolver=resolver)
+    else:
+        text += b" " * (-len(text) % 4)
+        binary = binary + b"\0" * (-len(binary) % 4)
+        body = (struct.pack("<II", len(text), CHUNK_JSON) + text + struct.pack("<II", len(binary), CHUNK_BIN) + binary)
+        scene = trimesh.load_scene(io.BytesIO(struct.pack("<III", GLB_MAGIC, 2, 12 + len(body)) + body),
+                                   file_type="glb", resolver=resolver)
+    for geom in scene.geometry.values():
+        mat = getattr(getattr(geom, "visual", None), "material", None)
+        name = getattr(mat, "name", None)
+        if isinstance(name, str) and name.startswith(_MAT_PREFIX):
+            extra = extras[int(name[len(_MAT_PREFIX):])]
+            mat.name = extra["name"]
+            geom.metadata[PREVIEW_KEY] = extra   # metadata survives Scene.dump's copies; material attributes do not
+    return scene
+
+
 def preview_file(asset_path, out_png, size=800, turntable: int = 0) -> None:
     """Load a GLB / glTF / OBJ (with its .mtl and textures) and write a PNG preview atomically.
 
@@ -761,7 +959,7 @@ def preview_file(asset_path, out_png, size=800, turntable: int = 0) -> None:
     if not os.path.isfile(asset_path):
         raise WoodbakeError(f"cannot preview {asset_path}: no such file")
     try:
-        scene = trimesh.load_scene(asset_path)
+        scene = load_scene(asset_path)
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise WoodbakeError(f"cannot preview {asset_path}: trimesh could not load it ({exc})") from exc
     if turntable and int(turntable) > 0:
