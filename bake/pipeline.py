@@ -27,7 +27,7 @@ from bake.specimen import library as specimen_mod
 from bake.specimen.synthmap import build as build_synthesis
 from bake.specimen.scale import choose_scale, enlargement, fit_scale, mesh_units_m, ring_reach
 from bake.texel.raster import TexelPlan
-from bake.texture.bake import bake_texture
+from bake.texture.bake import bake_pbr, bake_texture
 from bake.texture import pbr as pbr_mod
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
@@ -149,7 +149,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     else:
         tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
         frames = pbr_mod.frame_table(points, atlas.vertices, atlas.faces, atlas.normals, tangents)
-        rgb, mask, evaluated, images = pbr_mod.bake_pbr(
+        rgb, mask, evaluated, images = bake_pbr(
             plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames,
             pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline)
         pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}

@@ -5,7 +5,7 @@ against the colour-only bake (--maps base), 2048² / 16 samples on a 20k-face me
 
 Prints the median of REPEATS (default 3) of the summary's bake_s (wall: the kernel pass, including
 the PBR specimen preparation) and pad_s for each variant, run alternately, and their ratio to base;
-and the process CPU time (user + sys) of the pass itself (baker.bake_texture / pbr.bake_pbr), which
+and the process CPU time (user + sys) of the pass itself (texture.bake.bake_texture / bake_pbr), which
 other work on a shared machine disturbs much less than the wall time.
 """
 
@@ -20,7 +20,6 @@ from pathlib import Path
 import trimesh
 
 import bake.pipeline as pipeline_mod
-import bake.texture.pbr as pbr_mod
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
 
@@ -38,7 +37,7 @@ def _timed(fn):
 
 
 pipeline_mod.bake_texture = _timed(pipeline_mod.bake_texture)
-pbr_mod.bake_pbr = _timed(pbr_mod.bake_pbr)
+pipeline_mod.bake_pbr = _timed(pipeline_mod.bake_pbr)
 
 VARIANTS = {"base": dict(maps="base"), "full raw": dict(), "full varnished": dict(finish="varnished")}
 

@@ -18,6 +18,7 @@ import math
 import os
 import threading
 from pathlib import Path
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -25,9 +26,10 @@ from numba import njit
 
 from bake.colour import encode_srgb8_lut, srgb8_luts
 from bake.texel.raster import centre_order, tile_owners, tile_window
+from bake.texture.pbr import gather_with_latewood, latewood_sample, maps_args, no_maps, prepare_pbr_specimen, store_maps
 from bake.wood.model import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
 from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
-from bake.wood.synthesis import disabled_args, synth_gather
+from bake.wood.synthesis import synth_gather
 
 COVERED, GUTTER = 1, 2
 _HALF = np.float32(0.5)
@@ -79,13 +81,47 @@ def _needs_footprints(cj, tri, fp, px, py, a, m, gain, k1):
     return False
 
 
+class PlanArgs(NamedTuple):
+    """The texel plan as the kernel reads it (`plan_args`)."""
+
+    q: np.ndarray            # raster.TexelPlan arrays: triangle set-up, per-tile triangle lists
+    geom: np.ndarray         # (T, 11) per triangle: texel origin, texture point, dX/dx, dX/dy
+    start: np.ndarray
+    items: np.ndarray
+    resolution: int
+    tile: int
+    padding: int
+    n: int                   # raster sub-samples per texel side (N x N = --samples)
+    order: np.ndarray        # raster.centre_order(n)
+    sub: np.ndarray          # per triangle the sub-sample grid its texels take (prefilter.sub_grid)
+    cj: np.ndarray           # per triangle |dX/dx| + |dX/dy| (texel_reach)
+
+
+class WoodArgs(NamedTuple):
+    """How a sample's colour is looked up (eq. 1-7) and encoded (`wood_args`)."""
+
+    spec4: np.ndarray        # wood.prepare_specimen (PBR: L in channel 3, pbr.prepare_pbr_specimen)
+    centre_u: np.float32
+    mode: int                # wood.model.MODE_*
+    amps: np.ndarray         # eq. 4 terms (or the disc's ring table, wood.model.ring_table)
+    freqs: np.ndarray
+    pf: tuple                # wood.prefilter.Prefilter.args() (filter 0 = point samples, the contract)
+    bsp: bool                # eq. 7 by B-spline at lookup time: point samples read the cubic B-spline
+    lut: np.ndarray          # colour.srgb8_luts: the 8-bit sRGB encoder
+    thr: np.ndarray
+
+
 @njit(cache=True, error_model="numpy")
-def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
-               freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, syn, synth):
-    """Bake one tile into `rgb` and `mask`; returns the wood samples evaluated. Tiles run on plain
-    threads (`bake_texture`), not in a numba prange: the tile body compiled under numba's parallel
-    passes took ~3 minutes on the first run; as an ordinary function it takes seconds."""
+def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
+    """Bake one tile into `rgb` and `mask` (and, when ma.on, the PBR maps of `ma`, a pbr.MapArgs);
+    returns the wood samples evaluated. `syn` is specimen.synthmap.SynthMap.args() (eq. 7 by
+    synthesis at lookup time) or None: then numba prunes that branch and never compiles it. Tiles run on plain threads (`run_tiles`), not in a numba
+    prange: the tile body compiled under numba's parallel passes took ~3 minutes on the first run;
+    as an ordinary function it takes seconds. Colour-only and PBR bakes are one compiled function."""
+    q, geom, start, items, resolution, tile, padding, n, order, sub, cj = pa
+    spec4, centre_u, mode, amps, freqs, pf, bsp, lut, thr = wa
     fid, pyr, levels, scales, sat, pfp = pf
+    maps = ma.on
     gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
     bend_k = pfp[4]
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
@@ -102,10 +138,13 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
     cap = (x1 - x0) * nn
     px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
     cols = np.empty(x1 - x0, np.int64)
+    own = np.empty(x1 - x0, np.int64)
     tri = np.empty(cap, np.int32)
     fp = np.empty((6, cap if fid != 0 else 1), np.float32)
     beg = np.empty(x1 - x0 + 1, np.int64)
     need = np.zeros(x1 - x0, np.bool_)
+    r0 = np.float32(ma.fin[0])
+    rs = np.float32(ma.fin[1])
     cnt = 0
     for k in range(y0, y1):
         m = 0
@@ -129,6 +168,7 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
                     fp[5, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
             beg[m] = ms
             cols[m] = i
+            own[m] = owner
             m += 1
             ms += nsub * nsub
         if m == 0:
@@ -152,20 +192,33 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
             ar = np.float32(0.0)
             ag = np.float32(0.0)
             ab = np.float32(0.0)
+            a2 = np.float32(0.0)       # the maps' sums (store_maps)
+            gx = np.float32(0.0)
+            gy = np.float32(0.0)
+            gz = np.float32(0.0)
+            cx = np.float32(0.0)
+            cy = np.float32(0.0)
+            cz = np.float32(0.0)
+            sw = np.float32(0.0)
             inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
+            tapped = False
+            lw = dr = dt = dz = np.float32(0.0)
             for s in range(beg[t], beg[t + 1]):
                 if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
                                 and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
                     # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
                     # same bilinear tap (prefilter.tap_sat), only cheaper
-                    if synth:  # eq. 7 by synthesis, at lookup time (bake.wood.synthesis)
+                    if syn is not None:  # eq. 7 by synthesis, at lookup time (bake.wood.synthesis)
                         r, g, b = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, False, pf,
                                                fp[0, 0], fp[0, 0], fp[0, 0], fp[0, 0], base)
                     elif bsp:    # eq. 7 by B-spline, at lookup time
                         r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                    elif maps:   # the colour and the latewood indicator from the same four-channel taps
+                        r, g, b, lw, dr, dt, dz = gather_with_latewood(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                        tapped = True
                     else:
                         r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                elif synth:
+                elif syn is not None:
                     r, g, b = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, True, pf,
                                            fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
                 else:
@@ -174,31 +227,36 @@ def _bake_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, 
                 ar += r
                 ag += g
                 ab += b
+                if maps:   # the latewood indicator (channel 3 of the specimen) and its gradient terms
+                    if not tapped:
+                        lw, dr, dt, dz = latewood_sample(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                    tapped = False
+                    gx += dr
+                    gy += dt
+                    gz += dz
+                    rho = r0 - rs * lw
+                    a2 += rho * rho
+                    sw += wt[s]
+                    cx += px[s]
+                    cy += py[s]
+                    cz += pz[s]
             i = cols[t]
             rgb[k, i, 0] = encode_srgb8_lut(lut, thr, ar * inv)
             rgb[k, i, 1] = encode_srgb8_lut(lut, thr, ag * inv)
             rgb[k, i, 2] = encode_srgb8_lut(lut, thr, ab * inv)
+            if maps:
+                store_maps(k, i, ma.frames[own[t]], inv, a2, gx, gy, gz, cx, cy, cz, sw, mode, amps, freqs, ma)
         cnt += ms
     return cnt
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def bake_tiles(q, geom, start, items, resolution, tile, padding, n, order,
-               spec4, centre_u, mode, amps, freqs, lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts,
-               syn, synth):
-    """Bake tiles tile_ids[w], tile_ids[w + nw], ... into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8,
-    their sample counts into `counts`. Worker w of nw (`bake_texture` runs one thread per worker:
-    nogil, so they run in parallel, and no parallel compiler pass is needed).
-
-    `spec4` is the specimen from wood.prepare_specimen; `pf` = bake.wood.prefilter.Prefilter.args()
-    (filter 0 = point samples, the contract); per triangle t, a texel it owns takes sub[t] x sub[t]
-    sub-samples (prefilter.sub_grid; <= n) and cj[t] = |dX/dx| + |dX/dy| (float32); `bsp` reads
-    the point samples from the specimen's cubic B-spline (eq. 7 at lookup time) instead of bilinear;
-    `synth` reads every sample through the synthesis map `syn` (bake.specimen.synthmap.SynthMap.args()).
-    """
+def bake_tiles(pa, wa, ma, syn, rgb, mask, tile_ids, w, nw, counts):
+    """Bake tiles tile_ids[w], tile_ids[w + nw], ... into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8
+    (and the maps of `ma`), their sample counts into `counts`. Worker w of nw (`run_tiles` runs one
+    thread per worker: nogil, so they run in parallel, and no parallel compiler pass is needed)."""
     for j in range(w, tile_ids.shape[0], nw):
-        counts[j] = _bake_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
-                               centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, syn, synth)
+        counts[j] = _bake_tile(tile_ids[j], pa, wa, ma, syn, rgb, mask)
 
 
 def tile_order(plan) -> np.ndarray:
@@ -240,6 +298,33 @@ def run_tiles(plan, bake_share, progress=None) -> int:
     return total
 
 
+def plan_args(plan, samples: int, prefilter_name: str, sub=None) -> PlanArgs:
+    """PlanArgs of a raster.TexelPlan at `samples` per texel (sub: prefilter.sub_grid, made here if None)."""
+    n = int(round(math.sqrt(samples)))
+    if sub is None:
+        sub = sub_grid(plan.geom, n, prefilter_name)
+    return PlanArgs(plan.q, plan.geom, plan.start, plan.items, plan.resolution, plan.tile, plan.padding, n,
+                    centre_order(n), sub, texel_reach(plan.geom))
+
+
+def wood_args(spec4, centre_u, mode, amps, freqs, prefilter=None, bspline=False) -> WoodArgs:
+    """WoodArgs of a prepared specimen (wood.prepare_specimen), the eq. 4 terms, a prefilter (None:
+    point samples) and eq. 7 by B-spline (`bspline`)."""
+    lut, thr = srgb8_luts()
+    pf = (prefilter or no_prefilter()).args()
+    return WoodArgs(spec4, np.float32(centre_u), int(mode), amps, freqs, pf, bool(bspline), lut, thr)
+
+
+def _bake(pa: PlanArgs, wa: WoodArgs, ma, synth, plan, progress):
+    res = pa.resolution
+    rgb = np.zeros((res, res, 3), np.uint8)
+    mask = np.zeros((res, res), np.uint8)
+    syn = synth.args() if synth is not None else None
+    total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles(pa, wa, ma, syn, rgb, mask, ids, w, nw, counts),
+                      progress)
+    return rgb, mask, total
+
+
 def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None, sub=None,
                  bspline=False, synth=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
@@ -250,24 +335,22 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space divided by C);
     `synth` (a bake.specimen.synthmap.SynthMap) makes every sample read the specimen enlarged by synthesis.
     """
-    prefilter = prefilter or no_prefilter()
-    pf = prefilter.args()
-    n = int(round(math.sqrt(samples)))
-    if sub is None:
-        sub = sub_grid(plan.geom, n, prefilter.name)
-    res = plan.resolution
-    rgb = np.zeros((res, res, 3), np.uint8)
-    mask = np.zeros((res, res), np.uint8)
-    order = centre_order(n)
-    spec4 = prepare_specimen(spec)
-    lut, thr = srgb8_luts()
-    cj = texel_reach(plan.geom)
-    syn = synth.args() if synth is not None else disabled_args()
-    args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
-            np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask)
-    total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles(
-        *args, ids, pf, w, nw, sub, cj, bool(bspline), counts, syn, synth is not None), progress)
-    return rgb, mask, total
+    pa = plan_args(plan, samples, (prefilter or no_prefilter()).name, sub)
+    wa = wood_args(prepare_specimen(spec), centre_u, mode, amps, freqs, prefilter, bspline)
+    return _bake(pa, wa, no_maps(), synth, plan, progress)
+
+
+def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish, progress=None,
+             prefilter=None, sub=None, bspline=False):
+    """`bake_texture` with the PBR maps, in the same one pass (texture.pbr): (rgb, mask, samples
+    evaluated, maps) with maps = {"mr": (R, R, 3) metallicRoughness (R 255, G roughness, B metallic 0),
+    "normal": (R, R, 3) tangent-space normal map, "anisotropy": (R, R, 3) or None}. `frames` is
+    pbr.frame_table of the plan's faces, `finish` a pbr.Finish."""
+    pa = plan_args(plan, samples, (prefilter or no_prefilter()).name, sub)
+    wa = wood_args(prepare_pbr_specimen(spec), centre_u, mode, amps, freqs, prefilter, bspline)
+    ma = maps_args(plan.resolution, frames, finish)
+    rgb, mask, total = _bake(pa, wa, ma, None, plan, progress)
+    return rgb, mask, total, {"mr": ma.mr, "normal": ma.nrm, "anisotropy": ma.ani if finish.anisotropy > 0 else None}
 
 
 def kernels_cached() -> bool:

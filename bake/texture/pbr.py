@@ -28,17 +28,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from bake.errors import UsageError
-from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
-from bake.texel.raster import centre_order, tile_owners, tile_window
-from bake.wood.model import (_F1, _INV_PI, _U1, _axis, batch_buffers, prepare_specimen, ring_table, shape_eta, sin32,
-                   wood_coords, wood_gather_bspline, wood_gather_one)
-from bake.colour import encode_srgb8_lut, srgb8_luts
-from bake.texture.bake import COVERED, GUTTER, _HALF, _needs_footprints, _texel, run_tiles, texel_reach
+from bake.wood.model import (_F0, _F1, _INV_PI, _U1, MODE_REVOLVE, _axis, _tap4_at, prepare_specimen, ring_table,
+                             shape_eta, sin32)
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
 FINISH_NAMES = ("raw", "oiled", "varnished")
@@ -243,12 +240,11 @@ def _chain(x, y, wbar, mode, amps, freqs):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _tap_l(spec4, j0, fy, u, ww):
-    """The latewood indicator (channel 3 of the prepared specimen) by the colour's bilinear tap at
-    column u, rows j0 and j0 + 1 (`_axis` of v): (L, dL/du, dL/dv)."""
+def _tap_l_at(spec4, i0, fx, j0, fy):
+    """The latewood indicator (channel 3 of the prepared specimen) by the colour's bilinear tap at the
+    `_axis` indices and fractions of the colour's own tap: (L, dL/du, dL/dv)."""
     j1 = j0 + _U1
     gy_ = _F1 - fy
-    i0, fx = _axis(u, ww)
     i1 = i0 + _U1
     gx_ = _F1 - fx
     c00 = spec4[j0, i0, 3]
@@ -259,248 +255,146 @@ def _tap_l(spec4, j0, fy, u, ww):
             (c10 - c00) * gy_ + (c11 - c01) * fy, (c01 - c00) * gx_ + (c11 - c10) * fx)
 
 
-@njit(cache=True, error_model="numpy")
-def _pbr_tile(tid, q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps,
-              freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, frames, fin, mr, nrm, ani):
-    """`baker._bake_tile` with the PBR maps: the same colour (same code path, bit for bit), and per
-    texel the roughness (mr G channel), the normal map and the anisotropy direction/strength.
-    fin = (rough, rough_span, depth, anisotropy > 0)."""
-    fid, pyr, levels, scales, sat, pfp = pf
-    gain = pfp[3]
-    bend_k = pfp[4]
-    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))
-    nn = n * n
-    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
-    win = tile_window(tid, resolution, tile, padding)
-    x0, y0, x1, y1, wx0, wy0 = win[0], win[1], win[2], win[3], win[4], win[5]
-    if start[tid] == start[tid + 1]:
-        for k in range(y0, y1):
-            for i in range(x0, x1):
-                mask[k, i] = 0
-        return 0
-    sid, prim, gut = tile_owners(q, start, items, tid, n, order, win, padding)
-    cap = (x1 - x0) * nn
-    px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
-    cols = np.empty(x1 - x0, np.int64)
-    own = np.empty(x1 - x0, np.int64)
-    tri = np.empty(cap, np.int32)
-    fp = np.empty((6, cap if fid != 0 else 1), np.float32)
-    beg = np.empty(x1 - x0 + 1, np.int64)
-    need = np.zeros(x1 - x0, np.bool_)
-    r0 = np.float32(fin[0])
-    rs = np.float32(fin[1])
-    depth = np.float32(fin[2])
-    do_ani = fin[3] > 0
+@njit(cache=True, inline="always", error_model="numpy")
+def latewood_sample(spec4, mode, u1, u2, v, wt):
+    """L at one sample by the colour's bilinear taps of channel 3, with its eq. 1-3 derivatives:
+    (L, dL/d rr, dL/d(theta / pi), dL/dv), rr the perturbed radius (u1 = uc - rr, u2 = uc + rr) and
+    v = hs/2 + z (eq. 1); the blend of eq. 3 is L = w L(u1) + (1 - w) L(u2), w = theta / pi."""
     ww = np.float32(spec4.shape[1] - 3)
-    hh = np.float32(spec4.shape[0] - 3)
-    cnt = 0
-    for k in range(y0, y1):
-        m = 0
-        ms = 0
-        for i in range(x0, x1):
-            owner = prim[k - wy0, i - wx0]
-            fixed = False
-            mk = COVERED
-            if owner < 0:
-                owner = gut[k - y0, i - x0]
-                fixed = True
-                mk = GUTTER
-            if owner < 0:
-                mask[k, i] = 0
-                continue
-            mask[k, i] = mk
-            nsub = sub[owner]
-            _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
-            if fid != 0:
-                for s in range(ms, ms + nsub * nsub):
-                    fp[5, s] = np.float32(0.5 / nsub)
-            beg[m] = ms
-            cols[m] = i
-            own[m] = owner
-            m += 1
-            ms += nsub * nsub
-        if m == 0:
-            continue
-        beg[m] = ms
-        wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
-        if fid != 0:
-            t = 0
-            while t < m:
-                t0 = t
-                while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, px, py, beg[t], beg[t + 1],
-                                                                  gain, bend_k)):
-                    need[t] = True
-                    t += 1
-                if t > t0:
-                    footprint_row(px, py, tri, beg[t0], beg[t], geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
-                if t < m:
-                    need[t] = False
-                    t += 1
-        for t in range(m):
-            ar = np.float32(0.0)
-            ag = np.float32(0.0)
-            ab = np.float32(0.0)
-            a2 = np.float32(0.0)
-            gx = np.float32(0.0)
-            gy = np.float32(0.0)
-            gz = np.float32(0.0)
-            cx = np.float32(0.0)
-            cy = np.float32(0.0)
-            cz = np.float32(0.0)
-            sw = np.float32(0.0)
-            inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
-            for s in range(beg[t], beg[t + 1]):
-                if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
-                                and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
-                    if bsp:
-                        r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                    else:
-                        r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                else:
-                    r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
-                                              wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
-                ar += r
-                ag += g
-                ab += b
-                # the latewood indicator (4th channel of the taps just made) and its u, v gradient
-                j0, fy = _axis(vv[s], hh)
-                l1, da, db = _tap_l(spec4, j0, fy, u1[s], ww)
-                if mode == 0:
-                    lw = l1
-                    gx -= da                                  # u1 = uc - r
-                    gz += db
-                else:
-                    l2, da2, db2 = _tap_l(spec4, j0, fy, u2[s], ww)
-                    w1 = wt[s]
-                    w2 = _F1 - w1
-                    lw = w1 * l1 + w2 * l2
-                    gx += w2 * da2 - w1 * da                  # d/d rr: u1 = uc - rr, u2 = uc + rr
-                    gz += w1 * db + w2 * db2                  # v = hs/2 + z
-                    gy += l1 - l2                             # d/d(theta / pi) of eq. 3
-                rho = r0 - rs * lw
-                a2 += rho * rho
-                sw += wt[s]
-                cx += px[s]
-                cy += py[s]
-                cz += pz[s]
-            i = cols[t]
-            rgb[k, i, 0] = encode_srgb8_lut(lut, thr, ar * inv)
-            rgb[k, i, 1] = encode_srgb8_lut(lut, thr, ag * inv)
-            rgb[k, i, 2] = encode_srgb8_lut(lut, thr, ab * inv)
-            rho = math.sqrt(max(a2 * inv, 0.0))
-            mr[k, i, 0] = 255
-            mr[k, i, 1] = np.uint8(min(max(int(rho * 255.0 + 0.5), 0), 255))
-            mr[k, i, 2] = 0
-            # the shader's frame at the texel (owner face, interpolated at the samples' mean point)
-            fr = frames[own[t]]
-            qx = cx * inv - fr[0]
-            qy = cy * inv - fr[1]
-            qz = cz * inv - fr[2]
-            bb = fr[3] * qx + fr[4] * qy + fr[5] * qz
-            bc = fr[6] * qx + fr[7] * qy + fr[8] * qz
-            nx = fr[9] + bb * fr[12] + bc * fr[15]
-            ny = fr[10] + bb * fr[13] + bc * fr[16]
-            nz = fr[11] + bb * fr[14] + bc * fr[17]
-            tx_ = fr[18] + bb * fr[21] + bc * fr[24]
-            ty_ = fr[19] + bb * fr[22] + bc * fr[25]
-            tz_ = fr[20] + bb * fr[23] + bc * fr[26]
-            bx = fr[27] + bb * fr[30] + bc * fr[33]
-            by = fr[28] + bb * fr[31] + bc * fr[34]
-            bz = fr[29] + bb * fr[32] + bc * fr[35]
-            ln = math.sqrt(nx * nx + ny * ny + nz * nz) + 1e-30
-            nx, ny, nz = nx / ln, ny / ln, nz / ln
-            ln = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_) + 1e-30
-            tx_, ty_, tz_ = tx_ / ln, ty_ / ln, tz_ / ln
-            ln = math.sqrt(bx * bx + by * by + bz * bz) + 1e-30
-            bx, by, bz = bx / ln, by / ln, bz / ln
-            # inverse of the frame [T B N] by its cofactors: rows B x N, N x T, T x B over det
-            c1x = by * nz - bz * ny
-            c1y = bz * nx - bx * nz
-            c1z = bx * ny - by * nx
-            c2x = ny * tz_ - nz * ty_
-            c2y = nz * tx_ - nx * tz_
-            c2z = nx * ty_ - ny * tx_
-            c3x = ty_ * bz - tz_ * by
-            c3y = tz_ * bx - tx_ * bz
-            c3z = tx_ * by - ty_ * bx
-            det = tx_ * c1x + ty_ * c1y + tz_ * c1z
-            if abs(det) < 1e-6:
-                det = 1e-6
-            # texture-space gradient of L by the chain rule (factors at the mean point), then the
-            # perturbed normal: N - depth * (gradient of h on the tangent plane)
-            drx, dry, dtx, dty = _chain(cx * inv, cy * inv, sw * inv, mode, amps, freqs)
-            hr = gx * inv * depth
-            ht = gy * inv * depth * _INV_PI
-            sx = hr * drx + ht * dtx
-            sy = hr * dry + ht * dty
-            sz = gz * inv * depth
-            dn = sx * nx + sy * ny + sz * nz
-            px_ = nx - (sx - dn * nx)
-            py_ = ny - (sy - dn * ny)
-            pz_ = nz - (sz - dn * nz)
-            mx = (c1x * px_ + c1y * py_ + c1z * pz_) / det
-            my = (c2x * px_ + c2y * py_ + c2z * pz_) / det
-            mz = (c3x * px_ + c3y * py_ + c3z * pz_) / det
-            ln = math.sqrt(mx * mx + my * my + mz * mz) + 1e-30
-            nrm[k, i, 0] = np.uint8(min(max(int((mx / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-            nrm[k, i, 1] = np.uint8(min(max(int((my / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-            nrm[k, i, 2] = np.uint8(min(max(int((mz / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-            if do_ani:   # fibre direction: the trunk axis (texture z) on the tangent plane
-                ex = -nz * nx
-                ey = -nz * ny
-                ez = 1.0 - nz * nz
-                st = math.sqrt(max(ez, 0.0))                  # |axis on the plane| = sin(axis, normal)
-                ax = (c1x * ex + c1y * ey + c1z * ez) / det
-                ay = (c2x * ex + c2y * ey + c2z * ez) / det
-                la = math.sqrt(ax * ax + ay * ay)
-                if la < 1e-9:
-                    ax, ay, la = 1.0, 0.0, 1.0
-                ani[k, i, 0] = np.uint8(min(max(int((ax / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-                ani[k, i, 1] = np.uint8(min(max(int((ay / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-                ani[k, i, 2] = np.uint8(min(max(int(st * 255.0 + 0.5), 0), 255))
-        cnt += ms
-    return cnt
+    j0, fy = _axis(v, np.float32(spec4.shape[0] - 3))
+    i0, fx = _axis(u1, ww)
+    l1, da, db = _tap_l_at(spec4, i0, fx, j0, fy)
+    if mode == MODE_REVOLVE:
+        return l1, -da, _F0, db
+    i2, fx2 = _axis(u2, ww)
+    l2, da2, db2 = _tap_l_at(spec4, i2, fx2, j0, fy)
+    w2 = _F1 - wt
+    return wt * l1 + w2 * l2, w2 * da2 - wt * da, l1 - l2, wt * db + w2 * db2
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def bake_tiles_pbr(q, geom, start, items, resolution, tile, padding, n, order, spec4, centre_u, mode, amps, freqs,
-                   lut, thr, rgb, mask, tile_ids, pf, w, nw, sub, cj, bsp, counts, frames, fin, mr, nrm, ani):
-    """`baker.bake_tiles` for `_pbr_tile` (worker w of nw)."""
-    for j in range(w, tile_ids.shape[0], nw):
-        counts[j] = _pbr_tile(tile_ids[j], q, geom, start, items, resolution, tile, padding, n, order, spec4,
-                              centre_u, mode, amps, freqs, lut, thr, rgb, mask, pf, sub, cj, bsp, frames,
-                              fin, mr, nrm, ani)
+@njit(cache=True, inline="always", error_model="numpy")
+def gather_with_latewood(spec4, mode, u1, u2, v, wt):
+    """wood.model.wood_gather_one and `latewood_sample` from one set of taps (the same expressions,
+    so the same values): (r, g, b, L, dL/d rr, dL/d(theta / pi), dL/dv)."""
+    ww = np.float32(spec4.shape[1] - 3)
+    j0, fy = _axis(v, np.float32(spec4.shape[0] - 3))
+    i0, fx = _axis(u1, ww)
+    r1, g1, b1 = _tap4_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
+    l1, da, db = _tap_l_at(spec4, i0, fx, j0, fy)
+    if mode == MODE_REVOLVE:
+        return r1, g1, b1, l1, -da, _F0, db
+    i2, fx2 = _axis(u2, ww)
+    r2, g2, b2 = _tap4_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
+    l2, da2, db2 = _tap_l_at(spec4, i2, fx2, j0, fy)
+    q = _F1 - wt                                         # eq. 3
+    return (r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q,
+            wt * l1 + q * l2, q * da2 - wt * da, l1 - l2, wt * db + q * db2)
 
 
-def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish: Finish, progress=None,
-             prefilter=None, sub=None, bspline=False):
-    """`baker.bake_texture` with the PBR maps, in the same one pass: (rgb, mask, samples evaluated,
-    maps) with maps = {"mr": (R, R, 3) metallicRoughness (R 255, G roughness, B metallic 0),
-    "normal": (R, R, 3) tangent-space normal map, "anisotropy": (R, R, 3) or None}. `frames` is
-    `frame_table` of the plan's faces."""
-    prefilter = prefilter or no_prefilter()
-    pf = prefilter.args()
-    n = int(round(math.sqrt(samples)))
-    if sub is None:
-        sub = sub_grid(plan.geom, n, prefilter.name)
-    res = plan.resolution
-    rgb = np.zeros((res, res, 3), np.uint8)
-    mask = np.zeros((res, res), np.uint8)
-    mr = np.zeros((res, res, 3), np.uint8)
-    nrm = np.zeros((res, res, 3), np.uint8)
-    ani = np.zeros((res, res, 3) if finish.anisotropy > 0 else (1, 1, 3), np.uint8)
-    order = centre_order(n)
-    spec4 = prepare_pbr_specimen(spec)
-    lut, thr = srgb8_luts()
-    cj = texel_reach(plan.geom)
-    fin = np.array([finish.rough, finish.rough_span, finish.depth, 1.0 if finish.anisotropy > 0 else 0.0],
-                   np.float64)
-    frames = np.ascontiguousarray(frames, np.float32)
-    args = (plan.q, plan.geom, plan.start, plan.items, res, plan.tile, plan.padding, n, order, spec4,
-            np.float32(centre_u), mode, amps, freqs, lut, thr, rgb, mask)
-    total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles_pbr(
-        *args, ids, pf, w, nw, sub, cj, bool(bspline), counts, frames, fin, mr, nrm, ani), progress)
-    return rgb, mask, total, {"mr": mr, "normal": nrm, "anisotropy": ani if finish.anisotropy > 0 else None}
+class MapArgs(NamedTuple):
+    """The PBR maps' part of the bake kernel's arguments (`maps_args`; `no_maps` when colour only)."""
+
+    on: bool                # bake the maps at all
+    frames: np.ndarray      # frame_table (F, 36) float32
+    fin: np.ndarray         # (rough, rough_span, depth, anisotropy > 0) float64
+    mr: np.ndarray          # (R, R, 3) uint8 metallicRoughness out
+    nrm: np.ndarray         # (R, R, 3) uint8 tangent-space normal out
+    ani: np.ndarray         # (R, R, 3) uint8 anisotropy out, or (1, 1, 3) when the finish has none
+
+
+def maps_args(resolution: int, frames, finish: Finish) -> MapArgs:
+    res = resolution
+    return MapArgs(True, np.ascontiguousarray(frames, np.float32),
+                   np.array([finish.rough, finish.rough_span, finish.depth, 1.0 if finish.anisotropy > 0 else 0.0],
+                            np.float64),
+                   np.zeros((res, res, 3), np.uint8), np.zeros((res, res, 3), np.uint8),
+                   np.zeros((res, res, 3) if finish.anisotropy > 0 else (1, 1, 3), np.uint8))
+
+
+def no_maps() -> MapArgs:
+    """MapArgs of a colour-only bake: the same types (so one compiled kernel serves both), no outputs."""
+    z = np.zeros((1, 1, 3), np.uint8)
+    return MapArgs(False, np.zeros((1, 36), np.float32), np.zeros(4, np.float64), z, z, z)
+
+
+@njit(cache=True, error_model="numpy")
+def store_maps(k, i, fr, inv, a2, gx, gy, gz, cx, cy, cz, sw, mode, amps, freqs, ma):
+    """Texel (k, i) of the maps from its sub-samples' sums (float32): a2 = sum rho^2, (gx, gy, gz) =
+    sum of (dL/d rr, dL/d(theta/pi), dL/dv), (cx, cy, cz) = sum of the points, sw = sum theta / pi;
+    `fr` the owner face's row of frame_table, `inv` 1 / samples. Roughness as the sqrt of the mean
+    rho^2; the normal from the mean gradient of h = depth L, by the chain rule at the mean point."""
+    fin = ma.fin
+    depth = np.float32(fin[2])
+    rho = math.sqrt(max(a2 * inv, 0.0))
+    ma.mr[k, i, 0] = 255
+    ma.mr[k, i, 1] = np.uint8(min(max(int(rho * 255.0 + 0.5), 0), 255))
+    ma.mr[k, i, 2] = 0
+    # the shader's frame at the texel (owner face, interpolated at the samples' mean point)
+    qx = cx * inv - fr[0]
+    qy = cy * inv - fr[1]
+    qz = cz * inv - fr[2]
+    bb = fr[3] * qx + fr[4] * qy + fr[5] * qz
+    bc = fr[6] * qx + fr[7] * qy + fr[8] * qz
+    nx = fr[9] + bb * fr[12] + bc * fr[15]
+    ny = fr[10] + bb * fr[13] + bc * fr[16]
+    nz = fr[11] + bb * fr[14] + bc * fr[17]
+    tx_ = fr[18] + bb * fr[21] + bc * fr[24]
+    ty_ = fr[19] + bb * fr[22] + bc * fr[25]
+    tz_ = fr[20] + bb * fr[23] + bc * fr[26]
+    bx = fr[27] + bb * fr[30] + bc * fr[33]
+    by = fr[28] + bb * fr[31] + bc * fr[34]
+    bz = fr[29] + bb * fr[32] + bc * fr[35]
+    ln = math.sqrt(nx * nx + ny * ny + nz * nz) + 1e-30
+    nx, ny, nz = nx / ln, ny / ln, nz / ln
+    ln = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_) + 1e-30
+    tx_, ty_, tz_ = tx_ / ln, ty_ / ln, tz_ / ln
+    ln = math.sqrt(bx * bx + by * by + bz * bz) + 1e-30
+    bx, by, bz = bx / ln, by / ln, bz / ln
+    # inverse of the frame [T B N] by its cofactors: rows B x N, N x T, T x B over det
+    c1x = by * nz - bz * ny
+    c1y = bz * nx - bx * nz
+    c1z = bx * ny - by * nx
+    c2x = ny * tz_ - nz * ty_
+    c2y = nz * tx_ - nx * tz_
+    c2z = nx * ty_ - ny * tx_
+    c3x = ty_ * bz - tz_ * by
+    c3y = tz_ * bx - tx_ * bz
+    c3z = tx_ * by - ty_ * bx
+    det = tx_ * c1x + ty_ * c1y + tz_ * c1z
+    if abs(det) < 1e-6:
+        det = 1e-6
+    # texture-space gradient of L by the chain rule (factors at the mean point), then the
+    # perturbed normal: N - depth * (gradient of h on the tangent plane)
+    drx, dry, dtx, dty = _chain(cx * inv, cy * inv, sw * inv, mode, amps, freqs)
+    hr = gx * inv * depth
+    ht = gy * inv * depth * _INV_PI
+    sx = hr * drx + ht * dtx
+    sy = hr * dry + ht * dty
+    sz = gz * inv * depth
+    dn = sx * nx + sy * ny + sz * nz
+    px_ = nx - (sx - dn * nx)
+    py_ = ny - (sy - dn * ny)
+    pz_ = nz - (sz - dn * nz)
+    mx = (c1x * px_ + c1y * py_ + c1z * pz_) / det
+    my = (c2x * px_ + c2y * py_ + c2z * pz_) / det
+    mz = (c3x * px_ + c3y * py_ + c3z * pz_) / det
+    ln = math.sqrt(mx * mx + my * my + mz * mz) + 1e-30
+    ma.nrm[k, i, 0] = np.uint8(min(max(int((mx / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+    ma.nrm[k, i, 1] = np.uint8(min(max(int((my / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+    ma.nrm[k, i, 2] = np.uint8(min(max(int((mz / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+    if fin[3] > 0:   # fibre direction: the trunk axis (texture z) on the tangent plane
+        ex = -nz * nx
+        ey = -nz * ny
+        ez = 1.0 - nz * nz
+        st = math.sqrt(max(ez, 0.0))                  # |axis on the plane| = sin(axis, normal)
+        ax = (c1x * ex + c1y * ey + c1z * ez) / det
+        ay = (c2x * ex + c2y * ey + c2z * ez) / det
+        la = math.sqrt(ax * ax + ay * ay)
+        if la < 1e-9:
+            ax, ay, la = 1.0, 0.0, 1.0
+        ma.ani[k, i, 0] = np.uint8(min(max(int((ax / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+        ma.ani[k, i, 1] = np.uint8(min(max(int((ay / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+        ma.ani[k, i, 2] = np.uint8(min(max(int(st * 255.0 + 0.5), 0), 255))
 
 
 # ----------------------------------------------------------------------------- the material
