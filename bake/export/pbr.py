@@ -58,6 +58,9 @@ def gltf_extra(pbr: dict, fmt: str = "png") -> dict:
     """What bake.gltf.scene_doc needs of a PBR bake: tangents (when a map needs them), material, images
     (encoded as `fmt`: png or jpeg; webp's fallback is the PNG, its WebP images come by `add_webp`)."""
     mat, _, used = material(pbr["maps"], pbr["finish"])
+    if fmt == "jpeg" and "metallicRoughnessTexture" in mat["pbrMetallicRoughness"]:
+        # JPEG leaves the texture's B (metallic, 0) up to 8/255: metallicFactor 0 keeps the wood dielectric
+        mat["pbrMetallicRoughness"]["metallicFactor"] = 0.0
     images = [encode(img, fmt, "data") for img in map_images(pbr)]
     return {"tangents": pbr["tangents"] if needs_tangents(pbr["maps"]) else None, "material": mat,
             "images": images, "extensions": used}

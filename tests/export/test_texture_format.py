@@ -90,7 +90,12 @@ def test_decoded_textures_match_the_png_bake(bakes):
     """Same texture order and material; each decoded texture within a PSNR bound of the PNG bake's;
     WebP's maps (lossless) exactly the PNG's; the normal map's decoded error in degrees, as documented."""
     ref, jpg, webp = Doc(bakes["png"]), Doc(bakes["jpeg"]), Doc(bakes["webp"])
-    assert jpg.doc["materials"] == ref.doc["materials"] == webp.doc["materials"]
+    assert webp.doc["materials"] == ref.doc["materials"]
+    # JPEG: the same material but metallicFactor 0 (the codec leaves metallic B up to a few levels)
+    assert ref.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] == 1.0
+    assert jpg.doc["materials"][0]["pbrMetallicRoughness"].pop("metallicFactor") == 0.0
+    ref.doc["materials"][0]["pbrMetallicRoughness"].pop("metallicFactor")
+    assert jpg.doc["materials"] == ref.doc["materials"]
     assert [t["source"] for t in jpg.doc["textures"]] == [t["source"] for t in ref.doc["textures"]] == [0, 1, 2, 3]
     normal = ref.doc["materials"][0]["normalTexture"]["index"]
     for i in range(4):
