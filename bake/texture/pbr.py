@@ -168,8 +168,10 @@ def frame_table(points, vertices, faces, normals, tangents) -> np.ndarray:
 
     [0:3] the texture-space corner P_a, [3:9] W (2 x 3) with barycentrics (b, c) = W (P - P_a), then
     N, T, B (bitangent cross(N, T) w) at corner a and their differences to corners b and c (9 each).
-    Vectors are turned from object to texture space by the face's own rotation (texture space is a
-    similarity of object space per placement), so the frame matches the placement of each part."""
+    Vectors are turned from object to texture space by the face's own rotation Q: texture space is
+    a similarity s Q of object space per placement, so [E_tex / s | n_tex] = Q [E_obj | n_obj] for the
+    edge pairs E and unit normals n, s^2 the ratio of the face's areas; Q follows in closed form
+    (the inverse by cross products), elementwise over all faces."""
     X = np.asarray(points, np.float64)
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
@@ -177,33 +179,42 @@ def frame_table(points, vertices, faces, normals, tangents) -> np.ndarray:
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     tg = np.asarray(tangents, np.float64)
     b = np.cross(n, tg[:, :3]) * tg[:, 3:4]
-    Ea = np.stack([X[f[:, 1]] - X[f[:, 0]], X[f[:, 2]] - X[f[:, 0]]], axis=2)     # (F, 3, 2) texture
-    Eo = np.stack([v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]], axis=2)     # object
-    ca = np.cross(Ea[:, :, 0], Ea[:, :, 1])
-    co = np.cross(Eo[:, :, 0], Eo[:, :, 1])
+    a1, a2 = X[f[:, 1]] - X[f[:, 0]], X[f[:, 2]] - X[f[:, 0]]      # texture-space edges
+    o1, o2 = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]      # object-space edges
+    ca = np.cross(a1, a2)
+    co = np.cross(o1, o2)
     la = np.linalg.norm(ca, axis=1)
     lo = np.linalg.norm(co, axis=1)
     ok = (la > 1e-30) & (lo > 1e-30)
-    ma = np.concatenate([Ea, (ca / np.where(ok, la, 1.0)[:, None])[:, :, None]], axis=2)
-    mo = np.concatenate([Eo, (co / np.where(ok, lo, 1.0)[:, None])[:, :, None]], axis=2)
-    mo[~ok] = np.eye(3)
-    ma[~ok] = np.eye(3)
-    R = ma @ np.linalg.inv(mo)                            # texture <- object, scaled in-plane
-    U, _, Vt = np.linalg.svd(R)                           # nearest rotation (the similarity's)
-    R = U @ Vt
-    g = np.einsum("fij,fjk->fik", np.transpose(Ea, (0, 2, 1)), Ea)               # E^T E (F, 2, 2)
-    det = g[:, 0, 0] * g[:, 1, 1] - g[:, 0, 1] ** 2
-    det = np.where(np.abs(det) > 1e-300, det, 1.0)
-    gi = np.stack([np.stack([g[:, 1, 1], -g[:, 0, 1]], 1), np.stack([-g[:, 1, 0], g[:, 0, 0]], 1)], 1) / det[:, None, None]
-    W = gi @ np.transpose(Ea, (0, 2, 1))                 # (F, 2, 3)
+    sc = np.where(ok, np.sqrt(np.where(ok, la, 1.0) / np.where(ok, lo, 1.0)), 1.0)[:, None]
+    ua = ca / np.where(ok, la, 1.0)[:, None]
+    uo = co / np.where(ok, lo, 1.0)[:, None]
+    # Q = M_a M_o^-1 with M = [e1 e2 u] (columns); M_o^-1 has rows (e2 x u, u x e1, e1 x e2) / det
+    r1, r2, r3 = np.cross(o2, uo), np.cross(uo, o1), co
+    det = np.einsum("ij,ij->i", o1, r1)
+    det = np.where(np.abs(det) > 1e-300, det, 1.0)[:, None]
+    cols = (a1 / sc, a2 / sc, ua)
+
+    def turn(w):                                         # Q w for per-face vectors w (F, 3)
+        c1 = np.einsum("ij,ij->i", r1, w)[:, None] / det
+        c2 = np.einsum("ij,ij->i", r2, w)[:, None] / det
+        c3 = np.einsum("ij,ij->i", r3, w)[:, None] / det
+        out = cols[0] * c1 + cols[1] * c2 + cols[2] * c3
+        return np.where(ok[:, None], out, w)             # degenerate face: the identity
+    g11 = np.einsum("ij,ij->i", a1, a1)                  # W = (E^T E)^-1 E^T, E = [a1 a2]
+    g12 = np.einsum("ij,ij->i", a1, a2)
+    g22 = np.einsum("ij,ij->i", a2, a2)
+    gd = g11 * g22 - g12 * g12
+    gd = np.where(np.abs(gd) > 1e-300, gd, 1.0)[:, None]
     out = np.zeros((len(f), 36), np.float64)
     out[:, 0:3] = X[f[:, 0]]
-    out[:, 3:9] = W.reshape(len(f), 6)
+    out[:, 3:6] = (g22[:, None] * a1 - g12[:, None] * a2) / gd
+    out[:, 6:9] = (g11[:, None] * a2 - g12[:, None] * a1) / gd
     for k, attr in enumerate((n, tg[:, :3], b)):
-        a = np.einsum("fij,fcj->fci", R, attr[f])        # (F, 3 corners, 3)
-        out[:, 9 + 9 * k: 12 + 9 * k] = a[:, 0]
-        out[:, 12 + 9 * k: 15 + 9 * k] = a[:, 1] - a[:, 0]
-        out[:, 15 + 9 * k: 18 + 9 * k] = a[:, 2] - a[:, 0]
+        c0, c1_, c2_ = (turn(attr[f[:, c]]) for c in range(3))
+        out[:, 9 + 9 * k: 12 + 9 * k] = c0
+        out[:, 12 + 9 * k: 15 + 9 * k] = c1_ - c0
+        out[:, 15 + 9 * k: 18 + 9 * k] = c2_ - c0
     return out.astype(np.float32)
 
 
