@@ -28,7 +28,7 @@ from bake.colour import encode_srgb8_lut, srgb8_luts
 from bake.texel.raster import centre_order, tile_owners, tile_window
 from bake.texture.pbr import gather_with_latewood, latewood_sample, maps_args, no_maps, prepare_pbr_specimen, store_maps
 from bake.wood.model import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
-from bake.wood.prefilter import FILTER_SAT, footprint_row, gather_filtered, no_prefilter, sub_grid
+from bake.wood.prefilter import FILTER_SAT, PrefilterArgs, footprint_row, gather_filtered, no_prefilter, sub_grid
 from bake.wood.synthesis import synth_gather
 
 COVERED, GUTTER = 1, 2
@@ -105,7 +105,7 @@ class WoodArgs(NamedTuple):
     mode: int                # wood.model.MODE_*
     amps: np.ndarray         # eq. 4 terms (or the disc's ring table, wood.model.ring_table)
     freqs: np.ndarray
-    pf: tuple                # wood.prefilter.Prefilter.args() (filter 0 = point samples, the contract)
+    pf: PrefilterArgs        # wood.prefilter.Prefilter.args() (filter 0 = point samples, the contract)
     bsp: bool                # eq. 7 by B-spline at lookup time: point samples read the cubic B-spline
     lut: np.ndarray          # colour.srgb8_luts: the 8-bit sRGB encoder
     thr: np.ndarray
@@ -120,10 +120,10 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
     as an ordinary function it takes seconds. Colour-only and PBR bakes are one compiled function."""
     q, geom, start, items, resolution, tile, padding, n, order, sub, cj = pa
     spec4, centre_u, mode, amps, freqs, pf, bsp, lut, thr = wa
-    fid, pyr, levels, scales, sat, pfp = pf
+    fid = pf.fid
     maps = ma.on
-    gain = pfp[3]           # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
-    bend_k = pfp[4]
+    gain = pf.gain          # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
+    bend_k = pf.bend
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
     nn = n * n
     half_h = np.float32((spec4.shape[0] - 3) * 0.5)
@@ -222,8 +222,8 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                     r, g, b = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, True, pf,
                                            fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
                 else:
-                    r, g, b = gather_filtered(fid, pyr, levels, scales, sat, pfp, mode, u1[s], u2[s], vv[s],
-                                              wt[s], fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
+                    r, g, b = gather_filtered(pf, mode, u1[s], u2[s], vv[s], wt[s], fp[0, s], fp[1, s], fp[2, s],
+                                              fp[3, s], base)
                 ar += r
                 ag += g
                 ab += b

@@ -18,6 +18,7 @@ from numba import njit, prange, types
 from numba.extending import overload
 
 from bake.colour import encode_srgb8_lut, srgb8_decode_table, srgb8_luts
+from bake.wood.model import bilerp
 
 
 def _linear(src, dec, y, x, c):
@@ -85,9 +86,9 @@ def _up(src, x, y):
     yb = min(max(y0 + 1, 0), h - 1)
     gx = np.float32(1.0) - fx
     gy = np.float32(1.0) - fy
-    r = (src[ya, xa, 0] * gx + src[ya, xb, 0] * fx) * gy + (src[yb, xa, 0] * gx + src[yb, xb, 0] * fx) * fy
-    g = (src[ya, xa, 1] * gx + src[ya, xb, 1] * fx) * gy + (src[yb, xa, 1] * gx + src[yb, xb, 1] * fx) * fy
-    b = (src[ya, xa, 2] * gx + src[ya, xb, 2] * fx) * gy + (src[yb, xa, 2] * gx + src[yb, xb, 2] * fx) * fy
+    r = bilerp(src[ya, xa, 0], src[ya, xb, 0], src[yb, xa, 0], src[yb, xb, 0], fx, gx, fy, gy)
+    g = bilerp(src[ya, xa, 1], src[ya, xb, 1], src[yb, xa, 1], src[yb, xb, 1], fx, gx, fy, gy)
+    b = bilerp(src[ya, xa, 2], src[ya, xb, 2], src[yb, xa, 2], src[yb, xb, 2], fx, gx, fy, gy)
     return r, g, b
 
 

@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from bake.errors import UsageError
-from bake.wood.model import (_F0, _F1, _INV_PI, _U1, MODE_REVOLVE, _axis, _tap4_at, prepare_specimen, ring_table,
+from bake.wood.model import (_F0, _F1, _INV_PI, _U1, MODE_REVOLVE, _axis, _tap4_at, bilerp, prepare_specimen, ring_table,
                              shape_eta, sin32)
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
@@ -262,7 +262,7 @@ def _tap_l_at(spec4, i0, fx, j0, fy):
     c10 = spec4[j0, i1, 3]
     c01 = spec4[j1, i0, 3]
     c11 = spec4[j1, i1, 3]
-    return ((c00 * gx_ + c10 * fx) * gy_ + (c01 * gx_ + c11 * fx) * fy,
+    return (bilerp(c00, c10, c01, c11, fx, gx_, fy, gy_),
             (c10 - c00) * gy_ + (c11 - c01) * fy, (c01 - c00) * gx_ + (c11 - c10) * fx)
 
 

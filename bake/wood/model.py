@@ -244,16 +244,25 @@ def _axis(u, lim):
     return np.uint64(i), x - np.float32(i)
 
 
+@njit(cache=True, error_model="numpy")
+def bilerp(c00, c10, c01, c11, fx, gx, fy, gy):
+    """The bilinear weighting: the one formula of every tap in the package (specimen, latewood,
+    pyramid level, push-pull, synthesis low-pass, preview texture; each keeps its own addressing).
+    Rows lerped by fx (gx = 1 - fx), then across by fy (gy = 1 - fy), in the numpy statement's order
+    (`bilinear`). A plain compiled function: LLVM inlines it where it is called."""
+    return (c00 * gx + c10 * fx) * gy + (c01 * gx + c11 * fx) * fy
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _tap4_at(spec4, i0, fx, j0, fy):
-    """Bilinear tap from `_axis` indices and fractions, in the numpy statement's order (float32)."""
+    """Bilinear tap from `_axis` indices and fractions (float32 rgb)."""
     i1 = i0 + _U1
     j1 = j0 + _U1
     gx = _F1 - fx
     gy = _F1 - fy
-    r = (spec4[j0, i0, 0] * gx + spec4[j0, i1, 0] * fx) * gy + (spec4[j1, i0, 0] * gx + spec4[j1, i1, 0] * fx) * fy
-    g = (spec4[j0, i0, 1] * gx + spec4[j0, i1, 1] * fx) * gy + (spec4[j1, i0, 1] * gx + spec4[j1, i1, 1] * fx) * fy
-    b = (spec4[j0, i0, 2] * gx + spec4[j0, i1, 2] * fx) * gy + (spec4[j1, i0, 2] * gx + spec4[j1, i1, 2] * fx) * fy
+    r = bilerp(spec4[j0, i0, 0], spec4[j0, i1, 0], spec4[j1, i0, 0], spec4[j1, i1, 0], fx, gx, fy, gy)
+    g = bilerp(spec4[j0, i0, 1], spec4[j0, i1, 1], spec4[j1, i0, 1], spec4[j1, i1, 1], fx, gx, fy, gy)
+    b = bilerp(spec4[j0, i0, 2], spec4[j0, i1, 2], spec4[j1, i0, 2], spec4[j1, i1, 2], fx, gx, fy, gy)
     return r, g, b
 
 

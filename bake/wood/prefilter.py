@@ -41,11 +41,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from bake.wood.model import MODE_PERTURBED, MODE_REVOLVE, ring_table, shape_eta, sin32
+from bake.wood.model import MODE_PERTURBED, MODE_REVOLVE, bilerp, ring_table, shape_eta, sin32
 
 FILTERS = ("none", "trilinear", "aniso", "sat", "box")
 DEFAULT_FILTER = "box"       # best PSNR at 1-64 samples of the measured filters, and the cheapest (benchmarks/aliasing.py)
@@ -273,6 +274,21 @@ def footprint_bound(geom: np.ndarray, sub: np.ndarray, amps: np.ndarray, freqs: 
     return cell * (g + 0.5 * k) + 1.0
 
 
+class PrefilterArgs(NamedTuple):
+    """A prefilter as the compiled lookups read it (`Prefilter.args`)."""
+
+    fid: int                 # FILTERS index (0 = point samples)
+    pyr: np.ndarray          # packed pyramid / box levels (rows of rgb)
+    levels: np.ndarray       # per level (row offset, width, height)
+    scales: np.ndarray       # per level (x, y) scale from level-0 px
+    sat: np.ndarray          # summed-area table (filter sat)
+    lod_bias: float
+    max_taps: int            # anisotropic taps at most
+    sat_margin: int
+    gain: float              # footprint_gain G (0: unknown): bounds of the footprints
+    bend: float              # footprint_gain K
+
+
 @dataclass
 class Prefilter:
     """Everything the kernel needs for one filter: id, packed pyramid, level table, SAT, params."""
@@ -285,8 +301,10 @@ class Prefilter:
     sat: np.ndarray
     params: np.ndarray    # (lod bias, max aniso taps, SAT margin, footprint_gain G, K)
 
-    def args(self) -> tuple:
-        return self.fid, self.pyr, self.levels, self.scales, self.sat, self.params
+    def args(self) -> PrefilterArgs:
+        p = self.params
+        return PrefilterArgs(self.fid, self.pyr, self.levels, self.scales, self.sat, float(p[0]), int(p[1]),
+                             int(p[2]), float(p[3]), float(p[4]))
 
 
 def prepare(name: str, spec: np.ndarray, lod_bias: float = LOD_BIAS, max_aniso: int = MAX_ANISO,
@@ -407,17 +425,13 @@ def _tap_level(pyr, levels, scales, lv, u, v):
     j0 = min(max(j0, 0), h - 1)
     gx = np.float32(1.0) - fx
     gy = np.float32(1.0) - fy
-    w00 = gx * gy
-    w10 = fx * gy
-    w01 = gx * fy
-    w11 = fx * fy
     a = off + j0 * w + i0
     b = off + j0 * w + i1
     c = off + j1 * w + i0
     d = off + j1 * w + i1
-    r = pyr[a, 0] * w00 + pyr[b, 0] * w10 + pyr[c, 0] * w01 + pyr[d, 0] * w11
-    g = pyr[a, 1] * w00 + pyr[b, 1] * w10 + pyr[c, 1] * w01 + pyr[d, 1] * w11
-    bb = pyr[a, 2] * w00 + pyr[b, 2] * w10 + pyr[c, 2] * w01 + pyr[d, 2] * w11
+    r = bilerp(pyr[a, 0], pyr[b, 0], pyr[c, 0], pyr[d, 0], fx, gx, fy, gy)
+    g = bilerp(pyr[a, 1], pyr[b, 1], pyr[c, 1], pyr[d, 1], fx, gx, fy, gy)
+    bb = bilerp(pyr[a, 2], pyr[b, 2], pyr[c, 2], pyr[d, 2], fx, gx, fy, gy)
     return r, g, bb
 
 
@@ -633,18 +647,20 @@ def tap_box(base, pyr, rows, u, v, hu, hv):
 
 
 @njit(cache=True)
-def _filtered_tap(fid, pyr, levels, scales, sat, params, u, v, au, av, bu, bv, base):
+def _filtered_tap(pf, u, v, au, av, bu, bv, base):
+    """Filter pf.fid's average of the specimen over the parallelogram (u, v) + s a + t b, |s|, |t| <= 1."""
+    fid, pyr, levels, scales, sat = pf.fid, pf.pyr, pf.levels, pf.scales, pf.sat
     if fid == FILTER_TRILINEAR:
         la = au * au + av * av
         lb = bu * bu + bv * bv
-        return tap_trilinear(pyr, levels, scales, u, v, 2.0 * math.sqrt(max(la, lb)), params[0])
+        return tap_trilinear(pyr, levels, scales, u, v, 2.0 * math.sqrt(max(la, lb)), pf.lod_bias)
     if fid == FILTER_ANISO:
-        return tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, params[0], int(params[1]))
+        return tap_aniso(pyr, levels, scales, u, v, au, av, bu, bv, pf.lod_bias, pf.max_taps)
     if fid == FILTER_BOX:
         # a box of the parallelogram's second moments: half widths sqrt(a^2 + b^2) per axis (its
         # bounding box, as sat takes, has up to twice the variance; README, Area sampling compares them)
         return tap_box(base, pyr, levels, u, v, math.sqrt(au * au + bu * bu), math.sqrt(av * av + bv * bv))
-    return tap_sat(sat, int(params[2]), u, v, abs(au) + abs(bu), abs(av) + abs(bv))
+    return tap_sat(sat, pf.sat_margin, u, v, abs(au) + abs(bu), abs(av) + abs(bv))
 
 
 _F0, _F05, _F1, _F2 = np.float32(0.0), np.float32(0.5), np.float32(1.0), np.float32(2.0)
@@ -724,12 +740,12 @@ def footprint_row(px, py, tri, a, m, geom, centre_u, mode, amps, freqs, u1, u2, 
 
 
 @njit(cache=True)
-def gather_filtered(fid, pyr, levels, scales, sat, params, mode, u1, u2, v, wt, dux, duy, dvx, dvy, base):
+def gather_filtered(pf, mode, u1, u2, v, wt, dux, duy, dvx, dvy, base):
     """Pass 2 for prefiltered bakes: eq. 3 of the two footprint-averaged half-lookups (float32 rgb).
     The footprint of (u1, v) is that of (u2, v) mirrored in u."""
-    r1, g1, b1 = _filtered_tap(fid, pyr, levels, scales, sat, params, u1, v, -dux, dvx, -duy, dvy, base)
+    r1, g1, b1 = _filtered_tap(pf, u1, v, -dux, dvx, -duy, dvy, base)
     if mode == MODE_REVOLVE:
         return np.float32(r1), np.float32(g1), np.float32(b1)
-    r2, g2, b2 = _filtered_tap(fid, pyr, levels, scales, sat, params, u2, v, dux, dvx, duy, dvy, base)
+    r2, g2, b2 = _filtered_tap(pf, u2, v, dux, dvx, duy, dvy, base)
     q = np.float32(1.0) - wt
     return np.float32(r1 * wt + r2 * q), np.float32(g1 * wt + g2 * q), np.float32(b1 * wt + b2 * q)

@@ -114,8 +114,7 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
         p2 = np.float32(uc + src)
         vv = np.float32(vi)
         if filt:
-            r_, g_, b_ = gather_filtered(pf[0], pf[1], pf[2], pf[3], pf[4], pf[5], mode, p1, p2, vv, wt,
-                                         dux, duy, dvx, dvy, base)
+            r_, g_, b_ = gather_filtered(pf, mode, p1, p2, vv, wt, dux, duy, dvx, dvy, base)
         else:
             r_, g_, b_ = wood_gather_one(spec4, mode, p1, p2, vv, wt)
         sr += wi * r_
