@@ -327,3 +327,53 @@ def test_maps_and_finish_reach_the_summary(tmp_path):
     assert "metallicRoughnessTexture" not in g.material["pbrMetallicRoughness"]
     assert g.doc["extensionsUsed"] == ["KHR_materials_clearcoat"]
     json.dumps(s, allow_nan=False)
+
+
+def test_frame_table_turns_by_the_placement_rotation():
+    """frame_table's per-face rotation is the similarity's own: for X = s Q v + t with Q a rotation,
+    the frame vectors it writes at each corner are Q times the object-space ones; with Q a reflection
+    it is the rotation Q M (M the mirror in the face's plane: tangent-plane vectors turn as Q does,
+    the face normal follows the mirrored face's own winding)."""
+    from scipy.spatial.transform import Rotation
+
+    import trimesh
+    from bake.texture.pbr import frame_table, vertex_tangents
+
+    m = trimesh.creation.icosphere(subdivisions=2)
+    v, f, n = m.vertices, m.faces, m.vertex_normals
+    uv = np.random.default_rng(3).random((len(v), 2))
+    tg = vertex_tangents(v, f, n, uv)
+    b = np.cross(n, tg[:, :3]) * tg[:, 3:4]
+    for q in (Rotation.from_euler("xyz", [10, 70, -30], degrees=True).as_matrix(),
+              np.diag([1.0, -1.0, 1.0]) @ Rotation.from_euler("z", 40, degrees=True).as_matrix()):
+        x = 137.0 * v @ q.T + np.array([5.0, -2.0, 40.0])
+        fr = frame_table(x, v, f, n, tg).astype(np.float64)
+        nn = n / np.linalg.norm(n, axis=1, keepdims=True)
+        co = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+        uo = (co / np.linalg.norm(co, axis=1, keepdims=True))[:, None, :]
+        for k, attr in enumerate((nn, tg[:, :3], b)):
+            w = attr[f]                                              # (F, 3 corners, 3)
+            if np.linalg.det(q) < 0:                                 # the mirror in the face plane first
+                w = w - 2.0 * np.sum(w * uo, axis=2, keepdims=True) * uo
+            want = w @ q.T
+            got0 = fr[:, 9 + 9 * k: 12 + 9 * k]
+            assert np.abs(got0 - want[:, 0]).max() < 1e-5
+            assert np.abs(fr[:, 12 + 9 * k: 15 + 9 * k] - (want[:, 1] - want[:, 0])).max() < 1e-5
+        # barycentric map: W (P_b - P_a) = (1, 0), W (P_c - P_a) = (0, 1)
+        w = fr[:, 3:9].reshape(-1, 2, 3)
+        e1 = x[f[:, 1]] - x[f[:, 0]]
+        e2 = x[f[:, 2]] - x[f[:, 0]]
+        assert np.allclose(np.einsum("fij,fj->fi", w, e1), [1.0, 0.0], atol=1e-4)
+        assert np.allclose(np.einsum("fij,fj->fi", w, e2), [0.0, 1.0], atol=1e-4)
+
+
+def test_colour_and_maps_are_one_compiled_kernel(tmp_path):
+    """A PBR bake and a colour-only bake run the same compiled tile kernel (one signature: no
+    second compile of the kernel for --maps base); synthesis adds its own only when used."""
+    from bake.texture import bake as kernel
+
+    bake_file(SPHERE, tmp_path / "a.glb", BakeOptions(**SMALL))
+    bake_file(SPHERE, tmp_path / "b.glb", BakeOptions(maps="base", **SMALL))
+    sigs = kernel.bake_tiles.signatures
+    assert len(sigs) == 1, sigs
+    assert "none" in str(sigs[0]).lower()                  # the synthesis argument: None, pruned
