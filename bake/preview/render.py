@@ -45,6 +45,7 @@ import os
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import trimesh
@@ -56,6 +57,7 @@ from bake.errors import UsageError, WoodbakeError
 from bake.files import atomic_path
 from bake.mesh.gltf import CHUNK_BIN, CHUNK_JSON, GLB_MAGIC, read_doc
 from bake.texture.pbr import vertex_tangents
+from bake.wood.model import bilerp
 
 __all__ = [
     "BACKGROUND_SRGB",
@@ -542,13 +544,11 @@ def _bilinear(texels, off, w, h, s, t):
     i01 = off + y0 * w + x1
     i10 = off + y1 * w + x0
     i11 = off + y1 * w + x1
-    w00 = (1.0 - ax) * (1.0 - ay)
-    w01 = ax * (1.0 - ay)
-    w10 = (1.0 - ax) * ay
-    w11 = ax * ay
-    r = w00 * texels[i00, 0] + w01 * texels[i01, 0] + w10 * texels[i10, 0] + w11 * texels[i11, 0]
-    g = w00 * texels[i00, 1] + w01 * texels[i01, 1] + w10 * texels[i10, 1] + w11 * texels[i11, 1]
-    b = w00 * texels[i00, 2] + w01 * texels[i01, 2] + w10 * texels[i10, 2] + w11 * texels[i11, 2]
+    bx = 1.0 - ax
+    by = 1.0 - ay
+    r = bilerp(texels[i00, 0], texels[i01, 0], texels[i10, 0], texels[i11, 0], ax, bx, ay, by)
+    g = bilerp(texels[i00, 1], texels[i01, 1], texels[i10, 1], texels[i11, 1], ax, bx, ay, by)
+    b = bilerp(texels[i00, 2], texels[i01, 2], texels[i10, 2], texels[i11, 2], ax, bx, ay, by)
     return r, g, b
 
 
@@ -594,17 +594,52 @@ def _lobe(rough, min_alpha, shininess):
     return n, (n + 8.0) / (shininess + 8.0)
 
 
+class ScreenArgs(NamedTuple):
+    """What the rasteriser left per pixel and per vertex (`_rasterize`)."""
+
+    tri_id: np.ndarray      # (H, W) triangle per pixel, -1 background
+    sx: np.ndarray          # per vertex screen x, y and 1 / w
+    sy: np.ndarray
+    iw: np.ndarray
+
+
+class SurfaceArgs(NamedTuple):
+    """The mesh in view space."""
+
+    faces: np.ndarray
+    pos: np.ndarray
+    nrm: np.ndarray
+    uv: np.ndarray
+    tan: np.ndarray         # (V, 4) view-space tangents, w = +-1
+    face_mat: np.ndarray
+
+
+class MaterialArgs(NamedTuple):
+    """The materials and their packed, mip-mapped textures."""
+
+    mat_tex: np.ndarray     # (M,) base colour texture (-1 none)
+    mat_color: np.ndarray
+    mat_maps: np.ndarray    # (M, 2) normal / metallicRoughness texture (-1 none)
+    mat_params: np.ndarray  # (M, 4) normal scale, roughnessFactor, clearcoat factor, clearcoat roughness
+    texels: np.ndarray
+    levels: np.ndarray
+    nlev: np.ndarray
+
+
 @njit(cache=True, parallel=True)
-def _shade(tri_id, sx, sy, iw, faces, pos, nrm, uv, face_mat, mat_tex, mat_color,
-           texels, levels, nlev, lights, bg, out, tan, mat_maps, mat_params):
+def _shade(scr, sg, mats, lights, bg, out):
     """Deferred shading: per pixel, re-derive perspective-correct attributes and their
     screen-space derivatives from the triangle, sample the texture, light with Blinn-Phong.
+    `scr` a ScreenArgs, `sg` a SurfaceArgs, `mats` a MaterialArgs.
 
     lights: one row [dir_x, dir_y, dir_z, diffuse, specular] per light (unit direction towards
     the light, camera space), then a last row [ambient, shininess, min_alpha, clearcoat_specular, 0].
     tan (V, 4): view-space tangents; mat_maps (M, 2): normal / metallicRoughness texture (-1 none);
     mat_params (M, 4): normal scale, roughnessFactor, clearcoat factor, clearcoat roughness.
     """
+    tri_id, sx, sy, iw = scr
+    faces, pos, nrm, uv, tan, face_mat = sg
+    mat_tex, mat_color, mat_maps, mat_params, texels, levels, nlev = mats
     height, width = tri_id.shape
     nlights = lights.shape[0] - 1
     ambient = lights[nlights, 0]
@@ -847,9 +882,10 @@ def _render_geometry(geo: _Geometry, width: int, height: int, az: float, el: flo
     _rasterize(sx, sy, iw, geo.faces, H, W, depth, tri_id)
     bg = _srgb_to_linear64(np.asarray(BACKGROUND_SRGB) / 255.0)
     lin = np.empty((H, W, 3), dtype=np.float32)
-    _shade(tri_id, sx, sy, iw, geo.faces, np.ascontiguousarray(pos), nrm, np.ascontiguousarray(geo.uvs),
-           geo.face_mat, geo.mat_tex, geo.mat_color, geo.texels, geo.levels, geo.nlevels,
-           _lights(), bg, lin, tan, geo.mat_maps, geo.mat_params)
+    _shade(ScreenArgs(tri_id, sx, sy, iw),
+           SurfaceArgs(geo.faces, np.ascontiguousarray(pos), nrm, np.ascontiguousarray(geo.uvs), tan, geo.face_mat),
+           MaterialArgs(geo.mat_tex, geo.mat_color, geo.mat_maps, geo.mat_params, geo.texels, geo.levels, geo.nlevels),
+           _lights(), bg, lin)
     out = np.empty((height, width, 3), dtype=np.uint8)
     _resolve_srgb(lin, ssaa, out)
     return out
