@@ -14,13 +14,10 @@ import dataclasses
 import glob
 import hashlib
 import json
-import multiprocessing
 import os
 import signal
 import time
 from collections import Counter, deque
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from bake import __version__
@@ -194,6 +191,10 @@ def _run_pool(tasks: list[tuple], options, jobs: int, threads: int, finish) -> N
     At most `jobs` assets are in flight. When a worker dies the pool breaks: the assets in
     flight are retried one at a time in a fresh pool, and one that breaks it again fails.
     """
+    import multiprocessing  # lazy: a pool only for a batch (~15 ms of imports a single bake does not need)
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait  # lazy: as above
+    from concurrent.futures.process import BrokenProcessPool  # lazy: as above
+
     ctx = multiprocessing.get_context("spawn")
     pending = deque(tasks)
     suspects: dict[int, int] = {}   # asset index -> pool breaks it was in flight for

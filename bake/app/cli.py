@@ -17,7 +17,6 @@ import click
 import numpy as np
 
 from bake import __version__
-from bake.app import bench
 from bake.app.batch import bake_batch, expand_inputs
 from bake.app.config import explicit_from_click, load_settings, to_toml
 from bake.app.previews import asset_files, check_png, preview_targets, write_previews
@@ -27,9 +26,7 @@ from bake.colour import linear_to_srgb8
 from bake.export.png import encode_png
 from bake.files import dumps_json, finite_or_none, write_bytes_atomic
 from bake.options import ENLARGE, FINISHES, HELP, KINDS, UPS, BakeOptions, format_pair, parse_pair, parse_perturb
-from bake.preview.render import preview_file
 from bake.specimen import library as sp
-from bake.specimen import procedural as synth
 from bake.texture.bake import kernels_cached
 from bake.wood.model import PAPER_PERTURB
 
@@ -340,6 +337,7 @@ def preview_cmd(asset, output, size, turntable, quiet):
     elif output.is_dir():
         output = output / f"{asset.stem}_preview.png"
     check_png(output, asset_files(asset), "-o")
+    from bake.preview.render import preview_file  # lazy: the renderer (and trimesh) only for this verb
     preview_file(asset, output, size=size, turntable=turntable)
     if not quiet:
         views = f", {turntable} views" if turntable else ""
@@ -417,6 +415,7 @@ def specimens_add(path, name, width_m, centre_u, kind, pith, label, description)
 @click.option("--centre-u", type=float, default=None, help="Centre line, px (default: width / 2).")
 def specimens_synth(style, seed, output, width, height, centre_u):
     """Synthesise a radial specimen; the same seed gives the same image."""
+    from bake.specimen import procedural as synth  # lazy: the synthesiser (scipy.ndimage) only for this verb
     if style not in synth.STYLES:
         raise UsageError(f"unknown --style {style!r}: use one of {', '.join(synth.STYLES)}")
     if not (16 <= width <= 16384 and 16 <= height <= 16384):
@@ -461,6 +460,7 @@ def specimens_prepare(specimen, factor, method, seed, output):
 @click.option("--json", "as_json", type=click.Path(path_type=Path), default=None, help="Also write all figures as JSON here.")
 def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
     """Benchmark: kernel samples/s vs plain numpy, stage times, peak RSS, cold vs warm compile cache."""
+    from bake.app import bench  # lazy: the benchmark (trimesh, its mesh generators) only for this verb
 
     if unwrap_only:
         result = bench.unwrap_charts(repeats=repeats, echo=click.echo)

@@ -3,7 +3,6 @@ record (a one-line error and its exit code), and the CPU count the engines size 
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import time
 
@@ -39,6 +38,7 @@ def run_asset(index: int, input_path: str, output: str, options, texel_progress=
         rec["error"] = f"{exc.strerror or exc}{': ' + exc.filename if getattr(exc, 'filename', None) else ''}"
         rec["exit_code"] = 1
     except Exception as exc:  # a bug: still one line, the batch goes on
+        import multiprocessing  # lazy: only to tell a pool worker from the main process, on a bug
         if os.environ.get("WOODBAKE_DEBUG") and multiprocessing.parent_process() is None:
             raise
         first = (str(exc).strip().splitlines() or [""])[0]

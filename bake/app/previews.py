@@ -8,7 +8,6 @@ from pathlib import Path
 from bake.app.batch import plan_outputs
 from bake.errors import UsageError, WoodbakeError
 from bake.export.asset import FORMATS
-from bake.preview.render import preview_file
 
 
 def check_png(png: Path, avoid: list[Path], label: str) -> None:
@@ -49,6 +48,7 @@ def write_previews(records, pngs, say=None) -> None:
         if png is None or rec["status"] == "failed":
             continue
         asset = next(p for p in rec["outputs"] if Path(p).suffix.lower() in FORMATS)
+        from bake.preview.render import preview_file  # lazy: the renderer (and trimesh) only with --preview
         preview_file(asset, png)
         for outputs in (rec["outputs"], rec["summary"]["outputs"]):
             if str(png) not in outputs:

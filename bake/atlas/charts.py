@@ -594,6 +594,21 @@ def _uv_area(packed: np.ndarray) -> float:
     return float(np.abs(0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])).sum())
 
 
+ONE_CHILD_FACES = 4096   # pack_xatlas_best: up to this many faces, the packings share one child (issue 12)
+
+
+def _pack_each(args, fills) -> list:
+    """[("ok", pack_xatlas(*args, fill=f)) | ("error", text) for f in fills], one after the other (in one
+    child: for a small mesh a second fork costs about what a packing does, 20-30 ms)."""
+    out = []
+    for f in fills:
+        try:
+            out.append(("ok", pack_xatlas(*args, fill=float(f))))
+        except Exception as exc:  # noqa: BLE001 - reported as run_forked reports a child's error
+            out.append(("error", f"{type(exc).__name__}: {exc}"))
+    return out
+
+
 def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
                      padding: int, fills=PACK_FILLS, timeout: float = PACK_TIMEOUT_S):
     """`pack_xatlas` once per packing scale guess in `fills`, in forked children at the same time (one
@@ -603,7 +618,12 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     (which tries once more) with the first fill."""
 
     args = (uv, chart, nc, corner_vertex, resolution, padding)
-    results = run_forked([(pack_xatlas, args, {"fill": float(f)}) for f in fills], timeout)
+    results = None
+    if len(chart) <= ONE_CHILD_FACES:   # a few faces: both packings in one child, one after the other
+        kind, value = run_forked([(_pack_each, (args, tuple(fills)), {})], timeout)[0]
+        results = value if kind == "ok" else None    # a child that died or hung: one child per fill below
+    if results is None:
+        results = run_forked([(pack_xatlas, args, {"fill": float(f)}) for f in fills], timeout)
     best = None
     for kind, value in results:
         if kind == "ok" and (best is None or _uv_area(value[0]) > _uv_area(best[0])):

@@ -6,9 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from bake.errors import UsageError, WoodbakeError
 from bake.mesh.load import MeshData
@@ -18,6 +15,8 @@ from bake.texel.raster import uv_overlaps
 
 def _uv_charts(mesh: MeshData) -> np.ndarray:
     """Chart id of each face: faces joined by corners that share both position and UV."""
+    import scipy.sparse as sp  # lazy: scipy (~0.2-0.3 s of imports) only for a mesh with UVs to check
+    from scipy.sparse.csgraph import connected_components  # lazy: as above
     key = np.concatenate([mesh.vertices, mesh.uv], axis=1)
     _, vid = np.unique(key, axis=0, return_inverse=True)
     fv = vid.reshape(-1)[mesh.faces]
@@ -29,6 +28,7 @@ def _uv_charts(mesh: MeshData) -> np.ndarray:
 
 def _chart_gap_texels(mesh: MeshData, charts: np.ndarray, resolution: int) -> float:
     """Smallest UV distance (texels) between two different charts, from points along their borders."""
+    from scipy.spatial import cKDTree  # lazy: as in _uv_charts
     if charts.max() == 0:
         return math.inf
     f = mesh.faces
@@ -54,6 +54,7 @@ def _chart_gap_texels(mesh: MeshData, charts: np.ndarray, resolution: int) -> fl
 
 def _overlapping_faces(mesh: MeshData, limit: int = 3) -> list[tuple[int, int]]:
     """Some face pairs whose UV triangles overlap (a face's UV centroid strictly inside another)."""
+    from scipy.spatial import cKDTree  # lazy: as in _uv_charts
     q = mesh.uv[mesh.faces]
     cen = q.mean(axis=1)
     rad = np.linalg.norm(q - cen[:, None], axis=2).max(axis=1)

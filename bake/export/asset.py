@@ -10,8 +10,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-import trimesh
-from PIL import Image
 
 from bake.errors import UsageError
 from bake.export import gltf as gltf_mod
@@ -24,8 +22,10 @@ OUTPUT_FORMATS = tuple(FORMATS.values())
 ROUGHNESS = 0.6
 
 
-def textured_mesh(vertices, faces, normals, uv, texture: np.ndarray, name: str = "wood") -> trimesh.Trimesh:
+def textured_mesh(vertices, faces, normals, uv, texture: np.ndarray, name: str = "wood"):
     """A trimesh mesh carrying the baked texture as a PBR baseColor map (metallic 0, rough 0.6)."""
+    import trimesh  # lazy: only the OBJ writer uses trimesh (its imports cost ~0.6 s; GLB/glTF need none)
+    from PIL import Image  # lazy: as trimesh above
     image = Image.fromarray(np.ascontiguousarray(texture), mode="RGB")
     material = trimesh.visual.material.PBRMaterial(
         name=name, baseColorTexture=image, baseColorFactor=[255, 255, 255, 255],
@@ -38,6 +38,8 @@ def textured_mesh(vertices, faces, normals, uv, texture: np.ndarray, name: str =
 
 def wood_material(texture: np.ndarray, name: str = "wood"):
     """The one PBR material every part shares (trimesh writes it, and its image, once)."""
+    import trimesh  # lazy: as in textured_mesh
+    from PIL import Image  # lazy: as in textured_mesh
     image = Image.fromarray(np.ascontiguousarray(texture), mode="RGB")
     return trimesh.visual.material.PBRMaterial(
         name=name, baseColorTexture=image, baseColorFactor=[255, 255, 255, 255],
@@ -89,12 +91,13 @@ def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | 
     return [str(path)]
 
 
-def export(mesh: trimesh.Trimesh | trimesh.Scene, texture: np.ndarray, path: str | os.PathLike,
-           parts=None, png: bytes | None = None) -> list[str]:
-    """Write `mesh` to `path` in the format its suffix names; returns every file written.
+def export(mesh, texture: np.ndarray, path: str | os.PathLike, parts=None, png: bytes | None = None) -> list[str]:
+    """Write `mesh` (a trimesh Trimesh or Scene) to `path` in the format its suffix names; returns every
+    file written.
 
     `parts` (OBJ, one mesh): an `o NAME` line before each part's run of faces.
     """
+    import trimesh  # lazy: as in textured_mesh
     path = Path(path)
     fmt = format_of(path)
     if fmt == "glb":

@@ -16,8 +16,6 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 
-import trimesh
-
 GLB_MAGIC = 0x46546C67
 CHUNK_JSON = 0x4E4F534A
 CHUNK_BIN = 0x004E4942
@@ -98,6 +96,7 @@ def renamed_doc(doc: dict) -> dict:
 
 def load_trimesh(path: Path):
     """trimesh's scene of a glTF/GLB with the renamed structure, and the original document."""
+    import trimesh  # lazy: trimesh's imports cost ~0.6 s, and writing a GLB (bake.export.gltf) needs none
 
     doc, binary = read_doc(path)
     work = renamed_doc(doc)

@@ -10,15 +10,16 @@ import contextlib
 import hashlib
 import os
 import random
+import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from bake.errors import WoodbakeError
 from bake.mesh.gltf import load_trimesh
+from bake.mesh.objfast import read_obj
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")   # what woodbake reads, the one list
 GLTF_SUFFIXES = (".glb", ".gltf")
@@ -72,14 +73,14 @@ class SceneGraph:
     edges: list[tuple[str, str, np.ndarray]]
 
 
-def _uv_of(geom: trimesh.Trimesh) -> np.ndarray | None:
+def _uv_of(geom) -> np.ndarray | None:
     uv = getattr(geom.visual, "uv", None)
     if uv is None or len(uv) != len(geom.vertices):
         return None
     return np.asarray(uv, dtype=np.float64)
 
 
-def _normals_of(geom: trimesh.Trimesh) -> np.ndarray:
+def _normals_of(geom) -> np.ndarray:
     """The file's vertex normals when present and sane, else area-weighted from the faces."""
     cached = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
     if cached is not None and len(cached) == len(geom.vertices) and np.all(np.isfinite(cached)):
@@ -118,7 +119,12 @@ def load(path: str | os.PathLike) -> MeshData:
                             "use OBJ, PLY, STL, OFF, GLB or glTF")
     if path.stat().st_size == 0:
         raise WoodbakeError(f"mesh {path} is empty (0 bytes): re-export it")
+    if path.suffix.lower() == ".obj":
+        fast = read_obj(path)   # a plain triangle OBJ without trimesh (bake.mesh.objfast), else None
+        if fast is not None:
+            return from_trimesh(fast, name=path.stem)
     try:
+        import trimesh  # lazy: ~0.6 s of imports (scipy.spatial, networkx) that a plain OBJ does not need
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if path.suffix.lower() in GLTF_SUFFIXES:
@@ -145,12 +151,25 @@ def _check_ply_counts(path: Path, loaded) -> None:
         bits = line.split()
         if len(bits) == 3 and bits[0] == "element" and bits[2].isdigit():
             counts[bits[1]] = int(bits[2])
-    geoms = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
+    geoms = loaded.geometry.values() if _kind(loaded) == "scene" else [loaded]
     nv = sum(len(getattr(g, "vertices", ())) for g in geoms)
     nf = sum(len(getattr(g, "faces", ()) if getattr(g, "faces", None) is not None else ()) for g in geoms)
     if nv < counts.get("vertex", 0) or nf < counts.get("face", 0):
         raise WoodbakeError(f"mesh {path} is truncated: its header promises {counts.get('vertex', 0)} vertices and "
                             f"{counts.get('face', 0)} faces, the file holds {nv} and {nf}: re-export it")
+
+
+def _kind(obj) -> str | None:
+    """"scene" for a trimesh Scene, "mesh" for a trimesh Trimesh or a bake.mesh.objfast.PlainMesh, else None
+    (without importing trimesh when no trimesh object can be there)."""
+    if getattr(obj, "plain_obj", False):
+        return "mesh"
+    trimesh = sys.modules.get("trimesh")
+    if trimesh is None:
+        return None
+    if isinstance(obj, trimesh.Scene):
+        return "scene"
+    return "mesh" if isinstance(obj, trimesh.Trimesh) else None
 
 
 def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
@@ -161,18 +180,19 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
     of a multi-primitive mesh.
     """
     graph = None
-    if isinstance(loaded, trimesh.Scene):
+    kind = _kind(loaded)
+    if kind == "scene":
         items = []
         for node in loaded.graph.nodes_geometry:
             transform, geom_name = loaded.graph[node]
             geom = loaded.geometry[geom_name]
-            if isinstance(geom, trimesh.Trimesh):
+            if _kind(geom) == "mesh":
                 items.append((str(node), geom, np.asarray(transform, dtype=np.float64)))
         edges = []
         for parent, child, data in loaded.graph.to_edgelist():
             edges.append((str(parent), str(child), np.asarray(data.get("matrix", np.eye(4)), np.float64)))
         graph = SceneGraph(str(loaded.graph.base_frame), edges)
-    elif isinstance(loaded, trimesh.Trimesh):
+    elif kind == "mesh":
         items = [(name, loaded, np.eye(4))]
     else:
         items = []

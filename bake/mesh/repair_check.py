@@ -28,9 +28,6 @@ def _sorted_rows_unique(rows: np.ndarray) -> bool:
 
 def pymeshlab_noop(tverts: np.ndarray, tfaces: np.ndarray) -> bool:
     """True when repair's pymeshlab filters would leave (tverts, tfaces) exactly as they are."""
-    import scipy.sparse as sp  # lazy: scipy only when a repair runs (as repair.py's own imports)
-    from scipy.sparse.csgraph import connected_components  # lazy: as above
-
     f = np.asarray(tfaces, np.int64)
     nf = len(f)
     if nf == 0:
@@ -72,6 +69,28 @@ def pymeshlab_noop(tverts: np.ndarray, tfaces: np.ndarray) -> bool:
     nxt = (np.arange(3 * nf) // 3) * 3 + (np.arange(3 * nf) % 3 + 1) % 3
     rows = np.concatenate([first, nxt[first]])
     cols = np.concatenate([nxt[second], second])
-    g = sp.coo_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(3 * nf, 3 * nf))
-    ncomp, _ = connected_components(g, directed=False)
-    return int(ncomp) == int(np.count_nonzero(np.bincount(a)))
+    return component_count(3 * nf, rows, cols) == int(np.count_nonzero(np.bincount(a)))
+
+
+def component_count(n: int, rows: np.ndarray, cols: np.ndarray) -> int:
+    """Connected components of the undirected graph on nodes 0..n-1 with edges (rows[k], cols[k]), in numpy
+    (scipy's connected_components needs ~0.2 s of imports, most of a small bake's repair): hooking each
+    root onto the smallest root it touches, then pointer jumping, until every edge lies in one tree; the
+    trees touching another tree at least halve in number every round."""
+    lab = np.arange(n, dtype=np.int64)
+    rows = np.asarray(rows, np.int64)
+    cols = np.asarray(cols, np.int64)
+    while True:
+        a, b = lab[rows], lab[cols]
+        diff = a != b
+        if not diff.any():
+            return int(np.count_nonzero(lab == np.arange(n)))
+        a, b = a[diff], b[diff]
+        lo = np.minimum(a, b)
+        np.minimum.at(lab, a, lo)
+        np.minimum.at(lab, b, lo)
+        while True:                        # pointer jumping: every node to its tree's root
+            up = lab[lab]
+            if np.array_equal(up, lab):
+                break
+            lab = up

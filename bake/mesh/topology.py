@@ -5,8 +5,6 @@ charts and the UV checks."""
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 
 def halfedges(faces: np.ndarray) -> np.ndarray:
@@ -48,6 +46,8 @@ def boundary_halfedges(faces: np.ndarray) -> np.ndarray:
 
 def edge_components(faces: np.ndarray, nverts: int) -> np.ndarray:
     """Edge-connected component id of each face."""
+    import scipy.sparse as sp  # lazy: scipy (~0.2 s of imports) only when repair's pymeshlab pass ran
+    from scipy.sparse.csgraph import connected_components  # lazy: as above
     he = halfedges(faces)
     und = np.sort(he, axis=1)
     _, inv = np.unique(edge_keys(und), return_inverse=True)

@@ -12,7 +12,6 @@ refined to sub-pixel with a parabola through the peak.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 _LUMA = np.array([0.2126, 0.7152, 0.0722], np.float64)
 
@@ -36,6 +35,7 @@ def _low_pass(y: np.ndarray, sigma_px: float) -> np.ndarray:
     which continues a linear function linearly, blurred, and brought back to full size with
     bilinear interpolation.
     """
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     h, w = y.shape
     f = int(max(1, min(sigma_px / 6.0, h / 8.0, w / 8.0)))
     hb, wb = h // f, w // f
@@ -97,6 +97,7 @@ def detect_centre_u(img: np.ndarray, band_rows: int = 8, search: float = 0.8) ->
     middle ``search`` fraction of the width.  The confidence is the mirror correlation coefficient
     of the high-passed image about the found axis (1 = perfectly mirrored, 0 = no symmetry).
     """
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     a = np.asarray(img)
     if a.ndim not in (2, 3) or a.shape[0] < 2 or a.shape[1] < 8:
         raise ValueError(f"expected an (H, W[, C]) image at least 8 px wide, got shape {a.shape}")

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy import ndimage
 
 from bake.errors import WoodbakeError
 from bake.specimen.centreline import luminance
@@ -70,6 +69,7 @@ def _vote(acc, xs, ys, dx, dy, w, length):
 
 def _normals(lum: np.ndarray, sigma_g: float, sigma_t: float):
     """Per pixel ring-normal direction (unit) and weight (coherence x strength) of the structure tensor."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     gy = ndimage.gaussian_filter(lum, sigma_g, order=(1, 0))
     gx = ndimage.gaussian_filter(lum, sigma_g, order=(0, 1))
     jxx = ndimage.gaussian_filter(gx * gx, sigma_t)
@@ -105,6 +105,7 @@ def _refine_ls(xs, ys, nx, ny, w, p0, scale, iters=15):
 
 
 def _vote_and_refine(lum, sigma_g, sigma_t, keep, scale):
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     h, w = lum.shape
     nx, ny, wt = _normals(lum, sigma_g, sigma_t)
     m = max(2, int(round(3 * sigma_t)))
@@ -236,6 +237,7 @@ def recognise_disc(lin_top: np.ndarray) -> DiscEvidence:
 def _disc_mask(lin: np.ndarray, pith: tuple[float, float]) -> np.ndarray | None:
     """Foreground (disc) mask: pixels unlike the border's background colour, holes filled,
     the component holding the pith. None when no clear background is found."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     h, w = lin.shape[:2]
     f = max(1, int(math.ceil(max(h, w) / 512)))
     hb, wb = h // f, w // f
@@ -267,6 +269,7 @@ def _disc_mask(lin: np.ndarray, pith: tuple[float, float]) -> np.ndarray | None:
 
 def _polar(chan: np.ndarray, pith, phis, radii) -> np.ndarray:
     """Samples (len(phis), len(radii)) of an image channel along rays; phi counter-clockwise, y up."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     xs = pith[0] + np.cos(phis)[:, None] * radii[None, :] - 0.5
     ys = pith[1] - np.sin(phis)[:, None] * radii[None, :] - 0.5
     return ndimage.map_coordinates(chan, [ys, xs], order=1, mode="nearest")
@@ -290,11 +293,13 @@ def _rim(mask: np.ndarray | None, pith, phis, rmax: float) -> np.ndarray:
 
 
 def _hp(p: np.ndarray, sigma: float) -> np.ndarray:
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     q = p - ndimage.gaussian_filter1d(p, sigma, axis=-1, mode="nearest")
     return q / np.maximum(np.sqrt((q * q).mean(axis=-1, keepdims=True)), 1e-9)
 
 
 def _circ_smooth(k: np.ndarray, sigma: float) -> np.ndarray:
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     return ndimage.gaussian_filter1d(k, sigma, mode="wrap")
 
 
@@ -345,6 +350,7 @@ def prepare_disc(lin_top: np.ndarray, pith: tuple[float, float] | None = None,
                  height_factor: float = 2.0) -> Disc:
     """Turn a disc photo (linear RGB (H, W, 3), row 0 = top) into an equivalent radial specimen
     and a tabulated ring shape. `pith` is (x, y) in px, top-left origin; None = detect it."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     h, w = lin_top.shape[:2]
     detected = pith is None
     conf = 1.0

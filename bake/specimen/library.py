@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import json
 import os
 import re
@@ -19,12 +20,10 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import OpenImageIO as oiio
-from scipy import ndimage
 
 from bake.colour import srgb_to_linear
 from bake.errors import UsageError, WoodbakeError
-from bake.files import dumps_json, finite_or_none, write_json_atomic
+from bake.files import dumps_json, finite_or_none, write_bytes_atomic, write_json_atomic
 from bake.specimen.centreline import detect_centre_u, flatten_lighting, luminance
 from bake.specimen.disc import detect_pith, prepare_disc, recognise_disc
 from bake.specimen.synthmap import build as build_synthesis
@@ -161,6 +160,7 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
         raise WoodbakeError(f"specimen {path} is a folder, not an image: pass an image file or a specimen name")
     if not os.path.isfile(path):
         raise WoodbakeError(f"specimen {path} not found: pass an image path or a name from `woodbake specimens list`")
+    import OpenImageIO as oiio  # lazy: a bake of a cached specimen (_cached_linear) never decodes an image
     # Alpha is dropped, so ask for the colours as stored: OpenImageIO otherwise associates (multiplies in)
     # the alpha of PNG and TIFF files, darkening the wood wherever the photo is not opaque.
     config = oiio.ImageSpec()
@@ -227,6 +227,7 @@ def has_ring_texture(img: np.ndarray, min_crossings: int = 8) -> bool:
     """Whether an image shows enough stripes across its width for a centre line to be detected:
     the median row of the high-passed luminance changes sign at least `min_crossings` times.
     (A plain or two-tone image has no mirror axis to find; it keeps the paper's w_s / 2.)"""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
 
     y = luminance(img)
     step = max(1, y.shape[0] // 64)
@@ -240,6 +241,50 @@ def has_ring_texture(img: np.ndarray, min_crossings: int = 8) -> bool:
 
 def _linear_top(px: np.ndarray, is_linear: bool) -> np.ndarray:
     return px if is_linear else srgb_to_linear(np.clip(px, 0.0, 1.0)).astype(np.float32)
+
+
+DECODED_KEEP = 8   # decoded specimens kept in the cache folder (the most recently used)
+
+
+def _decoded_cache_file(path: str) -> Path | None:
+    """Where the decoded linear pixels of the image file `path` are kept between runs (issue 12: decoding
+    and linearising a 1024 x 2048 photo is most of a small bake's specimen time): keyed on the file's
+    bytes and on this module's and bake/colour.py's source; None without a cache folder, or with
+    WOODBAKE_SPECIMEN_CACHE=off."""
+    if os.environ.get("WOODBAKE_SPECIMEN_CACHE") == "off":
+        return None
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    try:
+        digest = hashlib.sha256(Path(path).read_bytes())
+        digest.update(Path(__file__).read_bytes())
+        digest.update(_PACKAGE_DIR.joinpath("colour.py").read_bytes())
+    except OSError:
+        return None
+    return Path(base) / "woodbake" / "specimens" / f"{digest.hexdigest()[:32]}.npy"
+
+
+def _cached_linear(path: str) -> np.ndarray:
+    """`_linear_top(*read_image(path))`, remembered per file content in the cache folder (a read of the
+    .npy instead of a PNG decode and an sRGB decode of every pixel); the same float32 values."""
+    cache = _decoded_cache_file(path)
+    if cache is not None and cache.is_file():
+        with contextlib.suppress(OSError, ValueError):
+            lin = np.load(cache, allow_pickle=False)
+            if lin.dtype == np.float32 and lin.ndim == 3 and lin.shape[2] == 3 and min(lin.shape[:2]) >= 2:
+                with contextlib.suppress(OSError):
+                    os.utime(cache)   # recently used: kept by the pruning below
+                return np.ascontiguousarray(lin)
+    lin = _linear_top(*read_image(path))
+    if cache is not None:
+        with contextlib.suppress(OSError, ValueError):
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            buf = io.BytesIO()
+            np.save(buf, np.ascontiguousarray(lin, np.float32), allow_pickle=False)
+            write_bytes_atomic(cache, buf.getvalue())
+            old = sorted(cache.parent.glob("*.npy"), key=lambda q: q.stat().st_mtime, reverse=True)
+            for q in old[DECODED_KEEP:]:
+                q.unlink(missing_ok=True)
+    return lin
 
 
 _DISC_CACHE: dict = {}
@@ -319,8 +364,7 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     kind = kind or entry.get("kind") or "radial"
     if kind not in KINDS:
         raise UsageError(f"--specimen-kind {kind!r} is unknown: use radial or disc")
-    px, is_linear = read_image(entry["path"])
-    lin = _linear_top(px, is_linear)
+    lin = _cached_linear(entry["path"])
     if flatten:
         lin = flatten_lighting(lin, max(lin.shape[:2]) / 4.0).astype(np.float32)
     evidence = note = disc = None
@@ -391,6 +435,7 @@ def enlarge_bspline(spec: Specimen, factor: float) -> Specimen:
         raise WoodbakeError(
             f"the object needs the specimen enlarged {factor:.1f}x to {new_w}x{new_h} px, more than memory allows: "
             "pass --specimen-width W (the specimen's width in mesh units) large enough, or a bigger specimen")
+    import OpenImageIO as oiio  # lazy: as in read_image
     src = oiio.ImageBuf(np.ascontiguousarray(spec.pixels[::-1]))
     roi = oiio.ROI(0, new_w, 0, new_h, 0, 1, 0, 3)
     dst = oiio.ImageBufAlgo.resize(src, filtername="bspline", roi=roi)
@@ -404,6 +449,7 @@ def enlarge_bspline(spec: Specimen, factor: float) -> Specimen:
 
 def entry_summary(e: dict) -> dict:
     """A catalogue entry as `woodbake specimens list --json` prints it (image size read from the file header)."""
+    import OpenImageIO as oiio  # lazy: as in read_image
     w = h = None
     inp = oiio.ImageInput.open(e["path"]) if os.path.isfile(e["path"]) else None
     if inp is not None:

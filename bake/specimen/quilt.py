@@ -29,7 +29,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
 from bake.errors import WoodbakeError
 
@@ -56,6 +55,7 @@ def stationary_rim(right: np.ndarray, left: np.ndarray, min_zone: int = 24) -> i
     stays within STATIONARY x its range (and at least 5 %) of the rim's value in both halves. Rings out there have the rim's
     spacing and no heartwood/sapwood boundary runs through them, so strips cut from it can be
     repeated outwards. The zone lies within the outer half and keeps at least `min_zone` px."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     r = right.shape[1]
     lo = r // 2
     w = np.array([0.2126, 0.7152, 0.0722], np.float32)
@@ -92,6 +92,7 @@ def _min_cut(err: np.ndarray) -> np.ndarray:
 
 def _cut_mask(cut: np.ndarray, ov: int, feather: int = 3) -> np.ndarray:
     """Weight (L, ov) of the new strip: 0 left of the cut, 1 right of it, feathered over `feather` px."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     j = np.arange(ov)[None, :]
     m = (j >= cut[:, None]).astype(np.float32)
     m = ndimage.uniform_filter1d(m, feather, axis=1, mode="nearest")
@@ -220,6 +221,7 @@ def synthesize_enlarge(pixels: np.ndarray, centre_u: float, factor: float, seed:
 def dominant_ring_period(half: np.ndarray) -> float:
     """Dominant ring period (px) of a half profile (rows, radii) or (rows, radii, 3): the peak of the
     row-averaged power spectrum of the high-passed luminance across radius."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     a = np.asarray(half, np.float64)
     if a.ndim == 3:
         a = a @ np.array([0.2126, 0.7152, 0.0722])
@@ -272,6 +274,7 @@ def ring_frequency(half: np.ndarray, smooth_px: float = 1.5, highpass_px: float 
     zero crossings of the row-wise high-passed luminance (smoothed below pore scale), averaged over rows.
     Robust where a growth series gives a broad spectrum with no single peak. Compare two profiles
     with the same `highpass_px` (default: an eighth of the width, at least 8 px)."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     a = np.asarray(half, np.float64)
     if a.ndim == 3:
         a = a @ np.array([0.2126, 0.7152, 0.0722])

@@ -35,7 +35,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from bake.errors import WoodbakeError
 from bake.specimen.quilt import ring_frequency, stationary_rim
@@ -75,6 +74,7 @@ def ring_wander(halves, period: float) -> np.ndarray:
     radius growing outwards in each: rings at row v sit d(v) further out than on average. The rows'
     optical flow along radius (d'(v) = -sum P_v P_r / sum P_r^2 of the ring-band-passed luminance,
     both halves pooled), integrated along v."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     num = 0.0
     den = 0.0
     for half in halves:
@@ -105,6 +105,7 @@ def _halves(pixels: np.ndarray, uc: float):
 def ring_boundaries(profile: np.ndarray, period: float) -> np.ndarray:
     """Ring boundaries (px, fractional) of a mean radial luminance profile: upward zero crossings of
     the profile high-passed at twice the ring period (smoothed over 1.5 px: pores are not rings)."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     p = ndimage.gaussian_filter1d(profile.astype(np.float64), 1.5, mode="nearest")
     p = p - ndimage.gaussian_filter1d(p, max(4.0, 2.0 * period), mode="nearest")
     i = np.nonzero((p[:-1] < 0) & (p[1:] >= 0))[0]
@@ -122,6 +123,7 @@ def knot_mask(pixels: np.ndarray, k: float = 6.0, min_area: int = 12) -> np.ndar
     the median along v over ~120 px is the wood without its knots; a knot is where the luminance
     (at half resolution, blurred 1.5 px) is below it by more than k robust standard deviations, in a
     component of at least `min_area` half-resolution px; the mask is dilated by 6 px."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     y = np.asarray(pixels, np.float32) @ LUM
     h, w = y.shape
     y2 = y[:h // 2 * 2, :w // 2 * 2].reshape(h // 2, 2, w // 2, 2).mean(axis=(1, 3))
@@ -143,6 +145,7 @@ def synthetic_wander(d: np.ndarray, n: int, rng: np.random.Generator) -> np.ndar
     """A random wander of n px like d: Gaussian-smoothed white noise with d's standard deviation and
     correlation length (the lag where d's autocorrelation falls to 1/2). Smooth as the specimen's own
     and, unlike a sum of its dominant sines, periodic at no lag."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     x = np.asarray(d, np.float64) - float(np.mean(d))
     h = x.size
     sd = float(x.std())
@@ -173,6 +176,7 @@ def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
 
 def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> SynthMap:
     """The synthesis map of a radial specimen (H, W, 3 linear, row 0 bottom) enlarged `factor` times."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     img = np.asarray(pixels, np.float32)
     h, w = img.shape[:2]
     right, left, r_in = _halves(img, centre_u)

@@ -13,6 +13,7 @@ bilinear interpolation (texel centres aligned, clamped) of the already filled le
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
@@ -122,6 +123,26 @@ def _pull(dst, flag, src, lut, thr):
                 _put(dst, lut, thr, y, x, 2, b)
 
 
+SERIAL_TEXELS = 1 << 20   # a level of at most this many texels (1024^2) runs on one thread (see _step)
+
+
+def _step(kernel, texels: int, *args) -> None:
+    """Run one push or pull step. Up to SERIAL_TEXELS it runs on this thread alone: waking numba's
+    other OpenMP thread costs more than such a level (on a busy 2-core machine ~10 ms a step: 0.5 s
+    for the 48 steps of a 256^2 bake with its two PBR maps, against 2 ms on one thread; 1024^2 took
+    33 ms on one thread, 90-220 ms on two). Every texel is computed alone, so the bytes do not depend
+    on the thread count."""
+    threads = numba.get_num_threads()
+    if threads == 1 or texels > SERIAL_TEXELS:
+        kernel(*args)
+        return
+    numba.set_num_threads(1)
+    try:
+        kernel(*args)
+    finally:
+        numba.set_num_threads(threads)
+
+
 def fill_empty(rgb: np.ndarray, mask: np.ndarray, inplace: bool = False) -> np.ndarray:
     """Return `rgb` (uint8 sRGB) with texels where `mask == 0` filled by push-pull; others untouched.
 
@@ -140,8 +161,8 @@ def fill_empty(rgb: np.ndarray, mask: np.ndarray, inplace: bool = False) -> np.n
         h, w = (h + 1) // 2, (w + 1) // 2
         lvl = np.empty((h, w, 3), np.float32)
         flag = np.empty((h, w), np.uint8)
-        _push(levels[-1][0], levels[-1][1], dec, lvl, flag)
+        _step(_push, levels[-1][1].size, levels[-1][0], levels[-1][1], dec, lvl, flag)
         levels.append((lvl, flag))
     for i in range(len(levels) - 2, -1, -1):
-        _pull(levels[i][0], levels[i][1], levels[i + 1][0], lut, thr)
+        _step(_pull, levels[i][1].size, levels[i][0], levels[i][1], levels[i + 1][0], lut, thr)
     return out

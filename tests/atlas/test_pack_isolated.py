@@ -46,7 +46,14 @@ def test_an_error_in_the_child_is_raised_here(monkeypatch):
         charts.pack_xatlas_isolated(*_charted(), 512, 4)
 
 
-def test_best_of_parallel_packings_is_the_largest_uv_area():
+@pytest.fixture(params=["one child", "a child per fill"])
+def children(request, monkeypatch):
+    """pack_xatlas_best both ways: a small mesh's packings in one child, or one child per packing."""
+    monkeypatch.setattr(charts, "ONE_CHILD_FACES", 1 << 30 if request.param == "one child" else 0)
+    return request.param
+
+
+def test_best_of_parallel_packings_is_the_largest_uv_area(children):
     """pack_xatlas_best = the in-process packing (per fill) with the largest UV area, first on ties."""
     args = (*_charted(), 512, 4)
     fills = (0.35, 0.45, 0.55)
@@ -57,7 +64,7 @@ def test_best_of_parallel_packings_is_the_largest_uv_area():
     assert np.array_equal(best[0], want[0]) and best[1:] == want[1:]
 
 
-def test_best_packing_survives_a_failing_or_hung_child(monkeypatch):
+def test_best_packing_survives_a_failing_or_hung_child(monkeypatch, children):
     real = charts.pack_xatlas
     args = (*_charted(), 512, 4)
 
@@ -70,7 +77,7 @@ def test_best_packing_survives_a_failing_or_hung_child(monkeypatch):
     monkeypatch.setattr(charts, "pack_xatlas", flaky)
     t0 = time.monotonic()
     got = charts.pack_xatlas_best(*args, fills=(0.5, 0.45, 0.55), timeout=3)
-    assert time.monotonic() - t0 < 15
+    assert time.monotonic() - t0 < 20   # one child: its timeout, then a child per fill and their timeout
     want = real(*args, fill=0.45)
     assert np.array_equal(got[0], want[0])
 

@@ -41,3 +41,37 @@ def test_unwritable_cache_still_detects(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))    # a file where the folder would go
     spec = sp.load(str(_shifted_rings(tmp_path / "log.png")))
     assert abs(spec.uc - 70.3) < 1.0
+
+
+def test_decoded_specimen_is_cached_by_content_and_equals_the_decode(tmp_path, monkeypatch):
+    """The decoded linear pixels are kept per file content (bake.specimen.library._cached_linear): the same
+    float32 values as OpenImageIO's decode and the sRGB decode; a damaged entry or other bytes decode anew."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    photo = _shifted_rings(tmp_path / "log.png")
+    want = sp._linear_top(*sp.read_image(str(photo)))
+    first = sp.load(str(photo), centre_u=96.0)
+    files = list((tmp_path / "cache" / "woodbake" / "specimens").glob("*.npy"))
+    assert len(files) == 1 and np.array_equal(np.load(files[0]), want)
+    calls = []
+    real = sp.read_image
+    monkeypatch.setattr(sp, "read_image", lambda p: calls.append(p) or real(p))
+    again = sp.load(str(photo), centre_u=96.0)
+    assert calls == [] and again.pixels.dtype == np.float32 and np.array_equal(again.pixels, first.pixels)
+    assert np.array_equal(again.pixels, np.ascontiguousarray(want[::-1]))
+    files[0].write_bytes(b"not an array")                   # damaged: decoded again (and rewritten)
+    third = sp.load(str(photo), centre_u=96.0)
+    assert len(calls) == 1 and np.array_equal(third.pixels, first.pixels)
+    _shifted_rings(photo, centre=110.0)                      # other bytes: another key
+    moved = sp.load(str(photo), centre_u=96.0)
+    assert len(calls) == 2 and not np.array_equal(moved.pixels, first.pixels)
+    monkeypatch.setenv("WOODBAKE_SPECIMEN_CACHE", "off")    # off: always decoded
+    sp.load(str(photo), centre_u=96.0)
+    assert len(calls) == 3
+
+
+def test_decoded_cache_keeps_the_most_recent_few(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(sp, "DECODED_KEEP", 2)
+    for k in range(4):
+        sp.load(str(_shifted_rings(tmp_path / f"log{k}.png", centre=60.0 + 10 * k, w=64, h=64)), centre_u=30.0)
+    assert len(list((tmp_path / "cache" / "woodbake" / "specimens").glob("*.npy"))) == 2

@@ -43,3 +43,18 @@ def test_between_black_and_white_the_mix_is_linear_not_srgb():
     assert abs(mid.mean() - want) < abs(mid.mean() - 128), (mid, want)
     lin = srgb_to_linear(out[:, 1:3] / 255.0)
     assert 0.2 < lin.mean() < 0.8
+
+
+def test_the_fill_does_not_depend_on_the_thread_count(monkeypatch):
+    """Small levels run on one thread (bake.texture.pad.SERIAL_TEXELS), big ones on numba's threads:
+    the same bytes either way."""
+    import bake.texture.pad as pad
+
+    rng = np.random.default_rng(7)
+    rgb = rng.integers(0, 256, (300, 300, 3), dtype=np.uint8)
+    mask = (rng.random((300, 300)) < 0.2).astype(np.uint8)
+    monkeypatch.setattr(pad, "SERIAL_TEXELS", 1 << 40)
+    serial = pad.fill_empty(rgb, mask)
+    monkeypatch.setattr(pad, "SERIAL_TEXELS", -1)
+    parallel = pad.fill_empty(rgb, mask)
+    assert np.array_equal(serial, parallel) and not np.array_equal(serial, rgb)

@@ -1,0 +1,165 @@
+"""A plain triangle OBJ read without trimesh (issue 12: trimesh's import costs ~0.6 s of a small bake).
+
+`read_obj` takes only the simplest files: `v x y z`, `vn x y z` and `f a b c` lines (every face plain
+`a b c`, or every face `a//a b//b c//c` with the normal index equal to the vertex index), comments and
+blank lines; anything else (texture coordinates, groups, objects, materials, polygons, negative
+indices, odd spacing, a vertex the faces skip) returns None and the caller loads the file with trimesh.
+What it returns equals what `trimesh.load(path, process=False, maintain_order=True)` gives for such a
+file, bit for bit (the same parsing calls, and trimesh's own vertex normal arithmetic when the file has
+none): tests/mesh/test_objfast.py compares the two.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+TOL_ZERO = np.finfo(np.float64).resolution * 100   # trimesh.util.TOL_ZERO
+TOL_MERGE = 1e-8                                   # trimesh.constants.tol.merge
+_KINDS = ("v ", "vn ", "f ", "#")
+
+
+class _Visual:
+    uv = None
+
+
+class PlainMesh:
+    """The trimesh Trimesh attributes bake.mesh.load.from_trimesh reads, for a plain OBJ."""
+
+    plain_obj = True
+    visual = _Visual()
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray | None):
+        self.vertices = vertices
+        self.faces = faces
+        self._normals = normals
+
+    @property
+    def vertex_normals(self) -> np.ndarray:
+        if self._normals is None:
+            self._normals = weighted_vertex_normals(self.vertices, self.faces)
+        return self._normals
+
+
+def _unitize(vectors: np.ndarray):
+    """trimesh.util.unitize(vectors, check_valid=True) for (n, d) arrays: (unit[valid], valid)."""
+    norm = np.sqrt(np.dot(vectors * vectors, [1.0] * vectors.shape[1]))
+    valid = norm > TOL_ZERO
+    norm[valid] **= -1
+    unit = vectors * norm.reshape((-1, 1))
+    return unit[valid], valid
+
+
+def _diagonal_dot(a, b):
+    return np.dot(a * b, [1.0] * a.shape[1])
+
+
+def _angles(tri: np.ndarray) -> np.ndarray:
+    """trimesh.triangles.angles."""
+    u = _unitize(tri[:, 1] - tri[:, 0])
+    v = _unitize(tri[:, 2] - tri[:, 0])
+    w = _unitize(tri[:, 2] - tri[:, 1])
+    if not (u[1].all() and v[1].all() and w[1].all()):
+        return None   # trimesh's unitize without check_valid keeps zero rows: leave such meshes to it
+    u, v, w = u[0], v[0], w[0]
+    result = np.zeros((len(tri), 3), dtype=np.float64)
+    result[:, 0] = np.arccos(np.clip(_diagonal_dot(u, v), -1, 1))
+    result[:, 1] = np.arccos(np.clip(_diagonal_dot(-u, w), -1, 1))
+    result[:, 2] = np.pi - result[:, 0] - result[:, 1]
+    result[(result < TOL_MERGE).any(axis=1), :] = 0.0
+    return result
+
+
+def weighted_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | None:
+    """trimesh's Trimesh.vertex_normals of a mesh loaded without normals (geometry.weighted_vertex_normals
+    of its face normals and corner angles; the sparse matrix product as the same sums in the same order),
+    or None where this copy does not follow trimesh (zero-length edges)."""
+    tri = vertices[faces]
+    vectors = tri[:, 1:, :] - tri[:, :2, :]
+    unit, valid = _unitize(np.cross(vectors[:, 0], vectors[:, 1]))
+    if valid.all():
+        normals = unit
+    else:
+        normals = np.zeros((len(tri), 3), dtype=np.float64)
+        normals[valid] = unit
+    angles = _angles(tri)
+    if angles is None:
+        return None
+    face_ok = _diagonal_dot(normals, normals) > 0.5
+    if not face_ok.all():
+        faces, normals, angles = faces[face_ok], normals[face_ok], angles[face_ok]
+    if not angles.all():
+        weight = np.bincount(faces.ravel(), weights=angles.ravel(), minlength=len(vertices))
+        angles = np.where(weight[faces] > 0.0, angles, 1.0)
+    summed = np.zeros((len(vertices), 3), np.float64)
+    # scipy's coo_matrix((angles, (faces, face id))).dot(normals): entry by entry, in face order
+    np.add.at(summed, faces.reshape(-1), angles.reshape(-1, 1) * np.repeat(normals, faces.shape[1], axis=0))
+    norm = np.sqrt(np.dot(summed * summed, [1.0] * 3))
+    ok = norm > TOL_ZERO
+    norm[ok] **= -1
+    return summed * norm.reshape((-1, 1))
+
+
+def read_obj(path: str | Path) -> PlainMesh | None:
+    """The mesh of a plain triangle OBJ (see the module docstring), or None for trimesh to read."""
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
+    text = text.strip().replace("\r\n", "\n")
+    if "\\" in text or "\r" in text or "\t" in text:
+        return None
+    vl, nl, fl = [], [], []
+    for line in text.split("\n"):
+        if line.startswith("v "):
+            vl.append(line[2:])
+        elif line.startswith("vn "):
+            nl.append(line[3:])
+        elif line.startswith("f "):
+            fl.append(line[2:])
+        elif line and not line.startswith("#"):
+            return None
+    if not vl or not fl:
+        return None
+    v = np.fromstring(" ".join(vl).replace("+e", "e").replace("-e", "e"), sep=" ", dtype=np.float64)
+    if v.size != 3 * len(vl) or any(len(s.split()) != 3 for s in vl):
+        return None
+    v = v.reshape(-1, 3)
+    joined = " ".join(fl)
+    slashes = joined.count("/")
+    if slashes == 0:
+        f = np.fromstring(joined, sep=" ", dtype=np.int64)
+        if f.size != 3 * len(fl):
+            return None
+        f = f.reshape(-1, 3)
+        fn = None
+    elif slashes == 6 * len(fl) and joined.count("//") == 3 * len(fl):
+        a = np.fromstring(joined.replace("/", " "), sep=" ", dtype=np.int64)
+        if a.size != 6 * len(fl):
+            return None
+        a = a.reshape(-1, 6)
+        f, fn = a[:, 0::2], a[:, 1::2]
+        if not np.array_equal(f, fn):
+            return None
+    else:
+        return None
+    if any(len(s.split()) != 3 for s in fl) or f.min() < 1 or f.max() > len(v):
+        return None
+    f = f - 1
+    normals = None
+    if fn is not None:
+        if not nl:
+            return None
+        n = np.fromstring(" ".join(nl).replace("+e", "e").replace("-e", "e"), sep=" ", dtype=np.float64)
+        top = int(f.max()) + 1
+        if n.size != 3 * len(nl) or any(len(s.split()) != 3 for s in nl) or len(nl) < top or top != len(v) \
+                or np.bincount(f.reshape(-1), minlength=top).min() == 0:
+            return None   # trimesh would drop vertices or normals here: leave it to trimesh
+        normals = n.reshape(-1, 3)[:top]
+    elif nl:
+        return None
+    mesh = PlainMesh(v, f, normals)
+    if normals is None and mesh.vertex_normals is None:
+        return None
+    return mesh
