@@ -11,13 +11,13 @@ none): tests/mesh/test_objfast.py compares the two.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 
 TOL_ZERO = np.finfo(np.float64).resolution * 100   # trimesh.util.TOL_ZERO
 TOL_MERGE = 1e-8                                   # trimesh.constants.tol.merge
-_KINDS = ("v ", "vn ", "f ", "#")
 
 
 class _Visual:
@@ -101,6 +101,21 @@ def weighted_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarr
     return summed * norm.reshape((-1, 1))
 
 
+_OTHER = re.compile(r"^(?!v |vn |f |#|$)", re.M)                  # a line of any other kind
+_THREE = re.compile(r"(?:[^ \n]+ [^ \n]+ [^ \n]+\n)*")                # rows of exactly three fields
+_F_PLAIN = re.compile(r"(?:\d+ \d+ \d+\n)*")                         # a b c
+_F_SAME = re.compile(r"(?:(\d+)//\1 (\d+)//\2 (\d+)//\3\n)*")        # a//a b//b c//c
+
+
+def _rows(lines: list[str]) -> str:
+    return "\n".join(lines) + "\n" if lines else ""
+
+
+def _floats(lines: list[str]) -> np.ndarray:
+    """trimesh's parse of v / vn values (obj._parse_vertices: joined, its exponent clean-up, fromstring)."""
+    return np.fromstring(" ".join(lines).replace("+e", "e").replace("-e", "e"), sep=" ", dtype=np.float64)
+
+
 def read_obj(path: str | Path) -> PlainMesh | None:
     """The mesh of a plain triangle OBJ (see the module docstring), or None for trimesh to read."""
     try:
@@ -108,53 +123,37 @@ def read_obj(path: str | Path) -> PlainMesh | None:
     except (OSError, UnicodeDecodeError):
         return None
     text = text.strip().replace("\r\n", "\n")
-    if "\\" in text or "\r" in text or "\t" in text:
+    if "\\" in text or "\r" in text or "\t" in text or _OTHER.search(text):
         return None
-    vl, nl, fl = [], [], []
-    for line in text.split("\n"):
-        if line.startswith("v "):
-            vl.append(line[2:])
-        elif line.startswith("vn "):
-            nl.append(line[3:])
-        elif line.startswith("f "):
-            fl.append(line[2:])
-        elif line and not line.startswith("#"):
-            return None
-    if not vl or not fl:
+    vl = re.findall(r"^v (.*)$", text, re.M)
+    nl = re.findall(r"^vn (.*)$", text, re.M)
+    fl = re.findall(r"^f (.*)$", text, re.M)
+    if not vl or not fl or not _THREE.fullmatch(_rows(vl)) or not _THREE.fullmatch(_rows(nl)):
         return None
-    v = np.fromstring(" ".join(vl).replace("+e", "e").replace("-e", "e"), sep=" ", dtype=np.float64)
-    if v.size != 3 * len(vl) or any(len(s.split()) != 3 for s in vl):
+    v = _floats(vl)
+    if v.size != 3 * len(vl):
         return None
     v = v.reshape(-1, 3)
-    joined = " ".join(fl)
-    slashes = joined.count("/")
-    if slashes == 0:
-        f = np.fromstring(joined, sep=" ", dtype=np.int64)
-        if f.size != 3 * len(fl):
-            return None
-        f = f.reshape(-1, 3)
-        fn = None
-    elif slashes == 6 * len(fl) and joined.count("//") == 3 * len(fl):
-        a = np.fromstring(joined.replace("/", " "), sep=" ", dtype=np.int64)
-        if a.size != 6 * len(fl):
-            return None
-        a = a.reshape(-1, 6)
-        f, fn = a[:, 0::2], a[:, 1::2]
-        if not np.array_equal(f, fn):
-            return None
+    rows = _rows(fl)
+    if _F_PLAIN.fullmatch(rows):
+        f = np.fromstring(" ".join(fl), sep=" ", dtype=np.int64)
+        fn = False
+    elif _F_SAME.fullmatch(rows):
+        f = np.fromstring(" ".join(fl).replace("/", " "), sep=" ", dtype=np.int64)[::2]
+        fn = True
     else:
         return None
-    if any(len(s.split()) != 3 for s in fl) or f.min() < 1 or f.max() > len(v):
+    if f.size != 3 * len(fl):
+        return None
+    f = f.reshape(-1, 3)
+    if f.min() < 1 or f.max() > len(v):
         return None
     f = f - 1
     normals = None
-    if fn is not None:
-        if not nl:
-            return None
-        n = np.fromstring(" ".join(nl).replace("+e", "e").replace("-e", "e"), sep=" ", dtype=np.float64)
+    if fn:
+        n = _floats(nl) if nl else np.zeros(0)
         top = int(f.max()) + 1
-        if n.size != 3 * len(nl) or any(len(s.split()) != 3 for s in nl) or len(nl) < top or top != len(v) \
-                or np.bincount(f.reshape(-1), minlength=top).min() == 0:
+        if n.size != 3 * len(nl) or len(nl) < top or top != len(v) or np.bincount(f.reshape(-1), minlength=top).min() == 0:
             return None   # trimesh would drop vertices or normals here: leave it to trimesh
         normals = n.reshape(-1, 3)[:top]
     elif nl:
