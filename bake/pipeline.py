@@ -24,7 +24,6 @@ from bake.mesh import load as mesh_mod
 from bake.mesh import repair as repair_mod
 from bake.options import BakeOptions
 from bake.specimen import library as specimen_mod
-from bake.specimen.synthmap import build as build_synthesis
 from bake.specimen.scale import choose_scale, enlargement, fit_scale, mesh_units_m, ring_reach
 from bake.texel.raster import TexelPlan
 from bake.texture.bake import bake_texture
@@ -101,6 +100,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     if c > 1.0 and options.enlarge == "synthesize":
         # eq. 7 by synthesis at lookup time (bake.specimen.synthmap): small tables map the enlarged
         # specimen onto the original, ring scale kept, so nothing C^2-sized is built
+        from bake.specimen.synthmap import build as build_synthesis  # lazy: only this option needs the synthesis
         synth = build_synthesis(spec.pixels, spec.uc, c, seed=getattr(options, "seed", 0))
         spec = replace(spec, enlarge=float(c), enlarge_method="synthesize")
     elif bspline:

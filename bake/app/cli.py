@@ -7,6 +7,7 @@ the user can fix is one line on stderr and a non-zero exit (2 for usage errors).
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import os
 import sys
@@ -474,7 +475,20 @@ def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
 
 
 def main(argv=None) -> None:
-    """Console entry: run the CLI and turn every expected failure into one line and an exit code."""
+    """Console entry: run the CLI and turn every expected failure into one line and an exit code.
+
+    As the program itself (`argv` None: the woodbake script, python -m bake), every object is frozen out
+    of the garbage collector on the way out (gc.freeze): the collections of the interpreter's shutdown
+    then skip numba's and llvmlite's big object graphs, 0.2-0.35 s of every run (issue 12's warm floor).
+    Exit handlers still run; called in-process (argv given, as tests do) nothing changes."""
+    try:
+        _main(argv)
+    finally:
+        if argv is None:
+            gc.freeze()
+
+
+def _main(argv) -> None:
     if not os.environ.get("WOODBAKE_DEBUG"):
         warnings.simplefilter("ignore")   # library warnings (numba, trimesh) are not the user's business
     try:

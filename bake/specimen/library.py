@@ -25,9 +25,6 @@ from bake.colour import srgb_to_linear
 from bake.errors import UsageError, WoodbakeError
 from bake.files import dumps_json, finite_or_none, write_bytes_atomic, write_json_atomic
 from bake.specimen.centreline import detect_centre_u, flatten_lighting, luminance
-from bake.specimen.disc import detect_pith, prepare_disc, recognise_disc
-from bake.specimen.synthmap import build as build_synthesis
-from bake.specimen.synthmap import materialise
 
 CATALOG_NAME = "catalog.json"
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]   # bake/
@@ -295,6 +292,7 @@ def _prepare_disc(path: str, lin_top: np.ndarray, pith, flatten: bool):
     key = (path, os.path.getmtime(path), None if pith is None else tuple(pith), flatten)
     if key not in _DISC_CACHE:
         _DISC_CACHE.clear()
+        from bake.specimen.disc import prepare_disc  # lazy: the disc code only for end-grain photos (start-up of every bake, issue 12)
         _DISC_CACHE[key] = prepare_disc(lin_top, pith)
     return _DISC_CACHE[key]
 
@@ -338,6 +336,7 @@ def _recognise_disc(path: str, lin_top: np.ndarray, flatten: bool):
     key = (path, os.path.getmtime(path), flatten)
     if key not in _RECOGNISED:
         _RECOGNISED.clear()
+        from bake.specimen.disc import recognise_disc  # lazy: the disc code only for end-grain photos (start-up of every bake, issue 12)
         _RECOGNISED[key] = recognise_disc(lin_top)
     return _RECOGNISED[key]
 
@@ -494,6 +493,7 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
             entry["centre_u"] = float(centre_u)
     else:
         if pith is None:
+            from bake.specimen.disc import detect_pith  # lazy: the disc code only for end-grain photos (start-up of every bake, issue 12)
             x, y, conf = detect_pith(px)
             entry.update(pith=[round(x, 1), round(y, 1)], pith_detected=True)
         else:
@@ -532,6 +532,8 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
 def enlarge_synthesize(spec: Specimen, factor: float, seed: int = 0) -> Specimen:
     """Eq. 7 by texture synthesis, materialised: the specimen C times its size as the bake sees it
     with --enlarge synthesize (bake.specimen.synthmap: ring table and randomised cells, ring scale kept)."""
+    from bake.specimen.synthmap import build as build_synthesis  # lazy: the synthesis only for --enlarge synthesize
+    from bake.specimen.synthmap import materialise  # lazy: as above
     smap = build_synthesis(spec.pixels, spec.uc, factor, seed=seed)
     px, cu = materialise(spec.pixels, spec.uc, smap, max_pixels=MAX_SPECIMEN_PIXELS)
     return replace(spec, pixels=px, centre_u=cu, enlarge=float(factor), enlarge_method="synthesize")
