@@ -481,12 +481,12 @@ def main(argv=None) -> None:
     of the garbage collector on the way out (gc.freeze): the collections of the interpreter's shutdown
     then skip numba's and llvmlite's big object graphs, 0.2-0.35 s of every run (issue 12's warm floor).
     Exit handlers still run; called in-process (argv given, as tests do) nothing changes. Not when
-    OpenImageIO was loaded (a photo decoded this run): its nanobind bindings report every object left
-    uncollected at exit as a leak, on stderr."""
+    OpenImageIO was loaded (a photo decoded this run: its nanobind bindings report every object left
+    uncollected at exit as a leak, on stderr) nor after a Dask batch (its clusters close from finalizers)."""
     try:
         _main(argv)
     finally:
-        if argv is None and "OpenImageIO" not in sys.modules:
+        if argv is None and not {"OpenImageIO", "distributed"} & set(sys.modules):
             gc.freeze()
 
 
