@@ -22,7 +22,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import OpenImageIO as oiio
 
 from bake.export.png import encode_png
 
@@ -49,6 +48,7 @@ def encode(image: np.ndarray, fmt: str = "png", kind: str = "colour") -> bytes:
         img = img[..., None]
     h, w, c = img.shape
     compression, attrs = SETTINGS[(fmt, kind)]
+    import OpenImageIO as oiio  # lazy: PNG (the default) needs none, and a bake without OpenImageIO exits faster (cli.main)
     spec = oiio.ImageSpec(w, h, c, "uint8")
     spec.attribute("compression", compression)
     for key, value in attrs.items():
