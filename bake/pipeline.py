@@ -152,7 +152,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         frames = pbr_mod.frame_table(points, atlas.vertices, atlas.faces, atlas.normals, tangents)
         rgb, mask, evaluated, images = bake_pbr(
             plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames,
-            pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline)
+            pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline,
+            latewood=specimen_mod.cached_latewood(spec.pixels))
         pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()

@@ -25,6 +25,7 @@ from bake.colour import srgb_to_linear
 from bake.errors import UsageError, WoodbakeError
 from bake.files import dumps_json, finite_or_none, write_bytes_atomic, write_json_atomic
 from bake.specimen.centreline import detect_centre_u, flatten_lighting, luminance
+from bake.texture.pbr import latewood
 
 CATALOG_NAME = "catalog.json"
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]   # bake/
@@ -243,45 +244,91 @@ def _linear_top(px: np.ndarray, is_linear: bool) -> np.ndarray:
 DECODED_KEEP = 8   # decoded specimens kept in the cache folder (the most recently used)
 
 
+def _cache_folder() -> Path | None:
+    """The folder of the arrays kept between runs (decoded specimens, latewood tables); None with
+    WOODBAKE_SPECIMEN_CACHE=off."""
+    if os.environ.get("WOODBAKE_SPECIMEN_CACHE") == "off":
+        return None
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "woodbake" / "specimens"
+
+
 def _decoded_cache_file(path: str) -> Path | None:
     """Where the decoded linear pixels of the image file `path` are kept between runs (issue 12: decoding
     and linearising a 1024 x 2048 photo is most of a small bake's specimen time): keyed on the file's
     bytes and on this module's and bake/colour.py's source; None without a cache folder, or with
     WOODBAKE_SPECIMEN_CACHE=off."""
-    if os.environ.get("WOODBAKE_SPECIMEN_CACHE") == "off":
+    folder = _cache_folder()
+    if folder is None:
         return None
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     try:
         digest = hashlib.sha256(Path(path).read_bytes())
         digest.update(Path(__file__).read_bytes())
         digest.update(_PACKAGE_DIR.joinpath("colour.py").read_bytes())
     except OSError:
         return None
-    return Path(base) / "woodbake" / "specimens" / f"{digest.hexdigest()[:32]}.npy"
+    return folder / f"{digest.hexdigest()[:32]}.npy"
+
+
+def _load_npy(cache: Path | None, ok) -> np.ndarray | None:
+    """The array kept in `cache` if there is one and `ok(array)` accepts it (marked recently used)."""
+    if cache is not None and cache.is_file():
+        with contextlib.suppress(OSError, ValueError):
+            arr = np.load(cache, allow_pickle=False)
+            if ok(arr):
+                with contextlib.suppress(OSError):
+                    os.utime(cache)   # recently used: kept by the pruning of _store_npy
+                return np.ascontiguousarray(arr)
+    return None
+
+
+def _store_npy(cache: Path | None, arr: np.ndarray) -> None:
+    """Keep `arr` in `cache` (atomically; best effort), then prune the folder to the DECODED_KEEP most
+    recently used arrays of each kind (same suffix after the key)."""
+    if cache is None:
+        return
+    with contextlib.suppress(OSError, ValueError):
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        np.save(buf, np.ascontiguousarray(arr), allow_pickle=False)
+        write_bytes_atomic(cache, buf.getvalue())
+        kind = cache.name[32:]
+        old = sorted((q for q in cache.parent.glob("*.npy") if q.name[32:] == kind),
+                     key=lambda q: q.stat().st_mtime, reverse=True)
+        for q in old[DECODED_KEEP:]:
+            q.unlink(missing_ok=True)
 
 
 def _cached_linear(path: str) -> np.ndarray:
     """`_linear_top(*read_image(path))`, remembered per file content in the cache folder (a read of the
     .npy instead of a PNG decode and an sRGB decode of every pixel); the same float32 values."""
     cache = _decoded_cache_file(path)
-    if cache is not None and cache.is_file():
-        with contextlib.suppress(OSError, ValueError):
-            lin = np.load(cache, allow_pickle=False)
-            if lin.dtype == np.float32 and lin.ndim == 3 and lin.shape[2] == 3 and min(lin.shape[:2]) >= 2:
-                with contextlib.suppress(OSError):
-                    os.utime(cache)   # recently used: kept by the pruning below
-                return np.ascontiguousarray(lin)
-    lin = _linear_top(*read_image(path))
-    if cache is not None:
-        with contextlib.suppress(OSError, ValueError):
-            cache.parent.mkdir(parents=True, exist_ok=True)
-            buf = io.BytesIO()
-            np.save(buf, np.ascontiguousarray(lin, np.float32), allow_pickle=False)
-            write_bytes_atomic(cache, buf.getvalue())
-            old = sorted(cache.parent.glob("*.npy"), key=lambda q: q.stat().st_mtime, reverse=True)
-            for q in old[DECODED_KEEP:]:
-                q.unlink(missing_ok=True)
+    lin = _load_npy(cache, lambda a: a.dtype == np.float32 and a.ndim == 3 and a.shape[2] == 3
+                    and min(a.shape[:2]) >= 2)
+    if lin is None:
+        lin = _linear_top(*read_image(path))
+        _store_npy(cache, np.asarray(lin, np.float32))
     return lin
+
+
+def cached_latewood(pixels: np.ndarray) -> np.ndarray:
+    """texture.pbr.latewood(pixels), remembered in the cache folder keyed on the pixels' bytes and
+    pbr.py's source (issue 15/12: the transfer costs 0.1-0.3 s of every PBR bake; hashing and
+    reading it back ~20 ms); the same float32 values."""
+    pixels = np.ascontiguousarray(pixels, np.float32)
+    folder = _cache_folder()
+    cache = None
+    if folder is not None:
+        digest = hashlib.sha1(pixels.data, usedforsecurity=False)
+        digest.update(str(pixels.shape).encode())
+        with contextlib.suppress(OSError):
+            digest.update(_PACKAGE_DIR.joinpath("texture", "pbr.py").read_bytes())
+            cache = folder / f"{digest.hexdigest()[:32]}-latewood.npy"
+    lw = _load_npy(cache, lambda a: a.dtype == np.float32 and a.shape == pixels.shape[:2])
+    if lw is None:
+        lw = latewood(pixels)
+        _store_npy(cache, lw)
+    return lw
 
 
 _DISC_CACHE: dict = {}

@@ -264,14 +264,21 @@ def texel_reach(geom: np.ndarray) -> np.ndarray:
     return (np.linalg.norm(geom[:, 5:8], axis=1) + np.linalg.norm(geom[:, 8:11], axis=1)).astype(np.float32)
 
 
-def run_tiles(plan, bake_share, progress=None) -> int:
+SERIAL_SAMPLES = 1 << 18   # atlases of at most this many sub-samples (256^2 x 4) bake on one thread
+
+
+def run_tiles(plan, bake_share, progress=None, samples: int = 1) -> int:
     """Bake every tile of `plan`, heaviest first, in up to 8 batches (one `progress(done, total)` call
     before the first and after each); `bake_share(ids, w, nw, counts)` bakes worker w's tiles
     ids[w], ids[w + nw], ... (a nogil kernel: the numba thread count's plain threads run side by
-    side) and writes their sample counts into `counts`. Returns the samples evaluated."""
+    side) and writes their sample counts into `counts`. Returns the samples evaluated. A small atlas
+    (resolution^2 x `samples` <= SERIAL_SAMPLES) runs on this thread alone: starting a second one
+    costs more than it saves there (the output is the same: tiles are independent)."""
     tiles = tile_order(plan)
     batch = max(1, -(-len(tiles) // (8 if progress is not None else 1)))
     nw = max(1, numba.get_num_threads())
+    if plan.resolution ** 2 * samples <= SERIAL_SAMPLES:
+        nw = 1
     total = 0
     if progress is not None:
         progress(0, len(tiles))
@@ -314,7 +321,7 @@ def _bake(pa: PlanArgs, wa: WoodArgs, ma, synth, plan, progress):
     mask = np.zeros((res, res), np.uint8)
     syn = synth.args() if synth is not None else None
     total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles(pa, wa, ma, syn, rgb, mask, ids, w, nw, counts),
-                      progress)
+                      progress, pa.n * pa.n)
     return rgb, mask, total
 
 
@@ -334,13 +341,13 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
 
 
 def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish, progress=None,
-             prefilter=None, sub=None, bspline=False):
+             prefilter=None, sub=None, bspline=False, latewood=None):
     """`bake_texture` with the PBR maps, in the same one pass (texture.pbr): (rgb, mask, samples
     evaluated, maps) with maps = {"mr": (R, R, 3) metallicRoughness (R 255, G roughness, B metallic 0),
     "normal": (R, R, 3) tangent-space normal map, "anisotropy": (R, R, 3) or None}. `frames` is
-    pbr.frame_table of the plan's faces, `finish` a pbr.Finish."""
+    pbr.frame_table of the plan's faces, `finish` a pbr.Finish, `latewood` pbr.latewood(spec) when known."""
     pa = plan_args(plan, samples, (prefilter or no_prefilter()).name, sub)
-    wa = wood_args(prepare_pbr_specimen(spec), centre_u, mode, amps, freqs, prefilter, bspline)
+    wa = wood_args(prepare_pbr_specimen(spec, latewood), centre_u, mode, amps, freqs, prefilter, bspline)
     ma = maps_args(plan.resolution, frames, finish)
     rgb, mask, total = _bake(pa, wa, ma, None, plan, progress)
     return rgb, mask, total, {"mr": ma.mr, "normal": ma.nrm, "anisotropy": ma.ani if finish.anisotropy > 0 else None}

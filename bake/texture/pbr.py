@@ -105,10 +105,11 @@ def latewood(lin: np.ndarray) -> np.ndarray:
     return (np.float32(1.0) / (np.float32(1.0) + np.exp(np.float32(2.0) * hp / sd))).astype(np.float32)
 
 
-def prepare_pbr_specimen(lin: np.ndarray) -> np.ndarray:
-    """wood.prepare_specimen with L in its 4th (free) channel, edge-replicated the same way."""
+def prepare_pbr_specimen(lin: np.ndarray, lw: np.ndarray | None = None) -> np.ndarray:
+    """wood.prepare_specimen with L (`latewood(lin)` unless given) in its 4th (free) channel,
+    edge-replicated the same way."""
     spec4 = prepare_specimen(lin)
-    lw = latewood(lin)
+    lw = latewood(lin) if lw is None else lw
     h, w = lw.shape
     c = spec4[..., 3]
     c[1:h + 1, 1:w + 1] = lw

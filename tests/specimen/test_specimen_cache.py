@@ -75,3 +75,28 @@ def test_decoded_cache_keeps_the_most_recent_few(tmp_path, monkeypatch):
     for k in range(4):
         sp.load(str(_shifted_rings(tmp_path / f"log{k}.png", centre=60.0 + 10 * k, w=64, h=64)), centre_u=30.0)
     assert len(list((tmp_path / "cache" / "woodbake" / "specimens").glob("*.npy"))) == 2
+
+
+def test_latewood_is_cached_by_pixels(tmp_path, monkeypatch):
+    """cached_latewood equals the transfer itself, is read back from the cache folder instead of
+    recomputed, is recomputed for other pixels or a damaged entry, and is off with the switch."""
+    from bake.texture import pbr
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    px = synth.synthesize("oak_twisted", 2, 96, 128, 48.0).astype(np.float32)
+    want = pbr.latewood(px)
+    first = sp.cached_latewood(px)
+    assert first.dtype == np.float32 and np.array_equal(first, want)
+    files = list((tmp_path / "cache" / "woodbake" / "specimens").glob("*-latewood.npy"))
+    assert len(files) == 1
+    calls = []
+    monkeypatch.setattr("bake.specimen.library.latewood", lambda a: calls.append(1) or pbr.latewood(a))
+    assert np.array_equal(sp.cached_latewood(px), want) and calls == []
+    other = px.copy()
+    other[5, 7, 1] += 0.25
+    assert np.array_equal(sp.cached_latewood(other), pbr.latewood(other)) and len(calls) == 1
+    files[0].write_bytes(b"damaged")
+    assert np.array_equal(sp.cached_latewood(px), want) and len(calls) == 2
+    monkeypatch.setenv("WOODBAKE_SPECIMEN_CACHE", "off")
+    sp.cached_latewood(px)
+    assert len(calls) == 3

@@ -90,3 +90,27 @@ def test_tiled_equals_untiled(atlas_plan, mode):
         assert np.array_equal(rgb, rgb0)
         assert np.array_equal(pad, pad0)
     assert (pad0[mask0 > 0] == rgb0[mask0 > 0]).all()
+
+
+def test_one_thread_equals_threads(atlas_plan, monkeypatch):
+    """A small atlas bakes on one thread (run_tiles, SERIAL_SAMPLES); the threaded run of the same
+    plan, colour and maps, gives the same bytes."""
+    atlas, pts = atlas_plan
+    spec = _specimen()
+    amps, freqs = WoodParams("perturbed").terms()
+    plan = TexelPlan(atlas.uv, atlas.faces, pts, 256, 32, 4)
+    from bake.texture import pbr
+
+    tg = pbr.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
+    frames = pbr.frame_table(pts, atlas.vertices, atlas.faces, atlas.normals, tg)
+    fin = pbr.FINISHES["varnished"]
+    runs = []
+    for serial in (1 << 40, 0):
+        monkeypatch.setattr(baker, "SERIAL_SAMPLES", serial)
+        rgb, mask, count = baker.bake_texture(plan, 4, spec, 128.0, 2, amps, freqs)
+        _, _, _, maps = baker.bake_pbr(plan, 4, spec, 128.0, 2, amps, freqs, frames, fin)
+        runs.append((rgb, mask, count, maps))
+    (a, b) = runs
+    assert a[2] == b[2] and np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    for k in ("mr", "normal", "anisotropy"):
+        assert np.array_equal(a[3][k], b[3][k])
