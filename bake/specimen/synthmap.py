@@ -41,7 +41,7 @@ from bake.errors import WoodbakeError
 from bake.specimen.quilt import ring_frequency, stationary_rim
 from bake.wood.model import prepare_specimen
 from bake.wood.prefilter import no_prefilter
-from bake.wood.synthesis import KNOT_R, LOW, _render, disabled_args  # noqa: F401  (disabled_args: the kernel's "off")
+from bake.wood.synthesis import KNOT_COLS, KNOT_R, LOW, _render, disabled_args, gather_points, no_knots  # noqa: F401  (disabled_args: the kernel's "off")
 
 LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)
 CELL_R = 32          # px of radius of a cell (narrow: many independent columns, whose reuses of the
@@ -65,9 +65,17 @@ class SynthMap:
     rim: tuple               # source radii [lo, r_in) the rings come from
     rings: np.ndarray        # source ring boundaries (px of radius) found in the rim zone
     ext_start: int           # extension radius from which the synthetic ring sequence runs
+    knot_z: np.ndarray = None     # float64 (nk,): placed branches' heights at the pith, sorted
+    knots: np.ndarray = None      # float32 (nk, KNOT_COLS): the placed branches (see place_knots)
+    knot_patch: np.ndarray = None  # float32 (nsrc, P, P, 3): windowed log ratio of the source knots
+
+    def __post_init__(self):
+        if self.knots is None:
+            self.knot_z, self.knots, self.knot_patch = no_knots()
 
     def args(self):
-        return (self.shift, self.offsets, self.phase, self.low, self.wander, self.band, self.ext_wander, self.params)
+        return (self.shift, self.offsets, self.phase, self.low, self.wander, self.band, self.ext_wander, self.params,
+                self.knot_z, self.knots, self.knot_patch)
 
 
 def ring_wander(halves, period: float) -> np.ndarray:
@@ -137,6 +145,107 @@ def knot_mask(pixels: np.ndarray, k: float = 6.0, min_area: int = 12) -> np.ndar
     full = np.zeros((h, w), bool)
     full[:h // 2 * 2, :w // 2 * 2] = m.repeat(2, axis=0).repeat(2, axis=1)
     return full
+
+
+def source_knots(pixels: np.ndarray, centre_u: float, max_aspect: float = 1.8, mask=None) -> list:
+    """The specimen's knots as (col, row, half width, half height) px: compact components of
+    `knot_mask` (a round dark patch, not a long heartwood bend), each knot once (the mirror image of
+    one already found across the centre line is the same branch, eq. 1 reads both halves)."""
+    m = knot_mask(pixels) if mask is None else mask
+    lab, _ = ndimage.label(m)
+    found = []
+    for sl in ndimage.find_objects(lab):
+        if sl is None:
+            continue
+        hh, ww = sl[0].stop - sl[0].start, sl[1].stop - sl[1].start
+        if max(hh, ww) > max_aspect * min(hh, ww) or min(hh, ww) < 8:
+            continue
+        found.append((0.5 * (sl[1].start + sl[1].stop), 0.5 * (sl[0].start + sl[0].stop), 0.5 * ww, 0.5 * hh))
+    found.sort(key=lambda k: (k[0] < centre_u, k[1], k[0]))       # the right half's first
+    out: list = []
+    for c, r, a, b in found:
+        twin = 2 * centre_u - c
+        if any(abs(twin - c2) < max(6.0, a) and abs(r - r2) < max(6.0, b) for c2, r2, _, _ in out):
+            continue
+        out.append((c, r, a, b))
+    return out
+
+
+def knot_patches(pixels: np.ndarray, sources: list) -> tuple[np.ndarray, float]:
+    """(patches (n, P, P, 3) float32, half size px): per source knot the log ratio of the specimen to
+    its knot-free background (the median along the grain over 121 px, as `knot_mask` takes) round
+    the knot, windowed to 0 outside 1.5 x its half sizes: multiplied into any wood it darkens it as
+    the knot darkens its own (and bends its rings' shading as the knot bends them)."""
+    img = np.asarray(pixels, np.float32)
+    h, w = img.shape[:2]
+    ph = int(min(48, max(8, math.ceil(1.6 * max(max(a, b) for _, _, a, b in sources)))))
+    n = 2 * ph + 1
+    out = np.zeros((len(sources), n, n, 3), np.float32)
+    yy, xx = np.mgrid[-ph:ph + 1, -ph:ph + 1].astype(np.float64)
+    for k, (c, r, a, b) in enumerate(sources):
+        rows = np.clip(np.arange(int(r) - ph - 64, int(r) + ph + 65), 0, h - 1)
+        cols = np.clip(np.arange(int(c) - ph, int(c) + ph + 1), 0, w - 1)
+        crop = img[rows][:, cols].astype(np.float64)
+        bg = ndimage.median_filter(crop, size=(121, 1, 1), mode="nearest")
+        lr = np.log(np.maximum(crop, 1e-4) / np.maximum(bg, 1e-4))[64:64 + n]
+        rho = np.sqrt((xx / max(a, 2.0)) ** 2 + (yy / max(b, 2.0)) ** 2)
+        t = np.clip((1.5 - rho) / 0.5, 0.0, 1.0)
+        win = t * t * (3 - 2 * t)
+        edge = np.clip((ph - np.maximum(np.abs(xx), np.abs(yy))) / 3.0, 0.0, 1.0)
+        out[k] = (lr * (win * edge)[..., None]).astype(np.float32)
+    return out, float(ph)
+
+
+def place_knots(sources: list, h: int, z_half: float, r_need: float, r_blk: float, z_blk: float,
+                rng: np.random.Generator, per_px: float | None = None) -> np.ndarray:
+    """Branches in the enlarged log (KNOT_COLS floats each, sorted by z): a branch leaves the pith at
+    height z0 and azimuth phi (theta / pi, 0..1; eq. 3's fold makes it a mirrored pair, as the
+    specimen's halves are) and rises outward, z = z0 + slope r, so on the ring surface of radius r it
+    shows as the patch of a source knot centred at (r phi pi, z0 + slope r): a flat-sawn face cuts it
+    in an oval knot, a face through the pith in a spike. Heights are a Poisson process with a hard
+    core (no grid, no period) at the specimen's own knot rate along the trunk (twice: the section
+    sees a branch only near its azimuth); each takes a random source knot, scale, aspect and flips,
+    no two alike (same source and flips within 15 % in scale and aspect are redrawn). Branches that
+    would run through the specimen's own block (radius < r_blk, |z| < z_blk) start where they leave
+    it, growing from a bud there, so the middle stays the specimen itself."""
+    if not sources:
+        return np.zeros((0, KNOT_COLS), np.float32)
+    rate = per_px if per_px is not None else 2.0 * len(sources) / h
+    s_lo, s_hi = 0.1, 0.5
+    z_lo = -z_half - s_hi * r_need
+    n = int(rng.poisson(rate * (z_half - z_lo)))
+    gap = 2.0 * max(b for _, _, _, b in sources)
+    rows: list = []
+    for _ in range(n):
+        for _try in range(30):
+            z0 = float(rng.uniform(z_lo, z_half))
+            phi = float(rng.uniform(0.0, 1.0))
+            if all(abs(z0 - q[0]) >= gap or abs(phi - q[1]) >= 0.15 for q in rows):
+                break
+        else:
+            continue
+        slope = float(rng.uniform(s_lo, s_hi))
+        for _try in range(30):
+            src = int(rng.integers(len(sources)))
+            sc = float(np.exp(rng.uniform(np.log(0.7), np.log(1.45))))
+            asp = float(np.exp(rng.uniform(np.log(0.8), np.log(1.25)))) * math.sqrt(1 + slope * slope)
+            fx, fy = float(rng.choice([-1.0, 1.0])), float(rng.choice([-1.0, 1.0]))
+            if all(not (q[8] == src and q[6] == fx and q[7] == fy and abs(math.log(q[4] / sc)) < 0.15
+                        and abs(math.log(q[5] / q[4] / asp)) < 0.15) for q in rows):
+                break
+        else:
+            continue
+        a, b = sources[src][2], sources[src][3]
+        r_start = 0.0
+        top = z0 + slope * r_blk
+        if top > -z_blk and z0 < z_blk:           # through the specimen's block: start where it leaves it
+            r_start = min(r_blk, (z_blk - z0) / slope) if z0 + slope * r_blk > z_blk else r_blk
+        ramp = 6.0 * max(a, b) * sc
+        rows.append([z0, phi, slope, r_start, sc, sc * asp, fx, fy, float(src), ramp])
+    if not rows:
+        return np.zeros((0, KNOT_COLS), np.float32)
+    arr = np.array(sorted(rows, key=lambda q: q[0]), np.float64)
+    return arr.astype(np.float32)
 
 
 def synthetic_wander(d: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -300,9 +409,20 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     blur = ndimage.gaussian_filter(img, (6.0, 6.0, 0.0), mode="nearest")
     low = np.ascontiguousarray(blur[np.clip(np.arange(0, h + 8, LOW) , 0, h - 1)][:, np.clip(np.arange(0, w + 8, LOW), 0, w - 1)],
                                np.float32)
-    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo], np.float64)
+    # knots: branches placed in the enlarged log, their looks from the specimen's own knots
+    krng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 23])   # its own stream: the cells stay as they were
+    sources = source_knots(img, centre_u, mask=knots)
+    if sources:
+        kpatch, kph = knot_patches(img, sources)
+    else:
+        (_, _, kpatch), kph = no_knots(), 0.0
+    placed = place_knots(sources, h, z_half, float(r_need), ext0 + ov_r, 0.5 * h + ov_v, krng)
+    reach = float(kph * placed[:, 5].max() * 1.0) if placed.shape[0] else 0.0
+    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo, 0.5, reach, kph], np.float64)
     return SynthMap(np.ascontiguousarray(shift), offsets, phase, low, np.ascontiguousarray(wander), band,
-                    ext_wander, params, float(factor), int(seed), (int(lo), int(hi)), b, ext0)
+                    ext_wander, params, float(factor), int(seed), (int(lo), int(hi)), b, ext0,
+                    np.ascontiguousarray(placed[:, 0], np.float64), np.ascontiguousarray(placed),
+                    np.ascontiguousarray(kpatch))
 
 
 def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels: int | None = None,
@@ -321,3 +441,23 @@ def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels:
     out = np.empty((nh, max(0, i1 - i0), 3), np.float32)
     _render(prepare_specimen(pixels), smap.args(), no_prefilter().args(), nw, nh, uc_out, out, i0)
     return out, uc_out - i0
+
+
+def board(pixels: np.ndarray, centre_u: float, smap: SynthMap, distance: float, half_width: float,
+          z_range: tuple[float, float], mode: int = 1) -> np.ndarray:
+    """A flat-sawn board cut from the enlarged log (float32 (rows, cols, 3) linear, row 0 lowest):
+    the plane at `distance` px from the pith, px across it from -half_width to +half_width, heights
+    z_range (px from the specimen's middle), every sample looked up as a bake looks it up (eq. 1-3,
+    mode 1 = blend)."""
+    z = np.arange(int(z_range[0]), int(z_range[1])) + 0.5
+    y = np.arange(-int(half_width), int(half_width)) + 0.5
+    yy, zz = np.meshgrid(y, z)
+    r = np.sqrt(distance * distance + yy * yy)
+    wt = (np.arctan2(np.abs(yy), distance) / math.pi).astype(np.float32).ravel()
+    uc = float(centre_u)
+    u1 = (uc - r).astype(np.float32).ravel()
+    u2 = (uc + r).astype(np.float32).ravel()
+    v = (0.5 * pixels.shape[0] + zz).astype(np.float32).ravel()
+    out = np.empty((u1.size, 3), np.float32)
+    gather_points(prepare_specimen(pixels), mode, u1, u2, v, wt, smap.args(), no_prefilter().args(), out)
+    return out.reshape(zz.shape + (3,))

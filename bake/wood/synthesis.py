@@ -14,13 +14,21 @@ from bake.wood.prefilter import gather_filtered
 
 KNOT_R = 48.0        # px of radius between independent synthetic ring wanders (bake.specimen.synthmap)
 LOW = 4              # px between samples of the blurred specimen (the blend's local mean)
+KNOT_COLS = 10       # a placed branch: z0, phi, slope, r_start, scale x, scale z, flip x, flip z, source, ramp
+NPARAMS = 12         # SynthMap.params: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u, vlo, max slope,
+                     # knot reach along z (px), knot patch half size (px)
+
+
+def no_knots():
+    """The knot tables of no knots (heights, branches, patches)."""
+    return np.zeros(0, np.float64), np.zeros((0, KNOT_COLS), np.float32), np.zeros((1, 1, 1, 3), np.float32)
 
 
 def disabled_args():
     """Kernel arguments of no synthesis (same types as SynthMap.args)."""
     return (np.zeros(1, np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.float32),
             np.zeros((1, 1, 3), np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.int32),
-            np.zeros((1, 1), np.float32), np.zeros(9, np.float64))
+            np.zeros((1, 1), np.float32), np.zeros(NPARAMS, np.float64), *no_knots())
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -31,7 +39,7 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
     blended wander (so overlapping cells' rings coincide: no ghosts), at the source radius of the
     ring table, and the taps blended variance-preservingly. `filt` reads each tap through the
     prefilter (`pf`, footprint dux..dvy: each cell is a translation), else bilinear."""
-    shift, offsets, phase, low, wander, band, extw, prm = syn
+    shift, offsets, phase, low, wander, band, extw, prm, kz, kn, kpatch = syn
     cr, cv, ovr, ovv, z0, hh = prm[0], prm[1], prm[2], prm[3], prm[4], prm[6]
     uc = prm[7]
     r = 0.5 * (float(u2) - float(u1))
@@ -130,14 +138,67 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
             lg += wi * (p * m1g + q * m2g)
             lb += wi * (p * m1b + q * m2b)
     if sw2 >= 0.999:          # one tap
-        return np.float32(sr), np.float32(sg), np.float32(sb)
-    # variance-preserving blend of the detail (Heitz and Neyret 2018), the local means blended linearly
-    g = 1.0 / math.sqrt(sw2)
-    yr = lr + (sr - lr) * g
-    yg = lg + (sg - lg) * g
-    yb = lb + (sb - lb) * g
-    return (np.float32(yr if yr > 0.0 else 0.0), np.float32(yg if yg > 0.0 else 0.0),
-            np.float32(yb if yb > 0.0 else 0.0))
+        yr, yg, yb = sr, sg, sb
+    else:   # variance-preserving blend of the detail (Heitz and Neyret 2018), the local means blended linearly
+        g = 1.0 / math.sqrt(sw2)
+        yr = max(lr + (sr - lr) * g, 0.0)
+        yg = max(lg + (sg - lg) * g, 0.0)
+        yb = max(lb + (sb - lb) * g, 0.0)
+    if kn.shape[0] > 0:       # placed branches (knots) darken the wood where they cross this ring
+        kr, kg, kb = _knots(kz, kn, kpatch, prm, r, z, float(wt))
+        yr *= math.exp(kr)
+        yg *= math.exp(kg)
+        yb *= math.exp(kb)
+    return np.float32(yr), np.float32(yg), np.float32(yb)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _knots(kz, kn, kpatch, prm, r, z, wt):
+    """Sum of the log ratios (rgb) of the placed branches at ring radius r, height z, azimuth wt
+    (theta / pi): branch k crosses the ring surface at height z0 + slope r, azimuth phi; its source
+    knot's patch is read at the arc length and height from there, scaled, flipped, and grown from a
+    bud over `ramp` px of radius after r_start (bake.specimen.synthmap.place_knots)."""
+    smax, reach, ph = prm[9], prm[10], prm[11]
+    n = kz.shape[0]
+    i = np.searchsorted(kz, z - smax * r - reach)
+    lr = 0.0
+    lg = 0.0
+    lb = 0.0
+    pm = kpatch.shape[1] - 1.001
+    while i < n and kz[i] <= z + reach:
+        k = i
+        i += 1
+        rs = kn[k, 3]
+        if r <= rs:
+            continue
+        dz = z - (kz[k] + kn[k, 2] * r)
+        if abs(dz) >= reach:
+            continue
+        dt = (wt - kn[k, 1]) * math.pi * r
+        if abs(dt) >= reach * 2.0:
+            continue
+        t = min((r - rs) / kn[k, 9], 1.0)
+        gr = t * t * (3.0 - 2.0 * t)
+        sz = 0.4 + 0.6 * gr
+        x = kn[k, 6] * dt / (kn[k, 4] * sz) + ph
+        y = kn[k, 7] * dz / (kn[k, 5] * sz) + ph
+        if not (x >= 0.0 and y >= 0.0 and x < pm and y < pm):
+            continue
+        ix = int(x)
+        iy = int(y)
+        fx = x - ix
+        fy = y - iy
+        src = int(kn[k, 8])
+        for c in range(3):
+            v = ((1 - fx) * (1 - fy) * kpatch[src, iy, ix, c] + fx * (1 - fy) * kpatch[src, iy, ix + 1, c]
+                 + (1 - fx) * fy * kpatch[src, iy + 1, ix, c] + fx * fy * kpatch[src, iy + 1, ix + 1, c])
+            if c == 0:
+                lr += gr * v
+            elif c == 1:
+                lg += gr * v
+            else:
+                lb += gr * v
+    return lr, lg, lb
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -234,3 +295,18 @@ def _render(spec4, syn, pf, width, height, uc_out, out, i0):
             out[j, i, 2] = cb
 
 
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def gather_points(spec4, mode, u1, u2, v, wt, syn, pf, out):
+    """synth_gather (point samples; `pf` = prefilter.no_prefilter().args()) at every (u1[i], u2[i],
+    v[i], wt[i]) into out[i] (float32 rgb): any surface cut from the enlarged log, e.g. a flat-sawn
+    board (tests)."""
+    dummy = np.zeros(1, np.float32)
+    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))
+    for i in range(u1.shape[0]):
+        r, g, b = synth_gather(spec4, mode, u1[i], u2[i], v[i], wt[i], syn, False, pf, dummy[0], dummy[0],
+                               dummy[0], dummy[0], base)
+        out[i, 0] = r
+        out[i, 1] = g
+        out[i, 2] = b
