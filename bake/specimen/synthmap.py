@@ -196,6 +196,13 @@ def knot_patches(pixels: np.ndarray, sources: list) -> tuple[np.ndarray, float]:
     return out, float(ph)
 
 
+def dark_enough(patches: np.ndarray, ratio: float = 0.5) -> np.ndarray:
+    """Which source knot patches darken their core below `ratio` (a knot; a faint blob is none)."""
+    ph = patches.shape[1] // 2
+    core = patches[:, ph - 3:ph + 4, ph - 3:ph + 4] @ LUM
+    return core.min(axis=(1, 2)) < math.log(ratio)
+
+
 def place_knots(sources: list, h: int, z_half: float, r_need: float, r_blk: float, z_blk: float,
                 rng: np.random.Generator, per_px: float | None = None) -> np.ndarray:
     """Branches in the enlarged log (KNOT_COLS floats each, sorted by z): a branch leaves the pith at
@@ -414,8 +421,11 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     sources = source_knots(img, centre_u, mask=knots)
     if sources:
         kpatch, kph = knot_patches(img, sources)
-    else:
-        (_, _, kpatch), kph = no_knots(), 0.0
+        keep = dark_enough(kpatch)
+        sources = [k for k, ok in zip(sources, keep) if ok]
+        kpatch = np.ascontiguousarray(kpatch[keep]) if sources else no_knots()[2]
+    if not sources:
+        kpatch, kph = no_knots()[2], 0.0
     placed = place_knots(sources, h, z_half, float(r_need), ext0 + ov_r, 0.5 * h + ov_v, krng)
     reach = float(kph * placed[:, 5].max() * 1.0) if placed.shape[0] else 0.0
     params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo, 0.5, reach, kph], np.float64)
@@ -444,16 +454,19 @@ def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels:
 
 
 def board(pixels: np.ndarray, centre_u: float, smap: SynthMap, distance: float, half_width: float,
-          z_range: tuple[float, float], mode: int = 1) -> np.ndarray:
+          z_range: tuple[float, float], mode: int = 1, angle: float = 0.0) -> np.ndarray:
     """A flat-sawn board cut from the enlarged log (float32 (rows, cols, 3) linear, row 0 lowest):
-    the plane at `distance` px from the pith, px across it from -half_width to +half_width, heights
-    z_range (px from the specimen's middle), every sample looked up as a bake looks it up (eq. 1-3,
-    mode 1 = blend)."""
+    the plane at `distance` px from the pith whose normal has azimuth `angle` (radians; 0 = x),
+    px t across it from -half_width to +half_width (at (d cos a - t sin a, d sin a + t cos a)),
+    heights z_range (px from the specimen's middle), every sample looked up as a bake looks it up
+    (eq. 1-3, mode 1 = blend)."""
     z = np.arange(int(z_range[0]), int(z_range[1])) + 0.5
-    y = np.arange(-int(half_width), int(half_width)) + 0.5
-    yy, zz = np.meshgrid(y, z)
-    r = np.sqrt(distance * distance + yy * yy)
-    wt = (np.arctan2(np.abs(yy), distance) / math.pi).astype(np.float32).ravel()
+    t = np.arange(-int(half_width), int(half_width)) + 0.5
+    tt, zz = np.meshgrid(t, z)
+    x = distance * math.cos(angle) - tt * math.sin(angle)
+    y = distance * math.sin(angle) + tt * math.cos(angle)
+    r = np.sqrt(x * x + y * y)
+    wt = (np.arctan2(np.abs(y), x) / math.pi).astype(np.float32).ravel()
     uc = float(centre_u)
     u1 = (uc - r).astype(np.float32).ravel()
     u2 = (uc + r).astype(np.float32).ravel()

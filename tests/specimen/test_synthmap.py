@@ -31,6 +31,9 @@ from bake.specimen import library as sp
 from bake.specimen import measure as me
 from bake.specimen import procedural as synth
 from bake.specimen import synthmap
+from bake.wood.model import prepare_specimen
+from bake.wood.prefilter import no_prefilter
+from bake.wood.synthesis import gather_points
 
 SHARED = Path("/work/shared/data/specimens")
 
@@ -244,3 +247,109 @@ def test_shared_photos_extension(fname):
     print(f"{fname}: rings {fr:.4f} -> {fe:.4f}, re-rise {rr:.3f} -> {er:.3f}")
     assert abs(fe - fr) / fr < 0.10, (fr, fe)
     assert er <= rr + 0.1, (rr, er)
+
+
+def _predicted_knots(smap, d, half_w, z_range, angle, margin=40):
+    """Where each placed branch crosses the flat board (`synthmap.board` at distance d, normal at
+    `angle`) as (row, col), on both sides of eq. 3's fold (azimuths +-phi pi), with its radius there,
+    where it starts growing and where it is grown (r_start + ramp)."""
+    out = []
+    for z0, phi, slope, r_start, *_, ramp in smap.knots:
+        for beta in (phi * math.pi, -phi * math.pi):
+            cosd = math.cos(beta - angle)
+            if cosd < 0.2:
+                continue                   # the ray at this azimuth misses the board
+            r = d / cosd
+            t = r * math.sin(beta - angle)
+            z = z0 + slope * r
+            if abs(t) < half_w - margin and z_range[0] + margin < z < z_range[1] - margin:
+                out.append((z - z_range[0], t + half_w, r, r_start, r_start + ramp))
+    return out
+
+
+def _ring_surface(spec, smap, r, zr):
+    """The ring surface of radius r of the enlarged log unrolled (rows z, columns arc length 0 .. pi r,
+    theta 0 .. pi), looked up as a bake looks it up (mode blend)."""
+    z = np.arange(int(zr[0]), int(zr[1])) + 0.5
+    aa, zz = np.meshgrid(np.arange(int(math.pi * r)) + 0.5, z)
+    wt = (aa / (math.pi * r)).astype(np.float32).ravel()
+    u1 = np.full(wt.size, spec.uc - r, np.float32)
+    u2 = np.full(wt.size, spec.uc + r, np.float32)
+    v = (0.5 * spec.height + zz).astype(np.float32).ravel()
+    out = np.empty((wt.size, 3), np.float32)
+    gather_points(prepare_specimen(spec.pixels), 1, u1, u2, v, wt, smap.args(), no_prefilter().args(), out)
+    return out.reshape(zz.shape + (3,))
+
+
+def _boards(smap, spec, c, angle, knots=None):
+    """(board with the placed knots (or `knots`), the same board without knots, predicted crossings
+    grown from their buds, board geometry) beyond the specimen's radius (all extension)."""
+    d = 1.15 * spec.usable_radius
+    half_w = 600
+    zr = (-0.5 * c * spec.height, 0.5 * c * spec.height)
+    kn = smap.knots if knots is None else knots
+    with_k = synthmap.SynthMap(**{**smap.__dict__, "knots": kn})
+    none = synthmap.SynthMap(**{**smap.__dict__, "knots": kn[:0], "knot_z": smap.knot_z[:0]})
+    b = synthmap.board(spec.pixels, spec.uc, with_k, d, half_w, zr, angle=angle)
+    b0 = synthmap.board(spec.pixels, spec.uc, none, d, half_w, zr, angle=angle)
+    want = [p for p in _predicted_knots(with_k, d, half_w, zr, angle) if p[2] > p[4]]
+    return b, b0, want, (d, half_w, zr)
+
+
+@pytest.mark.parametrize("c", [2.0, 3.3])
+def test_knots_are_placed_branches_distinct_and_aperiodic(c):
+    """Knots in the extension are branches placed in the log: three flat-sawn boards cut beyond the
+    specimen's radius (all extension; normals at 0, 90 and 180 degrees: every azimuth) are darkened
+    exactly where the placed branches cross them (their heights, azimuths and rise outward from the
+    pith) and nowhere else; the knots found on them are those branches, no two alike (no two knot
+    patches correlate above 0.9 on a board, nor above 0.8 in the knots' own signal, board / board
+    without knots, at the crossings); their heights have no period (gaps as irregular as a Poisson
+    process's: a grid's would have none); a specimen with no knots gets none."""
+    spec = sp.load("walnut_knotty")
+    smap = synthmap.build(spec.pixels, spec.uc, c, seed=0)
+    assert len(synthmap.source_knots(spec.pixels, spec.uc)) >= len(me.knots(spec.pixels)) // 2 > 0
+    n_want = n_found = 0
+    for angle in (0.0, math.pi / 2, math.pi):
+        b, b0, want, (d, half_w, zr) = _boards(smap, spec, c, angle)
+        every = _predicted_knots(smap, d, half_w, zr, angle, margin=-200)
+        lr = np.log(np.maximum(me.luminance(b), 1e-6) / np.maximum(me.luminance(b0), 1e-6))
+        # the knots the detector finds where the branches darken the board (it also takes a few
+        # flecks of the plain wood for knots, there and on the board without knots)
+        found = [p for p in me.knots(b) if lr[max(0, p[0] - 6):p[0] + 7, max(0, p[1] - 6):p[1] + 7].min() < -0.2]
+        print(f"C={c} board at {math.degrees(angle):.0f} deg: {len(smap.knots)} branches, {len(want)} crossings, "
+              f"{len(found)} knots found, similarity {me.knot_similarity(b, found):.3f}")
+        near = np.zeros(lr.shape, bool)
+        for zz, yy, *_ in every:
+            near[max(0, int(zz) - 90):int(zz) + 90, max(0, int(yy) - 90):int(yy) + 90] = True
+        for zz, yy, *_ in want:       # every branch that crosses the board darkens it there
+            assert lr[int(zz) - 4:int(zz) + 5, int(yy) - 4:int(yy) + 5].min() < math.log(0.6), (zz, yy)
+        assert np.abs(lr[~near]).max() < 1e-6            # and nothing else does
+        assert me.knot_similarity(b, found) <= 0.9
+        n_want += len(want)
+        n_found += len(found)
+    assert n_want >= 6 and n_found >= 6, (n_want, n_found)
+    # on a ring surface of the extension a branch shows undistorted (no board's obliquity): still
+    # no two knots alike
+    rs = _ring_surface(spec, smap, 0.8 * c * spec.usable_radius, zr)
+    found = me.knots(rs)
+    print(f"  ring surface r = {0.8 * c * spec.usable_radius:.0f}: {len(found)} knots, similarity "
+          f"{me.knot_similarity(rs, found):.3f}")
+    assert len(found) >= 4 and me.knot_similarity(rs, found) <= 0.9
+    gaps = np.diff(np.sort(smap.knots[:, 0]))
+    assert gaps.size >= 8 and gaps.std() / gaps.mean() > 0.5, gaps      # a grid: 0, Poisson: 1
+    plain = sp.load("pine_straight")
+    assert synthmap.build(plain.pixels, plain.uc, c).knots.shape[0] == 0
+
+
+def test_knot_similarity_catches_copied_knots_on_a_ring_surface():
+    """The distinctness measure can fail: every branch given the same source knot, scale, aspect,
+    flips and full size, its knots on a ring surface correlate above 0.9."""
+    spec = sp.load("walnut_knotty")
+    smap = synthmap.build(spec.pixels, spec.uc, 3.3, seed=0)
+    kn = smap.knots.copy()
+    kn[:, 4:9] = kn[0, 4:9]
+    kn[:, 9] = 1e-3                # no bud: every knot at full size
+    rs = _ring_surface(spec, synthmap.SynthMap(**{**smap.__dict__, "knots": kn}), 0.8 * 3.3 * spec.usable_radius,
+                       (-0.5 * 3.3 * spec.height, 0.5 * 3.3 * spec.height))
+    found = me.knots(rs)
+    assert len(found) >= 4 and me.knot_similarity(rs, found) > 0.9
