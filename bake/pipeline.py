@@ -132,10 +132,6 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     bound = footprint_bound(plan.geom, sub, amps, freqs) if options.filter == "box" else MAX_HALF_PX
     prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound,   # table builds count as bake time
                                   gain=footprint_gain(amps, freqs))
-    if synth is not None:
-        # issue 17: area-sampled taps through the synthesis map showed brightness steps between charts
-        # (4 m box at 1024^2, box filter); until that is found, --enlarge synthesize takes point samples
-        prefilter = no_prefilter()
     maps = pbr_mod.parse_maps(options.maps, options.finish)
     if synth is not None and maps != ("base",):
         # the PBR pass does not read through the synthesis map yet: colour only, said in the notes

@@ -472,5 +472,5 @@ def board(pixels: np.ndarray, centre_u: float, smap: SynthMap, distance: float, 
     u2 = (uc + r).astype(np.float32).ravel()
     v = (0.5 * pixels.shape[0] + zz).astype(np.float32).ravel()
     out = np.empty((u1.size, 3), np.float32)
-    gather_points(prepare_specimen(pixels), mode, u1, u2, v, wt, smap.args(), no_prefilter().args(), out)
+    gather_points(prepare_specimen(pixels), mode, u1, u2, v, wt, smap.args(), no_prefilter().args(), 0.0, out)
     return out.reshape(zz.shape + (3,))

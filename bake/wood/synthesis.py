@@ -298,15 +298,16 @@ def _render(spec4, syn, pf, width, height, uc_out, out, i0):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def gather_points(spec4, mode, u1, u2, v, wt, syn, pf, out):
-    """synth_gather (point samples; `pf` = prefilter.no_prefilter().args()) at every (u1[i], u2[i],
-    v[i], wt[i]) into out[i] (float32 rgb): any surface cut from the enlarged log, e.g. a flat-sawn
-    board (tests)."""
-    dummy = np.zeros(1, np.float32)
+def gather_points(spec4, mode, u1, u2, v, wt, syn, pf, half, out):
+    """synth_gather at every (u1[i], u2[i], v[i], wt[i]) into out[i] (float32 rgb): point samples
+    for half <= 0 (`pf` = prefilter.no_prefilter().args()), else through the prefilter `pf` with an
+    axis-aligned footprint of `half` px half width. Any surface cut from the enlarged log, e.g. a
+    flat-sawn board (synthmap.board; tests)."""
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))
+    h = np.float32(half)
+    z = np.float32(0.0)
     for i in range(u1.shape[0]):
-        r, g, b = synth_gather(spec4, mode, u1[i], u2[i], v[i], wt[i], syn, False, pf, dummy[0], dummy[0],
-                               dummy[0], dummy[0], base)
+        r, g, b = synth_gather(spec4, mode, u1[i], u2[i], v[i], wt[i], syn, half > 0.0, pf, h, z, z, h, base)
         out[i, 0] = r
         out[i, 1] = g
         out[i, 2] = b

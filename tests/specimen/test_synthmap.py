@@ -32,6 +32,7 @@ from bake.specimen import measure as me
 from bake.specimen import procedural as synth
 from bake.specimen import synthmap
 from bake.wood.model import prepare_specimen
+from bake.wood import prefilter
 from bake.wood.prefilter import no_prefilter
 from bake.wood.synthesis import gather_points
 
@@ -277,7 +278,7 @@ def _ring_surface(spec, smap, r, zr):
     u2 = np.full(wt.size, spec.uc + r, np.float32)
     v = (0.5 * spec.height + zz).astype(np.float32).ravel()
     out = np.empty((wt.size, 3), np.float32)
-    gather_points(prepare_specimen(spec.pixels), 1, u1, u2, v, wt, smap.args(), no_prefilter().args(), out)
+    gather_points(prepare_specimen(spec.pixels), 1, u1, u2, v, wt, smap.args(), no_prefilter().args(), 0.0, out)
     return out.reshape(zz.shape + (3,))
 
 
@@ -353,3 +354,68 @@ def test_knot_similarity_catches_copied_knots_on_a_ring_surface():
                        (-0.5 * 3.3 * spec.height, 0.5 * 3.3 * spec.height))
     found = me.knots(rs)
     assert len(found) >= 4 and me.knot_similarity(rs, found) > 0.9
+
+
+def test_filtered_taps_through_the_map_equal_point_taps_under_one_px():
+    """Each cell's tap is filtered at its own source window and blended with the point path's
+    weights, so a footprint within 1 px gives the point sample (every filter), a larger one differs."""
+    spec = sp.load("walnut_knotty")
+    smap = synthmap.build(spec.pixels, spec.uc, 2.0)
+    rng = np.random.default_rng(0)
+    n = 4000
+    r = rng.uniform(0, 2 * spec.usable_radius, n).astype(np.float32)
+    u1, u2 = (spec.uc - r).astype(np.float32), (spec.uc + r).astype(np.float32)
+    v = rng.uniform(-spec.height / 2, 1.5 * spec.height, n).astype(np.float32)
+    wt = rng.uniform(0, 1, n).astype(np.float32)
+    spec4 = prepare_specimen(spec.pixels)
+    point = np.empty((n, 3), np.float32)
+    gather_points(spec4, 1, u1, u2, v, wt, smap.args(), no_prefilter().args(), 0.0, point)
+    for name in ("box", "sat", "aniso", "trilinear"):
+        pf = prefilter.prepare(name, spec.pixels)
+        for half, same in ((0.5, True), (2.0, False)):
+            got = np.empty((n, 3), np.float32)
+            gather_points(spec4, 1, u1, u2, v, wt, smap.args(), pf.args(), half, got)
+            err = float(np.abs(got - point).max())
+            assert (err < 1e-5) if same else (err > 0.01), (name, half, err)
+
+
+@pytest.fixture(scope="module")
+def filter_bakes(tmp_path_factory):
+    """--enlarge synthesize bakes of a box (C = 2.7) on the rich specimen with every --filter, 1024^2,
+    4 samples (cells under ~1 specimen px), and the point-sampled one without gutters."""
+    from conftest import RICH_CENTRE_U, rich_specimen_srgb   # test helpers (the fixture's own image)
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
+    from test_continuity import seam_rms                       # the seam measure of the e2e tests
+    tmp = tmp_path_factory.mktemp("synth_filter")
+    spec = write_png(tmp / "rich.png", rich_specimen_srgb())
+    m = trimesh.creation.box((0.8, 0.8, 1.8))
+    m.unmerge_vertices()
+    m.export(tmp / "box.obj")
+    out = {}
+    for f, pad in (("none", 4), ("box", 4), ("sat", 4), ("aniso", 4), ("trilinear", 4), ("none", 0)):
+        path = tmp / f"{f}_{pad}.glb"
+        s = bake_file(tmp / "box.obj", path, BakeOptions(specimen=str(spec), specimen_width=0.5, centre_u=RICH_CENTRE_U,
+                                                         resolution=1024, samples=4, filter=f, enlarge="synthesize",
+                                                         uv="unwrap", padding=pad, seed=2))
+        assert s["specimen"]["enlarge_method"] == "synthesize" and s["specimen"]["enlarge"] > 2
+        out[(f, pad)] = (load_baked(path)[1].astype(np.float64) / 255.0, seam_rms(path))
+    return out
+
+
+@pytest.mark.parametrize("name", ["box", "sat", "aniso", "trilinear"])
+def test_synthesize_bake_with_filter_agrees_and_has_no_steps(filter_bakes, name):
+    """A synthesize bake with --filter agrees with the point-sampled bake where footprints are small
+    (>= 50 dB; measured 51.3 box (its 2 x 2 cells merged), 62.8 sat, 68.6 aniso, 62.7 trilinear)
+    and has no steps between charts: the two sides of every UV seam differ no more than in the point
+    bake (RMS within 1.2 x + 0.0005; measured 0.0062 point, 0.0063-0.0070 filtered); the bound
+    decides: the point bake without gutters measures above it."""
+    tex, seam = filter_bakes[(name, 4)]
+    ref, ref_seam = filter_bakes[("none", 4)]
+    _, bare_seam = filter_bakes[("none", 0)]
+    value = psnr(tex, ref)
+    bound = 1.2 * ref_seam + 0.0005
+    print(f"{name}: {value:.1f} dB against point samples, seam rms {seam:.4f} (point {ref_seam:.4f}, "
+          f"no gutters {bare_seam:.4f})")
+    assert value >= 50.0, value
+    assert seam <= bound, (seam, ref_seam)
+    assert bare_seam > bound, (bare_seam, bound)
