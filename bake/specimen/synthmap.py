@@ -21,7 +21,11 @@ radius and a source height given by two small tables, so memory does not grow wi
    / sqrt(sum w_i^2), the mean being the specimen's column mean at that radius), so an overlap is not
    a washed-out band and has no visible period. The cells covering the original specimen read it
    where it is (identity), so the middle of the enlarged specimen is the specimen itself.
-3. **Knots** are left out of the extension (windows are chosen knot-free); they are not placed.
+3. **Knots** are not copied (windows are chosen knot-free): they are placed as branches
+   (`place_knots`: seeded heights with no period, azimuths, rise outward from the pith), each with
+   the look of one of the specimen's own knots (`source_knots`, `knot_patches`), varied in scale,
+   aspect and flips; the lookup multiplies the colour by the patches of the branches crossing the
+   sample's ring surface there (`bake.wood.synthesis._knots`).
 
 Everything is seeded (`seed`), so the same call gives the same bytes. `SynthMap.args()` is what the
 bake kernel takes; `synth_gather` is the lookup (point samples or prefiltered footprints: each cell
