@@ -32,7 +32,7 @@ from bake.texture import pbr as pbr_mod
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
 from bake.wood.placement import Placement, auto_axis, bounding_cylinder, draw_placement
-from bake.wood.prefilter import MAX_HALF_PX, footprint_bound, footprint_gain, no_prefilter, sub_grid
+from bake.wood.prefilter import MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
 from bake.wood.prefilter import prepare as prepare_prefilter
 
 
