@@ -44,7 +44,7 @@ from bake.errors import WoodbakeError
 from bake.specimen.quilt import ring_frequency, stationary_rim
 from bake.wood.model import prepare_specimen
 from bake.wood.prefilter import no_prefilter
-from bake.wood.synthesis import KNOT_COLS, KNOT_R, LOW, _render, disabled_args, gather_points, no_knots  # noqa: F401  (disabled_args: the kernel's "off")
+from bake.wood.synthesis import KNOT_COLS, KNOT_R, LOW, _render, gather_points, no_knots
 
 LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)
 CELL_R = 32          # px of radius of a cell (narrow: many independent columns, whose reuses of the
@@ -157,6 +157,7 @@ def source_knots(pixels: np.ndarray, centre_u: float, max_aspect: float = 1.8, m
     """The specimen's knots as (col, row, half width, half height) px: compact components of
     `knot_mask` (a round dark patch, not a long heartwood bend), each knot once (the mirror image of
     one already found across the centre line is the same branch, eq. 1 reads both halves)."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     m = knot_mask(pixels) if mask is None else mask
     lab, _ = ndimage.label(m)
     found = []
@@ -182,6 +183,7 @@ def knot_patches(pixels: np.ndarray, sources: list) -> tuple[np.ndarray, float]:
     its knot-free background (the median along the grain over 121 px, as `knot_mask` takes) round
     the knot, windowed to 0 outside 1.5 x its half sizes: multiplied into any wood it darkens it as
     the knot darkens its own (and bends its rings' shading as the knot bends them)."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     img = np.asarray(pixels, np.float32)
     h, w = img.shape[:2]
     ph = int(min(48, max(8, math.ceil(1.6 * max(max(a, b) for _, _, a, b in sources)))))

@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from bake.wood.model import wood_gather_one
+from bake.wood.model import bilerp, wood_gather_one
 from bake.wood.prefilter import gather_filtered
 
 KNOT_R = 48.0        # px of radius between independent synthetic ring wanders (bake.specimen.synthmap)
@@ -22,13 +22,6 @@ NPARAMS = 12         # SynthMap.params: cr, cv, overlap_r, overlap_v, z0, r_in, 
 def no_knots():
     """The knot tables of no knots (heights, branches, patches)."""
     return np.zeros(0, np.float64), np.zeros((0, KNOT_COLS), np.float32), np.zeros((1, 1, 1, 3), np.float32)
-
-
-def disabled_args():
-    """Kernel arguments of no synthesis (same types as SynthMap.args)."""
-    return (np.zeros(1, np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.float32),
-            np.zeros((1, 1, 3), np.float32), np.zeros((1, 1), np.float32), np.zeros(1, np.int32),
-            np.zeros((1, 1), np.float32), np.zeros(NPARAMS, np.float64), *no_knots())
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -189,8 +182,8 @@ def _knots(kz, kn, kpatch, prm, r, z, wt):
         fy = y - iy
         src = int(kn[k, 8])
         for c in range(3):
-            v = ((1 - fx) * (1 - fy) * kpatch[src, iy, ix, c] + fx * (1 - fy) * kpatch[src, iy, ix + 1, c]
-                 + (1 - fx) * fy * kpatch[src, iy + 1, ix, c] + fx * fy * kpatch[src, iy + 1, ix + 1, c])
+            v = bilerp(kpatch[src, iy, ix, c], kpatch[src, iy, ix + 1, c], kpatch[src, iy + 1, ix, c],
+                       kpatch[src, iy + 1, ix + 1, c], fx, 1.0 - fx, fy, 1.0 - fy)
             if c == 0:
                 lr += gr * v
             elif c == 1:
@@ -265,13 +258,11 @@ def _low(low, u, v):
     j = int(y)
     fx = x - i
     fy = y - j
-    a = (1 - fx) * (1 - fy)
-    b = fx * (1 - fy)
-    c = (1 - fx) * fy
-    d = fx * fy
-    return (a * low[j, i, 0] + b * low[j, i + 1, 0] + c * low[j + 1, i, 0] + d * low[j + 1, i + 1, 0],
-            a * low[j, i, 1] + b * low[j, i + 1, 1] + c * low[j + 1, i, 1] + d * low[j + 1, i + 1, 1],
-            a * low[j, i, 2] + b * low[j, i + 1, 2] + c * low[j + 1, i, 2] + d * low[j + 1, i + 1, 2])
+    gx = 1.0 - fx
+    gy = 1.0 - fy
+    return (bilerp(low[j, i, 0], low[j, i + 1, 0], low[j + 1, i, 0], low[j + 1, i + 1, 0], fx, gx, fy, gy),
+            bilerp(low[j, i, 1], low[j, i + 1, 1], low[j + 1, i, 1], low[j + 1, i + 1, 1], fx, gx, fy, gy),
+            bilerp(low[j, i, 2], low[j, i + 1, 2], low[j + 1, i, 2], low[j + 1, i + 1, 2], fx, gx, fy, gy))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
