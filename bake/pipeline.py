@@ -134,10 +134,6 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
     prefilter = prepare_prefilter(options.filter, spec.pixels, max_half=bound,   # table builds count as bake time
                                   gain=footprint_gain(amps, freqs))
     maps = pbr_mod.parse_maps(options.maps, options.finish)
-    if synth is not None and maps != ("base",):
-        # the PBR pass does not read through the synthesis map yet: colour only, said in the notes
-        notes.append("--enlarge synthesize bakes the base colour only for now (no roughness/normal maps)")
-        maps = ("base",)
     pbr = None
     if maps == ("base",):
         rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
@@ -149,7 +145,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         rgb, mask, evaluated, images = bake_pbr(
             plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames,
             pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline,
-            latewood=specimen_mod.cached_latewood(spec.pixels))
+            latewood=specimen_mod.cached_latewood(spec.pixels), synth=synth)
         pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()

@@ -26,8 +26,9 @@ from numba import njit
 
 from bake.colour import encode_srgb8_lut, srgb8_luts
 from bake.texel.raster import centre_order, tile_owners, tile_window
-from bake.texture.pbr import gather_with_latewood, latewood_sample, maps_args, no_maps, prepare_pbr_specimen, store_maps
-from bake.wood.model import batch_buffers, prepare_specimen, wood_coords, wood_gather_bspline, wood_gather_one
+from bake.texture.pbr import gather_with_latewood, maps_args, no_maps, prepare_pbr_specimen, store_maps
+from bake.wood.model import (batch_buffers, latewood_sample, prepare_specimen, wood_coords, wood_gather_bspline,
+                             wood_gather_one)
 from bake.wood.prefilter import FILTER_SAT, PrefilterArgs, footprint_row, gather_filtered, no_prefilter, sub_grid
 from bake.wood.synthesis import synth_gather
 
@@ -202,8 +203,9 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                     # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
                     # same bilinear tap (prefilter.tap_sat), only cheaper
                     if syn is not None:  # eq. 7 by synthesis, at lookup time (bake.wood.synthesis)
-                        r, g, b = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, False, pf,
-                                               fp[0, 0], fp[0, 0], fp[0, 0], fp[0, 0], base)
+                        r, g, b, lw, dr, dt, dz = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, False,
+                                                               maps, pf, fp[0, 0], fp[0, 0], fp[0, 0], fp[0, 0], base)
+                        tapped = maps   # L through the synthesis map: the same cells and weights
                     elif bsp:    # eq. 7 by B-spline, at lookup time
                         r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
                     elif maps:   # the colour and the latewood indicator from the same four-channel taps
@@ -212,8 +214,9 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                     else:
                         r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
                 elif syn is not None:
-                    r, g, b = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, True, pf,
-                                           fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
+                    r, g, b, lw, dr, dt, dz = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, True, maps,
+                                                           pf, fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
+                    tapped = maps
                 else:
                     r, g, b = gather_filtered(pf, mode, u1[s], u2[s], vv[s], wt[s], fp[0, s], fp[1, s], fp[2, s],
                                               fp[3, s], base)
@@ -341,7 +344,7 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
 
 
 def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish, progress=None,
-             prefilter=None, sub=None, bspline=False, latewood=None):
+             prefilter=None, sub=None, bspline=False, latewood=None, synth=None):
     """`bake_texture` with the PBR maps, in the same one pass (texture.pbr): (rgb, mask, samples
     evaluated, maps) with maps = {"mr": (R, R, 3) metallicRoughness (R 255, G roughness, B metallic 0),
     "normal": (R, R, 3) tangent-space normal map, "anisotropy": (R, R, 3) or None}. `frames` is
@@ -349,7 +352,7 @@ def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish, p
     pa = plan_args(plan, samples, (prefilter or no_prefilter()).name, sub)
     wa = wood_args(prepare_pbr_specimen(spec, latewood), centre_u, mode, amps, freqs, prefilter, bspline)
     ma = maps_args(plan.resolution, frames, finish)
-    rgb, mask, total = _bake(pa, wa, ma, None, plan, progress)
+    rgb, mask, total = _bake(pa, wa, ma, synth, plan, progress)
     return rgb, mask, total, {"mr": ma.mr, "normal": ma.nrm, "anisotropy": ma.ani if finish.anisotropy > 0 else None}
 
 

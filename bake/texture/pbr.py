@@ -34,8 +34,8 @@ import numpy as np
 from numba import njit
 
 from bake.errors import UsageError
-from bake.wood.model import (_F0, _F1, _INV_PI, _U1, MODE_REVOLVE, _axis, _tap4_at, bilerp, prepare_specimen, ring_table,
-                             shape_eta, sin32)
+from bake.wood.model import (_F0, _F1, _INV_PI, MODE_REVOLVE, _axis, _tap4_at, prepare_specimen, ring_table,
+                             shape_eta, sin32, tap_l_at)
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
 FINISH_NAMES = ("raw", "oiled", "varnished")
@@ -252,39 +252,6 @@ def _chain(x, y, wbar, mode, amps, freqs):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _tap_l_at(spec4, i0, fx, j0, fy):
-    """The latewood indicator (channel 3 of the prepared specimen) by the colour's bilinear tap at the
-    `_axis` indices and fractions of the colour's own tap: (L, dL/du, dL/dv)."""
-    j1 = j0 + _U1
-    gy_ = _F1 - fy
-    i1 = i0 + _U1
-    gx_ = _F1 - fx
-    c00 = spec4[j0, i0, 3]
-    c10 = spec4[j0, i1, 3]
-    c01 = spec4[j1, i0, 3]
-    c11 = spec4[j1, i1, 3]
-    return (bilerp(c00, c10, c01, c11, fx, gx_, fy, gy_),
-            (c10 - c00) * gy_ + (c11 - c01) * fy, (c01 - c00) * gx_ + (c11 - c10) * fx)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def latewood_sample(spec4, mode, u1, u2, v, wt):
-    """L at one sample by the colour's bilinear taps of channel 3, with its eq. 1-3 derivatives:
-    (L, dL/d rr, dL/d(theta / pi), dL/dv), rr the perturbed radius (u1 = uc - rr, u2 = uc + rr) and
-    v = hs/2 + z (eq. 1); the blend of eq. 3 is L = w L(u1) + (1 - w) L(u2), w = theta / pi."""
-    ww = np.float32(spec4.shape[1] - 3)
-    j0, fy = _axis(v, np.float32(spec4.shape[0] - 3))
-    i0, fx = _axis(u1, ww)
-    l1, da, db = _tap_l_at(spec4, i0, fx, j0, fy)
-    if mode == MODE_REVOLVE:
-        return l1, -da, _F0, db
-    i2, fx2 = _axis(u2, ww)
-    l2, da2, db2 = _tap_l_at(spec4, i2, fx2, j0, fy)
-    w2 = _F1 - wt
-    return wt * l1 + w2 * l2, w2 * da2 - wt * da, l1 - l2, wt * db + w2 * db2
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def gather_with_latewood(spec4, mode, u1, u2, v, wt):
     """wood.model.wood_gather_one and `latewood_sample` from one set of taps (the same expressions,
     so the same values): (r, g, b, L, dL/d rr, dL/d(theta / pi), dL/dv)."""
@@ -292,12 +259,12 @@ def gather_with_latewood(spec4, mode, u1, u2, v, wt):
     j0, fy = _axis(v, np.float32(spec4.shape[0] - 3))
     i0, fx = _axis(u1, ww)
     r1, g1, b1 = _tap4_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
-    l1, da, db = _tap_l_at(spec4, i0, fx, j0, fy)
+    l1, da, db = tap_l_at(spec4, i0, fx, j0, fy)
     if mode == MODE_REVOLVE:
         return r1, g1, b1, l1, -da, _F0, db
     i2, fx2 = _axis(u2, ww)
     r2, g2, b2 = _tap4_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
-    l2, da2, db2 = _tap_l_at(spec4, i2, fx2, j0, fy)
+    l2, da2, db2 = tap_l_at(spec4, i2, fx2, j0, fy)
     q = _F1 - wt                                         # eq. 3
     return (r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q,
             wt * l1 + q * l2, q * da2 - wt * da, l1 - l2, wt * db + q * db2)

@@ -267,6 +267,39 @@ def _tap4_at(spec4, i0, fx, j0, fy):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def tap_l_at(spec4, i0, fx, j0, fy):
+    """Channel 3 of the prepared specimen (the PBR pass keeps the latewood indicator L there,
+    bake.texture.pbr) by the colour's bilinear tap at its `_axis` indices and fractions: (L, dL/du, dL/dv)."""
+    j1 = j0 + _U1
+    gy_ = _F1 - fy
+    i1 = i0 + _U1
+    gx_ = _F1 - fx
+    c00 = spec4[j0, i0, 3]
+    c10 = spec4[j0, i1, 3]
+    c01 = spec4[j1, i0, 3]
+    c11 = spec4[j1, i1, 3]
+    return (bilerp(c00, c10, c01, c11, fx, gx_, fy, gy_),
+            (c10 - c00) * gy_ + (c11 - c01) * fy, (c01 - c00) * gx_ + (c11 - c10) * fx)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def latewood_sample(spec4, mode, u1, u2, v, wt):
+    """L at one sample by the colour's bilinear taps of channel 3, with its eq. 1-3 derivatives:
+    (L, dL/d rr, dL/d(theta / pi), dL/dv), rr the perturbed radius (u1 = uc - rr, u2 = uc + rr) and
+    v = hs/2 + z (eq. 1); the blend of eq. 3 is L = w L(u1) + (1 - w) L(u2), w = theta / pi."""
+    ww = np.float32(spec4.shape[1] - 3)
+    j0, fy = _axis(v, np.float32(spec4.shape[0] - 3))
+    i0, fx = _axis(u1, ww)
+    l1, da, db = tap_l_at(spec4, i0, fx, j0, fy)
+    if mode == MODE_REVOLVE:
+        return l1, -da, _F0, db
+    i2, fx2 = _axis(u2, ww)
+    l2, da2, db2 = tap_l_at(spec4, i2, fx2, j0, fy)
+    w2 = _F1 - wt
+    return wt * l1 + w2 * l2, w2 * da2 - wt * da, l1 - l2, wt * db + w2 * db2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _tap4(spec4, w, h, u, v):
     """Bilinear tap of the prepared specimen at (u, v): clamped as the contract says, no index clamping."""
     i0, fx = _axis(u, w)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from bake.wood.model import bilerp, wood_gather_one
+from bake.wood.model import bilerp, latewood_sample, wood_gather_one
 from bake.wood.prefilter import gather_filtered
 
 KNOT_R = 48.0        # px of radius between independent synthetic ring wanders (bake.specimen.synthmap)
@@ -25,13 +25,17 @@ def no_knots():
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, base):
+def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, dvy, base):
     """Linear colour (float32 rgb) of the enlarged specimen at pass-1 values (u1, u2, v, wt), given in
     px of the enlarged specimen about the original centre line and height: up to four cells (two
     radial columns x two along z) give source rows and ring wanders; the rings are read at the
     blended wander (so overlapping cells' rings coincide: no ghosts), at the source radius of the
     ring table, and the taps blended variance-preservingly. `filt` reads each tap through the
-    prefilter (`pf`, footprint dux..dvy: each cell is a translation), else bilinear."""
+    prefilter (`pf`, footprint dux..dvy: each cell is a translation), else bilinear. Returns
+    (r, g, b, L, dL/d rr, dL/d(theta / pi), dL/dv): with `lat`, the 4th channel (the PBR pass's
+    latewood indicator, wood.model.latewood_sample) of the same taps, blended linearly by their
+    weights; each cell maps the enlarged log to the source by a translation in (rr, v), so the
+    source's derivatives are the enlarged log's. Without `lat` those four are 0."""
     shift, offsets, phase, low, wander, band, extw, prm, kz, kn, kpatch = syn
     cr, cv, ovr, ovv, z0, hh = prm[0], prm[1], prm[2], prm[3], prm[4], prm[6]
     uc = prm[7]
@@ -104,6 +108,7 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
     lg = 0.0
     lb = 0.0
     sw2 = 0.0
+    sl = sdr = sdt = sdz = sw1 = 0.0
     for i in range(4):
         wi = wa0 if i == 0 else (wa1 if i == 1 else (wb0 if i == 2 else wb1))
         if wi <= 0.0:
@@ -122,6 +127,13 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
         sg += wi * g_
         sb += wi * b_
         sw2 += wi * wi
+        if lat:
+            l_, dr_, dt_, dz_ = latewood_sample(spec4, mode, p1, p2, vv, wt)
+            sl += wi * l_
+            sdr += wi * dr_
+            sdt += wi * dt_
+            sdz += wi * dz_
+            sw1 += wi
         if wi < 0.999:       # the local mean of this tap (eq. 3 weighted), for the blend
             m1r, m1g, m1b = _low(low, p1, vv)
             m2r, m2g, m2b = _low(low, p2, vv)
@@ -141,7 +153,9 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, pf, dux, duy, dvx, dvy, 
         yr *= math.exp(kr)
         yg *= math.exp(kg)
         yb *= math.exp(kb)
-    return np.float32(yr), np.float32(yg), np.float32(yb)
+    k = 1.0 / sw1 if sw1 > 0.0 else 0.0
+    return (np.float32(yr), np.float32(yg), np.float32(yb),
+            np.float32(sl * k), np.float32(sdr * k), np.float32(sdt * k), np.float32(sdz * k))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -278,8 +292,9 @@ def _render(spec4, syn, pf, width, height, uc_out, out, i0):
             x = (i0 + i + 0.5) - uc_out
             r = np.float32(abs(x))
             wt = np.float32(1.0) if x < 0 else np.float32(0.0)
-            cr, cg, cb = synth_gather(spec4, 1, uc - r, uc + r, v, wt, syn, False, pf, dummy[0], dummy[0],
-                                      dummy[0], dummy[0], spec4.reshape((spec4.shape[0] * spec4.shape[1], 4)))
+            cr, cg, cb, _l, _dr, _dt, _dz = synth_gather(spec4, 1, uc - r, uc + r, v, wt, syn, False, False, pf,
+                                                        dummy[0], dummy[0], dummy[0], dummy[0],
+                                                        spec4.reshape((spec4.shape[0] * spec4.shape[1], 4)))
             out[j, i, 0] = cr
             out[j, i, 1] = cg
             out[j, i, 2] = cb
@@ -297,7 +312,8 @@ def gather_points(spec4, mode, u1, u2, v, wt, syn, pf, half, out):
     h = np.float32(half)
     z = np.float32(0.0)
     for i in range(u1.shape[0]):
-        r, g, b = synth_gather(spec4, mode, u1[i], u2[i], v[i], wt[i], syn, half > 0.0, pf, h, z, z, h, base)
+        r, g, b, _l, _dr, _dt, _dz = synth_gather(spec4, mode, u1[i], u2[i], v[i], wt[i], syn, half > 0.0, False, pf,
+                                                  h, z, z, h, base)
         out[i, 0] = r
         out[i, 1] = g
         out[i, 2] = b

@@ -377,3 +377,39 @@ def test_colour_and_maps_are_one_compiled_kernel(tmp_path):
     sigs = kernel.bake_tiles.signatures
     assert len(sigs) == 1, sigs
     assert "none" in str(sigs[0]).lower()                  # the synthesis argument: None, pruned
+
+
+def test_synthesize_bakes_the_maps_through_the_synthesis_map(tmp_path):
+    """--enlarge synthesize bakes roughness and normal maps, with L read through the same cells and
+    weights as the colour: roughness (rho = a - b L) follows the baked colour's dark latewood bands
+    (a lookup of L at the unsynthesised coordinates would not); the normal map tilts and its two
+    sides of UV seams agree as closely as a plain bake's; the validator passes."""
+    out, s = _bake(tmp_path, VASE, "syn.glb", resolution=1024, samples=16, specimen_width=0.08,
+                   enlarge="synthesize")
+    assert s["specimen"]["enlarge"] > 1.5 and s["specimen"]["enlarge_method"] == "synthesize", s["specimen"]
+    assert s["maps"] == ["base", "roughness", "normal"]
+    report = ext.assert_valid_gltf(out)
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, ext.issue_summary(report)
+    g = Glb(out)
+    cov = covered(g)
+    col = g.image(0)[..., :3].astype(np.float64)[cov]
+    lum = col @ [0.2126, 0.7152, 0.0722]
+    rough = g.texture(g.material["pbrMetallicRoughness"]["metallicRoughnessTexture"])[..., 1].astype(np.float64)[cov]
+    r = np.corrcoef(lum, rough)[0, 1]
+    assert r >= 0.3, r                                        # dark (latewood) = smoother
+    m = g.texture(g.material["normalTexture"]) / 255.0 * 2.0 - 1.0
+    tilt = np.degrees(np.arccos(np.clip(m[..., 2] / np.linalg.norm(m, axis=-1), -1, 1)))[cov]
+    assert tilt.mean() >= 2.0, tilt.mean()
+    # seams: the disagreement is the texel footprint's, and synthesis keeps the ring scale (rings 2.8x
+    # narrower than the auto-fitted plain bake's here), so it is bounded against the plain bake at the
+    # same resolution (measured p95 6.0 vs 3.6 deg): a lookup that differed by side would be far off
+    plain, _ = _bake(tmp_path, VASE, "plain.glb", resolution=1024, samples=16)
+
+    def seam_angles(glb):
+        fa, ba, fb, bb = seam_points(glb)
+        na, nb = decoded_normals(glb, fa, ba), decoded_normals(glb, fb, bb)
+        return np.degrees(np.arccos(np.clip(np.sum(na * nb, axis=1), -1, 1)))
+
+    ang, ref = seam_angles(g), seam_angles(Glb(plain))
+    assert np.percentile(ang, 50) <= 1.5 and np.percentile(ang, 95) <= 2.0 * np.percentile(ref, 95), \
+        (np.percentile(ang, [50, 95, 99]), np.percentile(ref, [50, 95, 99]))
