@@ -373,10 +373,11 @@ def test_colour_and_maps_are_one_compiled_kernel(tmp_path):
     from bake.texture import bake as kernel
 
     bake_file(SPHERE, tmp_path / "a.glb", BakeOptions(**SMALL))
+    after_pbr = list(kernel.bake_tiles.signatures)        # (other tests in this process may have added theirs)
     bake_file(SPHERE, tmp_path / "b.glb", BakeOptions(maps="base", **SMALL))
-    sigs = kernel.bake_tiles.signatures
-    assert len(sigs) == 1, sigs
-    assert "none" in str(sigs[0]).lower()                  # the synthesis argument: None, pruned
+    assert list(kernel.bake_tiles.signatures) == after_pbr  # no new compile for the colour-only bake
+    plain = [sg for sg in after_pbr if str(sg[3]).lower() == "none"]  # the synthesis argument: None, pruned
+    assert len(plain) == 1, after_pbr
 
 
 def test_synthesize_bakes_the_maps_through_the_synthesis_map(tmp_path):
