@@ -447,7 +447,15 @@ def test_flatten_removes_the_lighting_from_the_bake(tmp_path, box):
 
 def test_specimen_kind_disc_and_pith(tmp_path, box):
     """--specimen-kind disc --pith X,Y: the disc is used as such, with the given pith."""
-    from test_disc import synthetic_disc
+    import importlib.util
+    import sys
+
+    mod = sys.modules.get("test_disc")          # tests/specimen/test_disc.py, collected or not
+    if mod is None:
+        spec_ = importlib.util.spec_from_file_location("test_disc", Path(__file__).parents[1] / "specimen" / "test_disc.py")
+        mod = importlib.util.module_from_spec(spec_)
+        spec_.loader.exec_module(mod)
+    synthetic_disc = mod.synthetic_disc
 
     spec = write_png(tmp_path / "disc.png", synthetic_disc(pith=(171.0, 150.0)))
     s = bake_json(box, "-o", tmp_path / "d.glb", "-s", spec, "--specimen-kind", "disc", "--pith", "171,150", *TINY)
