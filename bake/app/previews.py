@@ -8,6 +8,7 @@ from pathlib import Path
 from bake.app.batch import plan_outputs
 from bake.errors import UsageError, WoodbakeError
 from bake.export.asset import FORMATS
+from bake.export.encode import SUFFIX
 
 
 def check_png(png: Path, avoid: list[Path], label: str) -> None:
@@ -23,8 +24,13 @@ def check_png(png: Path, avoid: list[Path], label: str) -> None:
 
 
 def asset_files(asset: Path) -> list[Path]:
-    """An asset and the side files woodbake writes with it (an OBJ's .mtl and .png texture)."""
-    return [asset, asset.with_suffix(".mtl"), asset.with_suffix(".png")] if asset.suffix.lower() == ".obj" else [asset]
+    """An asset and the side files woodbake writes with it: an OBJ's .mtl, its colour texture and its
+    roughness / normal maps (bake.export.pbr), in every texture format (a preview must not land on one)."""
+    if asset.suffix.lower() != ".obj":
+        return [asset]
+    stem = str(asset.with_suffix(""))
+    maps = [Path(f"{stem}{tail}{sfx}") for tail in ("", "_roughness", "_normal") for sfx in SUFFIX.values()]
+    return [asset, asset.with_suffix(".mtl"), *maps]
 
 
 def preview_targets(files, output, fmt, preview: Path | None, is_batch: bool) -> list[Path | None]:

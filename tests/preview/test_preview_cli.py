@@ -150,6 +150,11 @@ def test_preview_errors_are_one_line(baked, capsys, tmp_path):
     code, _, err = run(capsys, "preview", baked["obj"], "-o", texture)     # would overwrite the texture
     assert code == 2 and err.startswith("woodbake: error:") and len(err.strip().splitlines()) == 1
     assert texture.read_bytes() == before
+    normal = baked["obj"].with_name(baked["obj"].stem + "_normal.png")   # nor the OBJ's map images
+    assert normal.is_file()
+    before = normal.read_bytes()
+    code, _, err = run(capsys, "preview", baked["obj"], "-o", normal)
+    assert code == 2 and "would overwrite" in err and normal.read_bytes() == before
     code, _, err = run(capsys, "preview", tmp_path / "missing.glb", "-o", tmp_path / "m.png")
     assert code == 1 and "no such file" in err
     code, _, err = run(capsys, "preview", baked["obj"], "-o", tmp_path / "x.jpg")
