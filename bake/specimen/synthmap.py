@@ -283,6 +283,38 @@ def synthetic_wander(d: np.ndarray, n: int, rng: np.random.Generator) -> np.ndar
     return (w * sd / max(float(w.std()), 1e-12)).astype(np.float32)
 
 
+def colour_drift(zone: np.ndarray, lo: int, hi: int, rings: np.ndarray, bound: float = 0.25) -> tuple[np.ndarray, float]:
+    """(slope (3,) of log colour per px of radius, cap radius) of the rim zone (rows, radii lo..hi, 3)
+    with ring boundaries `rings` (px of radius): the least-squares line through the log mean colour
+    of each whole ring against its centre (a line through the raw profile would follow the phase of
+    the rim's last ring), per channel; 0 with fewer than three rings. The extension continues it
+    outward (bake.wood.synthesis: each copied ring is moved from its source ring's place on the line
+    to the extension's, so the copies carry the trend and not their source radii's), for at most the
+    rim's width beyond the rim (constant from `cap` = hi + (hi - lo)); the slope is bounded so that
+    the drift over the rim's width stays within `bound` in log (the rim zone is stationary by
+    construction: a steeper fit is noise)."""
+    prof = np.asarray(zone, np.float64).mean(axis=0)                          # (radii, 3)
+    width = max(1, hi - lo)
+    b = np.asarray(rings, np.float64)
+    b = b[(b >= lo) & (b <= hi)]
+    if b.size < 4:
+        return np.zeros(3), float(hi + width)
+    x = np.arange(prof.shape[0]) + lo + 0.5
+    cen, val, wgt = [], [], []
+    for b0, b1 in zip(b[:-1], b[1:]):
+        m = (x >= b0) & (x < b1)
+        if m.any():
+            cen.append(0.5 * (b0 + b1))
+            val.append(np.log(np.maximum(prof[m].mean(axis=0), 1e-6)))
+            wgt.append(b1 - b0)
+    cen, val, wgt = np.array(cen), np.array(val), np.array(wgt)
+    xc = cen - (wgt * cen).sum() / wgt.sum()
+    vc = val - (wgt[:, None] * val).sum(axis=0) / wgt.sum()
+    slope = (wgt[:, None] * xc[:, None] * vc).sum(axis=0) / max(float((wgt * xc * xc).sum()), 1e-12)
+    slope = np.clip(slope, -bound / width, bound / width)
+    return slope.astype(np.float64), float(hi + width)
+
+
 def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
     """The specimen with each row v moved by -d(v) in radius (both halves): rings straight along v."""
     h, w = img.shape[:2]
@@ -441,7 +473,9 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
         kpatch, kph = no_knots()[2], 0.0
     placed = place_knots(sources, h, z_half, float(r_need), ext0 + ov_r, 0.5 * h + ov_v, krng)
     reach = float(kph * placed[:, 5].max() * 1.0) if placed.shape[0] else 0.0
-    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo, 0.5, reach, kph], np.float64)
+    drift, cap = colour_drift(zone, lo, hi, b)
+    params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo, 0.5, reach, kph,
+                       drift[0], drift[1], drift[2], ext0, cap], np.float64)
     return SynthMap(np.ascontiguousarray(shift), offsets, phase, low, np.ascontiguousarray(wander), band,
                     ext_wander, params, float(factor), int(seed), (int(lo), int(hi)), b, ext0,
                     np.ascontiguousarray(placed[:, 0], np.float64), np.ascontiguousarray(placed),

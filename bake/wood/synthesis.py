@@ -15,8 +15,9 @@ from bake.wood.prefilter import gather_filtered
 KNOT_R = 48.0        # px of radius between independent synthetic ring wanders (bake.specimen.synthmap)
 LOW = 4              # px between samples of the blurred specimen (the blend's local mean)
 KNOT_COLS = 10       # a placed branch: z0, phi, slope, r_start, scale x, scale z, flip x, flip z, source, ramp
-NPARAMS = 12         # SynthMap.params: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u, vlo, max slope,
-                     # knot reach along z (px), knot patch half size (px)
+NPARAMS = 17         # SynthMap.params: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u, vlo, max slope,
+                     # knot reach along z (px), knot patch half size (px), colour drift (log per px, rgb),
+                     # extension start radius, drift cap radius
 
 
 def no_knots():
@@ -148,6 +149,11 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
         yr = max(lr + (sr - lr) * g, 0.0)
         yg = max(lg + (sg - lg) * g, 0.0)
         yb = max(lb + (sb - lb) * g, 0.0)
+    if rho >= prm[15]:        # beyond the specimen's last ring: the rim's colour drift, continued outward
+        dx = min(rho, prm[16]) - rs               # from the source ring's radius to this one's (capped)
+        yr *= math.exp(prm[12] * dx)
+        yg *= math.exp(prm[13] * dx)
+        yb *= math.exp(prm[14] * dx)
     if kn.shape[0] > 0:       # placed branches (knots) darken the wood where they cross this ring
         kr, kg, kb = _knots(kz, kn, kpatch, prm, r, z, float(wt))
         yr *= math.exp(kr)

@@ -419,3 +419,57 @@ def test_synthesize_bake_with_filter_agrees_and_has_no_steps(filter_bakes, name)
     assert value >= 50.0, value
     assert seam <= bound, (seam, ref_seam)
     assert bare_seam > bound, (bare_seam, bound)
+
+
+def _ring_slope(img, x0, bounds):
+    """Slope (per px of radius) of the log mean luminance of each whole ring against its centre, the
+    image's columns at radii x0 + 1/2, x0 + 3/2, ... (whole rings: a line through the raw profile
+    follows the phase of the last ring)."""
+    prof = me.luminance(img).mean(axis=0)
+    x = np.arange(prof.size) + x0 + 0.5
+    cen, val = [], []
+    for b0, b1 in zip(bounds[:-1], bounds[1:]):
+        m = (x >= b0) & (x < b1)
+        if m.sum() >= 2:
+            cen.append(0.5 * (b0 + b1))
+            val.append(math.log(prof[m].mean()))
+    assert len(cen) >= 3, bounds
+    return float(np.polyfit(cen, val, 1)[0])
+
+
+def test_extension_continues_the_rims_colour_drift():
+    """Radial growth with the colour drift of the rim (issue 17): on a specimen whose colour drifts
+    outward (pine, times exp(+-0.003 r)) the extension's first rim width of rings drifts as the rim
+    does (slope of the rings' log mean luminance, 2 seeds, within 35 % of the rim's, bounded to 0.25
+    over the rim's width by design), and is flat beyond it (the drift stops after one rim width).
+    Without the drift (its table entries zeroed) the extension's rings are flat: the test fails."""
+    w, h = 1024, 768
+    base = srgb_to_linear(synth.synthesize("pine_straight", 3, w, h)).astype(np.float32)[::-1]
+    r = np.abs(np.arange(w) + 0.5 - w / 2)
+    for k in (0.003, -0.003):
+        spec = sp.Specimen(pixels=np.ascontiguousarray(base * np.exp(k * (r - 400))[None, :, None]).astype(np.float32),
+                           path="mem", centre_u=w / 2)
+        got, flat, none = [], [], []
+        for seed in (0, 1):
+            smap = synthmap.build(spec.pixels, spec.uc, 2.0, seed=seed)
+            lo, hi = smap.rim
+            wd, e0, u = hi - lo, smap.ext_start, int(round(spec.uc))
+            rim = _ring_slope(spec.pixels[:, u + lo:u + hi], lo, smap.rings)
+            want = float(np.clip(rim, -0.25 / wd, 0.25 / wd))
+            sh = smap.shift                       # the extension's rings: runs of one shift in the ring table
+            eb = np.array([i for i in range(e0 + 1, e0 + 3 * wd) if sh[i] != sh[i - 1]], np.float64)
+            c0 = int(math.floor(spec.uc * 2)) + e0
+            ext, _ = synthmap.materialise(spec.pixels, spec.uc, smap, columns=(c0, c0 + 3 * wd))
+            got.append(_ring_slope(ext, e0, eb[eb < e0 + wd + 3]))
+            flat.append(_ring_slope(ext, e0, eb[eb > hi + wd]))
+            off = synthmap.SynthMap(**{**smap.__dict__, "params": np.concatenate([smap.params[:12], [0, 0, 0],
+                                                                                  smap.params[15:]])})
+            ext0, _ = synthmap.materialise(spec.pixels, spec.uc, off, columns=(c0, c0 + wd + 3))
+            none.append(_ring_slope(ext0, e0, eb[eb < e0 + wd + 3]))
+        g, f, n = np.mean(got), np.mean(flat), np.mean(none)
+        print(f"k={k}: rim slope x width {rim * wd:.3f} (bounded {want * wd:.3f}), extension {g * wd:.3f}, "
+              f"beyond a rim width {f * wd:.3f}, without the drift {n * wd:.3f}")
+        assert abs(want) * wd > 0.15                      # the rim does drift
+        assert abs(g - want) <= 0.35 * abs(want), (g, want)
+        assert abs(f) * wd < 0.06, f
+        assert abs(n - want) > 0.35 * abs(want), (n, want)    # the measure sees a missing drift
