@@ -410,25 +410,48 @@ def _deflect(r_e: np.ndarray, r_col: np.ndarray, knots) -> np.ndarray:
 
 
 def _paint_knots(img, r_col, knots, heart, p: _Style, s: float, seed: int) -> np.ndarray:
+    """Paint each knot: a dark ellipse with its own rings round its own pith. Knots of distinct
+    branches look distinct (issue 17: a synthesis placing them must not show one knot everywhere),
+    so each draws its pith offset (up to 0.5 of its half sizes), tilt (+-25 degrees), number of
+    inner rings (2-7), their spacing and contrast, the width and strength of its dark rim (bark remnant), a
+    one-sided darkening (the branch's compression wood) and its colour."""
     H = img.shape[0]
     rng = _rng(seed, _RNG_KNOTS + 50)
-    dark = np.array([0.17, 0.095, 0.05], np.float32)
-    mid = np.array([0.33, 0.20, 0.11], np.float32)
+    dark0 = np.array([0.17, 0.095, 0.05], np.float32)
+    mid0 = np.array([0.33, 0.20, 0.11], np.float32)
     for kr, kv, a, b in knots:
-        cols = np.nonzero(np.abs(r_col - kr) < 1.6 * a)[0]
-        v0 = int(max(0, np.floor(kv - 1.6 * b)))
-        v1 = int(min(H, np.ceil(kv + 1.6 * b)))
+        nr = rng.uniform(2.0, 7.0)
+        expo = rng.uniform(0.6, 1.3)
+        ox, oy = rng.uniform(-0.5, 0.5, 2)
+        ring_k = rng.uniform(0.55, 0.9)
+        tilt = rng.uniform(-0.44, 0.44)
+        rim_w = rng.uniform(0.5, 2.2)
+        rim_k = rng.uniform(0.15, 0.5)
+        asym_dir = rng.uniform(0.0, 2.0 * np.pi)
+        asym = rng.uniform(0.2, 0.6)
+        tone = rng.uniform(0.8, 1.2)
+        dark = dark0 * tone
+        mid = mid0 * rng.uniform(0.9, 1.35)
+        ext = 1.9
+        cols = np.nonzero(np.abs(r_col - kr) < ext * max(a, b))[0]
+        v0 = int(max(0, np.floor(kv - ext * b)))
+        v1 = int(min(H, np.ceil(kv + ext * b)))
         if cols.size == 0 or v1 <= v0:
             continue
         dr = (r_col[cols] - kr)[None, :]
         dv = (np.arange(v0, v1) + 0.5 - kv)[:, None]
-        q = np.sqrt((dr / a) ** 2 + (dv / b) ** 2)
-        nr = rng.uniform(3.0, 6.0)
-        inner = 0.5 + 0.5 * np.cos(2 * np.pi * nr * q ** 0.8)
-        col = mid + (dark - mid) * (0.3 * inner + 0.7 * q.clip(0, 1) ** 1.5)[..., None]
+        x = (np.cos(tilt) * dr + np.sin(tilt) * dv) / a
+        y = (-np.sin(tilt) * dr + np.cos(tilt) * dv) / b
+        q = np.sqrt(x * x + y * y)
+        qi = np.sqrt((x - ox) ** 2 + (y - oy) ** 2) / (1.0 + np.hypot(ox, oy))
+        inner = 0.5 + 0.5 * np.cos(2 * np.pi * nr * qi ** expo)
+        side = np.clip(0.5 + 0.5 * (np.cos(asym_dir) * x + np.sin(asym_dir) * y), 0.0, 1.0)
+        shade = ring_k * inner + (1.0 - ring_k) * q.clip(0, 1) ** 1.5
+        col = mid + (dark - mid) * shade[..., None]
+        col = col * (1.0 - asym * side)[..., None]
         # darker rim (bark remnant) and soft anti-aliased edge
-        rim_line = np.exp(-((q - 1.0) / (0.9 / a + 0.06)) ** 2)
-        col = col * (1.0 - 0.35 * rim_line[..., None])
+        rim_line = np.exp(-((q - 1.0) / (rim_w * (0.9 / a + 0.06))) ** 2)
+        col = col * (1.0 - rim_k * rim_line[..., None])
         alpha = _smoothstep((1.0 - q) * a / 1.5 + 0.5)[..., None]
         halo = (0.18 * np.exp(-((q - 1.0) / 0.35) ** 2) * (q > 1.0))[..., None]
         patch = img[v0:v1][:, cols]

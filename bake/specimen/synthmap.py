@@ -361,7 +361,10 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     else:                                      # no rings found: whole-zone pieces
         starts, widths = np.array([float(lo)]), np.array([float(r_in - lo)])
         ext0 = r_in
-    lw = np.log(widths)
+    # a piece about k ring periods wide is k rings whose boundaries were too faint to find (a short
+    # rim has few): its rings' width is what the sequence's statistics and choice go by (it is
+    # still copied whole)
+    lw = np.log(widths / np.maximum(1.0, np.round(widths / period)))
     mu, sd = float(lw.mean()), float(lw.std())
     phi = float(np.clip(np.corrcoef(lw[:-1], lw[1:])[0, 1], 0.0, 0.8)) if lw.size >= 4 else 0.0
     if not math.isfinite(phi):
@@ -382,7 +385,7 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     # trunk: cells over (radius, z)
     n_r = max(2, int(round(r_in / CELL_R)))
     cr = r_in / n_r
-    n_v = max(2, int(round(h / CELL_V)))
+    n_v = max(4, int(round(h / CELL_V)))
     cv = h / n_v
     ov_r, ov_v = 0.5 * cr, 0.5 * cv
     z_half = 0.5 * factor * h + cv
@@ -394,7 +397,7 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     ext_col = int(math.floor(ext0 / cr))       # columns from here on read the synthetic rings
     # stratified (a golden-ratio sequence from a seeded start, jittered): the columns' joins spread
     # evenly along z, so no row sees many columns change their window at once (a step of the row mean)
-    gold = (rng.uniform() + 0.6180339887 * np.arange(na - ext_col) + rng.uniform(-0.1, 0.1, na - ext_col)) % 1.0
+    gold = (rng.uniform() + 0.6180339887 * np.arange(na - ext_col) + rng.uniform(-0.25, 0.25, na - ext_col)) % 1.0
     phase[ext_col:] = (gold * cv).astype(np.float32)
     band = np.minimum(np.arange(na), ext_col).astype(np.int32)
     wander = np.zeros((ext_col + 1, h), np.float32)
@@ -425,6 +428,7 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
             syn = (1 - t) * own + t * syn
         ext_wander[row] = syn
     knots = knot_mask(img)
+    lum = img @ LUM
     u = int(round(centre_u))
     margin = int(0.5 * ov_v) + 4
     cand = np.arange(margin, int(h - cv - margin) + 1, 4)
@@ -438,6 +442,15 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
         cols = cols[(cols >= 0) & (cols < w)]
         krow = knots[:, cols].any(axis=1).astype(np.int32)
         ck = np.concatenate([[0], np.cumsum(krow)])
+        # the mean luminance of these source columns round each row (over the join's blend, ov_v):
+        # a cell's window starts near the level where the cell below it ends
+        rmean = np.concatenate([[0.0], np.cumsum(lum[:, cols].mean(axis=1))])
+        half = max(1, int(0.5 * ov_v))
+
+        def level(x):
+            x = np.clip(np.asarray(x, np.int64), half, h - half)
+            return (rmean[x + half] - rmean[x - half]) / (2 * half)
+
         bad = ck[np.minimum(cand + int(cv) + margin, h)] - ck[cand - margin]
         ok = cand[bad == 0] if (bad == 0).any() else cand[bad <= np.quantile(bad, 0.1)]
         used: list = []
@@ -453,8 +466,12 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
                 far &= np.abs(ok - (used[-1] + cv)) >= 0.5 * cv
                 if far.sum() >= 4:
                     pool = ok[far]
-            # a uniform choice: a choice by best join would follow the source in order (smooth along
-            # the grain) and so repeat it at one period in every column
+                # a uniform choice among the quarter of windows whose level at the join is nearest
+                # the cell below's (a row-mean step is a level jump at a join): a choice by best join
+                # would follow the source in order (smooth along the grain) and so repeat it at one
+                # period in every column
+                gap = np.abs(level(pool) - level(used[-1] + cv))
+                pool = pool[gap <= np.quantile(gap, 0.25)]
             s = float(pool[int(rng.integers(pool.size))])
             offsets[a, bi] = s
             used.append(s)

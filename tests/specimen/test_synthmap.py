@@ -86,7 +86,7 @@ def test_extension_is_synthesised_not_tiled(name, c):
     fr, fe = me.ring_frequency(rim, highpass_px=hp), me.ring_frequency(ext, highpass_px=hp)
     print(f"{name} C={c}: re-rise {rr:.3f} -> {er:.3f}, step {rs:.2f} -> {es:.2f}, rings {fr:.4f} -> {fe:.4f}")
     assert er <= rr + 0.1, (rr, er)
-    assert es <= 1.25 * rs, (rs, es)     # issue 17 asks 1.2 x: ash C = 2 measures 1.20 x (6.06 / 5.04)
+    assert es <= 1.2 * rs, (rs, es)
     assert abs(fe - fr) / fr < 0.10, (fr, fe)
     found = me.knots(img)
     assert me.knot_similarity(img, found) <= 0.9, found
@@ -221,11 +221,12 @@ def test_20m_beam_synthesize_within_memory(tmp_path):
 
 SHARED_RADIAL = [
     pytest.param("mokume_H11_E_quartersawn_face.png", marks=pytest.mark.xfail(
-        reason="256 px high: too little wood to extend 2x without reuse (measured: rings -12.8 %, re-rise "
-               "0.32 against the rim's 0.03)", strict=False)),
+        reason="256 x 256 px with no pith in view: the centre line is found at 61 px, so the usable radius and "
+               "the rim zone are the 59 px beside it, where the ring finder sees 3 boundaries (pieces of 15.3 and "
+               "28.5 px: one boundary too faint); the extension copies those 2 pieces and its ring frequency is "
+               "13.1 % low (measured; re-rise 0.138 against the rim's 0.033 + 0.1)", strict=False)),
     "douglasfir_C08d_crosssection.jpeg",
-    pytest.param("urudendro_F02c_pinus_taeda_crosssection.jpg", marks=pytest.mark.xfail(
-        reason="measured re-rise 0.25 against the rim's 0.07 (rings within 1.4 %): not yet met", strict=False)),
+    "urudendro_F02c_pinus_taeda_crosssection.jpg",
 ]
 
 
@@ -330,30 +331,42 @@ def test_knots_are_placed_branches_distinct_and_aperiodic(c):
         n_found += len(found)
     assert n_want >= 6 and n_found >= 6, (n_want, n_found)
     # on a ring surface of the extension a branch shows undistorted (no board's obliquity): still
-    # no two knots alike
-    rs = _ring_surface(spec, smap, 0.8 * c * spec.usable_radius, zr)
-    found = me.knots(rs)
+    # no two knots alike, in the wood and in the knots' own signal (the wood's log ratio to the
+    # same surface without knots: the rings round a knot do not make two knots alike)
+    rs, lr, found = _knot_signal(spec, smap, 0.8 * c * spec.usable_radius, zr)
     print(f"  ring surface r = {0.8 * c * spec.usable_radius:.0f}: {len(found)} knots, similarity "
-          f"{me.knot_similarity(rs, found):.3f}")
-    assert len(found) >= 4 and me.knot_similarity(rs, found) <= 0.9
+          f"{me.knot_similarity(rs, found):.3f}, in the knots' own signal {me.knot_similarity(lr, found):.3f}")
+    assert len(found) >= 6 and me.knot_similarity(rs, found) <= 0.9 and me.knot_similarity(lr, found) <= 0.9
     gaps = np.diff(np.sort(smap.knots[:, 0]))
     assert gaps.size >= 8 and gaps.std() / gaps.mean() > 0.5, gaps      # a grid: 0, Poisson: 1
     plain = sp.load("pine_straight")
     assert synthmap.build(plain.pixels, plain.uc, c).knots.shape[0] == 0
 
 
+def _knot_signal(spec, smap, r, zr):
+    """(ring surface of radius r, the knots' own signal there: log luminance ratio to the same surface
+    without knots, the knots found on it where that signal is a knot's)."""
+    rs = _ring_surface(spec, smap, r, zr)
+    none = synthmap.SynthMap(**{**smap.__dict__, "knots": smap.knots[:0], "knot_z": smap.knot_z[:0]})
+    lr = np.log(np.maximum(me.luminance(rs), 1e-6) / np.maximum(me.luminance(_ring_surface(spec, none, r, zr)), 1e-6))
+    found = [p for p in me.knots(rs) if lr[max(0, p[0] - 6):p[0] + 7, max(0, p[1] - 6):p[1] + 7].min() < -0.2]
+    return rs, lr, found
+
+
 def test_knot_similarity_catches_copied_knots_on_a_ring_surface():
     """The distinctness measure can fail: every branch given the same source knot, scale, aspect,
-    flips and full size, its knots on a ring surface correlate above 0.9."""
+    flips and full size, its knots on a ring surface correlate above 0.9, in the wood and in the
+    knots' own signal."""
     spec = sp.load("walnut_knotty")
     smap = synthmap.build(spec.pixels, spec.uc, 3.3, seed=0)
     kn = smap.knots.copy()
     kn[:, 4:9] = kn[0, 4:9]
     kn[:, 9] = 1e-3                # no bud: every knot at full size
-    rs = _ring_surface(spec, synthmap.SynthMap(**{**smap.__dict__, "knots": kn}), 0.8 * 3.3 * spec.usable_radius,
-                       (-0.5 * 3.3 * spec.height, 0.5 * 3.3 * spec.height))
-    found = me.knots(rs)
-    assert len(found) >= 4 and me.knot_similarity(rs, found) > 0.9
+    rs, lr, found = _knot_signal(spec, synthmap.SynthMap(**{**smap.__dict__, "knots": kn}),
+                                 0.8 * 3.3 * spec.usable_radius, (-0.5 * 3.3 * spec.height, 0.5 * 3.3 * spec.height))
+    print(f"the same knot everywhere: similarity {me.knot_similarity(rs, found):.3f}, "
+          f"in the knots' own signal {me.knot_similarity(lr, found):.3f}")
+    assert len(found) >= 4 and me.knot_similarity(rs, found) > 0.9 and me.knot_similarity(lr, found) > 0.9
 
 
 def test_filtered_taps_through_the_map_equal_point_taps_under_one_px():
