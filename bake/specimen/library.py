@@ -227,10 +227,9 @@ def has_ring_texture(img: np.ndarray, min_crossings: int = 8) -> bool:
     (A plain or two-tone image has no mirror axis to find; it keeps the paper's w_s / 2.)"""
     from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
 
-    y = luminance(img)
-    step = max(1, y.shape[0] // 64)
-    rows = y[::step]
-    hp = rows - ndimage.gaussian_filter1d(rows, max(2.0, y.shape[1] / 48.0), axis=1, mode="reflect")
+    step = max(1, img.shape[0] // 64)
+    rows = luminance(img[::step])
+    hp = rows - ndimage.gaussian_filter1d(rows, max(2.0, rows.shape[1] / 48.0), axis=1, mode="reflect")
     tol = 1e-3 * max(float(np.abs(rows).max()), 1e-6)
     sg = np.where(hp > tol, 1, np.where(hp < -tol, -1, 0))
     counts = [int(np.sum(np.diff(r[r != 0]) != 0)) for r in sg]
@@ -344,48 +343,63 @@ def _prepare_disc(path: str, lin_top: np.ndarray, pith, flatten: bool):
     return _DISC_CACHE[key]
 
 
-def _centre_cache_file(path: str, flatten: bool) -> Path | None:
-    """Where the detected centre line of the image file `path` is remembered between runs: keyed on
-    the file's bytes, `flatten` and the detector's own source (so an edited detector re-detects);
-    None when there is no cache folder to use."""
+def _result_cache_file(folder: str, path: str, flatten: bool, tool: str) -> Path | None:
+    """Where a measurement of the image file `path` by the module `tool` (centre line, disc evidence)
+    is remembered between runs: keyed on the file's bytes, `flatten` and the tool's own source (so an
+    edited detector detects again); None when there is no cache folder to use."""
 
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     try:
         digest = hashlib.sha256(Path(path).read_bytes())
         digest.update(b"flatten" if flatten else b"plain")
-        digest.update(Path(__file__).with_name("centreline.py").read_bytes())
+        digest.update(Path(__file__).with_name(tool).read_bytes())
     except OSError:
         return None
-    return Path(base) / "woodbake" / "centres" / f"{digest.hexdigest()[:32]}.json"
+    return Path(base) / "woodbake" / folder / f"{digest.hexdigest()[:32]}.json"
 
 
-def _detected_centre(path: str, gamma: np.ndarray, flatten: bool) -> tuple[float, float]:
-    """bake.specimen.centreline.detect_centre_u of a photo, remembered per file content (0.2-0.4 s a bake saved)."""
+def _remembered(cache: Path | None, measure, decode, encode):
+    """`decode(json)` of the result kept in `cache`, else `measure()` kept there as `encode(result)`
+    (atomically, best effort); a damaged or unreadable entry is measured again."""
 
-    cache = _centre_cache_file(path, flatten)
     if cache is not None and cache.is_file():
         with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
-            got = json.loads(cache.read_text())
-            return float(got["centre_u"]), float(got["confidence"])
-    cu, conf = detect_centre_u(gamma)
+            return decode(json.loads(cache.read_text()))
+    got = measure()
     if cache is not None:
         with contextlib.suppress(OSError, ValueError):
             cache.parent.mkdir(parents=True, exist_ok=True)
-            write_json_atomic(cache, {"centre_u": float(cu), "confidence": float(conf)})
-    return cu, conf
+            write_json_atomic(cache, encode(got))
+    return got
 
 
-_RECOGNISED: dict = {}
+def _detected_centre(path: str, lin: np.ndarray, flatten: bool) -> tuple[float | None, float | None]:
+    """bake.specimen.centreline.detect_centre_u of a photo with stripes to find it by (`has_ring_texture`),
+    else (None, None): remembered per file content (0.2-0.4 s a bake saved)."""
+
+    def measure():
+        if not has_ring_texture(lin):
+            return None, None
+        return detect_centre_u(np.sqrt(np.clip(lin, 0.0, None)))
+
+    return _remembered(_result_cache_file("centres", path, flatten, "centreline.py"), measure,
+                       lambda got: tuple(None if got[k] is None else float(got[k]) for k in ("centre_u", "confidence")),
+                       lambda cc: finite_or_none({"centre_u": cc[0], "confidence": cc[1]}))
 
 
 def _recognise_disc(path: str, lin_top: np.ndarray, flatten: bool):
-    """bake.specimen.disc.recognise_disc, cached per (file, mtime, flatten) within the process."""
-    key = (path, os.path.getmtime(path), flatten)
-    if key not in _RECOGNISED:
-        _RECOGNISED.clear()
-        from bake.specimen.disc import recognise_disc  # lazy: the disc code only for end-grain photos (start-up of every bake, issue 12)
-        _RECOGNISED[key] = recognise_disc(lin_top)
-    return _RECOGNISED[key]
+    """bake.specimen.disc.recognise_disc of a photo, remembered per file content: it runs on every
+    specimen whose kind nobody named, and costs 0.2-0.3 s (most of it importing scipy.ndimage)."""
+
+    from bake.specimen.disc import DiscEvidence, recognise_disc  # lazy: the disc code only for end-grain photos (start-up of every bake, issue 12)
+
+    def decode(got):
+        ev = DiscEvidence(**got)
+        ev.pith = None if ev.pith is None else (float(ev.pith[0]), float(ev.pith[1]))
+        return ev
+
+    return _remembered(_result_cache_file("discs", path, flatten, "disc.py"), lambda: recognise_disc(lin_top),
+                       decode, lambda ev: finite_or_none(vars(ev)))
 
 
 def _evidence_summary(evidence) -> dict | None:
@@ -447,9 +461,9 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
         return spec
     cu = centre_u if centre_u is not None else entry.get("centre_u")
     detected, conf = bool(entry.get("centre_detected")) and centre_u is None, entry.get("centre_confidence")
-    if cu is None and has_ring_texture(lin):
-        cu, conf = _detected_centre(str(entry["path"]), np.sqrt(np.clip(lin, 0.0, None)), flatten)
-        detected = True
+    if cu is None:
+        cu, conf = _detected_centre(str(entry["path"]), lin, flatten)
+        detected = cu is not None
     spec = Specimen(
         pixels=np.ascontiguousarray(lin[::-1], dtype=np.float32),
         path=str(entry["path"]),

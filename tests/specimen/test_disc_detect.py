@@ -91,3 +91,24 @@ def test_disc_photo_says_so_once_on_stderr(tmp_path, capsys):
     assert s["specimen"]["kind"] == "disc" and s["specimen"]["kind_source"] == "detected"
     gx, gy = PITHS["douglasfir_C08d_crosssection.jpeg"]
     assert math.hypot(s["specimen"]["pith"][0] - gx, s["specimen"]["pith"][1] - gy) < 15.0
+
+
+def test_disc_evidence_is_remembered_by_content(tmp_path, monkeypatch):
+    """recognise_disc runs on every specimen whose kind nobody named (0.2-0.3 s): its evidence is kept
+    per file content (bake.specimen.library._recognise_disc), equal to a fresh recognition; a damaged
+    entry or other bytes are recognised anew."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    photo = write_png(tmp_path / "disc.png", synthetic_disc(pith=(171.0, 150.0)))
+    want = disc.recognise_disc(_linear(str(photo)))
+    first = sp._recognise_disc(str(photo), _linear(str(photo)), False)
+    files = list((tmp_path / "cache" / "woodbake" / "discs").glob("*.json"))
+    assert len(files) == 1 and first == want and want.is_disc
+    calls = []
+    monkeypatch.setattr(disc, "recognise_disc", lambda lin: calls.append(1) or disc.DiscEvidence(False, 1.0))
+    again = sp._recognise_disc(str(photo), _linear(str(photo)), False)
+    assert calls == [] and again == want and isinstance(again.pith, tuple), again
+    assert sp.load(str(photo)).kind == "disc" and calls == []
+    files[0].write_text("{not json")
+    assert not sp._recognise_disc(str(photo), _linear(str(photo)), False).is_disc and len(calls) == 1
+    assert sp._recognise_disc(str(photo), _linear(str(photo)), True) == disc.DiscEvidence(False, 1.0)   # flatten: another key
+    assert len(calls) == 2
