@@ -6,8 +6,9 @@ the user can fix is one line on stderr and a non-zero exit (2 for usage errors).
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import dataclasses
-import gc
 import math
 import os
 import sys
@@ -480,17 +481,35 @@ def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
 def main(argv=None) -> None:
     """Console entry: run the CLI and turn every expected failure into one line and an exit code.
 
-    As the program itself (`argv` None: the woodbake script, python -m bake), every object is frozen out
-    of the garbage collector on the way out (gc.freeze): the collections of the interpreter's shutdown
-    then skip numba's and llvmlite's big object graphs, 0.2-0.35 s of every run (issue 12's warm floor).
-    Exit handlers still run; called in-process (argv given, as tests do) nothing changes. Not when
-    OpenImageIO was loaded (a photo decoded this run: its nanobind bindings report every object left
-    uncollected at exit as a leak, on stderr) nor after a Dask batch (its clusters close from finalizers)."""
-    try:
+    As the program itself (`argv` None: the woodbake script, python -m bake) the process ends with
+    os._exit once stdout and stderr are flushed and the exit handlers have run: every file is written
+    (atomically) by then, and the interpreter's shutdown (module teardown, collecting numba's and
+    llvmlite's object graphs, OpenImageIO's leak report) is 0.1-0.35 s of every run that writes
+    nothing (issue 12's warm floor). Not after a Dask batch (its clusters close from finalizers);
+    called in-process (argv given, as tests do) nothing changes."""
+    if argv is not None:
         _main(argv)
-    finally:
-        if argv is None and not {"OpenImageIO", "distributed"} & set(sys.modules):
-            gc.freeze()
+        return
+    try:
+        _main(None)
+        code = 0
+    except SystemExit as exc:
+        if "distributed" in sys.modules:
+            raise
+        code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+        if isinstance(exc.code, str):
+            sys.stderr.write(exc.code + "\n")
+    if "distributed" not in sys.modules:
+        _quick_exit(code)
+
+
+def _quick_exit(code: int) -> None:
+    """Flush, run the exit handlers, and end the process without the interpreter's teardown."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):   # a closed pipe (woodbake ... | head) is not an error here
+            stream.flush()
+    atexit._run_exitfuncs()
+    os._exit(code)
 
 
 def _main(argv) -> None:
