@@ -28,6 +28,15 @@ def _numba_cache_dir() -> None:
     """
 
     if os.environ.get("WOODBAKE_NUMBA_CACHE") == "off":
+        # nothing reused: a cache folder of this process's own (numba's default would be __pycache__
+        # beside the sources, keyed on file times alone), removed at exit
+        import atexit  # lazy: only with the cache off
+        import tempfile  # lazy: only with the cache off
+        folder = tempfile.mkdtemp(prefix="woodbake-numba-")
+        atexit.register(shutil.rmtree, folder, True)
+        os.environ["NUMBA_CACHE_DIR"] = folder
+        if "numba" in sys.modules:
+            sys.modules["numba"].config.CACHE_DIR = folder
         return
     here = Path(__file__).resolve().parent
     digest = hashlib.sha256()

@@ -5,8 +5,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import threading
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -27,7 +29,7 @@ from bake.options import BakeOptions
 from bake.specimen import library as specimen_mod
 from bake.specimen.scale import choose_scale, enlargement, fit_scale, mesh_units_m, ring_reach
 from bake.texel.raster import TexelPlan
-from bake.texture.bake import bake_pbr, bake_texture
+from bake.texture.bake import bake_pbr, bake_texture, kernels_cached
 from bake.texture import pbr as pbr_mod
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
@@ -49,10 +51,12 @@ class BakeResult:
 
 
 def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str = ".obj",
-              progress=None, placement_key: str | None = None) -> BakeResult:
+              progress=None, placement_key: str | None = None, compile_ahead: bool = True,
+              _ahead_child: bool = False) -> BakeResult:
     """Bake the wood solid texture of `options` onto `mesh`; pure arrays in, arrays out.
 
-    `placement_key` names the asset for `random_placement` (default: `mesh.name`).
+    `placement_key` names the asset for `random_placement` (default: `mesh.name`); `compile_ahead`:
+    on a first run, compile the texture stage's kernels in a child meanwhile (`_compile_ahead`).
     """
     options.validate()
     without_uv, n_parts = tuple(getattr(mesh, "parts_without_uv", ())), max(1, len(mesh.parts))  # as loaded
@@ -71,6 +75,77 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         repair_report["zero_area_faces"] += dropped
         mesh = mesh_mod.check(mesh)
     t["repair_s"] = time.perf_counter() - t0
+    ahead = _CHILD if _ahead_child else _compile_ahead(mesh, options) if compile_ahead else None
+    try:
+        return _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, spec0, without_uv,
+                          n_parts, dropped, repair_report, ahead)
+    finally:
+        _end_ahead(ahead, kill=True)
+
+
+AHEAD_RESOLUTION = 64   # the compile-ahead child's texture: the kernels' types do not depend on its size
+AHEAD_WAIT_S = 300.0     # longest wait for the child (its tile kernel compiles in 15-40 s)
+_CHILD = {"child": True}   # bake_mesh's `ahead` in the child itself: it stops after the bake stage
+
+
+def _compile_ahead(mesh: mesh_mod.MeshData, options: BakeOptions) -> dict | None:
+    """A first run's compile time, shared between the two cores (issue 12): where numba's cache lacks this source version's
+    tile kernel, a forked child bakes one face of `mesh` (all its vertices, so the placement, scale and
+    eq. 7 decision are the same; its own UVs, at AHEAD_RESOLUTION²) with `options` and throws the result
+    away. It compiles the texture stage's kernels (the tile kernel is half of all compile time) into the
+    cache on the second core while this process unwraps and rasterises; `_end_ahead` waits for it before
+    the bake, which then loads them. Returns {"pid": ...}, or None (nothing started) with the kernels
+    cached, one core, no fork, other threads in this process, or WOODBAKE_COMPILE_AHEAD=off (=always:
+    even when cached, for tests)."""
+    mode = os.environ.get("WOODBAKE_COMPILE_AHEAD", "auto")   # auto | off | always (tests: even when cached)
+    if mode == "off" or (mode != "always" and (kernels_cached() or threading.active_count() > 1)) \
+            or not hasattr(os, "fork") or (os.cpu_count() or 1) < 2 or len(mesh.faces) == 0:
+        return None   # (a process with other threads is not forked: a lock they hold would stay held)
+    uv = np.zeros((len(mesh.vertices), 2))
+    uv[mesh.faces[0]] = ((0.1, 0.1), (0.9, 0.1), (0.1, 0.9))
+    one = mesh_mod.MeshData(mesh.vertices, mesh.faces[:1], mesh.normals, uv, mesh.name)
+    tiny = replace(options, resolution=AHEAD_RESOLUTION, padding=min(options.padding, 8), uv="keep", repair=False,
+                   per_part=False)
+    try:
+        pid = os.fork()
+    except OSError:
+        return None
+    if pid:
+        return {"pid": pid}
+    try:   # the child: quiet, no files, and out without the interpreter's teardown
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        bake_mesh(one, tiny, _ahead_child=True)
+    finally:
+        os._exit(0)
+
+
+def _end_ahead(ahead: dict | None, kill: bool = False) -> None:
+    """Wait for the compile-ahead child, first compiling the push-pull kernels here (a 4² fill of the
+    bake's types); or, `kill`, stop it (the bake failed before needing it). Once."""
+    pid = ahead.pop("pid", None) if ahead is not None else None
+    if pid is None:
+        return
+    import signal  # lazy: only where a compile-ahead child ran
+    if not kill:
+        fill_empty(np.zeros((4, 4, 3), np.uint8), np.eye(4, dtype=np.uint8))
+        deadline = time.monotonic() + AHEAD_WAIT_S
+        while time.monotonic() < deadline:   # past it (stuck): killed; this process compiles what it needs
+            try:
+                if os.waitpid(pid, os.WNOHANG)[0]:
+                    return
+            except ChildProcessError:
+                return
+            time.sleep(0.02)
+    with contextlib.suppress(OSError):
+        os.kill(pid, signal.SIGTERM)
+        os.waitpid(pid, 0)
+
+
+def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, spec0, without_uv, n_parts,
+               dropped, repair_report, ahead) -> BakeResult:
+    """bake_mesh from the unwrap on (split off so a compile-ahead child is always ended)."""
     t0 = time.perf_counter()
     keep, uv_note, kept = uv_decision(mesh, options.uv, options.resolution, without_uv, n_parts)
     if keep:
@@ -135,6 +210,7 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
                                   gain=footprint_gain(amps, freqs))
     maps = pbr_mod.parse_maps(options.maps, options.finish)
     pbr = None
+    _end_ahead(ahead)   # a compile-ahead child's kernels are in the cache now
     if maps == ("base",):
         rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
                                             amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
@@ -148,6 +224,8 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
             latewood=specimen_mod.cached_latewood(spec.pixels), synth=synth)
         pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1
+    if ahead is _CHILD:
+        return None
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)
     if pbr is not None:

@@ -75,21 +75,14 @@ COMPILE_NOTICE = "woodbake: compiling the bake kernels for this machine (first r
 
 
 def _progress_factory(quiet: bool):
-    """A progress callback drawing a bar on a terminal (and, terminal or not, one line saying so when the
-    bake is about to compile its kernels), or None with --quiet."""
+    """A progress callback drawing a bar on a terminal, or None with --quiet."""
     if quiet:
         return None, lambda: None
     state = {}
     tty = sys.stderr.isatty()
 
     def progress(done, total):
-        if done == 0:              # the bake is about to start (bake.texture.bake.bake_texture)
-            if not state.get("checked"):
-                state["checked"] = True
-                if not kernels_cached():
-                    click.echo(COMPILE_NOTICE, err=True)
-            return
-        if not tty:
+        if done == 0 or not tty:   # done 0: the bake is about to start (bake.texture.bake.bake_texture)
             return
         bar = state.get("bar")
         if bar is None:
@@ -228,7 +221,7 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
     tty = sys.stderr.isatty() and not quiet
     texel, close_texel = _progress_factory(quiet) if not is_batch else (None, None)
     state = {"bar": None}
-    if is_batch and tty and not kernels_cached():
+    if not quiet and not kernels_cached():   # before anything runs: the compiling starts with the unwrap
         click.echo(COMPILE_NOTICE, err=True)
     if is_batch and tty:
         state["bar"] = click.progressbar(length=total, label=f"baking {total} assets", file=sys.stderr)

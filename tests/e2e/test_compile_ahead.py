@@ -1,0 +1,75 @@
+"""A first run compiles the tile kernel in a forked child while the unwrap runs (pipeline._compile_ahead).
+
+The child must compile exactly the kernel the bake then calls (else the first run compiles it twice),
+must not change a byte of the output, and must never outlive the bake, failed or not.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bake.errors import WoodbakeError
+from bake.mesh import load as mesh_mod
+from bake.options import BakeOptions
+from bake.pipeline import bake_mesh
+from conftest import ROOT
+
+BOX = ROOT / "examples" / "box.obj"
+SMALL = dict(resolution=64, samples=1, padding=4)
+
+
+def _no_children() -> bool:
+    try:
+        os.waitpid(-1, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
+@pytest.mark.parametrize("maps", ["base", "base,roughness,normal"])
+def test_compile_ahead_changes_nothing_and_is_reaped(monkeypatch, maps):
+    mesh = mesh_mod.load(BOX)
+    opts = BakeOptions(maps=maps, **SMALL)
+    monkeypatch.setenv("WOODBAKE_COMPILE_AHEAD", "off")
+    plain = bake_mesh(mesh, opts)
+    monkeypatch.setenv("WOODBAKE_COMPILE_AHEAD", "always")
+    ahead = bake_mesh(mesh, opts)
+    assert np.array_equal(plain.texture, ahead.texture)
+    for k, v in (plain.pbr or {}).get("images", {}).items():
+        assert (v is None and ahead.pbr["images"][k] is None) or np.array_equal(v, ahead.pbr["images"][k]), k
+    assert _no_children()
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
+def test_compile_ahead_child_is_stopped_when_the_bake_fails(monkeypatch):
+    """--uv keep on a mesh without UVs fails after the fork (in the UV decision): the child is killed
+    and reaped, and the error is the bake's own."""
+    monkeypatch.setenv("WOODBAKE_COMPILE_AHEAD", "always")
+    mesh = mesh_mod.load(BOX)
+    mesh.uv = None
+    with pytest.raises(WoodbakeError, match="no UVs to keep"):
+        bake_mesh(mesh, BakeOptions(uv="keep", **SMALL))
+    assert _no_children()
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
+def test_first_run_loads_the_tile_kernel_the_child_compiled(tmp_path):
+    """Cold cache (a fresh WOODBAKE_NUMBA_BASE), default options: the bake process itself loads the
+    tile kernel from the cache and never compiles or saves one (numba's cache log on its stdout; the
+    child's output goes to /dev/null), so the child compiled the very signature the bake calls."""
+    env = dict(os.environ, WOODBAKE_NUMBA_BASE=str(tmp_path / "numba"), NUMBA_DEBUG_CACHE="1",
+               WOODBAKE_COMPILE_AHEAD="auto")
+    env.pop("NUMBA_CACHE_DIR", None)
+    r = subprocess.run([sys.executable, "-m", "bake", str(BOX), "-o", str(tmp_path / "box.glb"), "-r", "64",
+                        "--samples", "4", "-q"], env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    log = [ln for ln in r.stdout.splitlines() if "bake.bake_tiles" in ln]
+    assert any("data loaded" in ln for ln in log), log
+    assert not any("data saved" in ln for ln in log), log
+    assert (tmp_path / "box.glb").stat().st_size > 0
