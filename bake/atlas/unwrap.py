@@ -185,7 +185,7 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
     if int(result["atlas_count"]) != 1:
         raise WoodbakeError(f"xatlas made {int(result['atlas_count'])} atlases for {mesh.name}, not one: "
                             "raise --resolution or lower --padding")
-    vmap, xfaces, uvn = result["vmap"], result["faces"], result["uv"]
+    xfaces, uvn = result["faces"], result["uv"]
     sv, faces, uv = _split_atlas(mesh, xfaces, np.asarray(uvn, np.float64)[xfaces])
     width, height = int(result["width"]), int(result["height"])
     gap = pack_pad * min(resolution / max(width, 1), resolution / max(height, 1))

@@ -326,7 +326,6 @@ def ring_shape(lum_polar: np.ndarray, radius: float, iters: int = 4) -> np.ndarr
         mean = (mean - mean.mean()) / max(mean.std(), 1e-9)
         cands = np.linspace(1 - span, 1 + span, 141)
         for a in range(ns):
-            best, bk = -np.inf, k[a]
             prof = np.stack([np.interp(grid_r * k[a] * c, rr, hp[a]) for c in cands])
             prof = prof - prof.mean(axis=1, keepdims=True)
             prof /= np.maximum(prof.std(axis=1, keepdims=True), 1e-9)
