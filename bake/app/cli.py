@@ -483,6 +483,7 @@ def main(argv=None) -> None:
     if argv is not None:
         _main(argv)
         return
+    _light_numba_start()
     try:
         _main(None)
         code = 0
@@ -494,6 +495,36 @@ def main(argv=None) -> None:
             sys.stderr.write(exc.code + "\n")
     if "distributed" not in sys.modules:
         _quick_exit(code)
+
+
+class _NoCffiForNumba:
+    """A one-shot import hook: while numba's typing registry (numba.core.typing.cffi_utils) runs its
+    module code, `import cffi` fails, so numba sets up without CFFI support (30 ms of the first kernel
+    load; woodbake's kernels call no CFFI functions). cffi itself stays importable afterwards."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        mod = sys.modules.get("numba.core.typing.cffi_utils")
+        if mod is None:                        # numba's target set-up has not reached it yet
+            return None
+        if not hasattr(mod, "SUPPORTED"):      # its module code is running: its `import cffi` fails
+            if name == "cffi":
+                raise ImportError("cffi is not offered to numba in the woodbake program")
+            return None
+        sys.meta_path[:] = [f for f in sys.meta_path if f is not _NoCffiForNumba]   # done: one shot
+        return None
+
+
+def _light_numba_start() -> None:
+    """The program's own numba set-up (not the library's: a program that imports bake keeps numba as
+    it is): no CFFI support (`_NoCffiForNumba`) and no scan of the installed packages for numba
+    extensions (numba.core.entrypoints, 20-25 ms of the first kernel load; woodbake's kernels use
+    none). WOODBAKE_LIGHT_NUMBA=off keeps numba's own start."""
+    if os.environ.get("WOODBAKE_LIGHT_NUMBA") == "off" or "numba.core.typing.cffi_utils" in sys.modules:
+        return
+    sys.meta_path.insert(0, _NoCffiForNumba)
+    import numba.core.entrypoints as entrypoints  # lazy: numba is loaded by now; the flag only
+    entrypoints._already_initialized = True
 
 
 def _quick_exit(code: int) -> None:
