@@ -6,8 +6,9 @@ the user can fix is one line on stderr and a non-zero exit (2 for usage errors).
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import dataclasses
-import gc
 import math
 import os
 import sys
@@ -74,21 +75,14 @@ COMPILE_NOTICE = "woodbake: compiling the bake kernels for this machine (first r
 
 
 def _progress_factory(quiet: bool):
-    """A progress callback drawing a bar on a terminal (and, terminal or not, one line saying so when the
-    bake is about to compile its kernels), or None with --quiet."""
+    """A progress callback drawing a bar on a terminal, or None with --quiet."""
     if quiet:
         return None, lambda: None
     state = {}
     tty = sys.stderr.isatty()
 
     def progress(done, total):
-        if done == 0:              # the bake is about to start (bake.texture.bake.bake_texture)
-            if not state.get("checked"):
-                state["checked"] = True
-                if not kernels_cached():
-                    click.echo(COMPILE_NOTICE, err=True)
-            return
-        if not tty:
+        if done == 0 or not tty:   # done 0: the bake is about to start (bake.texture.bake.bake_texture)
             return
         bar = state.get("bar")
         if bar is None:
@@ -227,7 +221,7 @@ def _run_bake(meshes, output, options, as_json, quiet, batch) -> None:
     tty = sys.stderr.isatty() and not quiet
     texel, close_texel = _progress_factory(quiet) if not is_batch else (None, None)
     state = {"bar": None}
-    if is_batch and tty and not kernels_cached():
+    if not quiet and not kernels_cached():   # before anything runs: the compiling starts with the unwrap
         click.echo(COMPILE_NOTICE, err=True)
     if is_batch and tty:
         state["bar"] = click.progressbar(length=total, label=f"baking {total} assets", file=sys.stderr)
@@ -480,17 +474,66 @@ def bench_cmd(full, repeats, big, unwrap_only, xatlas_options, as_json):
 def main(argv=None) -> None:
     """Console entry: run the CLI and turn every expected failure into one line and an exit code.
 
-    As the program itself (`argv` None: the woodbake script, python -m bake), every object is frozen out
-    of the garbage collector on the way out (gc.freeze): the collections of the interpreter's shutdown
-    then skip numba's and llvmlite's big object graphs, 0.2-0.35 s of every run (issue 12's warm floor).
-    Exit handlers still run; called in-process (argv given, as tests do) nothing changes. Not when
-    OpenImageIO was loaded (a photo decoded this run: its nanobind bindings report every object left
-    uncollected at exit as a leak, on stderr) nor after a Dask batch (its clusters close from finalizers)."""
-    try:
+    As the program itself (`argv` None: the woodbake script, python -m bake) the process ends with
+    os._exit once stdout and stderr are flushed and the exit handlers have run: every file is written
+    (atomically) by then, and the interpreter's shutdown (module teardown, collecting numba's and
+    llvmlite's object graphs, OpenImageIO's leak report) is 0.1-0.35 s of every run that writes
+    nothing (issue 12's warm floor). Not after a Dask batch (its clusters close from finalizers);
+    called in-process (argv given, as tests do) nothing changes."""
+    if argv is not None:
         _main(argv)
-    finally:
-        if argv is None and not {"OpenImageIO", "distributed"} & set(sys.modules):
-            gc.freeze()
+        return
+    _light_numba_start()
+    try:
+        _main(None)
+        code = 0
+    except SystemExit as exc:
+        if "distributed" in sys.modules:
+            raise
+        code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+        if isinstance(exc.code, str):
+            sys.stderr.write(exc.code + "\n")
+    if "distributed" not in sys.modules:
+        _quick_exit(code)
+
+
+class _NoCffiForNumba:
+    """A one-shot import hook: while numba's typing registry (numba.core.typing.cffi_utils) runs its
+    module code, `import cffi` fails, so numba sets up without CFFI support (30 ms of the first kernel
+    load; woodbake's kernels call no CFFI functions). cffi itself stays importable afterwards."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        mod = sys.modules.get("numba.core.typing.cffi_utils")
+        if mod is None:                        # numba's target set-up has not reached it yet
+            return None
+        if not hasattr(mod, "SUPPORTED"):      # its module code is running: its `import cffi` fails
+            if name == "cffi":
+                raise ImportError("cffi is not offered to numba in the woodbake program")
+            return None
+        sys.meta_path[:] = [f for f in sys.meta_path if f is not _NoCffiForNumba]   # done: one shot
+        return None
+
+
+def _light_numba_start() -> None:
+    """The program's own numba set-up (not the library's: a program that imports bake keeps numba as
+    it is): no CFFI support (`_NoCffiForNumba`) and no scan of the installed packages for numba
+    extensions (numba.core.entrypoints, 20-25 ms of the first kernel load; woodbake's kernels use
+    none). WOODBAKE_LIGHT_NUMBA=off keeps numba's own start."""
+    if os.environ.get("WOODBAKE_LIGHT_NUMBA") == "off" or "numba.core.typing.cffi_utils" in sys.modules:
+        return
+    sys.meta_path.insert(0, _NoCffiForNumba)
+    import numba.core.entrypoints as entrypoints  # lazy: numba is loaded by now; the flag only
+    entrypoints._already_initialized = True
+
+
+def _quick_exit(code: int) -> None:
+    """Flush, run the exit handlers, and end the process without the interpreter's teardown."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):   # a closed pipe (woodbake ... | head) is not an error here
+            stream.flush()
+    atexit._run_exitfuncs()
+    os._exit(code)
 
 
 def _main(argv) -> None:
