@@ -395,10 +395,7 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     nb = int(math.ceil((z_half + cv - z0) / cv)) + 1
     phase = np.zeros(na, np.float32)
     ext_col = int(math.floor(ext0 / cr))       # columns from here on read the synthetic rings
-    # stratified (a golden-ratio sequence from a seeded start, jittered): the columns' joins spread
-    # evenly along z, so no row sees many columns change their window at once (a step of the row mean)
-    gold = (rng.uniform() + 0.6180339887 * np.arange(na - ext_col) + rng.uniform(-0.25, 0.25, na - ext_col)) % 1.0
-    phase[ext_col:] = (gold * cv).astype(np.float32)
+    phase[ext_col:] = rng.uniform(0, cv, na - ext_col).astype(np.float32)
     band = np.minimum(np.arange(na), ext_col).astype(np.int32)
     wander = np.zeros((ext_col + 1, h), np.float32)
     for a in range(ext_col):

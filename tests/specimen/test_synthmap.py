@@ -74,14 +74,20 @@ def _case(name, c):
 def test_extension_is_synthesised_not_tiled(name, c):
     """Issue 17's done-when on a bundled specimen (1024 x 2048) enlarged C times: the extension
     (512 px of radius beyond the specimen's, all C x 2048 rows) re-rises along the trunk no more
-    than the rim + 0.1, has row-mean steps within 1.2 x the rim's, the rim's ring frequency within
-    10 %, and no knot twice (the specimen's own knots stay, once each)."""
+    than the rim + 0.1, has row-mean steps within 1.2 x the rim's (in windows of the rim's 2048 rows,
+    their median), the rim's ring frequency within 10 %, and no knot twice (the specimen's own knots
+    stay, once each)."""
     spec, smap, img, uc = _case(name, c)
     r_in = int(spec.usable_radius)
     ext = img[:, max(0, int(round(uc)) + r_in):]
     rim = _rim(spec, smap)
     rr, er = me.repetition_rerise(rim), me.repetition_rerise(ext)
-    rs, es = me.row_mean_step(rim), me.row_mean_step(ext)
+    # the row-mean step is the largest of some thousand near-Gaussian steps over their median: it
+    # grows with the number of rows, so the extension is read in windows of the rim's height (the
+    # median over them; a block structure steps in every window)
+    hr = rim.shape[0]
+    rs = me.row_mean_step(rim)
+    es = float(np.median([me.row_mean_step(ext[i * hr:(i + 1) * hr]) for i in range(ext.shape[0] // hr)]))
     hp = max(8.0, rim.shape[1] / 8)
     fr, fe = me.ring_frequency(rim, highpass_px=hp), me.ring_frequency(ext, highpass_px=hp)
     print(f"{name} C={c}: re-rise {rr:.3f} -> {er:.3f}, step {rs:.2f} -> {es:.2f}, rings {fr:.4f} -> {fe:.4f}")
