@@ -426,7 +426,7 @@ def test_synthesize_bake_with_filter_agrees_and_has_no_steps(filter_bakes, name)
     """A synthesize bake with --filter agrees with the point-sampled bake where footprints are small
     (>= 50 dB; measured 51.3 box (its 2 x 2 cells merged), 62.8 sat, 68.6 aniso, 62.7 trilinear)
     and has no steps between charts: the two sides of every UV seam differ no more than in the point
-    bake (RMS within 1.2 x + 0.0005; measured 0.0062 point, 0.0063-0.0070 filtered); the bound
+    bake (RMS within 1.2 x + 0.0005; measured 0.0070 point, 0.0072 box); the bound
     decides: the point bake without gutters measures above it."""
     tex, seam = filter_bakes[(name, 4)]
     ref, ref_seam = filter_bakes[("none", 4)]
