@@ -23,9 +23,26 @@ BOX = ROOT / "examples" / "box.obj"
 SMALL = dict(resolution=64, samples=1, padding=4)
 
 
-def _no_children() -> bool:
+@pytest.fixture
+def ahead_pids(monkeypatch):
+    """The pids of the compile-ahead children started during a test."""
+    import bake.pipeline as pipeline
+    pids, real = [], pipeline._compile_ahead
+
+    def recording(mesh, options):
+        got = real(mesh, options)
+        if got is not None:
+            pids.append(got["pid"])
+        return got
+
+    monkeypatch.setattr(pipeline, "_compile_ahead", recording)
+    return pids
+
+
+def _reaped(pid: int) -> bool:
+    """Whether `pid` is no child of this process any more (waited for; a test worker may have others)."""
     try:
-        os.waitpid(-1, os.WNOHANG)
+        os.waitpid(pid, os.WNOHANG)
     except ChildProcessError:
         return True
     return False
@@ -33,7 +50,7 @@ def _no_children() -> bool:
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
 @pytest.mark.parametrize("maps", ["base", "base,roughness,normal"])
-def test_compile_ahead_changes_nothing_and_is_reaped(monkeypatch, maps):
+def test_compile_ahead_changes_nothing_and_is_reaped(monkeypatch, maps, ahead_pids):
     mesh = mesh_mod.load(BOX)
     opts = BakeOptions(maps=maps, **SMALL)
     monkeypatch.setenv("WOODBAKE_COMPILE_AHEAD", "off")
@@ -43,11 +60,11 @@ def test_compile_ahead_changes_nothing_and_is_reaped(monkeypatch, maps):
     assert np.array_equal(plain.texture, ahead.texture)
     for k, v in (plain.pbr or {}).get("images", {}).items():
         assert (v is None and ahead.pbr["images"][k] is None) or np.array_equal(v, ahead.pbr["images"][k]), k
-    assert _no_children()
+    assert len(ahead_pids) == 1 and _reaped(ahead_pids[0]), ahead_pids
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
-def test_compile_ahead_child_is_stopped_when_the_bake_fails(monkeypatch):
+def test_compile_ahead_child_is_stopped_when_the_bake_fails(monkeypatch, ahead_pids):
     """--uv keep on a mesh without UVs fails after the fork (in the UV decision): the child is killed
     and reaped, and the error is the bake's own."""
     monkeypatch.setenv("WOODBAKE_COMPILE_AHEAD", "always")
@@ -55,7 +72,7 @@ def test_compile_ahead_child_is_stopped_when_the_bake_fails(monkeypatch):
     mesh.uv = None
     with pytest.raises(WoodbakeError, match="no UVs to keep"):
         bake_mesh(mesh, BakeOptions(uv="keep", **SMALL))
-    assert _no_children()
+    assert len(ahead_pids) == 1 and _reaped(ahead_pids[0]), ahead_pids
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
