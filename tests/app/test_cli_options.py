@@ -839,9 +839,8 @@ def test_readme_summary_fields_all_have_types():
 @pytest.mark.parametrize("program", [True, False])
 def test_light_numba_start_only_in_the_program(tmp_path, program):
     """The woodbake program sets numba up without CFFI support and without the extension scan
-    (app.cli._light_numba_start); cffi stays importable, and a program that imports bake as a
-    library keeps numba's own start (CFFI support on where cffi is installed)."""
-    pytest.importorskip("cffi")
+    (app.cli._light_numba_start); cffi stays importable where installed, and a program that imports
+    bake as a library keeps numba's own start (CFFI support on where cffi is installed)."""
     code = f"""
 import sys
 import bake.app.cli as cli
@@ -851,14 +850,18 @@ if {program}:
     cli._light_numba_start()
 bake_file({str(ROOT / 'examples' / 'box.obj')!r}, {str(tmp_path / 'b.glb')!r}, BakeOptions(resolution=32, samples=1))
 import numba.core.typing.cffi_utils as cu, numba.core.entrypoints as ep
-import cffi
-print(cu.SUPPORTED, ep._already_initialized, cli._NoCffiForNumba in sys.meta_path)
+try:
+    import cffi
+    have = True
+except ImportError:
+    have = False
+print(cu.SUPPORTED, ep._already_initialized, cli._NoCffiForNumba in sys.meta_path, have)
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    supported, skipped, hooked = r.stdout.split()
+    supported, skipped, hooked, have = r.stdout.split()
     if program:
         assert (supported, skipped) == ("False", "True"), r.stdout
     else:
-        assert supported == "True", r.stdout      # (the extension scan ran: nothing to assert on its flag)
+        assert supported == have, r.stdout      # numba's own: CFFI support exactly where cffi is installed
     assert hooked == "False"
