@@ -214,17 +214,18 @@ def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, s
     maps = pbr_mod.parse_maps(options.maps, options.finish)
     pbr = None
     _end_ahead(ahead)   # a compile-ahead child's kernels are in the cache now
+    spec4 = specimen_mod.cached_prepared(spec.pixels)   # the kernels' specimen, L in its 4th channel
     if maps == ("base",):
         rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
                                             amps, freqs, progress=progress, prefilter=prefilter, sub=sub,
-                                            bspline=bspline, synth=synth)
+                                            bspline=bspline, synth=synth, spec4=spec4)
     else:
         tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
         frames = pbr_mod.frame_table(points, atlas.vertices, atlas.faces, atlas.normals, tangents)
         rgb, mask, evaluated, images = bake_pbr(
             plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames,
             pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline,
-            latewood=specimen_mod.cached_latewood(spec.pixels), synth=synth)
+            synth=synth, spec4=spec4)
         pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1
     if ahead is _CHILD:

@@ -25,7 +25,7 @@ from bake.colour import srgb_to_linear
 from bake.errors import UsageError, WoodbakeError
 from bake.files import dumps_json, finite_or_none, write_bytes_atomic, write_json_atomic
 from bake.specimen.centreline import detect_centre_u, flatten_lighting, luminance
-from bake.texture.pbr import latewood
+from bake.texture.pbr import latewood, prepare_pbr_specimen
 
 CATALOG_NAME = "catalog.json"
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]   # bake/
@@ -269,11 +269,12 @@ def _decoded_cache_file(path: str) -> Path | None:
     return folder / f"{digest.hexdigest()[:32]}.npy"
 
 
-def _load_npy(cache: Path | None, ok) -> np.ndarray | None:
-    """The array kept in `cache` if there is one and `ok(array)` accepts it (marked recently used)."""
+def _load_npy(cache: Path | None, ok, mapped: bool = False) -> np.ndarray | None:
+    """The array kept in `cache` if there is one and `ok(array)` accepts it (marked recently used);
+    `mapped`: mapped copy-on-write from the file (pages come from the page cache as they are read)."""
     if cache is not None and cache.is_file():
         with contextlib.suppress(OSError, ValueError):
-            arr = np.load(cache, allow_pickle=False)
+            arr = np.load(cache, allow_pickle=False, mmap_mode="c" if mapped else None)
             if ok(arr):
                 with contextlib.suppress(OSError):
                     os.utime(cache)   # recently used: kept by the pruning of _store_npy
@@ -328,6 +329,30 @@ def cached_latewood(pixels: np.ndarray) -> np.ndarray:
         lw = latewood(pixels)
         _store_npy(cache, lw)
     return lw
+
+
+def cached_prepared(pixels: np.ndarray) -> np.ndarray:
+    """The specimen as the bake kernels read it, texture.pbr.prepare_pbr_specimen(pixels,
+    cached_latewood(pixels)): (H+3, W+3, 4) float32, L in the 4th channel (the colour's taps read
+    the first three). Kept in the cache folder keyed on the pixels' bytes and the sources of pbr.py
+    and wood/model.py, and mapped from the file copy-on-write: a bake no longer allocates and fills
+    34 MB for a 1024 x 2048 specimen (30-90 ms here, issue 12). The same float32 values."""
+    pixels = np.ascontiguousarray(pixels, np.float32)
+    folder = _cache_folder()
+    cache = None
+    if folder is not None:
+        digest = hashlib.sha1(pixels.data, usedforsecurity=False)
+        digest.update(str(pixels.shape).encode())
+        with contextlib.suppress(OSError):
+            digest.update(_PACKAGE_DIR.joinpath("texture", "pbr.py").read_bytes())
+            digest.update(_PACKAGE_DIR.joinpath("wood", "model.py").read_bytes())
+            cache = folder / f"{digest.hexdigest()[:32]}-prepared.npy"
+    h, w = pixels.shape[:2]
+    spec4 = _load_npy(cache, lambda a: a.dtype == np.float32 and a.shape == (h + 3, w + 3, 4), mapped=True)
+    if spec4 is None:
+        spec4 = prepare_pbr_specimen(pixels, cached_latewood(pixels))
+        _store_npy(cache, spec4)
+    return spec4
 
 
 _DISC_CACHE: dict = {}

@@ -329,28 +329,32 @@ def _bake(pa: PlanArgs, wa: WoodArgs, ma, synth, plan, progress):
 
 
 def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None, sub=None,
-                 bspline=False, synth=None):
+                 bspline=False, synth=None, spec4=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
     samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
     the bottom; `progress(done, total)` is called before the first batch of tiles (done = 0) and after each; `prefilter` is a
     bake.wood.prefilter.Prefilter (None: point samples, the contract); `sub` its per-triangle sub-sample
     grid (prefilter.sub_grid, made here when not given); `bspline` makes point samples read the
     specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space divided by C);
-    `synth` (a bake.specimen.synthmap.SynthMap) makes every sample read the specimen enlarged by synthesis.
+    `synth` (a bake.specimen.synthmap.SynthMap) makes every sample read the specimen enlarged by synthesis;
+    `spec4` the specimen already as the kernels read it (wood.prepare_specimen(spec), or pbr's with L).
     """
     pa = plan_args(plan, samples, (prefilter or no_prefilter()).name, sub)
-    wa = wood_args(prepare_specimen(spec), centre_u, mode, amps, freqs, prefilter, bspline)
+    wa = wood_args(prepare_specimen(spec) if spec4 is None else spec4, centre_u, mode, amps, freqs, prefilter,
+                   bspline)
     return _bake(pa, wa, no_maps(), synth, plan, progress)
 
 
 def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish, progress=None,
-             prefilter=None, sub=None, bspline=False, latewood=None, synth=None):
+             prefilter=None, sub=None, bspline=False, latewood=None, synth=None, spec4=None):
     """`bake_texture` with the PBR maps, in the same one pass (texture.pbr): (rgb, mask, samples
     evaluated, maps) with maps = {"mr": (R, R, 3) metallicRoughness (R 255, G roughness, B metallic 0),
     "normal": (R, R, 3) tangent-space normal map, "anisotropy": (R, R, 3) or None}. `frames` is
-    pbr.frame_table of the plan's faces, `finish` a pbr.Finish, `latewood` pbr.latewood(spec) when known."""
+    pbr.frame_table of the plan's faces, `finish` a pbr.Finish, `latewood` pbr.latewood(spec) when known,
+    `spec4` pbr.prepare_pbr_specimen(spec, latewood) when known."""
     pa = plan_args(plan, samples, (prefilter or no_prefilter()).name, sub)
-    wa = wood_args(prepare_pbr_specimen(spec, latewood), centre_u, mode, amps, freqs, prefilter, bspline)
+    wa = wood_args(prepare_pbr_specimen(spec, latewood) if spec4 is None else spec4, centre_u, mode, amps, freqs,
+                   prefilter, bspline)
     ma = maps_args(plan.resolution, frames, finish)
     rgb, mask, total = _bake(pa, wa, ma, synth, plan, progress)
     return rgb, mask, total, {"mr": ma.mr, "normal": ma.nrm, "anisotropy": ma.ani if finish.anisotropy > 0 else None}

@@ -100,3 +100,37 @@ def test_latewood_is_cached_by_pixels(tmp_path, monkeypatch):
     monkeypatch.setenv("WOODBAKE_SPECIMEN_CACHE", "off")
     sp.cached_latewood(px)
     assert len(calls) == 3
+
+
+def test_prepared_specimen_is_cached_mapped_and_equal(tmp_path, monkeypatch):
+    """cached_prepared equals the kernels' specimen built in memory (wood.prepare_specimen's layout
+    with L in the 4th channel), comes back mapped from the cache file (not a fresh copy), writable
+    for numba (copy-on-write: the file is never changed), and is rebuilt for other pixels or a
+    damaged entry."""
+    from bake.texture import pbr
+    from bake.wood.model import prepare_specimen
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    px = synth.synthesize("ash_dense", 3, 80, 112, 40.0).astype(np.float32)
+    want = pbr.prepare_pbr_specimen(px, pbr.latewood(px))
+    assert np.array_equal(want[..., :3], prepare_specimen(px)[..., :3])
+    first = sp.cached_prepared(px)
+    assert np.array_equal(first, want)
+    files = list((tmp_path / "cache" / "woodbake" / "specimens").glob("*-prepared.npy"))
+    assert len(files) == 1
+    calls = []
+    monkeypatch.setattr("bake.specimen.library.prepare_pbr_specimen",
+                        lambda *a: calls.append(1) or pbr.prepare_pbr_specimen(*a))
+    again = sp.cached_prepared(px)
+    assert calls == [] and np.array_equal(again, want) and again.flags.writeable and again.flags.c_contiguous
+    assert isinstance(again.base, np.memmap) or isinstance(getattr(again.base, "base", None), np.memmap) \
+        or type(again.base).__name__ == "mmap", type(again.base)
+    saved = files[0].read_bytes()
+    again[0, 0, 0] = 99.0                                  # copy-on-write: the cached file keeps its bytes
+    assert files[0].read_bytes() == saved
+    other = px.copy()
+    other[3, 4, 2] += 0.25
+    assert np.array_equal(sp.cached_prepared(other), pbr.prepare_pbr_specimen(other, pbr.latewood(other)))
+    assert len(calls) == 1
+    files[0].write_bytes(b"damaged")
+    assert np.array_equal(sp.cached_prepared(px), want) and len(calls) == 2
