@@ -300,15 +300,19 @@ def _store_npy(cache: Path | None, arr: np.ndarray) -> None:
 
 
 def _cached_linear(path: str) -> np.ndarray:
-    """`_linear_top(*read_image(path))`, remembered per file content in the cache folder (a read of the
-    .npy instead of a PNG decode and an sRGB decode of every pixel); the same float32 values."""
+    """`_linear_top(*read_image(path))`, remembered per file content in the cache folder (the .npy
+    mapped copy-on-write instead of a PNG decode and an sRGB decode of every pixel); the same float32
+    values. The file holds the rows bottom-up, as `Specimen.pixels` wants them: the top-down array
+    returned is a view of it, so a radial specimen's pixels are the mapped file itself (no 24 MB
+    copy per bake)."""
     cache = _decoded_cache_file(path)
-    lin = _load_npy(cache, lambda a: a.dtype == np.float32 and a.ndim == 3 and a.shape[2] == 3
-                    and min(a.shape[:2]) >= 2)
-    if lin is None:
-        lin = _linear_top(*read_image(path))
-        _store_npy(cache, np.asarray(lin, np.float32))
-    return lin
+    up = _load_npy(cache, lambda a: a.dtype == np.float32 and a.ndim == 3 and a.shape[2] == 3
+                   and min(a.shape[:2]) >= 2, mapped=True)
+    if up is None:
+        lin = np.asarray(_linear_top(*read_image(path)), np.float32)
+        _store_npy(cache, np.ascontiguousarray(lin[::-1]))
+        return lin
+    return up[::-1]
 
 
 def cached_latewood(pixels: np.ndarray) -> np.ndarray:

@@ -51,13 +51,17 @@ def test_decoded_specimen_is_cached_by_content_and_equals_the_decode(tmp_path, m
     want = sp._linear_top(*sp.read_image(str(photo)))
     first = sp.load(str(photo), centre_u=96.0)
     files = list((tmp_path / "cache" / "woodbake" / "specimens").glob("*.npy"))
-    assert len(files) == 1 and np.array_equal(np.load(files[0]), want)
+    assert len(files) == 1 and np.array_equal(np.load(files[0]), want[::-1])   # kept bottom-up, as pixels are
     calls = []
     real = sp.read_image
     monkeypatch.setattr(sp, "read_image", lambda p: calls.append(p) or real(p))
     again = sp.load(str(photo), centre_u=96.0)
     assert calls == [] and again.pixels.dtype == np.float32 and np.array_equal(again.pixels, first.pixels)
     assert np.array_equal(again.pixels, np.ascontiguousarray(want[::-1]))
+    assert again.pixels.flags.c_contiguous and again.pixels.flags.writeable
+    saved = files[0].read_bytes()
+    again.pixels[0, 0] = 7.0                                 # mapped copy-on-write: the file keeps its bytes
+    assert files[0].read_bytes() == saved
     files[0].write_bytes(b"not an array")                   # damaged: decoded again (and rewritten)
     third = sp.load(str(photo), centre_u=96.0)
     assert len(calls) == 1 and np.array_equal(third.pixels, first.pixels)
