@@ -315,19 +315,28 @@ def _cached_linear(path: str) -> np.ndarray:
     return up[::-1]
 
 
+def _pixels_cache_file(pixels: np.ndarray, kind: str, *sources: tuple[str, ...]) -> Path | None:
+    """Where an array made from `pixels` (C-contiguous float32) is kept: keyed on their bytes, their
+    shape and the package sources that make it; None without a cache folder."""
+    folder = _cache_folder()
+    if folder is None:
+        return None
+    digest = hashlib.sha1(pixels.data, usedforsecurity=False)
+    digest.update(str(pixels.shape).encode())
+    try:
+        for parts in sources:
+            digest.update(_PACKAGE_DIR.joinpath(*parts).read_bytes())
+    except OSError:
+        return None
+    return folder / f"{digest.hexdigest()[:32]}-{kind}.npy"
+
+
 def cached_latewood(pixels: np.ndarray) -> np.ndarray:
     """texture.pbr.latewood(pixels), remembered in the cache folder keyed on the pixels' bytes and
     pbr.py's source (issue 15/12: the transfer costs 0.1-0.3 s of every PBR bake; hashing and
     reading it back ~20 ms); the same float32 values."""
     pixels = np.ascontiguousarray(pixels, np.float32)
-    folder = _cache_folder()
-    cache = None
-    if folder is not None:
-        digest = hashlib.sha1(pixels.data, usedforsecurity=False)
-        digest.update(str(pixels.shape).encode())
-        with contextlib.suppress(OSError):
-            digest.update(_PACKAGE_DIR.joinpath("texture", "pbr.py").read_bytes())
-            cache = folder / f"{digest.hexdigest()[:32]}-latewood.npy"
+    cache = _pixels_cache_file(pixels, "latewood", ("texture", "pbr.py"))
     lw = _load_npy(cache, lambda a: a.dtype == np.float32 and a.shape == pixels.shape[:2])
     if lw is None:
         lw = latewood(pixels)
@@ -342,15 +351,7 @@ def cached_prepared(pixels: np.ndarray) -> np.ndarray:
     and wood/model.py, and mapped from the file copy-on-write: a bake no longer allocates and fills
     34 MB for a 1024 x 2048 specimen (30-90 ms here, issue 12). The same float32 values."""
     pixels = np.ascontiguousarray(pixels, np.float32)
-    folder = _cache_folder()
-    cache = None
-    if folder is not None:
-        digest = hashlib.sha1(pixels.data, usedforsecurity=False)
-        digest.update(str(pixels.shape).encode())
-        with contextlib.suppress(OSError):
-            digest.update(_PACKAGE_DIR.joinpath("texture", "pbr.py").read_bytes())
-            digest.update(_PACKAGE_DIR.joinpath("wood", "model.py").read_bytes())
-            cache = folder / f"{digest.hexdigest()[:32]}-prepared.npy"
+    cache = _pixels_cache_file(pixels, "prepared", ("texture", "pbr.py"), ("wood", "model.py"))
     h, w = pixels.shape[:2]
     spec4 = _load_npy(cache, lambda a: a.dtype == np.float32 and a.shape == (h + 3, w + 3, 4), mapped=True)
     if spec4 is None:
