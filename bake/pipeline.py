@@ -96,14 +96,14 @@ def _compile_ahead(mesh: mesh_mod.MeshData, options: BakeOptions) -> dict | None
     away. It compiles the texture stage's kernels (the tile kernel is half of all compile time) into the
     cache on the second core while this process unwraps and rasterises; `_end_ahead` waits for it before
     the bake, which then loads them. Returns {"pid": ...}, or None (nothing started) with the kernels
-    cached, one core, no fork, other threads in this process, in a pool worker, or with
+    cached, one core, not on Linux, other threads in this process, in a pool worker, or with
     WOODBAKE_COMPILE_AHEAD=off (=always: even when cached, for tests)."""
     mode = os.environ.get("WOODBAKE_COMPILE_AHEAD", "auto")   # auto | off | always (tests: even when cached)
     mp = sys.modules.get("multiprocessing")   # a --jobs pool worker: its siblings use the other cores
     if mode == "off" or (mode != "always" and (kernels_cached() or threading.active_count() > 1
                                                or (mp is not None and mp.parent_process() is not None))) \
-            or not hasattr(os, "fork") or (os.cpu_count() or 1) < 2 or len(mesh.faces) == 0:
-        return None   # (a process with other threads is not forked: a lock they hold would stay held)
+            or not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2 or len(mesh.faces) == 0:
+        return None   # (other threads: a lock they hold would stay held in the child; macOS: fork is unsafe there)
     uv = np.zeros((len(mesh.vertices), 2))
     uv[mesh.faces[0]] = ((0.1, 0.1), (0.9, 0.1), (0.1, 0.9))
     one = mesh_mod.MeshData(mesh.vertices, mesh.faces[:1], mesh.normals, uv, mesh.name)

@@ -48,7 +48,7 @@ def _reaped(pid: int) -> bool:
     return False
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="compile-ahead forks on Linux only")
 @pytest.mark.parametrize("maps", ["base", "base,roughness,normal"])
 def test_compile_ahead_changes_nothing_and_is_reaped(monkeypatch, maps, ahead_pids):
     mesh = mesh_mod.load(BOX)
@@ -63,7 +63,7 @@ def test_compile_ahead_changes_nothing_and_is_reaped(monkeypatch, maps, ahead_pi
     assert len(ahead_pids) == 1 and _reaped(ahead_pids[0]), ahead_pids
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="compile-ahead forks on Linux only")
 def test_compile_ahead_child_is_stopped_when_the_bake_fails(monkeypatch, ahead_pids):
     """--uv keep on a mesh without UVs fails after the fork (in the UV decision): the child is killed
     and reaped, and the error is the bake's own."""
@@ -75,7 +75,7 @@ def test_compile_ahead_child_is_stopped_when_the_bake_fails(monkeypatch, ahead_p
     assert len(ahead_pids) == 1 and _reaped(ahead_pids[0]), ahead_pids
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="compile-ahead forks")
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="compile-ahead forks on Linux only")
 def test_first_run_loads_the_tile_kernel_the_child_compiled(tmp_path):
     """Cold cache (a fresh WOODBAKE_NUMBA_BASE), default options: the bake process itself loads the
     tile kernel from the cache and never compiles or saves one (numba's cache log on its stdout; the
