@@ -499,7 +499,7 @@ def main(argv=None) -> None:
 
 class _NoCffiForNumba:
     """A one-shot import hook: while numba's typing registry (numba.core.typing.cffi_utils) runs its
-    module code, `import cffi` fails, so numba sets up without CFFI support (30 ms of the first kernel
+    module code, `import cffi` fails, so numba sets up without CFFI support (11 ms of the first kernel
     load; woodbake's kernels call no CFFI functions). cffi itself stays importable afterwards."""
 
     @staticmethod
@@ -518,7 +518,7 @@ class _NoCffiForNumba:
 def _light_numba_start() -> None:
     """The program's own numba set-up (not the library's: a program that imports bake keeps numba as
     it is): no CFFI support (`_NoCffiForNumba`) and no scan of the installed packages for numba
-    extensions (numba.core.entrypoints, 20-25 ms of the first kernel load; woodbake's kernels use
+    extensions (numba.core.entrypoints, 16 ms of the first kernel load; woodbake's kernels use
     none). WOODBAKE_LIGHT_NUMBA=off keeps numba's own start."""
     if os.environ.get("WOODBAKE_LIGHT_NUMBA") == "off" or "numba.core.typing.cffi_utils" in sys.modules:
         return

@@ -5,8 +5,8 @@ rows is deflated on its own thread (the deflater releases the GIL) as raw deflat
 flush, so the bands concatenate into one valid zlib stream; the Adler-32 of the whole is computed once.
 
 The deflater is ISA-L's (python-isal, `isal_zlib`, level 2) where installed (a dependency): on a
-baked 2048² texture it deflates 12.6 MB in 27 ms against zlib's 598 ms at level 6 (one thread),
-for a file 14 % larger (3.66 against 3.20 MB); zlib at level 6 otherwise (`codec`). Either way the
+baked 2048² texture it deflates 12.6 MB in 25 ms against zlib's 596 ms at level 6 (one thread,
+`python benchmarks/startup_parts.py`), for a file 14 % larger (3.2 against 2.8 MB); zlib at level 6 otherwise (`codec`). Either way the
 stream is standard deflate that every PNG reader decodes to the same pixels.
 """
 

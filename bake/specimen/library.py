@@ -349,7 +349,7 @@ def cached_prepared(pixels: np.ndarray) -> np.ndarray:
     cached_latewood(pixels)): (H+3, W+3, 4) float32, L in the 4th channel (the colour's taps read
     the first three). Kept in the cache folder keyed on the pixels' bytes and the sources of pbr.py
     and wood/model.py, and mapped from the file copy-on-write: a bake no longer allocates and fills
-    34 MB for a 1024 x 2048 specimen (30-90 ms here, issue 12). The same float32 values."""
+    34 MB for a 1024 x 2048 specimen (45 -> 21 ms with the hash, benchmarks/startup_parts.py). The same float32 values."""
     pixels = np.ascontiguousarray(pixels, np.float32)
     cache = _pixels_cache_file(pixels, "prepared", ("texture", "pbr.py"), ("wood", "model.py"))
     h, w = pixels.shape[:2]
