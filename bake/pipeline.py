@@ -76,26 +76,62 @@ def bake_mesh(mesh: mesh_mod.MeshData, options: BakeOptions, source_suffix: str 
         repair_report["zero_area_faces"] += dropped
         mesh = mesh_mod.check(mesh)
     t["repair_s"] = time.perf_counter() - t0
-    ahead = _CHILD if _ahead_child else _compile_ahead(mesh, options) if compile_ahead else None
+    ahead = _CompileAhead(child=True) if _ahead_child else _compile_ahead(mesh, options) if compile_ahead else None
     try:
         return _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, spec0, without_uv,
                           n_parts, dropped, repair_report, ahead)
     finally:
-        _end_ahead(ahead, kill=True)
+        if ahead is not None:
+            ahead.stop()
 
 
 AHEAD_RESOLUTION = 64   # the compile-ahead child's texture: the kernels' types do not depend on its size
 AHEAD_WAIT_S = 300.0     # longest wait for the child (its tile kernel compiles in 15-40 s)
-_CHILD = {"child": True}   # bake_mesh's `ahead` in the child itself: it stops after the bake stage
 
 
-def _compile_ahead(mesh: mesh_mod.MeshData, options: BakeOptions) -> dict | None:
+class _CompileAhead:
+    """A compile-ahead child seen from the bake (`pid`), or, `child`, the bake running in it (which
+    stops after the bake stage). `wait` and `stop` end the child once: later calls do nothing."""
+
+    def __init__(self, pid: int | None = None, child: bool = False):
+        self.pid, self.child = pid, child
+
+    def wait(self) -> None:
+        """Compile the push-pull kernels here (a 4² fill of the bake's types), then wait for the child;
+        past AHEAD_WAIT_S (stuck) it is stopped and this process compiles what it needs itself."""
+        if self.pid is None:
+            return
+        fill_empty(np.zeros((4, 4, 3), np.uint8), np.eye(4, dtype=np.uint8))
+        deadline = time.monotonic() + AHEAD_WAIT_S
+        while time.monotonic() < deadline:
+            try:
+                if os.waitpid(self.pid, os.WNOHANG)[0]:
+                    self.pid = None
+                    return
+            except ChildProcessError:
+                self.pid = None
+                return
+            time.sleep(0.02)
+        self.stop()
+
+    def stop(self) -> None:
+        """Stop the child if it still runs (the bake failed before needing it) and reap it."""
+        if self.pid is None:
+            return
+        import signal  # lazy: only where a compile-ahead child ran
+        pid, self.pid = self.pid, None
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGTERM)
+            os.waitpid(pid, 0)
+
+
+def _compile_ahead(mesh: mesh_mod.MeshData, options: BakeOptions) -> _CompileAhead | None:
     """A first run's compile time, shared between the two cores (issue 12): where numba's cache lacks this source version's
     tile kernel, a forked child bakes one face of `mesh` (all its vertices, so the placement, scale and
     eq. 7 decision are the same; its own UVs, at AHEAD_RESOLUTION²) with `options` and throws the result
     away. It compiles the texture stage's kernels (the tile kernel is half of all compile time) into the
-    cache on the second core while this process unwraps and rasterises; `_end_ahead` waits for it before
-    the bake, which then loads them. Returns {"pid": ...}, or None (nothing started) with the kernels
+    cache on the second core while this process unwraps and rasterises; `_CompileAhead.wait` waits for it before
+    the bake, which then loads them. Returns the child's handle, or None (nothing started) with the kernels
     cached, one core, not on Linux, other threads in this process, in a pool worker, or with
     WOODBAKE_COMPILE_AHEAD=off (=always: even when cached, for tests)."""
     mode = os.environ.get("WOODBAKE_COMPILE_AHEAD", "auto")   # auto | off | always (tests: even when cached)
@@ -114,7 +150,7 @@ def _compile_ahead(mesh: mesh_mod.MeshData, options: BakeOptions) -> dict | None
     except OSError:
         return None
     if pid:
-        return {"pid": pid}
+        return _CompileAhead(pid)
     try:   # the child: quiet, no files, and out without the interpreter's teardown
         null = os.open(os.devnull, os.O_WRONLY)
         os.dup2(null, 1)
@@ -122,28 +158,6 @@ def _compile_ahead(mesh: mesh_mod.MeshData, options: BakeOptions) -> dict | None
         bake_mesh(one, tiny, _ahead_child=True)
     finally:
         os._exit(0)
-
-
-def _end_ahead(ahead: dict | None, kill: bool = False) -> None:
-    """Wait for the compile-ahead child, first compiling the push-pull kernels here (a 4² fill of the
-    bake's types); or, `kill`, stop it (the bake failed before needing it). Once."""
-    pid = ahead.pop("pid", None) if ahead is not None else None
-    if pid is None:
-        return
-    import signal  # lazy: only where a compile-ahead child ran
-    if not kill:
-        fill_empty(np.zeros((4, 4, 3), np.uint8), np.eye(4, dtype=np.uint8))
-        deadline = time.monotonic() + AHEAD_WAIT_S
-        while time.monotonic() < deadline:   # past it (stuck): killed; this process compiles what it needs
-            try:
-                if os.waitpid(pid, os.WNOHANG)[0]:
-                    return
-            except ChildProcessError:
-                return
-            time.sleep(0.02)
-    with contextlib.suppress(OSError):
-        os.kill(pid, signal.SIGTERM)
-        os.waitpid(pid, 0)
 
 
 def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, spec0, without_uv, n_parts,
@@ -213,7 +227,8 @@ def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, s
                                   gain=footprint_gain(amps, freqs))
     maps = pbr_mod.parse_maps(options.maps, options.finish)
     pbr = None
-    _end_ahead(ahead)   # a compile-ahead child's kernels are in the cache now
+    if ahead is not None:
+        ahead.wait()   # a compile-ahead child's kernels are in the cache now
     spec4 = specimen_mod.cached_prepared(spec.pixels)   # the kernels' specimen, L in its 4th channel
     if maps == ("base",):
         rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, params.mode_id,
@@ -228,7 +243,7 @@ def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, s
             synth=synth, spec4=spec4)
         pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1
-    if ahead is _CHILD:
+    if ahead is not None and ahead.child:
         return None
     t2 = time.perf_counter()
     texture = fill_empty(rgb, mask)

@@ -75,14 +75,13 @@ COMPILE_NOTICE = "woodbake: compiling the bake kernels for this machine (first r
 
 
 def _progress_factory(quiet: bool):
-    """A progress callback drawing a bar on a terminal, or None with --quiet."""
-    if quiet:
+    """A progress callback drawing a bar on a terminal, or None with --quiet or without a terminal."""
+    if quiet or not sys.stderr.isatty():
         return None, lambda: None
     state = {}
-    tty = sys.stderr.isatty()
 
     def progress(done, total):
-        if done == 0 or not tty:   # done 0: the bake is about to start (bake.texture.bake.bake_texture)
+        if done == 0:              # the bake is about to start (bake.texture.bake.bake_texture)
             return
         bar = state.get("bar")
         if bar is None:

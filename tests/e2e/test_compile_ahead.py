@@ -32,7 +32,7 @@ def ahead_pids(monkeypatch):
     def recording(mesh, options):
         got = real(mesh, options)
         if got is not None:
-            pids.append(got["pid"])
+            pids.append(got.pid)
         return got
 
     monkeypatch.setattr(pipeline, "_compile_ahead", recording)
