@@ -8,7 +8,8 @@ All take linear RGB (rows, cols, 3) float arrays with row 0 at the bottom (the o
   along the trunk rises again at its period; a stationary, non-repeating one only decays.
 - `row_mean_step`: the largest step of the row-mean luminance (blurred sigma = 2 px) over its median
   step: a block structure along the trunk gives one big step per block join.
-- `ring_frequency` (bake.specimen.quilt): rings per px across the radius.
+- `ring_frequency` (bake.specimen.quilt): rings per px across the radius; `ring_frequency_in_strips`
+  reads a wide image in strips of a given width, so that two profiles compare at the same width.
 - `knots` / `knot_similarity`: dark blobs against the rings (bake.specimen.synthmap.knot_mask, knot-sized) and
   the largest normalised correlation between any two of their luminance patches (a copied knot
   correlates near 1 with its original).
@@ -19,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from bake.specimen.quilt import ring_frequency  # noqa: F401  (one of the measures)
+from bake.specimen.quilt import ring_frequency
 from bake.specimen.synthmap import knot_mask
 
 LUM = np.array([0.2126, 0.7152, 0.0722])
@@ -46,6 +47,15 @@ def repetition_rerise(img: np.ndarray, sigma: float = 8.0, min_lag: int = 64) ->
         return 0.0
     run = np.minimum.accumulate(seg)
     return float((seg - run).max())
+
+
+def ring_frequency_in_strips(img: np.ndarray, width: int, highpass_px: float) -> float:
+    """`ring_frequency` of img read in strips `width` px wide across the radius (their mean): a strip's
+    ends add crossings of the high-pass (~5 % on a 59 px rim), so a wide extension compares with a
+    narrow rim only at the rim's width."""
+    width = max(2, min(int(width), img.shape[1]))
+    return float(np.mean([ring_frequency(img[:, i:i + width], highpass_px=highpass_px)
+                          for i in range(0, img.shape[1] - width + 1, width)]))
 
 
 def row_mean_step(img: np.ndarray, sigma: float = 2.0) -> float:

@@ -50,6 +50,7 @@ LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)
 CELL_R = 32          # px of radius of a cell (narrow: many independent columns, whose reuses of the
                      # source rows fall at different lags)
 CELL_V = 128         # px along the trunk of a cell (short: a reuse of source rows spans little)
+REUSE = 8            # cells up a column within which a window read is 20 times less likely to be read again
 
 
 @dataclass
@@ -62,7 +63,7 @@ class SynthMap:
     band: np.ndarray         # int32 (na,): the wander band radial column a reads
     ext_wander: np.ndarray   # float32 (nbands, n): the wander the enlarged specimen's rings follow, per px of
                              # height from params[8]: the specimen's own inside it, synthetic beyond
-    params: np.ndarray       # float64: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u
+    params: np.ndarray       # float64 (NPARAMS,): see bake.wood.synthesis.NPARAMS
     factor: float
     seed: int
     rim: tuple               # source radii [lo, r_in) the rings come from
@@ -315,6 +316,30 @@ def colour_drift(zone: np.ndarray, lo: int, hi: int, rings: np.ndarray, bound: f
     return slope.astype(np.float64), float(hi + width)
 
 
+def frame_rows(pixels: np.ndarray, most: int = 4, k: float = 8.0) -> tuple[int, int]:
+    """(rows at the bottom, rows at the top) that are the photo's frame, not wood: up to `most` end rows
+    whose mean luminance stands off the line through the next 8 rows' by more than k robust
+    deviations of the row means' second differences (a dark or light line from cropping or
+    scanning; a smooth gradient toward the end is wood). The synthesis never reads them: the
+    enlarged log would show them as a line across the wood wherever a cell reads the specimen's end."""
+    m = (np.asarray(pixels, np.float32) @ LUM).mean(axis=1).astype(np.float64)
+    if m.size < 4 * most + 32:
+        return 0, 0
+    d2 = np.diff(m[most:-most], 2)
+    s = 1.4826 * float(np.median(np.abs(d2 - np.median(d2)))) + 1e-9
+    x = np.arange(1, 9, dtype=np.float64)
+    out = []
+    for seq in (m, m[::-1]):
+        n = 0
+        while n < most:
+            slope, icpt = np.polyfit(x, seq[n + 1:n + 9], 1)
+            if abs(seq[n] - icpt) <= k * s:
+                break
+            n += 1
+        out.append(n)
+    return out[0], out[1]
+
+
 def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
     """The specimen with each row v moved by -d(v) in radius (both halves): rings straight along v."""
     h, w = img.shape[:2]
@@ -333,6 +358,11 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     img = np.asarray(pixels, np.float32)
     h, w = img.shape[:2]
+    f0, f1 = frame_rows(img)
+    if f0 or f1:              # the specimen as the cells read it (bake.wood.synthesis._cells): its frame
+        img = img.copy()      # rows replaced by the rows mirrored into them, so no measure sees them
+        img[:f0] = img[2 * f0 - np.arange(f0)]
+        img[h - f1:] = img[2 * (h - f1 - 1) - np.arange(h - f1, h)]
     right, left, r_in = _halves(img, centre_u)
     if r_in < 32 or h < 64:
         raise WoodbakeError(f"the specimen's usable radius ({r_in} px) or height ({h} px) is too small to synthesise "
@@ -457,19 +487,20 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
                 offsets[a, bi] = zb + 0.5 * h            # the specimen itself
                 used.append(offsets[a, bi])
                 continue
-            pool = ok
-            if used:              # neither the cell below's window nor its continuation (reading the
-                far = np.abs(ok - used[-1]) >= 0.5 * cv               # source in order is tiling)
-                far &= np.abs(ok - (used[-1] + cv)) >= 0.5 * cv
-                if far.sum() >= 4:
-                    pool = ok[far]
-                # a uniform choice among the quarter of windows whose level at the join is nearest
-                # the cell below's (a row-mean step is a level jump at a join): a choice by best join
-                # would follow the source in order (smooth along the grain) and so repeat it at one
-                # period in every column
-                gap = np.abs(level(pool) - level(used[-1] + cv))
-                pool = pool[gap <= np.quantile(gap, 0.25)]
-            s = float(pool[int(rng.integers(pool.size))])
+            wgt = np.ones(ok.size)
+            if used:
+                # windows whose level at the join is near the cell below's are likelier (a row-mean
+                # step is a level jump at a join), by a soft weight: a hard choice of the best join
+                # would follow the source in order (smooth along the grain), and a hard shortlist
+                # cycles through a few windows in a short specimen: a repeat at one lag
+                gap = np.abs(level(ok) - level(used[-1] + cv))
+                wgt = np.exp(-(gap / (np.quantile(gap, 0.25) + 1e-9)) ** 2) + 1e-12
+                for prev in used[-REUSE:]:        # a window read again k cells up repeats at lag k cv
+                    wgt[np.abs(ok - prev) < 0.5 * cv] *= 0.05
+                wgt[np.abs(ok - (used[-1] + cv)) < 0.5 * cv] = 0.0   # reading on in order is tiling
+                if wgt.sum() <= 0.0:
+                    wgt = np.ones(ok.size)
+            s = float(ok[int(rng.choice(ok.size, p=wgt / wgt.sum()))])
             offsets[a, bi] = s
             used.append(s)
     blur = ndimage.gaussian_filter(img, (6.0, 6.0, 0.0), mode="nearest")
@@ -489,7 +520,7 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     reach = float(kph * placed[:, 5].max() * 1.0) if placed.shape[0] else 0.0
     drift, cap = colour_drift(zone, lo, hi, b)
     params = np.array([cr, cv, ov_r, ov_v, z0, r_in, h, centre_u, vlo, 0.5, reach, kph,
-                       drift[0], drift[1], drift[2], ext0, cap], np.float64)
+                       drift[0], drift[1], drift[2], ext0, cap, f0 + 0.5, h - f1 - 0.5], np.float64)
     return SynthMap(np.ascontiguousarray(shift), offsets, phase, low, np.ascontiguousarray(wander), band,
                     ext_wander, params, float(factor), int(seed), (int(lo), int(hi)), b, ext0,
                     np.ascontiguousarray(placed[:, 0], np.float64), np.ascontiguousarray(placed),

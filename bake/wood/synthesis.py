@@ -15,9 +15,10 @@ from bake.wood.prefilter import gather_filtered
 KNOT_R = 48.0        # px of radius between independent synthetic ring wanders (bake.specimen.synthmap)
 LOW = 4              # px between samples of the blurred specimen (the blend's local mean)
 KNOT_COLS = 10       # a placed branch: z0, phi, slope, r_start, scale x, scale z, flip x, flip z, source, ramp
-NPARAMS = 17         # SynthMap.params: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u, vlo, max slope,
+NPARAMS = 19         # SynthMap.params: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u, vlo, max slope,
                      # knot reach along z (px), knot patch half size (px), colour drift (log per px, rgb),
-                     # extension start radius, drift cap radius
+                     # extension start radius, drift cap radius, first and end row read (the photo's
+                     # frame lines outside them)
 
 
 def no_knots():
@@ -60,8 +61,8 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
     a0 = min(max(a0, 0), na - 1)
     a1 = min(max(a1, 0), na - 1)
     ob = 0.5 * ovv / cv
-    va0, wa0, va1, wa1 = _cells(z, a0, z0, phase[a0], cv, ob, offsets, hh)
-    vb0, wb0, vb1, wb1 = _cells(z, a1, z0, phase[a1], cv, ob, offsets, hh)
+    va0, wa0, va1, wa1 = _cells(z, a0, z0, phase[a0], cv, ob, offsets, prm[17], prm[18])
+    vb0, wb0, vb1, wb1 = _cells(z, a1, z0, phase[a1], cv, ob, offsets, prm[17], prm[18])
     wa0 *= wa
     wa1 *= wa
     wb0 *= 1.0 - wa
@@ -214,9 +215,9 @@ def _knots(kz, kn, kpatch, prm, r, z, wt):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _cells(z, a, z0, ph, cv, ob, offsets, hh):
+def _cells(z, a, z0, ph, cv, ob, offsets, lo, hi):
     """The (one or two) cells of radial column a at height z: (source row, weight) x 2 (weight 0: none).
-    Rows past the specimen's ends are mirrored along the grain."""
+    Rows past the rows read, [lo, hi) (the specimen less its frame lines), are mirrored along the grain."""
     nb = offsets.shape[1]
     zl = z - z0 - ph
     xb = zl / cv
@@ -234,10 +235,10 @@ def _cells(z, a, z0, ph, cv, ob, offsets, hh):
         wb = 1.0 - t * t * (3 - 2 * t)
     v0 = zl - b0 * cv + offsets[a, min(max(b0, 0), nb - 1)]
     v1 = zl - b1 * cv + offsets[a, min(max(b1, 0), nb - 1)]
-    v0 = -v0 if v0 < 0.0 else v0
-    v0 = max(2.0 * hh - v0, 0.0) if v0 > hh else v0
-    v1 = -v1 if v1 < 0.0 else v1
-    v1 = max(2.0 * hh - v1, 0.0) if v1 > hh else v1
+    v0 = 2.0 * lo - v0 if v0 < lo else v0
+    v0 = max(2.0 * hi - v0, lo) if v0 > hi else v0
+    v1 = 2.0 * lo - v1 if v1 < lo else v1
+    v1 = max(2.0 * hi - v1, lo) if v1 > hi else v1
     return v0, wb, v1, 1.0 - wb
 
 

@@ -75,8 +75,8 @@ def test_extension_is_synthesised_not_tiled(name, c):
     """Issue 17's done-when on a bundled specimen (1024 x 2048) enlarged C times: the extension
     (512 px of radius beyond the specimen's, all C x 2048 rows) re-rises along the trunk no more
     than the rim + 0.1, has row-mean steps within 1.2 x the rim's (in windows of the rim's 2048 rows,
-    their median), the rim's ring frequency within 10 %, and no knot twice (the specimen's own knots
-    stay, once each)."""
+    their median; the median over seeds 0-2), the rim's ring frequency within 10 % (read in strips of the rim's width, as the rim
+    is), and no knot twice (the specimen's own knots stay, once each)."""
     spec, smap, img, uc = _case(name, c)
     r_in = int(spec.usable_radius)
     ext = img[:, max(0, int(round(uc)) + r_in):]
@@ -84,13 +84,19 @@ def test_extension_is_synthesised_not_tiled(name, c):
     rr, er = me.repetition_rerise(rim), me.repetition_rerise(ext)
     # the row-mean step is the largest of some thousand near-Gaussian steps over their median: it
     # grows with the number of rows, so the extension is read in windows of the rim's height (the
-    # median over them; a block structure steps in every window)
+    # median over them; a block structure steps in every window); and, a maximum, it varies with the
+    # seed (0.93-1.21 x over seeds 0-5 on ash_dense C = 3.3): the median over seeds 0-2
     hr = rim.shape[0]
     rs = me.row_mean_step(rim)
-    es = float(np.median([me.row_mean_step(ext[i * hr:(i + 1) * hr]) for i in range(ext.shape[0] // hr)]))
+    steps = []
+    for seed in (0, 1, 2):
+        e = ext if seed == 0 else _prepared_slice(spec, c, seed=seed, inner=False)[1]
+        steps.append(float(np.median([me.row_mean_step(e[i * hr:(i + 1) * hr]) for i in range(e.shape[0] // hr)])))
+    es = float(np.median(steps))
     hp = max(8.0, rim.shape[1] / 8)
-    fr, fe = me.ring_frequency(rim, highpass_px=hp), me.ring_frequency(ext, highpass_px=hp)
-    print(f"{name} C={c}: re-rise {rr:.3f} -> {er:.3f}, step {rs:.2f} -> {es:.2f}, rings {fr:.4f} -> {fe:.4f}")
+    fr, fe = me.ring_frequency(rim, highpass_px=hp), me.ring_frequency_in_strips(ext, rim.shape[1], hp)
+    print(f"{name} C={c}: re-rise {rr:.3f} -> {er:.3f}, step {rs:.2f} -> {es:.2f} (seeds 0-2: "
+          f"{', '.join(f'{x / rs:.2f}' for x in steps)} x), rings {fr:.4f} -> {fe:.4f}")
     assert er <= rr + 0.1, (rr, er)
     assert es <= 1.2 * rs, (rs, es)
     assert abs(fe - fr) / fr < 0.10, (fr, fe)
@@ -154,6 +160,40 @@ def test_middle_is_the_specimen_and_seed_decides():
     right = img[:, r_out + spec.width // 2:]
     left = img[:, :r_out - spec.width // 2][:, ::-1]
     assert np.abs(right - left[:, :right.shape[1]]).mean() < 0.05 * right.mean()
+
+
+def _row_dips(img, zone):
+    """Per row of `img`'s rows `zone` (slice), how far its mean luminance falls below the median of the
+    31 rows round it (fraction: a dark line across the wood is a dip of its darkness)."""
+    from scipy import ndimage
+    m = me.luminance(img).mean(axis=1)
+    ref = ndimage.median_filter(m, size=31, mode="nearest")
+    return (1.0 - m / ref)[zone]
+
+
+def test_the_photos_frame_lines_are_not_read():
+    """A photo's end rows that are a frame line (here painted: a dark bottom row, two light top rows)
+    are found (`synthmap.frame_rows`) and never read: the enlarged specimen shows no line where its
+    cells read the specimen's ends (they are mirrored inside them); read, they show as a dip of
+    ~10 % in the row mean. Smooth end gradients of the bundled specimens are no frame."""
+    spec = _small_spec(style="pine_straight", w=384, h=512)
+    px = spec.pixels.copy()
+    px[0] *= 0.5
+    px[-2:] = np.minimum(px[-2:] * 1.6, 1.0)
+    lined = sp.Specimen(pixels=px, path="mem", centre_u=spec.uc)
+    assert synthmap.frame_rows(px) == (1, 2)
+    assert synthmap.frame_rows(spec.pixels) == (0, 0)
+    for name in ("pine_straight", "oak_twisted", "ash_dense", "walnut_knotty"):
+        assert synthmap.frame_rows(sp.load(name).pixels) == (0, 0), name
+    smap = synthmap.build(lined.pixels, lined.uc, 2.0, seed=1)
+    img, _ = synthmap.materialise(lined.pixels, lined.uc, smap)
+    dips = _row_dips(img, slice(None))
+    read = synthmap.SynthMap(**{**smap.__dict__, "params": smap.params.copy()})
+    read.params[17], read.params[18] = 0.5, lined.height - 0.5            # the frame read as wood
+    shown = _row_dips(synthmap.materialise(lined.pixels, lined.uc, read)[0], slice(None))
+    print(f"largest row dip: {dips.max():.3f} (frame read: {shown.max():.3f})")
+    assert shown.max() > 0.08
+    assert dips.max() < 0.03
 
 
 def test_bake_reads_the_prepared_specimen(tmp_path):
@@ -225,12 +265,22 @@ def test_20m_beam_synthesize_within_memory(tmp_path):
     assert peak < 1.5e9, peak
 
 
+def _extension_side(spec, smap, c, n, wt):
+    """The enlarged specimen's half at theta = wt pi (0: the right half, 1: the left), all C x H rows,
+    radii from the specimen's usable radius out n px, looked up as a bake looks it up (mode blend)."""
+    z = np.arange(int(c * spec.height)) + 0.5 - 0.5 * c * spec.height
+    rr, zz = np.meshgrid(spec.usable_radius + np.arange(n) + 0.5, z)
+    u1 = (spec.uc - rr).astype(np.float32).ravel()
+    u2 = (spec.uc + rr).astype(np.float32).ravel()
+    v = (0.5 * spec.height + zz).astype(np.float32).ravel()
+    out = np.empty((u1.size, 3), np.float32)
+    gather_points(prepare_specimen(spec.pixels), 1, u1, u2, v, np.full(u1.size, wt, np.float32), smap.args(),
+                  no_prefilter().args(), 0.0, out)
+    return out.reshape(zz.shape + (3,))
+
+
 SHARED_RADIAL = [
-    pytest.param("mokume_H11_E_quartersawn_face.png", marks=pytest.mark.xfail(
-        reason="256 x 256 px with no pith in view: the centre line is found at 61 px, so the usable radius and "
-               "the rim zone are the 59 px beside it, where the ring finder sees 3 boundaries (pieces of 15.3 and "
-               "28.5 px: one boundary too faint); the extension copies those 2 pieces and its ring frequency is "
-               "13.1 % low (measured; re-rise 0.138 against the rim's 0.033 + 0.1)", strict=False)),
+    "mokume_H11_E_quartersawn_face.png",
     "douglasfir_C08d_crosssection.jpeg",
     "urudendro_F02c_pinus_taeda_crosssection.jpg",
 ]
@@ -240,21 +290,30 @@ SHARED_RADIAL = [
 @pytest.mark.parametrize("fname", SHARED_RADIAL)
 def test_shared_photos_extension(fname):
     """The real photos of ../shared (a quarter-sawn face; end-grain discs, baked as their radial
-    profile): the extension keeps the rim's ring frequency within 10 % and re-rises along the trunk
-    no more than the rim + 0.1, at C = 2."""
+    profile) at C = 2, each half of the log on its own: the extension re-rises along the trunk no
+    more than that half's rim + 0.1, and its ring frequency is within 10 % of the rim's, both halves
+    pooled (the ring sequence is the pooled rim's, one for both halves as eq. 1 reads them: the
+    quarter-sawn face has no pith, so its halves about the centre line found differ, 0.070 against
+    0.054 rings/px; a disc's radial specimen has two equal halves)."""
     path = SHARED / fname
     if not path.is_file():
         pytest.skip(f"{path} is not here")
     spec = sp.load(str(path))
-    smap, img, uc = _prepared_slice(spec, 2.0, ext_cols=256)
-    ext = img[:, int(round(uc)) + int(spec.usable_radius):]
-    rim = _rim(spec, smap)
-    hp = max(8.0, rim.shape[1] / 8)
-    fr, fe = me.ring_frequency(rim, highpass_px=hp), me.ring_frequency(ext, highpass_px=hp)
-    rr, er = me.repetition_rerise(rim), me.repetition_rerise(ext)
-    print(f"{fname}: rings {fr:.4f} -> {fe:.4f}, re-rise {rr:.3f} -> {er:.3f}")
+    c = 2.0
+    smap = synthmap.build(spec.pixels, spec.uc, c, seed=0)
+    lo, hi = smap.rim
+    u = int(round(spec.uc))
+    rims = (spec.pixels[:, u + lo:u + hi], spec.pixels[:, u - hi:u - lo][:, ::-1])
+    right, left = (_extension_side(spec, smap, c, 256, wt) for wt in (0.0, 1.0))
+    hp = max(8.0, (hi - lo) / 8)
+    fr = sum(me.ring_frequency(r, highpass_px=hp) for r in rims)
+    fe = sum(me.ring_frequency_in_strips(e, hi - lo, hp) for e in (right, left))
+    rr = [me.repetition_rerise(r) for r in rims]
+    er = [me.repetition_rerise(e) for e in (right, left)]
+    print(f"{fname}: rings {fr / 2:.4f} -> {fe / 2:.4f} ({100 * (fe / fr - 1):+.1f} %), re-rise right {rr[0]:.3f} -> "
+          f"{er[0]:.3f}, left {rr[1]:.3f} -> {er[1]:.3f}")
     assert abs(fe - fr) / fr < 0.10, (fr, fe)
-    assert er <= rr + 0.1, (rr, er)
+    assert er[0] <= rr[0] + 0.1 and er[1] <= rr[1] + 0.1, (rr, er)
 
 
 def _predicted_knots(smap, d, half_w, z_range, angle, margin=40):
