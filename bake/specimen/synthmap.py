@@ -340,6 +340,51 @@ def frame_rows(pixels: np.ndarray, most: int = 4, k: float = 8.0) -> tuple[int, 
     return out[0], out[1]
 
 
+def track_rings(lum: np.ndarray, b: np.ndarray, d: np.ndarray, period: float) -> np.ndarray:
+    """(rows, len(b)) px: where each ring boundary b_k (of the straightened mean profile) lies in each
+    row of the half-profile luminance `lum` (rows, radii), found as the upward zero crossing of the
+    ring-band-passed row (smoothed over 2 rows) nearest b_k + d(v) within a third of a ring; rows
+    where none is found are interpolated along v. The ring wander d is one displacement for all
+    rings of a row; what each ring does beyond it (sd ~1 px on the bundled specimens) is what makes
+    two windows' rings meet a little apart at a cell join."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
+    p = ndimage.gaussian_filter(np.asarray(lum, np.float64), (2.0, 1.5), mode="nearest")
+    p = p - ndimage.gaussian_filter1d(p, max(4.0, 2.0 * period), axis=1, mode="nearest")
+    h, n = p.shape
+    rows = np.arange(h)
+    half = max(2, int(period / 3))
+    out = np.empty((h, len(b)), np.float64)
+    for k, bk in enumerate(b):
+        c = bk + d
+        i0 = np.clip(np.floor(c).astype(int) - half, 0, n - 2)
+        idx = np.clip(i0[:, None] + np.arange(2 * half + 1)[None, :], 0, n - 2)
+        a0, a1 = p[rows[:, None], idx], p[rows[:, None], idx + 1]
+        up = (a0 < 0) & (a1 >= 0)
+        pos = np.where(up, idx + 0.5 - a0 / np.where(up, a1 - a0, 1.0), np.nan)
+        dist = np.where(up, np.abs(pos - c[:, None]), np.inf)
+        j = np.argmin(dist, axis=1)
+        t = pos[rows, j]
+        found = np.isfinite(dist[rows, j])
+        out[:, k] = np.interp(rows, rows[found], t[found]) if found.sum() >= 2 else c
+    return out
+
+
+def continued(d: np.ndarray, v: np.ndarray, ell: float) -> np.ndarray:
+    """A row function d (one value per row centre) at heights v, continued past its ends with its
+    least-squares slope over the last `ell` rows there, levelling off over `ell` (d(end) + s ell
+    (1 - exp(-x / ell)) at x past the end): value and slope continuous, bounded."""
+    h = d.size
+    n = int(max(2, min(ell, h // 2)))
+    x = np.arange(n) + 0.5
+    s0 = float(np.polyfit(x, d[:n], 1)[0])
+    s1 = float(np.polyfit(x, d[h - n:], 1)[0])
+    out = np.interp(v - 0.5, np.arange(h), d)
+    below, above = v < 0.5, v > h - 0.5
+    out[below] = d[0] - s0 * ell * (1.0 - np.exp(-(0.5 - v[below]) / ell))
+    out[above] = d[-1] + s1 * ell * (1.0 - np.exp(-(v[above] - (h - 0.5)) / ell))
+    return out
+
+
 def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
     """The specimen with each row v moved by -d(v) in radius (both halves): rings straight along v."""
     h, w = img.shape[:2]
@@ -433,15 +478,14 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
         wander[a] = ring_wander((right[:, r0:r1], left[:, r0:r1]), period) if r1 - r0 >= 8 else 0.0
     wander[ext_col] = d_rim
     # the wander the rings follow: each band's own inside the specimen's height, synthetic beyond, the
-    # two cross-faded over 2 cells at either end (the specimen's own mirrored there, as its rows are)
+    # two cross-faded over 2 cells at either end (the specimen's own continued there with its slope at
+    # the end, levelling off over a cell: mirrored, every ring would fold in a V at the specimen's ends)
     vlo = int(math.floor(0.5 * h - z_half - 2 * cv))
     nrow = int(math.ceil(2 * z_half + 4 * cv)) + 2
     ve = vlo + np.arange(nrow) + 0.5
     outside = np.maximum(np.maximum(-ve, ve - h), 0.0)
     t = np.clip(outside / (2 * cv), 0.0, 1.0)
     t = t * t * (3 - 2 * t)
-    vm = np.abs(ve)
-    vm = np.where(vm > h, 2 * h - vm, vm).clip(0, h - 1)
     # beyond the specimen's last ring, independent realisations every KNOT_R px of radius (the
     # first one the specimen's own), interpolated across radius (wavy grain is coherent over a few
     # rings, not across the log)
@@ -451,8 +495,7 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
         bd = min(row, ext_col)
         syn = synthetic_wander(wander[bd], nrow, rng)
         if row <= ext_col:     # the specimen's own radii (and the first knot, where the extension
-            own = np.interp(vm - 0.5, np.arange(h), wander[bd])      # joins them): its own wander
-            syn = (1 - t) * own + t * syn
+            syn = (1 - t) * continued(wander[bd], ve, cv) + t * syn          # joins them): its own wander
         ext_wander[row] = syn
     knots = knot_mask(img)
     lum = img @ LUM
@@ -462,9 +505,24 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     if cand.size == 0:
         raise WoodbakeError(f"the specimen ({h} px high) is too short to synthesise from: use --enlarge bspline")
     offsets = np.zeros((na, nb), np.float32)
+    # every ring of the specimen's radius, tracked row by row: the join of two cells is chosen where their
+    # rings meet (each tap places ring k at its row's position less the column's wander)
+    bt = ring_boundaries(((sr + sl) * 0.5 @ LUM).mean(axis=0), period)
+    track = track_rings(((right + left) * 0.5) @ LUM, bt, d_rim, period) - bt[None, :]
     for a in range(na):
         ra = np.arange(max(0.0, a * cr - ov_r / 2), (a + 1) * cr + ov_r / 2)
         rs = np.clip((ra + shift[np.clip(ra.astype(int), 0, shift.size - 1)]).astype(int), 0, r_in - 1)
+        ring_k = np.nonzero((bt >= rs.min()) & (bt <= rs.max()))[0]
+        # where the cell's rings sit in each source row, in the frame the lookup reads it (less its wander)
+        rpos = ndimage.gaussian_filter1d(track[:, ring_k] - wander[band[a]][:, None], 4.0, axis=0, mode="nearest")
+
+        def ring_gap(x, y):
+            if ring_k.size == 0:
+                return np.zeros(np.size(x))
+            xi = np.clip(np.asarray(x, np.int64), 0, h - 1)
+            yi = int(np.clip(y, 0, h - 1))
+            return np.abs(rpos[xi] - rpos[yi][None, :]).mean(axis=1)
+
         cols = np.unique(np.concatenate([u + rs, u - 1 - rs]))
         cols = cols[(cols >= 0) & (cols < w)]
         krow = knots[:, cols].any(axis=1).astype(np.int32)
@@ -495,11 +553,21 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
                 # cycles through a few windows in a short specimen: a repeat at one lag
                 gap = np.abs(level(ok) - level(used[-1] + cv))
                 wgt = np.exp(-(gap / (np.quantile(gap, 0.25) + 1e-9)) ** 2) + 1e-12
+                # and likelier where the rings meet those of the cell below (a ring a px off at a join is,
+                # on a face tangent to the rings, an eye that jumps)
+                rg = ring_gap(ok, used[-1] + cv)
+                wgt *= np.exp(-(rg / (np.quantile(rg, 0.25) + 0.05)) ** 2)
                 for prev in used[-REUSE:]:        # a window read again k cells up repeats at lag k cv
                     wgt[np.abs(ok - prev) < 0.5 * cv] *= 0.05
                 wgt[np.abs(ok - (used[-1] + cv)) < 0.5 * cv] = 0.0   # reading on in order is tiling
                 if wgt.sum() <= 0.0:
                     wgt = np.ones(ok.size)
+            zn = zb + cv                          # the cell above is the specimen itself: meet it too
+            if a < ext_col and -0.5 * h - 1e-6 <= zn < 0.5 * h - 1e-6:
+                rg = ring_gap(ok + cv, zn + 0.5 * h)
+                gap = np.abs(level(ok + cv) - level(zn + 0.5 * h))
+                wgt = wgt * np.exp(-(rg / (np.quantile(rg, 0.25) + 0.05)) ** 2 - (gap / (np.quantile(gap, 0.25) + 1e-9)) ** 2)
+                wgt = wgt if wgt.sum() > 0.0 else np.ones(ok.size)
             s = float(ok[int(rng.choice(ok.size, p=wgt / wgt.sum()))])
             offsets[a, bi] = s
             used.append(s)

@@ -518,7 +518,7 @@ def _ring_slope(img, x0, bounds):
 def test_extension_continues_the_rims_colour_drift():
     """Radial growth with the colour drift of the rim (issue 17): on a specimen whose colour drifts
     outward (pine, times exp(+-0.003 r)) the extension's first rim width of rings drifts as the rim
-    does (slope of the rings' log mean luminance, 2 seeds, within 35 % of the rim's, bounded to 0.25
+    does (slope of the rings' log mean luminance, 3 seeds, within 35 % of the rim's, bounded to 0.25
     over the rim's width by design), and is flat beyond it (the drift stops after one rim width).
     Without the drift (its table entries zeroed) the extension's rings are flat: the test fails."""
     w, h = 1024, 768
@@ -528,7 +528,7 @@ def test_extension_continues_the_rims_colour_drift():
         spec = sp.Specimen(pixels=np.ascontiguousarray(base * np.exp(k * (r - 400))[None, :, None]).astype(np.float32),
                            path="mem", centre_u=w / 2)
         got, flat, none = [], [], []
-        for seed in (0, 1):
+        for seed in (0, 1, 2):
             smap = synthmap.build(spec.pixels, spec.uc, 2.0, seed=seed)
             lo, hi = smap.rim
             wd, e0, u = hi - lo, smap.ext_start, int(round(spec.uc))
