@@ -72,6 +72,8 @@ class SynthMap:
     knot_z: np.ndarray = None     # float64 (nk,): placed branches' heights at the pith, sorted
     knots: np.ndarray = None      # float32 (nk, KNOT_COLS): the placed branches (see place_knots)
     knot_patch: np.ndarray = None  # float32 (nsrc, P, P, 3): windowed log ratio of the source knots
+    ring_b: np.ndarray = None      # float64 (nr,): ring boundaries of the straightened mean profile (px)
+    ring_track: np.ndarray = None  # float64 (H, nr): where each lies in each source row, less ring_b (px)
 
     def __post_init__(self):
         if self.knots is None:
@@ -592,7 +594,33 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     return SynthMap(np.ascontiguousarray(shift), offsets, phase, low, np.ascontiguousarray(wander), band,
                     ext_wander, params, float(factor), int(seed), (int(lo), int(hi)), b, ext0,
                     np.ascontiguousarray(placed[:, 0], np.float64), np.ascontiguousarray(placed),
-                    np.ascontiguousarray(kpatch))
+                    np.ascontiguousarray(kpatch), bt, track)
+
+
+def join_mismatch(smap: SynthMap) -> tuple[float, float]:
+    """(median inside the specimen's radius, median beyond it) px: how far apart the two taps of each
+    cell join along the trunk place the rings of the cell's radii (mean over them; each tap places
+    ring k at its source row's tracked position less the column's wander). The specimen's own rows
+    read on are no join."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
+    cr, cv = smap.params[0], smap.params[1]
+    h = smap.ring_track.shape[0]
+    r_in = int(smap.params[5])
+    inner, outer = [], []
+    for a in range(smap.offsets.shape[0]):
+        ra = np.arange(max(0.0, a * cr - smap.params[2] / 2), (a + 1) * cr + smap.params[2] / 2)
+        rs = np.clip((ra + smap.shift[np.clip(ra.astype(int), 0, smap.shift.size - 1)]).astype(int), 0, r_in - 1)
+        k = np.nonzero((smap.ring_b >= rs.min()) & (smap.ring_b <= rs.max()))[0]
+        if k.size == 0:
+            continue
+        rp = ndimage.gaussian_filter1d(smap.ring_track[:, k] - smap.wander[smap.band[a]][:, None], 4.0, axis=0,
+                                       mode="nearest")
+        va = np.clip(smap.offsets[a, :-1] + cv, 0, h - 1).astype(int)
+        vb = np.clip(smap.offsets[a, 1:], 0, h - 1).astype(int)
+        joins = np.abs(va - vb) >= 2
+        m = np.abs(rp[va[joins]] - rp[vb[joins]]).mean(axis=1)
+        (outer if a >= smap.band[-1] else inner).extend(m.tolist())
+    return float(np.median(inner)) if inner else 0.0, float(np.median(outer)) if outer else 0.0
 
 
 def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels: int | None = None,

@@ -196,6 +196,31 @@ def test_the_photos_frame_lines_are_not_read():
     assert dips.max() < 0.03
 
 
+def test_cell_joins_meet_the_rings():
+    """Windows are chosen where their rings meet those of the cell below (`synthmap.track_rings`): the
+    median ring mismatch at a join (`synthmap.join_mismatch`) on pine_straight at C = 3.3 is well
+    under that of the same cells reading random windows (measured 0.40 against 0.74 px inside the
+    specimen's radius, 0.62 against 0.97 beyond it, which the level-only choice gave)."""
+    spec = sp.load("pine_straight")
+    smap = synthmap.build(spec.pixels, spec.uc, 3.3, seed=0)
+    rng = np.random.default_rng(5)
+    offs = smap.offsets.copy()
+    cv = smap.params[1]
+    moved = np.abs(np.diff(offs, axis=1)) >= 2                    # not the specimen itself read on
+    idx = np.nonzero(np.concatenate([moved, np.zeros((offs.shape[0], 1), bool)], axis=1) |
+                     np.concatenate([np.zeros((offs.shape[0], 1), bool), moved], axis=1))
+    ident = np.zeros(offs.shape, bool)
+    for a in range(smap.band[-1]):                       # keep the identity cells: they read in place
+        z = smap.params[4] + smap.phase[a] + np.arange(offs.shape[1]) * cv
+        ident[a] = (z >= -0.5 * spec.height - 1e-6) & (z < 0.5 * spec.height - 1e-6)
+    pick = ~ident[idx]
+    offs[idx[0][pick], idx[1][pick]] = rng.choice(np.unique(smap.offsets[~ident]), int(pick.sum()))
+    rand = synthmap.SynthMap(**{**smap.__dict__, "offsets": offs})
+    (mi, me_), (ri, re_) = synthmap.join_mismatch(smap), synthmap.join_mismatch(rand)
+    print(f"ring mismatch at joins: inside {mi:.2f} px (random windows {ri:.2f}), beyond {me_:.2f} px ({re_:.2f})")
+    assert mi < 0.7 * ri and me_ < 0.8 * re_, (mi, ri, me_, re_)
+
+
 def test_bake_reads_the_prepared_specimen(tmp_path):
     """A bake with --enlarge synthesize (filter none, mode blend) equals the contract's lookups in the
     enlarged specimen `materialise` builds (the same map, evaluated per sample in the kernel)."""
