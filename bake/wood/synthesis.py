@@ -150,16 +150,19 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
         yr = max(lr + (sr - lr) * g, 0.0)
         yg = max(lg + (sg - lg) * g, 0.0)
         yb = max(lb + (sb - lb) * g, 0.0)
+    er = eg = eb = 0.0        # log colour factors, applied in one exp per channel
     if rho >= prm[15]:        # beyond the specimen's last ring: the rim's colour drift, continued outward
         dx = min(rho, prm[16]) - rs               # from the source ring's radius to this one's (capped)
-        yr *= math.exp(prm[12] * dx)
-        yg *= math.exp(prm[13] * dx)
-        yb *= math.exp(prm[14] * dx)
+        er, eg, eb = prm[12] * dx, prm[13] * dx, prm[14] * dx
     if kn.shape[0] > 0:       # placed branches (knots) darken the wood where they cross this ring
         kr, kg, kb = _knots(kz, kn, kpatch, prm, r, z, float(wt))
-        yr *= math.exp(kr)
-        yg *= math.exp(kg)
-        yb *= math.exp(kb)
+        er += kr
+        eg += kg
+        eb += kb
+    if er != 0.0 or eg != 0.0 or eb != 0.0:
+        yr *= math.exp(er)
+        yg *= math.exp(eg)
+        yb *= math.exp(eb)
     k = 1.0 / sw1 if sw1 > 0.0 else 0.0
     return (np.float32(yr), np.float32(yg), np.float32(yb),
             np.float32(sl * k), np.float32(sdr * k), np.float32(sdt * k), np.float32(sdz * k))
