@@ -387,6 +387,19 @@ def continued(d: np.ndarray, v: np.ndarray, ell: float) -> np.ndarray:
     return out
 
 
+def _column_rings(a: int, cr: float, ov_r: float, shift: np.ndarray, r_in: int, ring_b: np.ndarray,
+                  ring_track: np.ndarray, wander_band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(source radii (int px) radial column a reads, positions (rows, rings) of the rings among them in
+    each source row, in the frame the lookup reads it: tracked less the column's wander, smoothed
+    over 4 rows)."""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
+    ra = np.arange(max(0.0, a * cr - ov_r / 2), (a + 1) * cr + ov_r / 2)
+    rs = np.clip((ra + shift[np.clip(ra.astype(int), 0, shift.size - 1)]).astype(int), 0, r_in - 1)
+    k = np.nonzero((ring_b >= rs.min()) & (ring_b <= rs.max()))[0]
+    pos = ndimage.gaussian_filter1d(ring_track[:, k] - wander_band[:, None], 4.0, axis=0, mode="nearest")
+    return rs, pos
+
+
 def _straighten(img: np.ndarray, uc: float, d: np.ndarray) -> np.ndarray:
     """The specimen with each row v moved by -d(v) in radius (both halves): rings straight along v."""
     h, w = img.shape[:2]
@@ -512,18 +525,7 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
     bt = ring_boundaries(((sr + sl) * 0.5 @ LUM).mean(axis=0), period)
     track = track_rings(((right + left) * 0.5) @ LUM, bt, d_rim, period) - bt[None, :]
     for a in range(na):
-        ra = np.arange(max(0.0, a * cr - ov_r / 2), (a + 1) * cr + ov_r / 2)
-        rs = np.clip((ra + shift[np.clip(ra.astype(int), 0, shift.size - 1)]).astype(int), 0, r_in - 1)
-        ring_k = np.nonzero((bt >= rs.min()) & (bt <= rs.max()))[0]
-        # where the cell's rings sit in each source row, in the frame the lookup reads it (less its wander)
-        rpos = ndimage.gaussian_filter1d(track[:, ring_k] - wander[band[a]][:, None], 4.0, axis=0, mode="nearest")
-
-        def ring_gap(x, y):
-            if ring_k.size == 0:
-                return np.zeros(np.size(x))
-            xi = np.clip(np.asarray(x, np.int64), 0, h - 1)
-            yi = int(np.clip(y, 0, h - 1))
-            return np.abs(rpos[xi] - rpos[yi][None, :]).mean(axis=1)
+        rs, rpos = _column_rings(a, cr, ov_r, shift, r_in, bt, track, wander[band[a]])
 
         cols = np.unique(np.concatenate([u + rs, u - 1 - rs]))
         cols = cols[(cols >= 0) & (cols < w)]
@@ -538,6 +540,14 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
             x = np.clip(np.asarray(x, np.int64), half, h - half)
             return (rmean[x + half] - rmean[x - half]) / (2 * half)
 
+        def misfit(x, y):
+            """(level, rings) misfit of windows starting (or ending) at rows x against row y, each
+            squared over the candidates' lower-quartile misfit: the join's weight is exp(-both)"""
+            gap = np.abs(level(x) - level(y))
+            rg = (np.abs(rpos[np.clip(np.asarray(x, np.int64), 0, h - 1)] - rpos[int(np.clip(y, 0, h - 1))][None, :])
+                  .mean(axis=1) if rpos.shape[1] else np.zeros(np.size(x)))
+            return (gap / (np.quantile(gap, 0.25) + 1e-9)) ** 2, (rg / (np.quantile(rg, 0.25) + 0.05)) ** 2
+
         bad = ck[np.minimum(cand + int(cv) + margin, h)] - ck[cand - margin]
         ok = cand[bad == 0] if (bad == 0).any() else cand[bad <= np.quantile(bad, 0.1)]
         used: list = []
@@ -550,15 +560,13 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
             wgt = np.ones(ok.size)
             if used:
                 # windows whose level at the join is near the cell below's are likelier (a row-mean
-                # step is a level jump at a join), by a soft weight: a hard choice of the best join
-                # would follow the source in order (smooth along the grain), and a hard shortlist
-                # cycles through a few windows in a short specimen: a repeat at one lag
-                gap = np.abs(level(ok) - level(used[-1] + cv))
-                wgt = np.exp(-(gap / (np.quantile(gap, 0.25) + 1e-9)) ** 2) + 1e-12
-                # and likelier where the rings meet those of the cell below (a ring a px off at a join is,
-                # on a face tangent to the rings, an eye that jumps)
-                rg = ring_gap(ok, used[-1] + cv)
-                wgt *= np.exp(-(rg / (np.quantile(rg, 0.25) + 0.05)) ** 2)
+                # step is a level jump at a join), and those whose rings meet its rings (a ring a px
+                # off at a join is, on a face tangent to the rings, an eye that jumps), by soft
+                # weights: a hard choice of the best join would follow the source in order (smooth
+                # along the grain), and a hard shortlist cycles through a few windows in a short
+                # specimen: a repeat at one lag
+                lv, rg = misfit(ok, used[-1] + cv)
+                wgt = (np.exp(-lv) + 1e-12) * np.exp(-rg)
                 for prev in used[-REUSE:]:        # a window read again k cells up repeats at lag k cv
                     wgt[np.abs(ok - prev) < 0.5 * cv] *= 0.05
                 wgt[np.abs(ok - (used[-1] + cv)) < 0.5 * cv] = 0.0   # reading on in order is tiling
@@ -566,9 +574,8 @@ def build(pixels: np.ndarray, centre_u: float, factor: float, seed: int = 0) -> 
                     wgt = np.ones(ok.size)
             zn = zb + cv                          # the cell above is the specimen itself: meet it too
             if a < ext_col and -0.5 * h - 1e-6 <= zn < 0.5 * h - 1e-6:
-                rg = ring_gap(ok + cv, zn + 0.5 * h)
-                gap = np.abs(level(ok + cv) - level(zn + 0.5 * h))
-                wgt = wgt * np.exp(-(rg / (np.quantile(rg, 0.25) + 0.05)) ** 2 - (gap / (np.quantile(gap, 0.25) + 1e-9)) ** 2)
+                lv, rg = misfit(ok + cv, zn + 0.5 * h)
+                wgt = wgt * np.exp(-rg - lv)
                 wgt = wgt if wgt.sum() > 0.0 else np.ones(ok.size)
             s = float(ok[int(rng.choice(ok.size, p=wgt / wgt.sum()))])
             offsets[a, bi] = s
@@ -602,19 +609,15 @@ def join_mismatch(smap: SynthMap) -> tuple[float, float]:
     cell join along the trunk place the rings of the cell's radii (mean over them; each tap places
     ring k at its source row's tracked position less the column's wander). The specimen's own rows
     read on are no join."""
-    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
     cr, cv = smap.params[0], smap.params[1]
     h = smap.ring_track.shape[0]
     r_in = int(smap.params[5])
     inner, outer = [], []
     for a in range(smap.offsets.shape[0]):
-        ra = np.arange(max(0.0, a * cr - smap.params[2] / 2), (a + 1) * cr + smap.params[2] / 2)
-        rs = np.clip((ra + smap.shift[np.clip(ra.astype(int), 0, smap.shift.size - 1)]).astype(int), 0, r_in - 1)
-        k = np.nonzero((smap.ring_b >= rs.min()) & (smap.ring_b <= rs.max()))[0]
-        if k.size == 0:
+        _, rp = _column_rings(a, cr, smap.params[2], smap.shift, r_in, smap.ring_b, smap.ring_track,
+                              smap.wander[smap.band[a]])
+        if rp.shape[1] == 0:
             continue
-        rp = ndimage.gaussian_filter1d(smap.ring_track[:, k] - smap.wander[smap.band[a]][:, None], 4.0, axis=0,
-                                       mode="nearest")
         va = np.clip(smap.offsets[a, :-1] + cv, 0, h - 1).astype(int)
         vb = np.clip(smap.offsets[a, 1:], 0, h - 1).astype(int)
         joins = np.abs(va - vb) >= 2
