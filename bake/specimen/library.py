@@ -243,13 +243,31 @@ def _linear_top(px: np.ndarray, is_linear: bool) -> np.ndarray:
 DECODED_KEEP = 8   # decoded specimens kept in the cache folder (the most recently used)
 
 
+def _cache_root() -> Path:
+    """woodbake's folder in the user's cache ($XDG_CACHE_HOME or ~/.cache)."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")) / "woodbake"
+
+
 def _cache_folder() -> Path | None:
     """The folder of the arrays kept between runs (decoded specimens, latewood tables); None with
     WOODBAKE_SPECIMEN_CACHE=off."""
     if os.environ.get("WOODBAKE_SPECIMEN_CACHE") == "off":
         return None
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "woodbake" / "specimens"
+    return _cache_root() / "specimens"
+
+
+_FILE_HASHES: dict = {}   # within one `load`: the file's hash, for each of its cache keys
+
+
+def _file_hash(path: str):
+    """A fresh sha256 of the file's bytes (a copy, to update further): the file is read and hashed once
+    per `load` (which empties the table first: a file rewritten between loads is hashed anew), not
+    once per cache key made from it (decoded pixels, centre line, disc evidence)."""
+    st = os.stat(path)
+    key = (os.path.abspath(path), st.st_size, st.st_mtime_ns, st.st_ino)
+    if key not in _FILE_HASHES:
+        _FILE_HASHES[key] = hashlib.sha256(Path(path).read_bytes())
+    return _FILE_HASHES[key].copy()
 
 
 def _decoded_cache_file(path: str) -> Path | None:
@@ -261,7 +279,7 @@ def _decoded_cache_file(path: str) -> Path | None:
     if folder is None:
         return None
     try:
-        digest = hashlib.sha256(Path(path).read_bytes())
+        digest = _file_hash(path)
         digest.update(Path(__file__).read_bytes())
         digest.update(_PACKAGE_DIR.joinpath("colour.py").read_bytes())
     except OSError:
@@ -377,15 +395,13 @@ def _result_cache_file(folder: str, path: str, flatten: bool, tool: str) -> Path
     """Where a measurement of the image file `path` by the module `tool` (centre line, disc evidence)
     is remembered between runs: keyed on the file's bytes, `flatten` and the tool's own source (so an
     edited detector detects again); None when there is no cache folder to use."""
-
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     try:
-        digest = hashlib.sha256(Path(path).read_bytes())
+        digest = _file_hash(path)
         digest.update(b"flatten" if flatten else b"plain")
         digest.update(Path(__file__).with_name(tool).read_bytes())
     except OSError:
         return None
-    return Path(base) / "woodbake" / folder / f"{digest.hexdigest()[:32]}.json"
+    return _cache_root() / folder / f"{digest.hexdigest()[:32]}.json"
 
 
 def _remembered(cache: Path | None, measure, decode, encode):
@@ -449,6 +465,7 @@ def load(name_or_path: str | None = None, centre_u: float | None = None, kind: s
     its measured ring shape (`bake.specimen.disc`). `flatten` divides out low-frequency uneven lighting.
     """
 
+    _FILE_HASHES.clear()
     entry = resolve(name_or_path)
     source = "option" if kind else "catalogue" if entry.get("kind") else "default"
     kind = kind or entry.get("kind") or "radial"
