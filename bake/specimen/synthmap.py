@@ -644,24 +644,30 @@ def materialise(pixels: np.ndarray, centre_u: float, smap: SynthMap, max_pixels:
     return out, uc_out - i0
 
 
+def lookup(pixels: np.ndarray, centre_u: float, smap: SynthMap, r, z, wt, mode: int = 1) -> np.ndarray:
+    """The enlarged log at ring radii r, heights z (px from the specimen's middle) and azimuths wt
+    (theta / pi), broadcast together, looked up as a bake looks it up (eq. 1-3, mode 1 = blend):
+    float32 (..., 3) linear. Any surface cut from the enlarged log (boards, ring surfaces; tests)."""
+    r, z, wt = np.broadcast_arrays(np.asarray(r, np.float64), np.asarray(z, np.float64), np.asarray(wt, np.float32))
+    uc = float(centre_u)
+    u1 = (uc - r).astype(np.float32).ravel()
+    u2 = (uc + r).astype(np.float32).ravel()
+    v = (0.5 * pixels.shape[0] + z).astype(np.float32).ravel()
+    out = np.empty((u1.size, 3), np.float32)
+    gather_points(prepare_specimen(pixels), mode, u1, u2, v, np.ascontiguousarray(wt.ravel()), smap.args(),
+                  no_prefilter().args(), 0.0, out)
+    return out.reshape(r.shape + (3,))
+
+
 def board(pixels: np.ndarray, centre_u: float, smap: SynthMap, distance: float, half_width: float,
           z_range: tuple[float, float], mode: int = 1, angle: float = 0.0) -> np.ndarray:
     """A flat-sawn board cut from the enlarged log (float32 (rows, cols, 3) linear, row 0 lowest):
     the plane at `distance` px from the pith whose normal has azimuth `angle` (radians; 0 = x),
     px t across it from -half_width to +half_width (at (d cos a - t sin a, d sin a + t cos a)),
-    heights z_range (px from the specimen's middle), every sample looked up as a bake looks it up
-    (eq. 1-3, mode 1 = blend)."""
+    heights z_range (px from the specimen's middle), every sample looked up as a bake looks it up."""
     z = np.arange(int(z_range[0]), int(z_range[1])) + 0.5
     t = np.arange(-int(half_width), int(half_width)) + 0.5
     tt, zz = np.meshgrid(t, z)
     x = distance * math.cos(angle) - tt * math.sin(angle)
     y = distance * math.sin(angle) + tt * math.cos(angle)
-    r = np.sqrt(x * x + y * y)
-    wt = (np.arctan2(np.abs(y), x) / math.pi).astype(np.float32).ravel()
-    uc = float(centre_u)
-    u1 = (uc - r).astype(np.float32).ravel()
-    u2 = (uc + r).astype(np.float32).ravel()
-    v = (0.5 * pixels.shape[0] + zz).astype(np.float32).ravel()
-    out = np.empty((u1.size, 3), np.float32)
-    gather_points(prepare_specimen(pixels), mode, u1, u2, v, wt, smap.args(), no_prefilter().args(), 0.0, out)
-    return out.reshape(zz.shape + (3,))
+    return lookup(pixels, centre_u, smap, np.sqrt(x * x + y * y), zz, np.arctan2(np.abs(y), x) / math.pi, mode)

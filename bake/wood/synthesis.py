@@ -317,7 +317,7 @@ def gather_points(spec4, mode, u1, u2, v, wt, syn, pf, half, out):
     """synth_gather at every (u1[i], u2[i], v[i], wt[i]) into out[i] (float32 rgb): point samples
     for half <= 0 (`pf` = prefilter.no_prefilter().args()), else through the prefilter `pf` with an
     axis-aligned footprint of `half` px half width. Any surface cut from the enlarged log, e.g. a
-    flat-sawn board (synthmap.board; tests)."""
+    flat-sawn board (synthmap.lookup, synthmap.board; tests)."""
     base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))
     h = np.float32(half)
     z = np.float32(0.0)

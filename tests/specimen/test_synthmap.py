@@ -85,7 +85,8 @@ def test_extension_is_synthesised_not_tiled(name, c):
     # the row-mean step is the largest of some thousand near-Gaussian steps over their median: it
     # grows with the number of rows, so the extension is read in windows of the rim's height (the
     # median over them; a block structure steps in every window); and, a maximum, it varies with the
-    # seed (0.93-1.21 x over seeds 0-5 on ash_dense C = 3.3): the median over seeds 0-2
+    # seed (benchmarks/synthesis_measures.py: windowed 0.38-1.17 x over seeds 0-2 and both halves): the
+    # median over seeds 0-2
     hr = rim.shape[0]
     rs = me.row_mean_step(rim)
     steps = []
@@ -290,24 +291,11 @@ def test_20m_beam_synthesize_within_memory(tmp_path):
     assert peak < 1.5e9, peak
 
 
-def _looked_up(spec, smap, r, z, wt):
-    """The enlarged log at radii r, heights z (px from the specimen's middle) and azimuths wt (theta / pi),
-    broadcast together, looked up as a bake looks it up (mode blend): float32 (..., 3) linear."""
-    r, z, wt = np.broadcast_arrays(np.asarray(r, np.float64), np.asarray(z, np.float64), np.asarray(wt, np.float32))
-    u1 = (spec.uc - r).astype(np.float32).ravel()
-    u2 = (spec.uc + r).astype(np.float32).ravel()
-    v = (0.5 * spec.height + z).astype(np.float32).ravel()
-    out = np.empty((u1.size, 3), np.float32)
-    gather_points(prepare_specimen(spec.pixels), 1, u1, u2, v, np.ascontiguousarray(wt.ravel()), smap.args(),
-                  no_prefilter().args(), 0.0, out)
-    return out.reshape(r.shape + (3,))
-
-
 def _extension_side(spec, smap, c, n, wt):
     """The enlarged specimen's half at theta = wt pi (0: the right half, 1: the left), all C x H rows,
-    radii from the specimen's usable radius out n px."""
+    radii from the specimen's usable radius out n px, looked up as a bake looks it up (mode blend)."""
     z = np.arange(int(c * spec.height)) + 0.5 - 0.5 * c * spec.height
-    return _looked_up(spec, smap, spec.usable_radius + np.arange(n)[None, :] + 0.5, z[:, None], wt)
+    return synthmap.lookup(spec.pixels, spec.uc, smap, spec.usable_radius + np.arange(n)[None, :] + 0.5, z[:, None], wt)
 
 
 SHARED_RADIAL = [
@@ -367,10 +355,10 @@ def _predicted_knots(smap, d, half_w, z_range, angle, margin=40):
 
 def _ring_surface(spec, smap, r, zr):
     """The ring surface of radius r of the enlarged log unrolled (rows z, columns arc length 0 .. pi r,
-    theta 0 .. pi)."""
+    theta 0 .. pi), looked up as a bake looks it up (mode blend)."""
     z = np.arange(int(zr[0]), int(zr[1])) + 0.5
     arc = np.arange(int(math.pi * r)) + 0.5
-    return _looked_up(spec, smap, r, z[:, None], (arc / (math.pi * r))[None, :])
+    return synthmap.lookup(spec.pixels, spec.uc, smap, r, z[:, None], (arc / (math.pi * r))[None, :])
 
 
 def _boards(smap, spec, c, angle, knots=None):
