@@ -292,7 +292,6 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
 
     # --- ring density, box-filtered over the pixel footprint (4 sub-samples, symmetric offsets)
     dens = np.zeros((H, W), np.float32)
-    r_eff_centre = None
     offsets = (-0.375, -0.125, 0.125, 0.375)
     for o in offsets:
         r_sub = np.abs(u + o - c)
