@@ -35,7 +35,7 @@ from bake.texture import pbr as pbr_mod
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
 from bake.wood.placement import Placement, auto_axis, bounding_cylinder, draw_placement
-from bake.wood.prefilter import MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
+from bake.wood.footprint import MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
 from bake.wood.prefilter import prepare as prepare_prefilter
 
 
@@ -177,8 +177,9 @@ def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, s
     centre = tuple(float(c) for c in (bounds[0] + bounds[1]) / 2.0)
     offset, tilt, spin, drawn = tuple(options.offset), options.tilt, options.spin, None
     if options.random_placement:
-        drawn = draw_placement(options.seed, placement_key or mesh.name, atlas.vertices, centre, axis, options.offset,
-                               options.tilt, options.spin, options.max_offset, options.max_tilt)
+        drawn = draw_placement(options.seed, placement_key or mesh.name, atlas.vertices, centre, axis,
+                               offset=options.offset, tilt=options.tilt, spin=options.spin,
+                               max_offset=options.max_offset, max_tilt=options.max_tilt)
         offset, tilt, spin = tuple(drawn["offset"]), drawn["tilt"], drawn["spin"]
     base = Placement(centre, axis, offset, tilt, spin)   # s = 1: mesh units
     unscaled = base.apply(atlas.vertices)
@@ -191,9 +192,9 @@ def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, s
     bspline = c > 1.0 and options.enlarge != "synthesize"
     synth = None
     if c > 1.0 and options.enlarge == "synthesize":
-        # eq. 7 by synthesis at lookup time (bake.specimen.synthmap): small tables map the enlarged
+        # eq. 7 by synthesis at lookup time (bake.specimen.synthesis): small tables map the enlarged
         # specimen onto the original, ring scale kept, so nothing C^2-sized is built
-        from bake.specimen.synthmap import build as build_synthesis  # lazy: only this option needs the synthesis
+        from bake.specimen.synthesis import build as build_synthesis  # lazy: only this option needs the synthesis
         synth = build_synthesis(spec.pixels, spec.uc, c, seed=getattr(options, "seed", 0))
         spec = replace(spec, enlarge=float(c), enlarge_method="synthesize")
     elif bspline:
@@ -238,8 +239,8 @@ def _bake_rest(mesh, options, source_suffix, progress, placement_key, t, spec, s
         tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
         frames = pbr_mod.frame_table(points, atlas.vertices, atlas.faces, atlas.normals, tangents)
         rgb, mask, evaluated, images = bake_pbr(
-            plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames,
-            pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline,
+            plan, options.samples, spec.pixels, spec.uc, params.mode_id, amps, freqs, frames=frames,
+            finish=pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=bspline,
             synth=synth, spec4=spec4)
         pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     t["bake_s"] = time.perf_counter() - t1

@@ -1,11 +1,11 @@
-"""Issue 17's measures of eq. 7 by synthesis over seeds: the README's seed sweeps.
+"""The measures of eq. 7 by synthesis over seeds: the README's seed sweeps.
 
     python benchmarks/synthesis_measures.py [--c 2] [--seeds 8] [--cols 256] SPECIMEN [SPECIMEN ...]
     PYTHONPATH=<another checkout> python benchmarks/synthesis_measures.py ...   (run from outside a checkout)
 
 SPECIMEN is a bundled name or a photo's path. Per seed, for the enlarged specimen's extension (`--cols`
 px of radius beyond the usable radius, all C x H rows, each half of the log looked up as a bake looks
-it up, `synthmap.lookup`) against the specimen's rim zone (each half, less a photo's frame lines): the repetition re-rise of each
+it up, `synthesis.lookup`) against the specimen's rim zone (each half, less a photo's frame lines): the repetition re-rise of each
 half, the row-mean step over the rim's (windows of the rim's height, their median; and all rows at
 once) and the ring frequency (both halves pooled; the extension in strips of the rim's width, where
 the tree has `measure.ring_frequency_in_strips`); then the range over the seeds. The tests check seed
@@ -20,7 +20,8 @@ import numpy as np
 
 from bake.specimen import library as sp
 from bake.specimen import measure as me
-from bake.specimen import synthmap
+from bake.specimen import synthesis
+from bake.specimen.synthesis_rings import frame_rows
 
 STRIPS = getattr(me, "ring_frequency_in_strips", None)     # older trees: the frequency is not shown
 
@@ -29,14 +30,14 @@ def sides(spec, smap, c: float, n: int):
     """The extension's right (theta 0) and left (theta pi) halves, rows z bottom-up, radii outward."""
     z = np.arange(int(c * spec.height)) + 0.5 - 0.5 * c * spec.height
     r = spec.usable_radius + np.arange(n)[None, :] + 0.5
-    return [synthmap.lookup(spec.pixels, spec.uc, smap, r, z[:, None], wt) for wt in (0.0, 1.0)]
+    return [synthesis.lookup(spec.pixels, spec.uc, smap, r, z[:, None], wt) for wt in (0.0, 1.0)]
 
 
 def measures(spec, c: float, seed: int, n: int) -> dict:
-    smap = synthmap.build(spec.pixels, spec.uc, c, seed=seed)
+    smap = synthesis.build(spec.pixels, spec.uc, c, seed=seed)
     lo, hi = smap.rim
     u = int(round(spec.uc))
-    f0, f1 = synthmap.frame_rows(spec.pixels) if hasattr(synthmap, "frame_rows") else (0, 0)
+    f0, f1 = frame_rows(spec.pixels)
     wood = spec.pixels[f0:spec.height - f1]           # a photo's frame lines are no wood
     rims = (wood[:, u + lo:u + hi], wood[:, u - hi:u - lo][:, ::-1])
     ext = sides(spec, smap, c, n)

@@ -6,7 +6,7 @@
   `woodbake box4m.glb -r 1024 --enlarge bspline|synthesize` and `woodbake preview --size 800`, side by side.
 - prepared_pine_straight_C3.3.png: `woodbake specimens prepare pine_straight --enlarge 3.3`, at 1/8.
 - walnut_knotty_board_C3.3.png: a flat-sawn board cut from walnut_knotty enlarged 3.3 times
-  (`synthmap.board` at 1.15 x the specimen's radius: all extension), 1200 x 3000 px, at 1/3.
+  (`synthesis.board` at 1.15 x the specimen's radius: all extension), 1200 x 3000 px, at 1/3.
 - pine_board_specimen_vs_extension.png: a flat-sawn board through the specimen's own radius (0.8 x)
   along all 3.3 x its height: the middle third is the specimen itself, the ends are synthesised
   (the same board with the extension read as the B-spline path reads it would grow its rings).
@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from bake.colour import linear_to_srgb  # noqa: E402
 from bake.specimen import library as sp  # noqa: E402
-from bake.specimen import synthmap  # noqa: E402
+from bake.specimen import synthesis  # noqa: E402
 
 
 def woodbake(*args) -> None:
@@ -69,8 +69,8 @@ def prepared(out: Path, tmp: Path) -> None:
 
 def walnut_board(out: Path, tmp: Path) -> None:
     spec = sp.load("walnut_knotty")
-    smap = synthmap.build(spec.pixels, spec.uc, 3.3, seed=0)
-    img = synthmap.board(spec.pixels, spec.uc, smap, 1.15 * spec.usable_radius, 600, (-1500, 1500))
+    smap = synthesis.build(spec.pixels, spec.uc, 3.3, seed=0)
+    img = synthesis.board(spec.pixels, spec.uc, smap, 1.15 * spec.usable_radius, 600, (-1500, 1500))
     im = to_image(img, trunk_across=True)
     im.resize((im.width // 3, im.height // 3), Image.LANCZOS).save(out / "walnut_knotty_board_C3.3.png", optimize=True)
 
@@ -78,9 +78,9 @@ def walnut_board(out: Path, tmp: Path) -> None:
 def pine_board(out: Path, tmp: Path) -> None:
     spec = sp.load("pine_straight")
     c = 3.3
-    smap = synthmap.build(spec.pixels, spec.uc, c, seed=0)
+    smap = synthesis.build(spec.pixels, spec.uc, c, seed=0)
     zh = 0.5 * c * spec.height
-    img = synthmap.board(spec.pixels, spec.uc, smap, 0.8 * spec.usable_radius, 300, (-zh, zh))
+    img = synthesis.board(spec.pixels, spec.uc, smap, 0.8 * spec.usable_radius, 300, (-zh, zh))
     im = to_image(img, trunk_across=True)
     im.resize((im.width // 4, im.height // 4), Image.LANCZOS).save(out / "pine_board_specimen_vs_extension.png",
                                                                   optimize=True)

@@ -97,10 +97,10 @@ def _child_kernel(mesh: str, res: int, samples: int, numpy_samples: int) -> dict
     offs = (np.arange(n) + 0.5) / n
     sx = (cen[:, 0, None, None] + offs[None, None, :]).repeat(n, 1)
     sy = (cen[:, 1, None, None] + offs[None, :, None]).repeat(n, 2)
-    g = plan.geom[tri]
-    dx = sx - g[:, 0, None, None]
-    dy = sy - g[:, 1, None, None]
-    xyz = np.stack([g[:, 2 + a, None, None] + g[:, 5 + a, None, None] * dx + g[:, 8 + a, None, None] * dy
+    g = plan.geom
+    dx = sx - g.q0[tri, 0, None, None]
+    dy = sy - g.q0[tri, 1, None, None]
+    xyz = np.stack([g.x0[tri, a, None, None] + g.dxdx[tri, a, None, None] * dx + g.dxdy[tri, a, None, None] * dy
                     for a in range(3)], axis=-1).reshape(-1, 3).astype(np.float32)
     t0 = time.perf_counter()
     evaluate(xyz, spec.pixels, spec.uc, params)

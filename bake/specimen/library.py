@@ -639,9 +639,9 @@ def add_specimen(path: str | os.PathLike, name: str, width_m: float | None = Non
 
 def enlarge_synthesize(spec: Specimen, factor: float, seed: int = 0) -> Specimen:
     """Eq. 7 by texture synthesis, materialised: the specimen C times its size as the bake sees it
-    with --enlarge synthesize (bake.specimen.synthmap: ring table and randomised cells, ring scale kept)."""
-    from bake.specimen.synthmap import build as build_synthesis  # lazy: the synthesis only for --enlarge synthesize
-    from bake.specimen.synthmap import materialise  # lazy: as above
+    with --enlarge synthesize (bake.specimen.synthesis: ring table and randomised cells, ring scale kept)."""
+    from bake.specimen.synthesis import build as build_synthesis  # lazy: the synthesis only for --enlarge synthesize
+    from bake.specimen.synthesis import materialise  # lazy: as above
     smap = build_synthesis(spec.pixels, spec.uc, factor, seed=seed)
     px, cu = materialise(spec.pixels, spec.uc, smap, max_pixels=MAX_SPECIMEN_PIXELS)
     return replace(spec, pixels=px, centre_u=cu, enlarge=float(factor), enlarge_method="synthesize")

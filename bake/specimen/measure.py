@@ -1,16 +1,16 @@
 """Measures of an enlarged specimen against the specimen itself (issue 17: eq. 7 by synthesis).
 
 All take linear RGB (rows, cols, 3) float arrays with row 0 at the bottom (the order of
-`Specimen.pixels` and of `bake.specimen.synthmap.materialise`), the grain running along the rows' axis (v).
+`Specimen.pixels` and of `bake.specimen.synthesis.materialise`), the grain running along the rows' axis (v).
 
 - `repetition_rerise`: luminance high-passed at sigma = 8 px, autocorrelation along v summed over the
   columns, at lags 64 px ... h/2: the largest rise above the running minimum. A texture that repeats
   along the trunk rises again at its period; a stationary, non-repeating one only decays.
 - `row_mean_step`: the largest step of the row-mean luminance (blurred sigma = 2 px) over its median
   step: a block structure along the trunk gives one big step per block join.
-- `ring_frequency` (bake.specimen.quilt): rings per px across the radius; `ring_frequency_in_strips`
+- `ring_frequency` (bake.specimen.synthesis_rings): rings per px across the radius; `ring_frequency_in_strips`
   reads a wide image in strips of a given width, so that two profiles compare at the same width.
-- `knots` / `knot_similarity`: dark blobs against the rings (bake.specimen.synthmap.knot_mask, knot-sized) and
+- `knots` / `knot_similarity`: dark blobs against the rings (bake.specimen.synthesis_knots.knot_mask, knot-sized) and
   the largest normalised correlation between any two of their luminance patches (a copied knot
   correlates near 1 with its original).
 """
@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from bake.specimen.quilt import ring_frequency
-from bake.specimen.synthmap import knot_mask
+from bake.specimen.synthesis_knots import knot_mask
+from bake.specimen.synthesis_rings import ring_frequency
 
 LUM = np.array([0.2126, 0.7152, 0.0722])
 
@@ -66,7 +66,7 @@ def row_mean_step(img: np.ndarray, sigma: float = 2.0) -> float:
 
 
 def knots(img: np.ndarray, min_area: int = 20, k: float = 7.0, max_aspect: float = 1.6) -> list[tuple[int, int]]:
-    """Centres (row, col) of knot-sized dark blobs: bake.synthmap.knot_mask components of at least
+    """Centres (row, col) of knot-sized dark blobs: bake.specimen.synthesis_knots.knot_mask components of at least
     `min_area` half-resolution px whose bounding box is compact (neither side over `max_aspect` x the
     other: a knot is a round patch; a heartwood boundary bending is long along the grain)."""
     m = knot_mask(np.asarray(img, np.float32), k=k, min_area=min_area)

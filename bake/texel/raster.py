@@ -13,17 +13,40 @@ Everything here is per tile and compiled, so the whole atlas never needs a sub-s
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 
+class TriangleMaps(NamedTuple):
+    """Per triangle the affine map texel (x, y) -> texture-space point (float64, `triangle_setup`):
+    X(x, y) = x0 + dxdx (x - q0x) + dxdy (y - q0y)."""
+
+    q0: np.ndarray           # (F, 2): the texel coordinates of its first corner
+    x0: np.ndarray           # (F, 3): the texture-space point there
+    dxdx: np.ndarray         # (F, 3): dX/dx
+    dxdy: np.ndarray         # (F, 3): dX/dy
+
+
+class Window(NamedTuple):
+    """A tile's texels [x0, x1) x [y0, y1) and its window grown by the gutter, [wx0, wx1) x [wy0, wy1)."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    wx0: int
+    wy0: int
+    wx1: int
+    wy1: int
+
+
 def triangle_setup(uv: np.ndarray, faces: np.ndarray, points: np.ndarray, resolution: int):
     """Per-triangle texel-space corners and the affine map texel (x, y) -> texture-space point.
 
-    Returns q (F, 3, 2) float64 texel coordinates, and geom (F, 11) float64 rows
-    (q0x, q0y, X0x, X0y, X0z, dXdx (3), dXdy (3)) so that X(x, y) = X0 + dXdx (x - q0x) + dXdy (y - q0y).
-    Triangles degenerate in UV get a zero map and are never rasterised.
+    Returns q (F, 3, 2) float64 texel coordinates, the TriangleMaps and which triangles are usable:
+    triangles degenerate in UV get a zero map and are never rasterised.
     """
     q = np.empty((len(faces), 3, 2))
     q[..., 0] = uv[faces, 0] * resolution
@@ -41,8 +64,8 @@ def triangle_setup(uv: np.ndarray, faces: np.ndarray, points: np.ndarray, resolu
     e = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=2)   # (F, 3, 2)
     g = e @ inv                                                     # (F, 3, 2): dX/dx, dX/dy
     g[~ok] = 0.0
-    geom = np.concatenate([q[:, 0], x[:, 0], g[:, :, 0], g[:, :, 1]], axis=1)
-    return q, np.ascontiguousarray(geom), ok
+    geom = TriangleMaps(*(np.ascontiguousarray(a) for a in (q[:, 0], x[:, 0], g[:, :, 0], g[:, :, 1])))
+    return q, geom, ok
 
 
 @njit(cache=True)
@@ -184,21 +207,21 @@ def gutter_owners(prim, ix0, ix1, iy0, iy1, padding):
 
 @njit(cache=True)
 def tile_window(tid, resolution, tile, padding):
-    """Tile `tid`'s texels [x0, x1) x [y0, y1) and its window grown by the gutter (wx0, wy0, wx1, wy1)."""
+    """Tile `tid`'s Window: its texels and its window grown by the gutter."""
     nt = (resolution + tile - 1) // tile
     x0 = (tid % nt) * tile
     y0 = (tid // nt) * tile
     x1 = min(x0 + tile, resolution)
     y1 = min(y0 + tile, resolution)
-    return (x0, y0, x1, y1, max(x0 - padding, 0), max(y0 - padding, 0), min(x1 + padding, resolution),
-            min(y1 + padding, resolution))
+    return Window(x0, y0, x1, y1, max(x0 - padding, 0), max(y0 - padding, 0), min(x1 + padding, resolution),
+                  min(y1 + padding, resolution))
 
 
 @njit(cache=True)
 def tile_owners(q, start, items, tid, n, order, win, padding):
     """The owners of tile `tid`'s texels: (triangle of each sub-sample of the window, N x N per texel;
-    primary owner per window texel; exact gutter owner per tile texel)."""
-    x0, y0, x1, y1, wx0, wy0, wx1, wy1 = win
+    primary owner per window texel; exact gutter owner per tile texel); `win` its Window."""
+    x0, y0, x1, y1, wx0, wy0, wx1, wy1 = win.x0, win.y0, win.x1, win.y1, win.wx0, win.wy0, win.wx1, win.wy1
     sid = np.full(((wy1 - wy0) * n, (wx1 - wx0) * n), -1, np.int32)
     for it in range(start[tid], start[tid + 1]):
         raster_subsamples(q, items[it], sid, wx0, wy0, n)

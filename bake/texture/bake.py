@@ -26,25 +26,45 @@ from numba import njit
 
 from bake.colour import encode_srgb8_lut, srgb8_luts
 from bake.texel.raster import centre_order, tile_owners, tile_window
-from bake.texture.pbr import gather_with_latewood, maps_args, no_maps, prepare_pbr_specimen, store_maps
-from bake.wood.model import (batch_buffers, latewood_sample, prepare_specimen, wood_coords, wood_gather_bspline,
-                             wood_gather_one)
-from bake.wood.prefilter import FILTER_SAT, PrefilterArgs, footprint_row, gather_filtered, no_prefilter, sub_grid
-from bake.wood.synthesis import synth_gather
+from bake.texture.pbr import MapSums, gather_with_latewood, maps_args, no_maps, prepare_pbr_specimen, store_maps
+from bake.wood.footprint import (FP_DUX, FP_DUY, FP_DVX, FP_DVY, FP_HALF, FP_ROWS, Footprint, cell_lengths,
+                                 footprint_row, sub_grid)
+from bake.wood.model import (Lookup, batch_buffers, latewood_sample, prepare_specimen, solid, wood_coords,
+                             wood_gather_bspline, wood_gather_one)
+from bake.wood.prefilter import FILTER_SAT, PrefilterArgs, gather_filtered, no_prefilter
+from bake.wood.synthesis import wood_gather_synthesis
 
 COVERED, GUTTER = 1, 2
 _HALF = np.float32(0.5)
+_ZERO = np.float32(0.0)
+
+
+class Texel(NamedTuple):
+    """A texel as `_texel` fills its samples: (i, k), its ns x ns sub-sample grid, its owner triangle and
+    whether every sample takes the owner (a gutter texel) or the raster's own triangle where it has one."""
+
+    i: int
+    k: int
+    ns: int
+    owner: int
+    fixed: bool
 
 
 @njit(cache=True, inline="always")
-def _texel(geom, n, ns, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
-    """Texture-space positions of the ns x ns sub-samples of texel (i, k) into px/py/pz[o:o+ns*ns]
-    (ns <= n; `sid` holds the owners of its n x n raster).
+def _texel(geom, n, sid, win, tx, pts, tri, o):
+    """Texture-space positions of the ns x ns sub-samples of texel `tx` (a Texel, ns <= n) into the
+    wood.model.Batch `pts` (px/py/pz[o:o+ns*ns]) and their triangles into `tri`; `sid` holds the owners
+    of the window `win`'s n x n rasters.
 
     Sub-sample (a, b) sits at (i + (a+1/2)/ns, k + (b+1/2)/ns). It uses the triangle owning the raster
-    sub-sample there in `sid`, else (or always, when `fixed`) `owner`, extrapolated on that triangle's
-    plane. A per-sample footprint (for prefiltered lookups) is geom[t, 5:11] / ns: the same owner's map.
+    sub-sample there in `sid`, else (or always, when `fixed`) the owner, extrapolated on that triangle's
+    plane (`geom`, raster.TriangleMaps). A per-sample footprint (for prefiltered lookups) is dX/dx,
+    dX/dy / ns: the same owner's map.
     """
+    i, k, ns, owner, fixed = tx.i, tx.k, tx.ns, tx.owner, tx.fixed
+    sy0 = (k - win.wy0) * n
+    sx0 = (i - win.wx0) * n
+    q0, x0, dxdx, dxdy = geom.q0, geom.x0, geom.dxdx, geom.dxdy
     inv_n = 1.0 / ns
     for b in range(ns):
         sy = k + (b + 0.5) * inv_n
@@ -56,26 +76,27 @@ def _texel(geom, n, ns, i, k, sid, sy0, sx0, owner, fixed, px, py, pz, o, tri):
                 s = sid[sy0 + rb, sx0 + (2 * a + 1) * n // (2 * ns)]
                 if s >= 0:
                     t = s
-            dx = sx - geom[t, 0]
-            dy = sy - geom[t, 1]
-            px[o] = np.float32(geom[t, 2] + geom[t, 5] * dx + geom[t, 8] * dy)
-            py[o] = np.float32(geom[t, 3] + geom[t, 6] * dx + geom[t, 9] * dy)
-            pz[o] = np.float32(geom[t, 4] + geom[t, 7] * dx + geom[t, 10] * dy)
+            dx = sx - q0[t, 0]
+            dy = sy - q0[t, 1]
+            pts.px[o] = np.float32(x0[t, 0] + dxdx[t, 0] * dx + dxdy[t, 0] * dy)
+            pts.py[o] = np.float32(x0[t, 1] + dxdx[t, 1] * dx + dxdy[t, 1] * dy)
+            pts.pz[o] = np.float32(x0[t, 2] + dxdx[t, 2] * dx + dxdy[t, 2] * dy)
             tri[o] = t
             o += 1
 
 
 @njit(cache=True, inline="always")
-def _needs_footprints(cj, tri, fp, px, py, a, m, gain, k1):
-    """False when every sub-sample a..m-1 (a texel's) has a footprint certain to stay within the 1 x 1 px
-    box that equals the plain bilinear tap (by the bounds of prefilter.footprint_gain: radial half
-    width <= gain c + k1 min(c^2 / 2r, c) / 2, v half width <= c, c = |hx| + |hy| = cj[t] fp[5]):
-    then the footprint pass is skipped and the texel is baked as plain point samples, the same result."""
+def _needs_footprints(cj, tri, fp, pts, a, m, gain, k1):
+    """False when every sub-sample a..m-1 (a texel's) of the Batch `pts` has a footprint certain to stay
+    within the 1 x 1 px box that equals the plain bilinear tap (by the bounds of
+    footprint.footprint_gain: radial half width <= gain c + k1 min(c^2 / 2r, c) / 2, v half width <= c,
+    c = |hx| + |hy| = cj[t] fp[FP_HALF]): then the footprint pass is skipped and the texel is baked as
+    plain point samples, the same result."""
     for s in range(a, m):
-        c = cj[tri[s]] * fp[5, s]
+        c = cj[tri[s]] * fp[FP_HALF, s]
         if c * (gain + 0.5 * k1) <= 0.5:      # even at the pith's full bend
             continue
-        r = math.sqrt(px[s] * px[s] + py[s] * py[s])
+        r = math.sqrt(pts.px[s] * pts.px[s] + pts.py[s] * pts.py[s])
         bend = k1 * (min(c * c / (2.0 * r), c) if r > 1e-6 else c)
         if c > 0.5 or gain * c + 0.5 * bend > 0.5:
             return True
@@ -85,8 +106,8 @@ def _needs_footprints(cj, tri, fp, px, py, a, m, gain, k1):
 class PlanArgs(NamedTuple):
     """The texel plan as the kernel reads it (`plan_args`)."""
 
-    q: np.ndarray            # raster.TexelPlan arrays: triangle set-up, per-tile triangle lists
-    geom: np.ndarray         # (T, 11) per triangle: texel origin, texture point, dX/dx, dX/dy
+    q: np.ndarray            # raster.TexelPlan arrays: triangle corners, per-tile triangle lists
+    geom: tuple              # raster.TriangleMaps: per triangle texel origin, texture point, dX/dx, dX/dy
     start: np.ndarray
     items: np.ndarray
     resolution: int
@@ -94,58 +115,66 @@ class PlanArgs(NamedTuple):
     padding: int
     n: int                   # raster sub-samples per texel side (N x N = --samples)
     order: np.ndarray        # raster.centre_order(n)
-    sub: np.ndarray          # per triangle the sub-sample grid its texels take (prefilter.sub_grid)
+    sub: np.ndarray          # per triangle the sub-sample grid its texels take (footprint.sub_grid)
     cj: np.ndarray           # per triangle |dX/dx| + |dX/dy| (texel_reach)
 
 
 class WoodArgs(NamedTuple):
     """How a sample's colour is looked up (eq. 1-7) and encoded (`wood_args`)."""
 
-    spec4: np.ndarray        # wood.prepare_specimen (PBR: L in channel 3, pbr.prepare_pbr_specimen)
-    centre_u: np.float32
-    mode: int                # wood.model.MODE_*
-    amps: np.ndarray         # eq. 4 terms (or the disc's ring table, wood.model.ring_table)
-    freqs: np.ndarray
+    spec4: np.ndarray        # wood.model.prepare_specimen (PBR: L in channel 3, pbr.prepare_pbr_specimen)
+    sd: tuple                # wood.model.Solid: centre line, h_s / 2, mode, eq. 4 terms (or a disc's table)
     pf: PrefilterArgs        # wood.prefilter.Prefilter.args() (filter 0 = point samples, the contract)
     bsp: bool                # eq. 7 by B-spline at lookup time: point samples read the cubic B-spline
     lut: np.ndarray          # colour.srgb8_luts: the 8-bit sRGB encoder
     thr: np.ndarray
 
 
+class Share(NamedTuple):
+    """Worker w of nw's share of a batch of tiles: tile_ids[w], tile_ids[w + nw], ...; their sample counts out."""
+
+    tile_ids: np.ndarray
+    w: int
+    nw: int
+    counts: np.ndarray
+
+
 @njit(cache=True, error_model="numpy")
 def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
     """Bake one tile into `rgb` and `mask` (and, when ma.on, the PBR maps of `ma`, a pbr.MapArgs);
-    returns the wood samples evaluated. `syn` is specimen.synthmap.SynthMap.args() (eq. 7 by
-    synthesis at lookup time) or None: then numba prunes that branch and never compiles it. Tiles run on plain threads (`run_tiles`), not in a numba
-    prange: the tile body compiled under numba's parallel passes took ~3 minutes on the first run;
-    as an ordinary function it takes seconds. Colour-only and PBR bakes are one compiled function."""
-    q, geom, start, items, resolution, tile, padding, n, order, sub, cj = pa
-    spec4, centre_u, mode, amps, freqs, pf, bsp, lut, thr = wa
+    returns the wood samples evaluated. `syn` is specimen.synthesis.SynthesisMap.args() (eq. 7 by
+    synthesis at lookup time) or None: then numba prunes that branch and never compiles it. Tiles run
+    on plain threads (`run_tiles`), not in a numba prange: the tile body compiled under numba's
+    parallel passes took ~3 minutes on the first run; as an ordinary function it takes seconds.
+    Colour-only and PBR bakes are one compiled function."""
+    geom, n, sub, cj = pa.geom, pa.n, pa.sub, pa.cj
+    spec4, sd, pf, bsp, lut, thr = wa.spec4, wa.sd, wa.pf, wa.bsp, wa.lut, wa.thr
+    mode = sd.mode
     fid = pf.fid
     maps = ma.on
-    gain = pf.gain          # bounds of the footprints (prefilter.footprint_gain); 0 = unknown
+    gain = pf.gain          # bounds of the footprints (footprint.footprint_gain); 0 = unknown
     bend_k = pf.bend
-    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))   # filter box reads level 0 from here
     nn = n * n
-    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
-    win = tile_window(tid, resolution, tile, padding)
-    x0, y0, x1, y1, wx0, wy0 = win[0], win[1], win[2], win[3], win[4], win[5]
-    if start[tid] == start[tid + 1]:
+    win = tile_window(tid, pa.resolution, pa.tile, pa.padding)
+    x0, y0, x1, y1, wx0, wy0 = win.x0, win.y0, win.x1, win.y1, win.wx0, win.wy0
+    if pa.start[tid] == pa.start[tid + 1]:
         for k in range(y0, y1):
             for i in range(x0, x1):
                 mask[k, i] = 0
         return 0
-    sid, prim, gut = tile_owners(q, start, items, tid, n, order, win, padding)
+    sid, prim, gut = tile_owners(pa.q, pa.start, pa.items, tid, n, pa.order, win, pa.padding)
     cap = (x1 - x0) * nn
-    px, py, pz, u1, u2, vv, wt = batch_buffers(cap)
+    pts = batch_buffers(cap)
+    px, py, pz, u1, u2, vv, wt = pts.px, pts.py, pts.pz, pts.u1, pts.u2, pts.v, pts.wt
     cols = np.empty(x1 - x0, np.int64)
     own = np.empty(x1 - x0, np.int64)
     tri = np.empty(cap, np.int32)
-    fp = np.empty((6, cap if fid != 0 else 1), np.float32)
+    fp = np.empty((FP_ROWS, cap if fid != 0 else 1), np.float32)
     beg = np.empty(x1 - x0 + 1, np.int64)
     need = np.zeros(x1 - x0, np.bool_)
-    r0 = np.float32(ma.fin[0])
-    rs = np.float32(ma.fin[1])
+    nofp = Footprint(_ZERO, _ZERO, _ZERO, _ZERO)     # point samples read none
+    r0 = np.float32(ma.rough)
+    rs = np.float32(ma.rough_span)
     cnt = 0
     for k in range(y0, y1):
         m = 0
@@ -163,10 +192,10 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                 continue
             mask[k, i] = mk
             nsub = sub[owner]
-            _texel(geom, n, nsub, i, k, sid, (k - wy0) * n, (i - wx0) * n, owner, fixed, px, py, pz, ms, tri)
+            _texel(geom, n, sid, win, Texel(i, k, nsub, owner, fixed), pts, tri, ms)
             if fid != 0:
                 for s in range(ms, ms + nsub * nsub):
-                    fp[5, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
+                    fp[FP_HALF, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
             beg[m] = ms
             cols[m] = i
             own[m] = owner
@@ -175,17 +204,16 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
         if m == 0:
             continue
         beg[m] = ms
-        wood_coords(px, py, pz, ms, centre_u, half_h, mode, amps, freqs, u1, u2, vv, wt)
-        if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.wood.prefilter), by runs
+        wood_coords(pts, ms, sd)
+        if fid != 0:   # area sampling: footprint of each sub-sample cell (bake.wood.footprint), by runs
             t = 0      # of texels not certain to stay under the plain tap's 1 px box
             while t < m:
                 t0 = t
-                while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, px, py, beg[t], beg[t + 1],
-                                                                  gain, bend_k)):
+                while t < m and (gain <= 0.0 or _needs_footprints(cj, tri, fp, pts, beg[t], beg[t + 1], gain, bend_k)):
                     need[t] = True
                     t += 1
                 if t > t0:
-                    footprint_row(px, py, tri, beg[t0], beg[t], geom, centre_u, mode, amps, freqs, u1, u2, wt, fp)
+                    footprint_row(pts, tri, fp, beg[t0], beg[t], geom, sd)
                 if t < m:
                     need[t] = False
                     t += 1
@@ -198,13 +226,14 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
             tapped = False
             lw = dr = dt = dz = np.float32(0.0)
             for s in range(beg[t], beg[t + 1]):
-                if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[0, s]) + abs(fp[1, s]) <= _HALF
-                                and abs(fp[2, s]) + abs(fp[3, s]) <= _HALF):
+                if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[FP_DUX, s]) + abs(fp[FP_DUY, s]) <= _HALF
+                                and abs(fp[FP_DVX, s]) + abs(fp[FP_DVY, s]) <= _HALF):
                     # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
-                    # same bilinear tap (prefilter.tap_sat), only cheaper
+                    # same bilinear tap (taps.tap_sat), only cheaper
                     if syn is not None:  # eq. 7 by synthesis, at lookup time (bake.wood.synthesis)
-                        r, g, b, lw, dr, dt, dz = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, False,
-                                                               maps, pf, fp[0, 0], fp[0, 0], fp[0, 0], fp[0, 0], base)
+                        r, g, b, lw, dr, dt, dz = wood_gather_synthesis(spec4, mode, pf, syn,
+                                                                        Lookup(u1[s], u2[s], vv[s], wt[s]), nofp,
+                                                                        False, maps)
                         tapped = maps   # L through the synthesis map: the same cells and weights
                     elif bsp:    # eq. 7 by B-spline, at lookup time
                         r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
@@ -214,12 +243,13 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                     else:
                         r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
                 elif syn is not None:
-                    r, g, b, lw, dr, dt, dz = synth_gather(spec4, mode, u1[s], u2[s], vv[s], wt[s], syn, True, maps,
-                                                           pf, fp[0, s], fp[1, s], fp[2, s], fp[3, s], base)
+                    r, g, b, lw, dr, dt, dz = wood_gather_synthesis(
+                        spec4, mode, pf, syn, Lookup(u1[s], u2[s], vv[s], wt[s]),
+                        Footprint(fp[FP_DUX, s], fp[FP_DUY, s], fp[FP_DVX, s], fp[FP_DVY, s]), True, maps)
                     tapped = maps
                 else:
-                    r, g, b = gather_filtered(pf, mode, u1[s], u2[s], vv[s], wt[s], fp[0, s], fp[1, s], fp[2, s],
-                                              fp[3, s], base)
+                    r, g, b = gather_filtered(pf, mode, Lookup(u1[s], u2[s], vv[s], wt[s]),
+                                              Footprint(fp[FP_DUX, s], fp[FP_DUY, s], fp[FP_DVX, s], fp[FP_DVY, s]))
                 ar += r
                 ag += g
                 ab += b
@@ -241,18 +271,19 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
             rgb[k, i, 1] = encode_srgb8_lut(lut, thr, ag * inv)
             rgb[k, i, 2] = encode_srgb8_lut(lut, thr, ab * inv)
             if maps:
-                store_maps(k, i, ma.frames[own[t]], inv, a2, gx, gy, gz, cx, cy, cz, sw, mode, amps, freqs, ma)
+                store_maps(ma, k, i, own[t], inv, MapSums(a2, gx, gy, gz, cx, cy, cz, sw), sd)
         cnt += ms
     return cnt
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def bake_tiles(pa, wa, ma, syn, rgb, mask, tile_ids, w, nw, counts):
-    """Bake tiles tile_ids[w], tile_ids[w + nw], ... into `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8
-    (and the maps of `ma`), their sample counts into `counts`. Worker w of nw (`run_tiles` runs one
-    thread per worker: nogil, so they run in parallel, and no parallel compiler pass is needed)."""
-    for j in range(w, tile_ids.shape[0], nw):
-        counts[j] = _bake_tile(tile_ids[j], pa, wa, ma, syn, rgb, mask)
+def bake_tiles(pa, wa, ma, syn, rgb, mask, share):
+    """Bake the tiles of `share` (a Share: worker w of nw bakes tile_ids[w], tile_ids[w + nw], ...) into
+    `rgb` (R, R, 3) uint8 and `mask` (R, R) uint8 (and the maps of `ma`), their sample counts into
+    share.counts (`run_tiles` runs one thread per worker: nogil, so they run in parallel, and no
+    parallel compiler pass is needed)."""
+    for j in range(share.w, share.tile_ids.shape[0], share.nw):
+        share.counts[j] = _bake_tile(share.tile_ids[j], pa, wa, ma, syn, rgb, mask)
 
 
 def tile_order(plan) -> np.ndarray:
@@ -262,9 +293,10 @@ def tile_order(plan) -> np.ndarray:
     return np.argsort(-load, kind="stable").astype(np.int64)
 
 
-def texel_reach(geom: np.ndarray) -> np.ndarray:
+def texel_reach(geom) -> np.ndarray:
     """Per triangle |dX/dx| + |dX/dy| (float32): how far one texel reaches in texture space."""
-    return (np.linalg.norm(geom[:, 5:8], axis=1) + np.linalg.norm(geom[:, 8:11], axis=1)).astype(np.float32)
+    hx, hy = cell_lengths(geom)
+    return (hx + hy).astype(np.float32)
 
 
 SERIAL_SAMPLES = 1 << 18   # atlases of at most this many sub-samples (256^2 x 4) bake on one thread
@@ -302,7 +334,7 @@ def run_tiles(plan, bake_share, progress=None, samples: int = 1) -> int:
 
 
 def plan_args(plan, samples: int, prefilter_name: str, sub=None) -> PlanArgs:
-    """PlanArgs of a raster.TexelPlan at `samples` per texel (sub: prefilter.sub_grid, made here if None)."""
+    """PlanArgs of a raster.TexelPlan at `samples` per texel (sub: footprint.sub_grid, made here if None)."""
     n = int(round(math.sqrt(samples)))
     if sub is None:
         sub = sub_grid(plan.geom, n, prefilter_name)
@@ -311,11 +343,11 @@ def plan_args(plan, samples: int, prefilter_name: str, sub=None) -> PlanArgs:
 
 
 def wood_args(spec4, centre_u, mode, amps, freqs, prefilter=None, bspline=False) -> WoodArgs:
-    """WoodArgs of a prepared specimen (wood.prepare_specimen), the eq. 4 terms, a prefilter (None:
+    """WoodArgs of a prepared specimen (wood.model.prepare_specimen), the eq. 4 terms, a prefilter (None:
     point samples) and eq. 7 by B-spline (`bspline`)."""
     lut, thr = srgb8_luts()
-    pf = (prefilter or no_prefilter()).args()
-    return WoodArgs(spec4, np.float32(centre_u), int(mode), amps, freqs, pf, bool(bspline), lut, thr)
+    pf = (prefilter or no_prefilter()).args(spec4)
+    return WoodArgs(spec4, solid(spec4, centre_u, mode, amps, freqs), pf, bool(bspline), lut, thr)
 
 
 def _bake(pa: PlanArgs, wa: WoodArgs, ma, synth, plan, progress):
@@ -323,21 +355,22 @@ def _bake(pa: PlanArgs, wa: WoodArgs, ma, synth, plan, progress):
     rgb = np.zeros((res, res, 3), np.uint8)
     mask = np.zeros((res, res), np.uint8)
     syn = synth.args() if synth is not None else None
-    total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles(pa, wa, ma, syn, rgb, mask, ids, w, nw, counts),
+    total = run_tiles(plan, lambda ids, w, nw, counts: bake_tiles(pa, wa, ma, syn, rgb, mask, Share(ids, w, nw, counts)),
                       progress, pa.n * pa.n)
     return rgb, mask, total
 
 
-def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None, prefilter=None, sub=None,
+def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, *, progress=None, prefilter=None, sub=None,
                  bspline=False, synth=None, spec4=None):
     """Bake the atlas of `plan` (a raster.TexelPlan): (rgb (R, R, 3) uint8 sRGB, mask (R, R) uint8,
     samples evaluated). `samples` is N*N per texel; `spec` the linear (H, W, 3) specimen, row 0 at
-    the bottom; `progress(done, total)` is called before the first batch of tiles (done = 0) and after each; `prefilter` is a
-    bake.wood.prefilter.Prefilter (None: point samples, the contract); `sub` its per-triangle sub-sample
-    grid (prefilter.sub_grid, made here when not given); `bspline` makes point samples read the
-    specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space divided by C);
-    `synth` (a bake.specimen.synthmap.SynthMap) makes every sample read the specimen enlarged by synthesis;
-    `spec4` the specimen already as the kernels read it (wood.prepare_specimen(spec), or pbr's with L).
+    the bottom; `progress(done, total)` is called before the first batch of tiles (done = 0) and after
+    each; `prefilter` is a bake.wood.prefilter.Prefilter (None: point samples, the contract); `sub` its
+    per-triangle sub-sample grid (footprint.sub_grid, made here when not given); `bspline` makes point
+    samples read the specimen's cubic B-spline (eq. 7 by interpolation at lookup time: texture space
+    divided by C); `synth` (a bake.specimen.synthesis.SynthesisMap) makes every sample read the
+    specimen enlarged by synthesis; `spec4` the specimen already as the kernels read it
+    (wood.model.prepare_specimen(spec), or pbr's with L).
     """
     pa = plan_args(plan, samples, (prefilter or no_prefilter()).name, sub)
     wa = wood_args(prepare_specimen(spec) if spec4 is None else spec4, centre_u, mode, amps, freqs, prefilter,
@@ -345,7 +378,7 @@ def bake_texture(plan, samples, spec, centre_u, mode, amps, freqs, progress=None
     return _bake(pa, wa, no_maps(), synth, plan, progress)
 
 
-def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, frames, finish, progress=None,
+def bake_pbr(plan, samples, spec, centre_u, mode, amps, freqs, *, frames, finish, progress=None,
              prefilter=None, sub=None, bspline=False, latewood=None, synth=None, spec4=None):
     """`bake_texture` with the PBR maps, in the same one pass (texture.pbr): (rgb, mask, samples
     evaluated, maps) with maps = {"mr": (R, R, 3) metallicRoughness (R 255, G roughness, B metallic 0),

@@ -19,7 +19,7 @@ from numba import njit, prange, types
 from numba.extending import overload
 
 from bake.colour import encode_srgb8_lut, srgb8_decode_table, srgb8_luts
-from bake.wood.model import bilerp
+from bake.wood.model import bilerp, bilinear_axis
 
 
 def _linear(src, dec, y, x, c):
@@ -75,16 +75,8 @@ def _push(src, sflag, dec, out, flag):
 def _up(src, x, y):
     """Bilinear value of the coarser level `src` under fine texel (x, y), clamped."""
     h, w = src.shape[0], src.shape[1]
-    fxp = (x + 0.5) * 0.5 - 0.5
-    fyp = (y + 0.5) * 0.5 - 0.5
-    x0 = int(np.floor(fxp))
-    y0 = int(np.floor(fyp))
-    fx = np.float32(fxp - x0)
-    fy = np.float32(fyp - y0)
-    xa = min(max(x0, 0), w - 1)
-    xb = min(max(x0 + 1, 0), w - 1)
-    ya = min(max(y0, 0), h - 1)
-    yb = min(max(y0 + 1, 0), h - 1)
+    xa, xb, fx = bilinear_axis((x + 0.5) * 0.5 - 0.5, w)
+    ya, yb, fy = bilinear_axis((y + 0.5) * 0.5 - 0.5, h)
     gx = np.float32(1.0) - fx
     gy = np.float32(1.0) - fy
     r = bilerp(src[ya, xa, 0], src[ya, xb, 0], src[yb, xa, 0], src[yb, xb, 0], fx, gx, fy, gy)

@@ -1,4 +1,4 @@
-"""PBR maps baked beside the base colour (issue 15): roughness, a tangent-space normal map and the
+"""PBR maps baked beside the base colour: roughness, a tangent-space normal map and the
 fibre direction (anisotropy), from the same texture-space points (eq. 1-6) and the same lookups.
 
 The solid functions
@@ -34,10 +34,12 @@ import numpy as np
 from numba import njit
 
 from bake.errors import UsageError
-from bake.wood.model import (_F0, _F1, _INV_PI, MODE_REVOLVE, _axis, _tap4_at, prepare_specimen, ring_table,
-                             shape_eta, sin32, tap_l_at)
+from bake.wood.model import (MODE_PERTURBED, MODE_REVOLVE, prepare_specimen, ring_table, shape_eta, sin32, tap_axis,
+                             tap_l_at, tap_rgb_at)
 
 MAP_NAMES = ("base", "roughness", "normal", "anisotropy")
+_F0, _F1 = np.float32(0.0), np.float32(1.0)
+_INV_PI = np.float32(1.0 / math.pi)
 FINISH_NAMES = ("raw", "oiled", "varnished")
 
 
@@ -106,7 +108,7 @@ def latewood(lin: np.ndarray) -> np.ndarray:
 
 
 def prepare_pbr_specimen(lin: np.ndarray, lw: np.ndarray | None = None) -> np.ndarray:
-    """wood.prepare_specimen with L (`latewood(lin)` unless given) in its 4th (free) channel,
+    """wood.model.prepare_specimen with L (`latewood(lin)` unless given) in its 4th (free) channel,
     edge-replicated the same way."""
     spec4 = prepare_specimen(lin)
     lw = latewood(lin) if lw is None else lw
@@ -164,13 +166,21 @@ def vertex_tangents(vertices, faces, normals, uv) -> np.ndarray:
     return np.column_stack([tan, w]).astype(np.float32)
 
 
-def frame_table(points, vertices, faces, normals, tangents) -> np.ndarray:
-    """Per face (F, 36) float32: how the shader's frame varies over the face, in texture space.
+class Frames(NamedTuple):
+    """Per face, how the shader's frame varies over it, in texture space (float32; `frame_table`): the
+    corner P_a, W with barycentrics (b, c) = W (P - P_a), and N, T, B (bitangent cross(N, T) w), each as
+    (value at corner a, difference to corner b, difference to corner c) x xyz."""
 
-    [0:3] the texture-space corner P_a, [3:9] W (2 x 3) with barycentrics (b, c) = W (P - P_a), then
-    N, T, B (bitangent cross(N, T) w) at corner a and their differences to corners b and c (9 each).
-    Vectors are turned from object to texture space by the face's own rotation Q: texture space is
-    a similarity s Q of object space per placement, so [E_tex / s | n_tex] = Q [E_obj | n_obj] for the
+    corner: np.ndarray       # (F, 3)
+    bary: np.ndarray         # (F, 2, 3)
+    normal: np.ndarray       # (F, 3, 3)
+    tangent: np.ndarray      # (F, 3, 3)
+    bitangent: np.ndarray    # (F, 3, 3)
+
+
+def frame_table(points, vertices, faces, normals, tangents) -> Frames:
+    """The Frames of the faces at texture-space points `points` (the placed vertices). Vectors are turned
+    from object to texture space by the face's own rotation Q: texture space is a similarity s Q of object space per placement, so [E_tex / s | n_tex] = Q [E_obj | n_obj] for the
     edge pairs E and unit normals n, s^2 the ratio of the face's areas; Q follows in closed form
     (the inverse by cross products), elementwise over all faces."""
     X = np.asarray(points, np.float64)
@@ -207,26 +217,25 @@ def frame_table(points, vertices, faces, normals, tangents) -> np.ndarray:
     g22 = np.einsum("ij,ij->i", a2, a2)
     gd = g11 * g22 - g12 * g12
     gd = np.where(np.abs(gd) > 1e-300, gd, 1.0)[:, None]
-    out = np.zeros((len(f), 36), np.float64)
-    out[:, 0:3] = X[f[:, 0]]
-    out[:, 3:6] = (g22[:, None] * a1 - g12[:, None] * a2) / gd
-    out[:, 6:9] = (g11[:, None] * a2 - g12[:, None] * a1) / gd
-    for k, attr in enumerate((n, tg[:, :3], b)):
+    bary = np.stack([(g22[:, None] * a1 - g12[:, None] * a2) / gd, (g11[:, None] * a2 - g12[:, None] * a1) / gd], axis=1)
+
+    def varying(attr):                                   # (value at a, to b, to c) x xyz
         c0, c1_, c2_ = (turn(attr[f[:, c]]) for c in range(3))
-        out[:, 9 + 9 * k: 12 + 9 * k] = c0
-        out[:, 12 + 9 * k: 15 + 9 * k] = c1_ - c0
-        out[:, 15 + 9 * k: 18 + 9 * k] = c2_ - c0
-    return out.astype(np.float32)
+        return np.ascontiguousarray(np.stack([c0, c1_ - c0, c2_ - c0], axis=1), np.float32)
+    return Frames(np.ascontiguousarray(X[f[:, 0]], np.float32), np.ascontiguousarray(bary, np.float32), varying(n),
+                  varying(tg[:, :3]), varying(b))
 
 
 # ----------------------------------------------------------------------------- the kernel
 
 @njit(cache=True, error_model="numpy")
-def _chain(x, y, wbar, mode, amps, freqs):
+def _chain(x, y, wbar, sd):
     """The chain-rule factors of eq. 1-5 at texture-space (x, y): (d rr/dx, d rr/dy, d theta/dx,
     d theta/dy), rr = r (1 + eta) the perturbed radius (u1 = uc - rr, u2 = uc + rr) and theta =
-    atan2(|y|, x) the blend angle of eq. 3 (`wbar` = theta / pi, the samples' mean). Evaluated once
-    per texel (at its samples' mean point): they vary on the scale of the object, not of the rings."""
+    atan2(|y|, x) the blend angle of eq. 3 (`wbar` = theta / pi, the samples' mean; `sd` the
+    wood.model.Solid). Evaluated once per texel (at its samples' mean point): they vary on the scale
+    of the object, not of the rings."""
+    amps, freqs = sd.amps, sd.freqs
     r = max(math.sqrt(x * x + y * y), 1e-6)
     r2 = r * r
     cx = x / r
@@ -235,11 +244,11 @@ def _chain(x, y, wbar, mode, amps, freqs):
     ty = (x / r2) if y >= 0 else (-x / r2)
     drx = cx
     dry = cy
-    if mode == 2 and ring_table(amps, freqs):          # tabulated eta(phi), phi = atan2(y, x)
+    if sd.mode == MODE_PERTURBED and ring_table(amps, freqs):   # tabulated eta(phi), phi = atan2(y, x)
         eta, deta = shape_eta(x, y, amps)
         drx = (1.0 + eta) * cx + r * deta * (-y / r2)
         dry = (1.0 + eta) * cy + r * deta * (x / r2)
-    elif mode == 2:                                      # eq. 4: eta = sum A sin(alpha theta)
+    elif sd.mode == MODE_PERTURBED:                      # eq. 4: eta = sum A sin(alpha theta)
         th = np.float32(wbar * math.pi)
         eta = 0.0
         deta = 0.0
@@ -256,14 +265,14 @@ def gather_with_latewood(spec4, mode, u1, u2, v, wt):
     """wood.model.wood_gather_one and `latewood_sample` from one set of taps (the same expressions,
     so the same values): (r, g, b, L, dL/d rr, dL/d(theta / pi), dL/dv)."""
     ww = np.float32(spec4.shape[1] - 3)
-    j0, fy = _axis(v, np.float32(spec4.shape[0] - 3))
-    i0, fx = _axis(u1, ww)
-    r1, g1, b1 = _tap4_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
+    j0, fy = tap_axis(v, np.float32(spec4.shape[0] - 3))
+    i0, fx = tap_axis(u1, ww)
+    r1, g1, b1 = tap_rgb_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
     l1, da, db = tap_l_at(spec4, i0, fx, j0, fy)
     if mode == MODE_REVOLVE:
         return r1, g1, b1, l1, -da, _F0, db
-    i2, fx2 = _axis(u2, ww)
-    r2, g2, b2 = _tap4_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
+    i2, fx2 = tap_axis(u2, ww)
+    r2, g2, b2 = tap_rgb_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
     l2, da2, db2 = tap_l_at(spec4, i2, fx2, j0, fy)
     q = _F1 - wt                                         # eq. 3
     return (r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q,
@@ -274,18 +283,20 @@ class MapArgs(NamedTuple):
     """The PBR maps' part of the bake kernel's arguments (`maps_args`; `no_maps` when colour only)."""
 
     on: bool                # bake the maps at all
-    frames: np.ndarray      # frame_table (F, 36) float32
-    fin: np.ndarray         # (rough, rough_span, depth, anisotropy > 0) float64
+    frames: Frames          # frame_table
+    rough: float            # the Finish: roughness rho = rough - rough_span L
+    rough_span: float
+    depth: float            # relief depth h = depth L (specimen px)
+    anisotropic: bool       # the finish has anisotropy: bake its map
     mr: np.ndarray          # (R, R, 3) uint8 metallicRoughness out
     nrm: np.ndarray         # (R, R, 3) uint8 tangent-space normal out
     ani: np.ndarray         # (R, R, 3) uint8 anisotropy out, or (1, 1, 3) when the finish has none
 
 
-def maps_args(resolution: int, frames, finish: Finish) -> MapArgs:
+def maps_args(resolution: int, frames: Frames, finish: Finish) -> MapArgs:
     res = resolution
-    return MapArgs(True, np.ascontiguousarray(frames, np.float32),
-                   np.array([finish.rough, finish.rough_span, finish.depth, 1.0 if finish.anisotropy > 0 else 0.0],
-                            np.float64),
+    return MapArgs(True, Frames(*(np.ascontiguousarray(a, np.float32) for a in frames)), float(finish.rough),
+                   float(finish.rough_span), float(finish.depth), bool(finish.anisotropy > 0),
                    np.zeros((res, res, 3), np.uint8), np.zeros((res, res, 3), np.uint8),
                    np.zeros((res, res, 3) if finish.anisotropy > 0 else (1, 1, 3), np.uint8))
 
@@ -293,36 +304,54 @@ def maps_args(resolution: int, frames, finish: Finish) -> MapArgs:
 def no_maps() -> MapArgs:
     """MapArgs of a colour-only bake: the same types (so one compiled kernel serves both), no outputs."""
     z = np.zeros((1, 1, 3), np.uint8)
-    return MapArgs(False, np.zeros((1, 36), np.float32), np.zeros(4, np.float64), z, z, z)
+    v = np.zeros((1, 3, 3), np.float32)
+    return MapArgs(False, Frames(np.zeros((1, 3), np.float32), np.zeros((1, 2, 3), np.float32), v, v, v),
+                   0.0, 0.0, 0.0, False, z, z, z)
+
+
+class MapSums(NamedTuple):
+    """A texel's sums over its sub-samples for `store_maps` (float32): sum rho^2, of (dL/d rr, dL/d(theta/pi),
+    dL/dv), of the points, of theta / pi."""
+
+    a2: np.float32
+    gx: np.float32
+    gy: np.float32
+    gz: np.float32
+    cx: np.float32
+    cy: np.float32
+    cz: np.float32
+    sw: np.float32
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _at(m, f, bb, bc):
+    """Per-face vector m[f] (value at corner a, to b, to c) at barycentrics (bb, bc) of face f."""
+    return (m[f, 0, 0] + bb * m[f, 1, 0] + bc * m[f, 2, 0], m[f, 0, 1] + bb * m[f, 1, 1] + bc * m[f, 2, 1],
+            m[f, 0, 2] + bb * m[f, 1, 2] + bc * m[f, 2, 2])
 
 
 @njit(cache=True, error_model="numpy")
-def store_maps(k, i, fr, inv, a2, gx, gy, gz, cx, cy, cz, sw, mode, amps, freqs, ma):
-    """Texel (k, i) of the maps from its sub-samples' sums (float32): a2 = sum rho^2, (gx, gy, gz) =
-    sum of (dL/d rr, dL/d(theta/pi), dL/dv), (cx, cy, cz) = sum of the points, sw = sum theta / pi;
-    `fr` the owner face's row of frame_table, `inv` 1 / samples. Roughness as the sqrt of the mean
-    rho^2; the normal from the mean gradient of h = depth L, by the chain rule at the mean point."""
-    fin = ma.fin
-    depth = np.float32(fin[2])
+def store_maps(ma, k, i, f, inv, sums, sd):
+    """Texel (k, i) of the maps of `ma` from its sub-samples' MapSums (float32) on face f (the owner's
+    Frames), `inv` 1 / samples, `sd` the wood.model.Solid. Roughness as the sqrt of the mean rho^2; the
+    normal from the mean gradient of h = depth L, by the chain rule at the mean point."""
+    a2, gx, gy, gz, cx, cy, cz, sw = sums.a2, sums.gx, sums.gy, sums.gz, sums.cx, sums.cy, sums.cz, sums.sw
+    fr = ma.frames
+    depth = np.float32(ma.depth)
     rho = math.sqrt(max(a2 * inv, 0.0))
     ma.mr[k, i, 0] = 255
     ma.mr[k, i, 1] = np.uint8(min(max(int(rho * 255.0 + 0.5), 0), 255))
     ma.mr[k, i, 2] = 0
     # the shader's frame at the texel (owner face, interpolated at the samples' mean point)
-    qx = cx * inv - fr[0]
-    qy = cy * inv - fr[1]
-    qz = cz * inv - fr[2]
-    bb = fr[3] * qx + fr[4] * qy + fr[5] * qz
-    bc = fr[6] * qx + fr[7] * qy + fr[8] * qz
-    nx = fr[9] + bb * fr[12] + bc * fr[15]
-    ny = fr[10] + bb * fr[13] + bc * fr[16]
-    nz = fr[11] + bb * fr[14] + bc * fr[17]
-    tx_ = fr[18] + bb * fr[21] + bc * fr[24]
-    ty_ = fr[19] + bb * fr[22] + bc * fr[25]
-    tz_ = fr[20] + bb * fr[23] + bc * fr[26]
-    bx = fr[27] + bb * fr[30] + bc * fr[33]
-    by = fr[28] + bb * fr[31] + bc * fr[34]
-    bz = fr[29] + bb * fr[32] + bc * fr[35]
+    qx = cx * inv - fr.corner[f, 0]
+    qy = cy * inv - fr.corner[f, 1]
+    qz = cz * inv - fr.corner[f, 2]
+    w = fr.bary
+    bb = w[f, 0, 0] * qx + w[f, 0, 1] * qy + w[f, 0, 2] * qz
+    bc = w[f, 1, 0] * qx + w[f, 1, 1] * qy + w[f, 1, 2] * qz
+    nx, ny, nz = _at(fr.normal, f, bb, bc)
+    tx_, ty_, tz_ = _at(fr.tangent, f, bb, bc)
+    bx, by, bz = _at(fr.bitangent, f, bb, bc)
     ln = math.sqrt(nx * nx + ny * ny + nz * nz) + 1e-30
     nx, ny, nz = nx / ln, ny / ln, nz / ln
     ln = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_) + 1e-30
@@ -344,7 +373,7 @@ def store_maps(k, i, fr, inv, a2, gx, gy, gz, cx, cy, cz, sw, mode, amps, freqs,
         det = 1e-6
     # texture-space gradient of L by the chain rule (factors at the mean point), then the
     # perturbed normal: N - depth * (gradient of h on the tangent plane)
-    drx, dry, dtx, dty = _chain(cx * inv, cy * inv, sw * inv, mode, amps, freqs)
+    drx, dry, dtx, dty = _chain(cx * inv, cy * inv, sw * inv, sd)
     hr = gx * inv * depth
     ht = gy * inv * depth * _INV_PI
     sx = hr * drx + ht * dtx
@@ -361,7 +390,7 @@ def store_maps(k, i, fr, inv, a2, gx, gy, gz, cx, cy, cz, sw, mode, amps, freqs,
     ma.nrm[k, i, 0] = np.uint8(min(max(int((mx / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
     ma.nrm[k, i, 1] = np.uint8(min(max(int((my / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
     ma.nrm[k, i, 2] = np.uint8(min(max(int((mz / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-    if fin[3] > 0:   # fibre direction: the trunk axis (texture z) on the tangent plane
+    if ma.anisotropic:   # fibre direction: the trunk axis (texture z) on the tangent plane
         ex = -nz * nx
         ey = -nz * ny
         ez = 1.0 - nz * nz

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -199,12 +200,54 @@ def prepare_specimen(spec: np.ndarray) -> np.ndarray:
     return out
 
 
+class Solid(NamedTuple):
+    """The solid texture's terms as the kernels read them (`solid`): where the specimen's centre line and
+    middle row are, and how the rings are placed (eq. 1-5)."""
+
+    centre_u: np.float32     # the centre line u_c (specimen px)
+    half_h: np.float32       # h_s / 2 (eq. 1: v = h_s / 2 + z)
+    mode: int                # MODE_*
+    amps: np.ndarray         # eq. 4's A_i (float32), or the disc's ring table (`ring_table`)
+    freqs: np.ndarray        # eq. 4's alpha_i (float32)
+
+
+def solid(spec4: np.ndarray, centre_u, mode: int, amps: np.ndarray, freqs: np.ndarray) -> Solid:
+    """The `Solid` of a prepared specimen (`prepare_specimen`): h_s / 2 from its size."""
+    return Solid(np.float32(centre_u), np.float32((spec4.shape[0] - 3) * 0.5), int(mode), amps, freqs)
+
+
+class Batch(NamedTuple):
+    """float32 scratch for a batch of points (`batch_buffers`): the texture-space points px, py, pz (the
+    input of `wood_coords`) and their specimen lookups u1, u2, v and blend weight wt = theta / pi (its output)."""
+
+    px: np.ndarray
+    py: np.ndarray
+    pz: np.ndarray
+    u1: np.ndarray
+    u2: np.ndarray
+    v: np.ndarray
+    wt: np.ndarray
+
+
+class Lookup(NamedTuple):
+    """Pass 1's values of one sample (or arrays of them): the half-lookups u1 = u_c - r, u2 = u_c + r, the
+    row v and the weight wt = theta / pi of tex(u1) (eq. 1-3), in specimen px."""
+
+    u1: np.float32
+    u2: np.float32
+    v: np.float32
+    wt: np.float32
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract", "nsz"})
-def wood_coords(px, py, pz, m, centre_u, half_h, mode, amps, freqs, u1, u2, v, wt):
-    """Pass 1 over points 0..m-1 (float32): u1, u2, v (specimen px) and the weight theta/pi of tex(u1).
+def wood_coords(b, m, sd):
+    """Pass 1 over points 0..m-1 of Batch `b` (float32): u1, u2, v (specimen px) and the weight theta/pi
+    of tex(u1), for the Solid `sd`.
 
     Loops are split per equation term so each is a straight vector loop (u2 holds eta meanwhile).
     """
+    px, py, pz, u1, u2, v, wt = b.px, b.py, b.pz, b.u1, b.u2, b.v, b.wt
+    centre_u, half_h, mode, amps, freqs = sd.centre_u, sd.half_h, sd.mode, sd.amps, sd.freqs
     for s in range(m):
         x = px[s]
         y = py[s]
@@ -232,7 +275,7 @@ _U1 = np.uint64(1)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _axis(u, lim):
+def tap_axis(u, lim):
     """One axis of a bilinear tap of the prepared specimen: coordinate u (pixel centres at i + 1/2)
     clamped as the contract clamps (u - 1/2 in [-1, lim]; NaN -> -1), as (index of the lower
     neighbour in the edge-replicated array, fraction). Unsigned indices: no wrap-around checks."""
@@ -253,9 +296,25 @@ def bilerp(c00, c10, c01, c11, fx, gx, fy, gy):
     return (c00 * gx + c10 * fx) * gy + (c01 * gx + c11 * fx) * fy
 
 
+@njit(cache=True, inline="always")
+def bilinear_axis(x, n):
+    """One axis of a bilinear tap of a row of n pixels addressed in float64 (pixel i centred at x = i):
+    x clamped to [-1, n] as the contract clamps (NaN -> -1), as (lower index, upper index, both clamped
+    to the row, float32 fraction). Pyramid and push-pull levels are read by it (the specimen itself by
+    `tap_axis`: float32, edge-replicated)."""
+    if not (x > -1.0):
+        x = -1.0
+    elif x > n:
+        x = float(n)
+    x0 = math.floor(x)
+    f = np.float32(x - x0)
+    i0 = int(x0)
+    return min(max(i0, 0), n - 1), min(max(i0 + 1, 0), n - 1), f
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def _tap4_at(spec4, i0, fx, j0, fy):
-    """Bilinear tap from `_axis` indices and fractions (float32 rgb)."""
+def tap_rgb_at(spec4, i0, fx, j0, fy):
+    """Bilinear tap from `tap_axis` indices and fractions (float32 rgb)."""
     i1 = i0 + _U1
     j1 = j0 + _U1
     gx = _F1 - fx
@@ -269,7 +328,7 @@ def _tap4_at(spec4, i0, fx, j0, fy):
 @njit(cache=True, inline="always", error_model="numpy")
 def tap_l_at(spec4, i0, fx, j0, fy):
     """Channel 3 of the prepared specimen (the PBR pass keeps the latewood indicator L there,
-    bake.texture.pbr) by the colour's bilinear tap at its `_axis` indices and fractions: (L, dL/du, dL/dv)."""
+    bake.texture.pbr) by the colour's bilinear tap at its `tap_axis` indices and fractions: (L, dL/du, dL/dv)."""
     j1 = j0 + _U1
     gy_ = _F1 - fy
     i1 = i0 + _U1
@@ -288,23 +347,15 @@ def latewood_sample(spec4, mode, u1, u2, v, wt):
     (L, dL/d rr, dL/d(theta / pi), dL/dv), rr the perturbed radius (u1 = uc - rr, u2 = uc + rr) and
     v = hs/2 + z (eq. 1); the blend of eq. 3 is L = w L(u1) + (1 - w) L(u2), w = theta / pi."""
     ww = np.float32(spec4.shape[1] - 3)
-    j0, fy = _axis(v, np.float32(spec4.shape[0] - 3))
-    i0, fx = _axis(u1, ww)
+    j0, fy = tap_axis(v, np.float32(spec4.shape[0] - 3))
+    i0, fx = tap_axis(u1, ww)
     l1, da, db = tap_l_at(spec4, i0, fx, j0, fy)
     if mode == MODE_REVOLVE:
         return l1, -da, _F0, db
-    i2, fx2 = _axis(u2, ww)
+    i2, fx2 = tap_axis(u2, ww)
     l2, da2, db2 = tap_l_at(spec4, i2, fx2, j0, fy)
     w2 = _F1 - wt
     return wt * l1 + w2 * l2, w2 * da2 - wt * da, l1 - l2, wt * db + w2 * db2
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _tap4(spec4, w, h, u, v):
-    """Bilinear tap of the prepared specimen at (u, v): clamped as the contract says, no index clamping."""
-    i0, fx = _axis(u, w)
-    j0, fy = _axis(v, h)
-    return _tap4_at(spec4, i0, fx, j0, fy)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -313,21 +364,21 @@ def wood_gather_one(spec4, mode, u1, u2, v, wt):
     half-lookups share their row (same v)."""
     w = np.float32(spec4.shape[1] - 3)
     h = np.float32(spec4.shape[0] - 3)
-    j0, fy = _axis(v, h)
-    i0, fx = _axis(u1, w)
-    r1, g1, b1 = _tap4_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
+    j0, fy = tap_axis(v, h)
+    i0, fx = tap_axis(u1, w)
+    r1, g1, b1 = tap_rgb_at(spec4, i0, fx, j0, fy)          # eq. 1-2: u1 = uc - r
     if mode == MODE_REVOLVE:
         return r1, g1, b1
-    i2, fx2 = _axis(u2, w)
-    r2, g2, b2 = _tap4_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
+    i2, fx2 = tap_axis(u2, w)
+    r2, g2, b2 = tap_rgb_at(spec4, i2, fx2, j0, fy)         # u2 = uc + r
     q = _F1 - wt                                         # eq. 3
     return r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _bspline_axis(u, lim):
+def _bsplinetap_axis(u, lim):
     """One axis of a cubic B-spline tap (`wood_gather_bspline`): the index in the edge-replicated array
-    of the first of the four pixels and their weights (pixel centres at i + 1/2, clamped like `_axis`)."""
+    of the first of the four pixels and their weights (pixel centres at i + 1/2, clamped like `tap_axis`)."""
     x = u - _F05
     x = x if x > np.float32(-2.0) else np.float32(-2.0)   # NaN -> -2 too
     x = x if x < lim + _F1 else lim + _F1
@@ -348,8 +399,8 @@ def _tap_bspline(spec4, u, v):
     the 4 x 4 pixels round (u, v) weighted by the B-spline basis, indices clamped to the image."""
     w = spec4.shape[1] - 3
     h = spec4.shape[0] - 3
-    i, a0, a1, a2, a3 = _bspline_axis(u, np.float32(w))
-    j, b0, b1, b2, b3 = _bspline_axis(v, np.float32(h))
+    i, a0, a1, a2, a3 = _bsplinetap_axis(u, np.float32(w))
+    j, b0, b1, b2, b3 = _bsplinetap_axis(v, np.float32(h))
     r = np.float32(0.0)
     g = np.float32(0.0)
     b = np.float32(0.0)
@@ -381,11 +432,10 @@ def wood_gather_bspline(spec4, mode, u1, u2, v, wt):
 
 @njit(cache=True, inline="always")
 def batch_buffers(cap):
-    """float32 scratch for a batch of up to `cap` points: px, py, pz (the input of `wood_coords`)
-    and u1, u2, v, wt (its output)."""
-    return (np.empty(cap, np.float32), np.empty(cap, np.float32), np.empty(cap, np.float32),
-            np.empty(cap, np.float32), np.empty(cap, np.float32), np.empty(cap, np.float32),
-            np.empty(cap, np.float32))
+    """A `Batch` of float32 scratch for up to `cap` points."""
+    return Batch(np.empty(cap, np.float32), np.empty(cap, np.float32), np.empty(cap, np.float32),
+                 np.empty(cap, np.float32), np.empty(cap, np.float32), np.empty(cap, np.float32),
+                 np.empty(cap, np.float32))
 
 
 @njit(cache=True, error_model="numpy")
@@ -395,18 +445,18 @@ def wood_points(points, spec4, centre_u, mode, amps, freqs):
     n = points.shape[0]
     out = np.empty((n, 3), np.float32)
     chunk = 4096
-    px, py, pz, u1, u2, v, wt = batch_buffers(chunk)
-    half_h = np.float32((spec4.shape[0] - 3) * 0.5)
+    b = batch_buffers(chunk)
+    sd = Solid(centre_u, np.float32((spec4.shape[0] - 3) * 0.5), mode, amps, freqs)
     for c0 in range(0, n, chunk):
         m = min(chunk, n - c0)
         for s in range(m):
-            px[s] = np.float32(points[c0 + s, 0])
-            py[s] = np.float32(points[c0 + s, 1])
-            pz[s] = np.float32(points[c0 + s, 2])
-        wood_coords(px, py, pz, m, centre_u, half_h, mode, amps, freqs, u1, u2, v, wt)
+            b.px[s] = np.float32(points[c0 + s, 0])
+            b.py[s] = np.float32(points[c0 + s, 1])
+            b.pz[s] = np.float32(points[c0 + s, 2])
+        wood_coords(b, m, sd)
         for s in range(m):
-            r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], v[s], wt[s])
+            r, g, bl = wood_gather_one(spec4, mode, b.u1[s], b.u2[s], b.v[s], b.wt[s])
             out[c0 + s, 0] = r
             out[c0 + s, 1] = g
-            out[c0 + s, 2] = b
+            out[c0 + s, 2] = bl
     return out

@@ -77,7 +77,7 @@ def _unit(seed: int, key: str, i: int) -> float:
     return int.from_bytes(digest[:8], "big") / 2.0 ** 64
 
 
-def draw_placement(seed: int, key: str, vertices, centre, axis: str, offset=(0.0, 0.0), tilt: float = 0.0,
+def draw_placement(seed: int, key: str, vertices, centre, axis: str, *, offset=(0.0, 0.0), tilt: float = 0.0,
                    spin: float = 0.0, max_offset: float = 0.25, max_tilt: float = 10.0) -> dict:
     """The per-asset placement of `--random-placement`, added to the given offset/tilt/spin.
 

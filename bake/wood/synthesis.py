@@ -1,24 +1,79 @@
-"""Eq. 7 by texture synthesis, the lookup (issue 17): the compiled indirection through the tables of
-`bake.specimen.synthmap.SynthMap`, read where a sample lands (the bake kernel, next to the B-spline
-lookup), so the enlarged specimen is never built. See bake/specimen/synthmap.py for the tables."""
+"""Eq. 7 by texture synthesis, the lookup: the compiled indirection through the tables that
+`bake.specimen.synthesis` builds, read where a sample lands (the bake kernel, next to the B-spline
+lookup), so the enlarged specimen is never built. The tables' layout is defined here: `SynthesisArgs`
+(what the kernel takes), `SynthesisParams` (its settings) and the columns of a placed branch (`KNOT_*`)."""
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from bake.wood.model import bilerp, latewood_sample, wood_gather_one
+from bake.wood.footprint import Footprint
+from bake.wood.model import MODE_REVOLVE, Lookup, bilerp, latewood_sample, wood_gather_one
 from bake.wood.prefilter import gather_filtered
 
-KNOT_R = 48.0        # px of radius between independent synthetic ring wanders (bake.specimen.synthmap)
+KNOT_R = 48.0        # px of radius between independent synthetic ring wanders (bake.specimen.synthesis)
 LOW = 4              # px between samples of the blurred specimen (the blend's local mean)
-KNOT_COLS = 10       # a placed branch: z0, phi, slope, r_start, scale x, scale z, flip x, flip z, source, ramp
-NPARAMS = 19         # SynthMap.params: cr, cv, overlap_r, overlap_v, z0, r_in, h, centre_u, vlo, max slope,
-                     # knot reach along z (px), knot patch half size (px), colour drift (log per px, rgb),
-                     # extension start radius, drift cap radius, first and end row read (the photo's
-                     # frame lines outside them)
+
+# A placed branch (a row of SynthesisArgs.knots, float32): height z0 at the pith, azimuth phi (theta / pi),
+# rise per px of radius, the radius it starts growing at, the scale of its source knot's patch across
+# and along the trunk, flips (+-1) across and along, the source knot's index, and the radius over which
+# it grows from a bud to full size.
+(KNOT_Z0, KNOT_PHI, KNOT_SLOPE, KNOT_R_START, KNOT_SCALE_X, KNOT_SCALE_Z, KNOT_FLIP_X, KNOT_FLIP_Z,
+ KNOT_SOURCE, KNOT_RAMP) = range(10)
+KNOT_COLS = 10
+
+
+def knot_row(*, z0, phi, slope, r_start, scale_x, scale_z, flip_x, flip_z, source, ramp) -> list:
+    """One placed branch as a row of KNOT_COLS floats in the order of the KNOT_* columns."""
+    row = [0.0] * KNOT_COLS
+    row[KNOT_Z0], row[KNOT_PHI], row[KNOT_SLOPE], row[KNOT_R_START] = z0, phi, slope, r_start
+    row[KNOT_SCALE_X], row[KNOT_SCALE_Z], row[KNOT_FLIP_X], row[KNOT_FLIP_Z] = scale_x, scale_z, flip_x, flip_z
+    row[KNOT_SOURCE], row[KNOT_RAMP] = source, ramp
+    return row
+
+
+class SynthesisParams(NamedTuple):
+    """The synthesis's settings (px of the specimen unless said; all float)."""
+
+    cr: float                # a cell's extent along the radius
+    cv: float                # ... and along the trunk
+    overlap_r: float         # the blend of neighbouring cells, along the radius
+    overlap_v: float         # ... and along the trunk
+    z0: float                # the height of the cell lattice's first row (from the specimen's middle)
+    r_in: float              # the specimen's usable radius
+    h: float                 # the specimen's height
+    centre_u: float          # its centre line
+    vlo: float               # the height (row) of the first row of the ring-wander table
+    max_slope: float         # the steepest rise of a placed branch (per px of radius)
+    knot_reach: float        # how far (along z and the arc) a branch's patch reaches
+    knot_half: float         # the half size of a knot patch (its px)
+    drift_r: float           # the rim's colour drift beyond the specimen's last ring (log per px of radius)
+    drift_g: float
+    drift_b: float
+    ext_start: float         # the radius from which the synthetic ring sequence runs
+    drift_cap: float         # the radius beyond which the drift stops
+    first_row: float         # the first and end rows read (the photo's frame lines outside them)
+    end_row: float
+
+
+class SynthesisArgs(NamedTuple):
+    """The synthesis tables as the kernel reads them (`bake.specimen.synthesis.SynthesisMap.args`)."""
+
+    shift: np.ndarray        # float32 (n,): source radius - extension radius, per px of (straightened) radius
+    offsets: np.ndarray      # float32 (na, nb): source row at the start of cell (a, b)
+    phase: np.ndarray        # float32 (na,): z lattice phase of radial column a
+    low: np.ndarray          # float32: the specimen blurred, every LOW px (the blend's local mean)
+    wander: np.ndarray       # float32 (nbands, H): ring displacement of each source row, per band
+    band: np.ndarray         # int32 (na,): the wander band radial column a reads
+    ext_wander: np.ndarray   # float32 (nbands', n): the wander the enlarged log's rings follow, from row vlo
+    params: SynthesisParams
+    knot_z: np.ndarray       # float64 (nk,): the placed branches' heights at the pith, sorted
+    knots: np.ndarray        # float32 (nk, KNOT_COLS): the placed branches
+    knot_patch: np.ndarray   # float32 (nsrc, P, P, 3): windowed log ratio of the source knots
 
 
 def no_knots():
@@ -27,42 +82,31 @@ def no_knots():
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, dvy, base):
-    """Linear colour (float32 rgb) of the enlarged specimen at pass-1 values (u1, u2, v, wt), given in
-    px of the enlarged specimen about the original centre line and height: up to four cells (two
+def wood_gather_synthesis(spec4, mode, pf, syn, at, fp, filt, lat):
+    """Linear colour (float32 rgb) of the enlarged specimen at the wood.model.Lookup `at`, pass 1's values
+    in px of the enlarged specimen about the original centre line and height: up to four cells (two
     radial columns x two along z) give source rows and ring wanders; the rings are read at the
     blended wander (so overlapping cells' rings coincide: no ghosts), at the source radius of the
     ring table, and the taps blended variance-preservingly. `filt` reads each tap through the
-    prefilter (`pf`, footprint dux..dvy: each cell is a translation), else bilinear. Returns
-    (r, g, b, L, dL/d rr, dL/d(theta / pi), dL/dv): with `lat`, the 4th channel (the PBR pass's
-    latewood indicator, wood.model.latewood_sample) of the same taps, blended linearly by their
-    weights; each cell maps the enlarged log to the source by a translation in (rr, v), so the
+    prefilter `pf` (footprint `fp`, a footprint.Footprint: each cell is a translation), else bilinear.
+    Returns (r, g, b, L, dL/d rr, dL/d(theta / pi), dL/dv): with `lat`, the 4th channel (the PBR
+    pass's latewood indicator, wood.model.latewood_sample) of the same taps, blended linearly by
+    their weights; each cell maps the enlarged log to the source by a translation in (rr, v), so the
     source's derivatives are the enlarged log's. Without `lat` those four are 0."""
-    shift, offsets, phase, low, wander, band, extw, prm, kz, kn, kpatch = syn
-    cr, cv, ovr, ovv, z0, hh = prm[0], prm[1], prm[2], prm[3], prm[4], prm[6]
-    uc = prm[7]
-    r = 0.5 * (float(u2) - float(u1))
-    z = float(v) - 0.5 * hh
+    prm = syn.params
+    shift, offsets, phase, wander, band = syn.shift, syn.offsets, syn.phase, syn.wander, syn.band
+    cr, cv, ovr, ovv, hh = prm.cr, prm.cv, prm.overlap_r, prm.overlap_v, prm.h
+    uc = prm.centre_u
+    wt = at.wt
+    r = 0.5 * (float(at.u2) - float(at.u1))
+    z = float(at.v) - 0.5 * hh
     na = offsets.shape[0]
-    xa = r / cr
-    a0 = int(math.floor(xa))
-    fa = xa - a0
-    oa = 0.5 * ovr / cr
-    a1 = a0
-    wa = 1.0
-    if fa < oa:
-        a1 = a0 - 1
-        t = (fa + oa) / (2 * oa)
-        wa = t * t * (3 - 2 * t)
-    elif fa > 1 - oa:
-        a1 = a0 + 1
-        t = (fa - (1 - oa)) / (2 * oa)
-        wa = 1.0 - t * t * (3 - 2 * t)
+    a0, a1, wa = _cell_pair(r / cr, 0.5 * ovr / cr)
     a0 = min(max(a0, 0), na - 1)
     a1 = min(max(a1, 0), na - 1)
     ob = 0.5 * ovv / cv
-    va0, wa0, va1, wa1 = _cells(z, a0, z0, phase[a0], cv, ob, offsets, prm[17], prm[18])
-    vb0, wb0, vb1, wb1 = _cells(z, a1, z0, phase[a1], cv, ob, offsets, prm[17], prm[18])
+    va0, wa0, va1, wa1 = _cells(syn, a0, z, ob)
+    vb0, wb0, vb1, wb1 = _cells(syn, a1, z, ob)
     wa0 *= wa
     wa1 *= wa
     wb0 *= 1.0 - wa
@@ -72,37 +116,19 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
     db0 = _wander_at(wander, band[a1], vb0) if wb0 > 0.0 else 0.0
     db1 = _wander_at(wander, band[a1], vb1) if wb1 > 0.0 else 0.0
     # taps reading the same rows (the specimen's own cells, clamped indices) are one tap
-    if wa1 > 0.0 and abs(va1 - va0) < 1e-3:
-        da0 = (wa0 * da0 + wa1 * da1) / (wa0 + wa1)
-        wa0 += wa1
-        wa1 = 0.0
-    if wb1 > 0.0 and abs(vb1 - vb0) < 1e-3:
-        db0 = (wb0 * db0 + wb1 * db1) / (wb0 + wb1)
-        wb0 += wb1
-        wb1 = 0.0
-    if wb0 > 0.0 and abs(vb0 - va0) < 1e-3:
-        da0 = (wa0 * da0 + wb0 * db0) / (wa0 + wb0)
-        wa0 += wb0
-        wb0 = 0.0
-    elif wb0 > 0.0 and wa1 > 0.0 and abs(vb0 - va1) < 1e-3:
-        da1 = (wa1 * da1 + wb0 * db0) / (wa1 + wb0)
-        wa1 += wb0
-        wb0 = 0.0
-    if wb1 > 0.0 and abs(vb1 - va0) < 1e-3:
-        da0 = (wa0 * da0 + wb1 * db1) / (wa0 + wb1)
-        wa0 += wb1
-        wb1 = 0.0
-    elif wb1 > 0.0 and wa1 > 0.0 and abs(vb1 - va1) < 1e-3:
-        da1 = (wa1 * da1 + wb1 * db1) / (wa1 + wb1)
-        wa1 += wb1
-        wb1 = 0.0
-    ve = z + 0.5 * hh - prm[8]                 # height in the ring-wander table
-    dm = wa * _ring_wander(extw, band, a0, r, cr, ve) + (1.0 - wa) * _ring_wander(extw, band, a1, r, cr, ve)
+    wa0, da0, wa1 = _absorb(wa0, da0, va0, wa1, da1, va1)
+    wb0, db0, wb1 = _absorb(wb0, db0, vb0, wb1, db1, vb1)
+    wa0, da0, wb0 = _absorb(wa0, da0, va0, wb0, db0, vb0)
+    wa1, da1, wb0 = _absorb(wa1, da1, va1, wb0, db0, vb0)
+    wa0, da0, wb1 = _absorb(wa0, da0, va0, wb1, db1, vb1)
+    wa1, da1, wb1 = _absorb(wa1, da1, va1, wb1, db1, vb1)
+    ve = z + 0.5 * hh - prm.vlo                # height in the ring-wander table
+    dm = wa * _ring_wander(syn, a0, r, ve) + (1.0 - wa) * _ring_wander(syn, a1, r, ve)
     rho = r - dm                                  # radius in the straightened specimen
     ir = int(rho) if rho > 0.0 else 0
     ir = min(ir, shift.shape[0] - 1)
     rs = rho + float(shift[ir])                   # ring table: the source ring's radius
-    q = np.float32(1.0) - wt if mode != 0 else np.float32(0.0)
+    q = np.float32(1.0) - wt if mode != MODE_REVOLVE else np.float32(0.0)
     sr = 0.0
     sg = 0.0
     sb = 0.0
@@ -122,7 +148,7 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
         p2 = np.float32(uc + src)
         vv = np.float32(vi)
         if filt:
-            r_, g_, b_ = gather_filtered(pf, mode, p1, p2, vv, wt, dux, duy, dvx, dvy, base)
+            r_, g_, b_ = gather_filtered(pf, mode, Lookup(p1, p2, vv, wt), fp)
         else:
             r_, g_, b_ = wood_gather_one(spec4, mode, p1, p2, vv, wt)
         sr += wi * r_
@@ -137,8 +163,8 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
             sdz += wi * dz_
             sw1 += wi
         if wi < 0.999:       # the local mean of this tap (eq. 3 weighted), for the blend
-            m1r, m1g, m1b = _low(low, p1, vv)
-            m2r, m2g, m2b = _low(low, p2, vv)
+            m1r, m1g, m1b = _low(syn.low, p1, vv)
+            m2r, m2g, m2b = _low(syn.low, p2, vv)
             p = 1.0 - q
             lr += wi * (p * m1r + q * m2r)
             lg += wi * (p * m1g + q * m2g)
@@ -151,11 +177,11 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
         yg = max(lg + (sg - lg) * g, 0.0)
         yb = max(lb + (sb - lb) * g, 0.0)
     er = eg = eb = 0.0        # log colour factors, applied in one exp per channel
-    if rho >= prm[15]:        # beyond the specimen's last ring: the rim's colour drift, continued outward
-        dx = min(rho, prm[16]) - rs               # from the source ring's radius to this one's (capped)
-        er, eg, eb = prm[12] * dx, prm[13] * dx, prm[14] * dx
-    if kn.shape[0] > 0:       # placed branches (knots) darken the wood where they cross this ring
-        kr, kg, kb = _knots(kz, kn, kpatch, prm, r, z, float(wt))
+    if rho >= prm.ext_start:  # beyond the specimen's last ring: the rim's colour drift, continued outward
+        dx = min(rho, prm.drift_cap) - rs         # from the source ring's radius to this one's (capped)
+        er, eg, eb = prm.drift_r * dx, prm.drift_g * dx, prm.drift_b * dx
+    if syn.knots.shape[0] > 0:   # placed branches (knots) darken the wood where they cross this ring
+        kr, kg, kb = _knots(syn, r, z, float(wt))
         er += kr
         eg += kg
         eb += kb
@@ -168,13 +194,23 @@ def synth_gather(spec4, mode, u1, u2, v, wt, syn, filt, lat, pf, dux, duy, dvx, 
             np.float32(sl * k), np.float32(sdr * k), np.float32(sdt * k), np.float32(sdz * k))
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _absorb(w, d, v, wo, do, vo):
+    """Tap (wo, do) at source row vo folded into tap (w, d) at row v when both read the same rows (the
+    specimen's own cells, clamped indices): (weight, blended wander, weight left to the other tap)."""
+    if w > 0.0 and wo > 0.0 and abs(vo - v) < 1e-3:
+        return w + wo, (w * d + wo * do) / (w + wo), 0.0
+    return w, d, wo
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def _knots(kz, kn, kpatch, prm, r, z, wt):
+def _knots(syn, r, z, wt):
     """Sum of the log ratios (rgb) of the placed branches at ring radius r, height z, azimuth wt
     (theta / pi): branch k crosses the ring surface at height z0 + slope r, azimuth phi; its source
     knot's patch is read at the arc length and height from there, scaled, flipped, and grown from a
-    bud over `ramp` px of radius after r_start (bake.specimen.synthmap.place_knots)."""
-    smax, reach, ph = prm[9], prm[10], prm[11]
+    bud over its ramp of radius after r_start (bake.specimen.synthesis_knots.place_knots)."""
+    kz, kn, kpatch, prm = syn.knot_z, syn.knots, syn.knot_patch, syn.params
+    smax, reach, ph = prm.max_slope, prm.knot_reach, prm.knot_half
     n = kz.shape[0]
     i = np.searchsorted(kz, z - smax * r - reach)
     lr = 0.0
@@ -184,27 +220,27 @@ def _knots(kz, kn, kpatch, prm, r, z, wt):
     while i < n and kz[i] <= z + reach:
         k = i
         i += 1
-        rs = kn[k, 3]
+        rs = kn[k, KNOT_R_START]
         if r <= rs:
             continue
-        dz = z - (kz[k] + kn[k, 2] * r)
+        dz = z - (kz[k] + kn[k, KNOT_SLOPE] * r)
         if abs(dz) >= reach:
             continue
-        dt = (wt - kn[k, 1]) * math.pi * r
+        dt = (wt - kn[k, KNOT_PHI]) * math.pi * r
         if abs(dt) >= reach * 2.0:
             continue
-        t = min((r - rs) / kn[k, 9], 1.0)
+        t = min((r - rs) / kn[k, KNOT_RAMP], 1.0)
         gr = t * t * (3.0 - 2.0 * t)
         sz = 0.4 + 0.6 * gr
-        x = kn[k, 6] * dt / (kn[k, 4] * sz) + ph
-        y = kn[k, 7] * dz / (kn[k, 5] * sz) + ph
+        x = kn[k, KNOT_FLIP_X] * dt / (kn[k, KNOT_SCALE_X] * sz) + ph
+        y = kn[k, KNOT_FLIP_Z] * dz / (kn[k, KNOT_SCALE_Z] * sz) + ph
         if not (x >= 0.0 and y >= 0.0 and x < pm and y < pm):
             continue
         ix = int(x)
         iy = int(y)
         fx = x - ix
         fy = y - iy
-        src = int(kn[k, 8])
+        src = int(kn[k, KNOT_SOURCE])
         for c in range(3):
             v = bilerp(kpatch[src, iy, ix, c], kpatch[src, iy, ix + 1, c], kpatch[src, iy + 1, ix, c],
                        kpatch[src, iy + 1, ix + 1, c], fx, 1.0 - fx, fy, 1.0 - fy)
@@ -217,25 +253,35 @@ def _knots(kz, kn, kpatch, prm, r, z, wt):
     return lr, lg, lb
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _cells(z, a, z0, ph, cv, ob, offsets, lo, hi):
-    """The (one or two) cells of radial column a at height z: (source row, weight) x 2 (weight 0: none).
-    Rows past the rows read, [lo, hi) (the specimen less its frame lines), are mirrored along the grain."""
-    nb = offsets.shape[1]
-    zl = z - z0 - ph
-    xb = zl / cv
-    b0 = int(math.floor(xb))
-    fb = xb - b0
+@njit(cache=True, inline="always", error_model="numpy")
+def _cell_pair(x, o):
+    """The cell at lattice coordinate x (in cells) and the neighbour blended in within o cells of its
+    border: (cell, neighbour, the cell's weight; 1 where none blends in), the blend a smoothstep."""
+    b0 = int(math.floor(x))
+    f = x - b0
     b1 = b0
-    wb = 1.0
-    if fb < ob:
+    w = 1.0
+    if f < o:
         b1 = b0 - 1
-        t = (fb + ob) / (2 * ob)
-        wb = t * t * (3 - 2 * t)
-    elif fb > 1 - ob:
+        t = (f + o) / (2 * o)
+        w = t * t * (3 - 2 * t)
+    elif f > 1 - o:
         b1 = b0 + 1
-        t = (fb - (1 - ob)) / (2 * ob)
-        wb = 1.0 - t * t * (3 - 2 * t)
+        t = (f - (1 - o)) / (2 * o)
+        w = 1.0 - t * t * (3 - 2 * t)
+    return b0, b1, w
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _cells(syn, a, z, ob):
+    """The (one or two) cells of radial column a at height z: (source row, weight) x 2 (weight 0: none),
+    `ob` the blend's half width in cells. Rows past the rows read, [first_row, end_row) (the specimen
+    less its frame lines), are mirrored along the grain."""
+    prm, offsets = syn.params, syn.offsets
+    cv, lo, hi = prm.cv, prm.first_row, prm.end_row
+    nb = offsets.shape[1]
+    zl = z - prm.z0 - syn.phase[a]
+    b0, b1, wb = _cell_pair(zl / cv, ob)
     v0 = zl - b0 * cv + offsets[a, min(max(b0, 0), nb - 1)]
     v1 = zl - b1 * cv + offsets[a, min(max(b1, 0), nb - 1)]
     v0 = 2.0 * lo - v0 if v0 < lo else v0
@@ -246,14 +292,15 @@ def _cells(z, a, z0, ph, cv, ob, offsets, lo, hi):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _ring_wander(extw, band, a, r, cr, ve):
+def _ring_wander(syn, a, r, ve):
     """The wander the rings of the enlarged specimen follow at radius r, table row ve, in column a:
     the column's band inside the specimen's radius; beyond it interpolated between the realisations
     every KNOT_R px."""
+    extw, band = syn.ext_wander, syn.band
     last = band[band.shape[0] - 1]
     if band[a] < last:
         return _wander_at(extw, band[a], ve)
-    x = max(r - last * cr, 0.0) / KNOT_R
+    x = max(r - last * syn.params.cr, 0.0) / KNOT_R
     k = int(x)
     f = x - k
     k0 = min(last + k, extw.shape[0] - 1)
@@ -290,40 +337,39 @@ def _low(low, u, v):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _render(spec4, syn, pf, width, height, uc_out, out, i0):
-    """The enlarged specimen as the bake sees it, pixel centres (i + 1/2, j + 1/2), row 0 bottom:
-    column i left of the centre line uc_out reads the left half (eq. 1 u1), right of it the right one."""
-    hh = syn[7][6]
-    uc = np.float32(syn[7][7])
-    dummy = np.zeros(1, np.float32)
+def render_enlarged(spec4, syn, pf, height, uc_out, out, i0):
+    """The enlarged specimen as the bake sees it into `out` (height rows, columns i0.. of it), pixel
+    centres (i + 1/2, j + 1/2), row 0 bottom: column i left of the centre line uc_out reads the left
+    half (eq. 1 u1), right of it the right one. `pf`: prefilter.no_prefilter().args(spec4)."""
+    hh = syn.params.h
+    uc = np.float32(syn.params.centre_u)
+    zero = np.float32(0.0)
+    fp = Footprint(zero, zero, zero, zero)
     for j in range(height):
         v = np.float32(hh * 0.5 + (j + 0.5) - 0.5 * height)
         for i in range(out.shape[1]):
             x = (i0 + i + 0.5) - uc_out
             r = np.float32(abs(x))
             wt = np.float32(1.0) if x < 0 else np.float32(0.0)
-            cr, cg, cb, _l, _dr, _dt, _dz = synth_gather(spec4, 1, uc - r, uc + r, v, wt, syn, False, False, pf,
-                                                        dummy[0], dummy[0], dummy[0], dummy[0],
-                                                        spec4.reshape((spec4.shape[0] * spec4.shape[1], 4)))
+            cr, cg, cb, _l, _dr, _dt, _dz = wood_gather_synthesis(spec4, 1, pf, syn, Lookup(uc - r, uc + r, v, wt), fp,
+                                                                  False, False)
             out[j, i, 0] = cr
             out[j, i, 1] = cg
             out[j, i, 2] = cb
 
 
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
-def gather_points(spec4, mode, u1, u2, v, wt, syn, pf, half, out):
-    """synth_gather at every (u1[i], u2[i], v[i], wt[i]) into out[i] (float32 rgb): point samples
-    for half <= 0 (`pf` = prefilter.no_prefilter().args()), else through the prefilter `pf` with an
-    axis-aligned footprint of `half` px half width. Any surface cut from the enlarged log, e.g. a
-    flat-sawn board (synthmap.lookup, synthmap.board; tests)."""
-    base = spec4.reshape((spec4.shape[0] * spec4.shape[1], 4))
+def synthesis_points(spec4, syn, pf, mode, at, half, out):
+    """wood_gather_synthesis at every lookup of `at` (a wood.model.Lookup of arrays) into out[i] (float32
+    rgb): point samples for half <= 0, else through the prefilter `pf` (prefilter.Prefilter.args) with
+    an axis-aligned footprint of `half` px half width. Any surface cut from the enlarged log, e.g. a
+    flat-sawn board (bake.specimen.synthesis.lookup; tests)."""
     h = np.float32(half)
     z = np.float32(0.0)
-    for i in range(u1.shape[0]):
-        r, g, b, _l, _dr, _dt, _dz = synth_gather(spec4, mode, u1[i], u2[i], v[i], wt[i], syn, half > 0.0, False, pf,
-                                                  h, z, z, h, base)
+    fp = Footprint(h, z, z, h)
+    for i in range(at.u1.shape[0]):
+        r, g, b, _l, _dr, _dt, _dz = wood_gather_synthesis(spec4, mode, pf, syn, Lookup(at.u1[i], at.u2[i], at.v[i],
+                                                                                        at.wt[i]), fp, half > 0.0, False)
         out[i, 0] = r
         out[i, 1] = g
         out[i, 2] = b

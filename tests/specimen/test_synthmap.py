@@ -1,8 +1,8 @@
-"""Eq. 7 by synthesis (issue 17): the enlarged specimen is synthesised, not tiled, and bounded.
+"""Eq. 7 by synthesis: the enlarged specimen is synthesised, not tiled, and bounded.
 
 The measures (bake.specimen.measure) compare the extension with the specimen's own rim zone: repetition
 along the trunk, block steps of the row mean, ring frequency, and copies of knots. The enlarged
-specimen is looked at through `synthmap.materialise` (what `woodbake specimens prepare` writes),
+specimen is looked at through `synthesis.materialise` (what `woodbake specimens prepare` writes),
 whose agreement with the bake kernel's lookups is tested here too.
 """
 
@@ -30,11 +30,13 @@ from bake.pipeline import bake_file
 from bake.specimen import library as sp
 from bake.specimen import measure as me
 from bake.specimen import procedural as synth
-from bake.specimen import synthmap
-from bake.wood.model import prepare_specimen
+from bake.specimen import synthesis
+from bake.specimen.synthesis_rings import column_rings
 from bake.wood import prefilter
+from bake.wood.model import Lookup, prepare_specimen
 from bake.wood.prefilter import no_prefilter
-from bake.wood.synthesis import gather_points
+from bake.wood.synthesis import (KNOT_PHI, KNOT_R_START, KNOT_RAMP, KNOT_SCALE_X, KNOT_SLOPE, KNOT_SOURCE, KNOT_Z0,
+                                 synthesis_points)
 
 SHARED = Path("/work/shared/data/specimens")
 
@@ -42,13 +44,13 @@ SHARED = Path("/work/shared/data/specimens")
 def _prepared_slice(spec, c, seed=0, ext_cols=512, inner=True):
     """The enlarged specimen's columns from the centre line (`inner`; else from the specimen's
     radius) out to `ext_cols` px of the extension (all rows), its map and centre line."""
-    smap = synthmap.build(spec.pixels, spec.uc, c, seed=seed)
+    smap = synthesis.build(spec.pixels, spec.uc, c, seed=seed)
     ucr = spec.uc * c
     c0 = int(math.floor(ucr))
     c1 = c0 + int(spec.usable_radius) + ext_cols
     if not inner:
         c0 = c0 + int(spec.usable_radius)
-    img, _ = synthmap.materialise(spec.pixels, spec.uc, smap, columns=(c0, c1))
+    img, _ = synthesis.materialise(spec.pixels, spec.uc, smap, columns=(c0, c1))
     return smap, img, ucr - c0
 
 
@@ -72,7 +74,7 @@ def _case(name, c):
 @pytest.mark.parametrize("c", [2.0, 3.3])
 @pytest.mark.parametrize("name", ["pine_straight", "oak_twisted", "ash_dense", "walnut_knotty"])
 def test_extension_is_synthesised_not_tiled(name, c):
-    """Issue 17's done-when on a bundled specimen (1024 x 2048) enlarged C times: the extension
+    """The synthesis's promise on a bundled specimen (1024 x 2048) enlarged C times: the extension
     (512 px of radius beyond the specimen's, all C x 2048 rows) re-rises along the trunk no more
     than the rim + 0.1, has row-mean steps within 1.2 x the rim's (in windows of the rim's 2048 rows,
     their median; the median over seeds 0-2), the rim's ring frequency within 10 % (read in strips of the rim's width, as the rim
@@ -115,7 +117,7 @@ def test_measures_catch_tiling_steps_copies_and_ring_scale():
     """The measures can fail: the rim tiled along v re-rises to ~1; blocks of different brightness
     step; a knot pasted twice correlates ~1; the B-spline enlargement's rings are C times too wide."""
     spec = sp.load("walnut_knotty")
-    smap = synthmap.build(spec.pixels, spec.uc, 2.0)
+    smap = synthesis.build(spec.pixels, spec.uc, 2.0)
     rim = _rim(spec, smap)
     tiled = np.concatenate([rim] * 3, axis=0)
     assert me.repetition_rerise(tiled) > me.repetition_rerise(rim) + 0.5
@@ -142,19 +144,19 @@ def test_middle_is_the_specimen_and_seed_decides():
     """Away from the blends at its border, the middle of the enlarged specimen is the specimen itself,
     pixel for pixel; the same seed gives the same bytes, another seed another extension."""
     spec = _small_spec()
-    smap = synthmap.build(spec.pixels, spec.uc, 2.0, seed=5)
-    img, uc = synthmap.materialise(spec.pixels, spec.uc, smap)
+    smap = synthesis.build(spec.pixels, spec.uc, 2.0, seed=5)
+    img, uc = synthesis.materialise(spec.pixels, spec.uc, smap)
     assert img.shape == (2 * spec.height, 2 * spec.width, 3) and uc == 2 * spec.uc
-    cr, cv, ovr, ovv = smap.params[:4]
+    cr, cv, ovr, ovv = smap.params.cr, smap.params.cv, smap.params.overlap_r, smap.params.overlap_v
     rmax = int(smap.band[-1] * cr - ovr / 2 - 2)           # inner columns, minus their blend
     zc = int(spec.height / 2 - ovv / 2 - 2)
     hh, u = img.shape[0] // 2, int(uc)
     mid = img[hh - zc:hh + zc, u - rmax:u + rmax]
     ref = spec.pixels[spec.height // 2 - zc:spec.height // 2 + zc, int(spec.uc) - rmax:int(spec.uc) + rmax]
     assert rmax > spec.uc / 2 and np.abs(mid - ref).max() <= 1e-6 * ref.max()
-    again, _ = synthmap.materialise(spec.pixels, spec.uc, synthmap.build(spec.pixels, spec.uc, 2.0, seed=5))
+    again, _ = synthesis.materialise(spec.pixels, spec.uc, synthesis.build(spec.pixels, spec.uc, 2.0, seed=5))
     assert np.array_equal(img, again)
-    other, _ = synthmap.materialise(spec.pixels, spec.uc, synthmap.build(spec.pixels, spec.uc, 2.0, seed=6))
+    other, _ = synthesis.materialise(spec.pixels, spec.uc, synthesis.build(spec.pixels, spec.uc, 2.0, seed=6))
     assert np.abs(other - img).mean() > 0.01 * img.mean()
     # the extension is mirrored about the centre line, as the specimen's halves are (eq. 1 reads both)
     r_out = int(uc)
@@ -174,7 +176,7 @@ def _row_dips(img, zone):
 
 def test_the_photos_frame_lines_are_not_read():
     """A photo's end rows that are a frame line (here painted: a dark bottom row, two light top rows)
-    are found (`synthmap.frame_rows`) and never read: the enlarged specimen shows no line where its
+    are found (`synthesis.frame_rows`) and never read: the enlarged specimen shows no line where its
     cells read the specimen's ends (they are mirrored inside them); read, they show as a dip of
     ~10 % in the row mean. Smooth end gradients of the bundled specimens are no frame."""
     spec = _small_spec(style="pine_straight", w=384, h=512)
@@ -182,42 +184,64 @@ def test_the_photos_frame_lines_are_not_read():
     px[0] *= 0.5
     px[-2:] = np.minimum(px[-2:] * 1.6, 1.0)
     lined = sp.Specimen(pixels=px, path="mem", centre_u=spec.uc)
-    assert synthmap.frame_rows(px) == (1, 2)
-    assert synthmap.frame_rows(spec.pixels) == (0, 0)
+    assert synthesis.frame_rows(px) == (1, 2)
+    assert synthesis.frame_rows(spec.pixels) == (0, 0)
     for name in ("pine_straight", "oak_twisted", "ash_dense", "walnut_knotty"):
-        assert synthmap.frame_rows(sp.load(name).pixels) == (0, 0), name
-    smap = synthmap.build(lined.pixels, lined.uc, 2.0, seed=1)
-    img, _ = synthmap.materialise(lined.pixels, lined.uc, smap)
+        assert synthesis.frame_rows(sp.load(name).pixels) == (0, 0), name
+    smap = synthesis.build(lined.pixels, lined.uc, 2.0, seed=1)
+    img, _ = synthesis.materialise(lined.pixels, lined.uc, smap)
     dips = _row_dips(img, slice(None))
-    read = synthmap.SynthMap(**{**smap.__dict__, "params": smap.params.copy()})
-    read.params[17], read.params[18] = 0.5, lined.height - 0.5            # the frame read as wood
-    shown = _row_dips(synthmap.materialise(lined.pixels, lined.uc, read)[0], slice(None))
+    read = synthesis.SynthesisMap(**{**smap.__dict__, "params": smap.params._replace(   # the frame read as wood
+        first_row=0.5, end_row=lined.height - 0.5)})
+    shown = _row_dips(synthesis.materialise(lined.pixels, lined.uc, read)[0], slice(None))
     print(f"largest row dip: {dips.max():.3f} (frame read: {shown.max():.3f})")
     assert shown.max() > 0.08
     assert dips.max() < 0.03
 
 
+def _join_mismatch(smap):
+    """(median inside the specimen's radius, median beyond it) px: how far apart the two taps of each
+    cell join along the trunk place the rings of the cell's radii (mean over them; each tap places
+    ring k at its source row's tracked position less the column's wander). The specimen's own rows
+    read on are no join."""
+    cr, cv = smap.params.cr, smap.params.cv
+    h = smap.ring_track.shape[0]
+    r_in = int(smap.params.r_in)
+    inner, outer = [], []
+    for a in range(smap.offsets.shape[0]):
+        _, rp = column_rings(a, cr, smap.params.overlap_r, smap.shift, r_in, smap.ring_b, smap.ring_track,
+                             smap.wander[smap.band[a]])
+        if rp.shape[1] == 0:
+            continue
+        va = np.clip(smap.offsets[a, :-1] + cv, 0, h - 1).astype(int)
+        vb = np.clip(smap.offsets[a, 1:], 0, h - 1).astype(int)
+        joins = np.abs(va - vb) >= 2
+        m = np.abs(rp[va[joins]] - rp[vb[joins]]).mean(axis=1)
+        (outer if a >= smap.band[-1] else inner).extend(m.tolist())
+    return float(np.median(inner)) if inner else 0.0, float(np.median(outer)) if outer else 0.0
+
+
 def test_cell_joins_meet_the_rings():
-    """Windows are chosen where their rings meet those of the cell below (`synthmap.track_rings`): the
-    median ring mismatch at a join (`synthmap.join_mismatch`) on pine_straight at C = 3.3 is well
+    """Windows are chosen where their rings meet those of the cell below (`synthesis.track_rings`): the
+    median ring mismatch at a join (`_join_mismatch`) on pine_straight at C = 3.3 is well
     under that of the same cells reading random windows (measured 0.40 against 0.74 px inside the
     specimen's radius, 0.62 against 0.97 beyond it, which the level-only choice gave)."""
     spec = sp.load("pine_straight")
-    smap = synthmap.build(spec.pixels, spec.uc, 3.3, seed=0)
+    smap = synthesis.build(spec.pixels, spec.uc, 3.3, seed=0)
     rng = np.random.default_rng(5)
     offs = smap.offsets.copy()
-    cv = smap.params[1]
+    cv = smap.params.cv
     moved = np.abs(np.diff(offs, axis=1)) >= 2                    # not the specimen itself read on
     idx = np.nonzero(np.concatenate([moved, np.zeros((offs.shape[0], 1), bool)], axis=1) |
                      np.concatenate([np.zeros((offs.shape[0], 1), bool), moved], axis=1))
     ident = np.zeros(offs.shape, bool)
     for a in range(smap.band[-1]):                       # keep the identity cells: they read in place
-        z = smap.params[4] + smap.phase[a] + np.arange(offs.shape[1]) * cv
+        z = smap.params.z0 + smap.phase[a] + np.arange(offs.shape[1]) * cv
         ident[a] = (z >= -0.5 * spec.height - 1e-6) & (z < 0.5 * spec.height - 1e-6)
     pick = ~ident[idx]
     offs[idx[0][pick], idx[1][pick]] = rng.choice(np.unique(smap.offsets[~ident]), int(pick.sum()))
-    rand = synthmap.SynthMap(**{**smap.__dict__, "offsets": offs})
-    (mi, me_), (ri, re_) = synthmap.join_mismatch(smap), synthmap.join_mismatch(rand)
+    rand = synthesis.SynthesisMap(**{**smap.__dict__, "offsets": offs})
+    (mi, me_), (ri, re_) = _join_mismatch(smap), _join_mismatch(rand)
     print(f"ring mismatch at joins: inside {mi:.2f} px (random windows {ri:.2f}), beyond {me_:.2f} px ({re_:.2f})")
     assert mi < 0.7 * ri and me_ < 0.8 * re_, (mi, ri, me_, re_)
 
@@ -237,8 +261,8 @@ def test_bake_reads_the_prepared_specimen(tmp_path):
     assert s["enlarge_method"] == "synthesize" and s["enlarge"] > 1.5
     assert s["px_per_unit"] == pytest.approx(384 / 0.5)          # ring scale kept
     spec = sp.load(str(path), centre_u=192.0)
-    smap = synthmap.build(spec.pixels, spec.uc, s["enlarge"], seed=2)
-    big, ucb = synthmap.materialise(spec.pixels, spec.uc, smap)
+    smap = synthesis.build(spec.pixels, spec.uc, s["enlarge"], seed=2)
+    big, ucb = synthesis.materialise(spec.pixels, spec.uc, smap)
     mesh, texture = load_baked(out)
     src = trimesh.load(str(mesh_path), process=False, force="mesh")
     bounds = np.array([src.vertices.min(0), src.vertices.max(0)])
@@ -278,7 +302,7 @@ def test_prepare_cli(tmp_path):
 
 def test_20m_beam_synthesize_within_memory(tmp_path):
     """The 20 m beam (C ~ 17 on the default specimen) bakes with --enlarge synthesize; the whole
-    process stays under 1.5 GB peak RSS (here at 256^2; issue 17 measured the default 2048^2)."""
+    process stays under 1.5 GB peak RSS (here at 256^2; also measured at the default 2048^2)."""
     mesh_path = tmp_path / "beam.glb"
     trimesh.creation.box((20.0, 3.0, 2.0)).export(mesh_path)
     out = tmp_path / "beam_wood.glb"
@@ -295,7 +319,7 @@ def _extension_side(spec, smap, c, n, wt):
     """The enlarged specimen's half at theta = wt pi (0: the right half, 1: the left), all C x H rows,
     radii from the specimen's usable radius out n px, looked up as a bake looks it up (mode blend)."""
     z = np.arange(int(c * spec.height)) + 0.5 - 0.5 * c * spec.height
-    return synthmap.lookup(spec.pixels, spec.uc, smap, spec.usable_radius + np.arange(n)[None, :] + 0.5, z[:, None], wt)
+    return synthesis.lookup(spec.pixels, spec.uc, smap, spec.usable_radius + np.arange(n)[None, :] + 0.5, z[:, None], wt)
 
 
 SHARED_RADIAL = [
@@ -319,7 +343,7 @@ def test_shared_photos_extension(fname):
         pytest.skip(f"{path} is not here")
     spec = sp.load(str(path))
     c = 2.0
-    smap = synthmap.build(spec.pixels, spec.uc, c, seed=0)
+    smap = synthesis.build(spec.pixels, spec.uc, c, seed=0)
     lo, hi = smap.rim
     u = int(round(spec.uc))
     rims = (spec.pixels[:, u + lo:u + hi], spec.pixels[:, u - hi:u - lo][:, ::-1])
@@ -336,11 +360,12 @@ def test_shared_photos_extension(fname):
 
 
 def _predicted_knots(smap, d, half_w, z_range, angle, margin=40):
-    """Where each placed branch crosses the flat board (`synthmap.board` at distance d, normal at
+    """Where each placed branch crosses the flat board (`synthesis.board` at distance d, normal at
     `angle`) as (row, col), on both sides of eq. 3's fold (azimuths +-phi pi), with its radius there,
     where it starts growing and where it is grown (r_start + ramp)."""
     out = []
-    for z0, phi, slope, r_start, *_, ramp in smap.knots:
+    for kn in smap.knots:
+        z0, phi, slope, r_start, ramp = kn[KNOT_Z0], kn[KNOT_PHI], kn[KNOT_SLOPE], kn[KNOT_R_START], kn[KNOT_RAMP]
         for beta in (phi * math.pi, -phi * math.pi):
             cosd = math.cos(beta - angle)
             if cosd < 0.2:
@@ -358,7 +383,7 @@ def _ring_surface(spec, smap, r, zr):
     theta 0 .. pi), looked up as a bake looks it up (mode blend)."""
     z = np.arange(int(zr[0]), int(zr[1])) + 0.5
     arc = np.arange(int(math.pi * r)) + 0.5
-    return synthmap.lookup(spec.pixels, spec.uc, smap, r, z[:, None], (arc / (math.pi * r))[None, :])
+    return synthesis.lookup(spec.pixels, spec.uc, smap, r, z[:, None], (arc / (math.pi * r))[None, :])
 
 
 def _boards(smap, spec, c, angle, knots=None):
@@ -368,10 +393,10 @@ def _boards(smap, spec, c, angle, knots=None):
     half_w = 600
     zr = (-0.5 * c * spec.height, 0.5 * c * spec.height)
     kn = smap.knots if knots is None else knots
-    with_k = synthmap.SynthMap(**{**smap.__dict__, "knots": kn})
-    none = synthmap.SynthMap(**{**smap.__dict__, "knots": kn[:0], "knot_z": smap.knot_z[:0]})
-    b = synthmap.board(spec.pixels, spec.uc, with_k, d, half_w, zr, angle=angle)
-    b0 = synthmap.board(spec.pixels, spec.uc, none, d, half_w, zr, angle=angle)
+    with_k = synthesis.SynthesisMap(**{**smap.__dict__, "knots": kn})
+    none = synthesis.SynthesisMap(**{**smap.__dict__, "knots": kn[:0], "knot_z": smap.knot_z[:0]})
+    b = synthesis.board(spec.pixels, spec.uc, with_k, d, half_w, zr, angle=angle)
+    b0 = synthesis.board(spec.pixels, spec.uc, none, d, half_w, zr, angle=angle)
     want = [p for p in _predicted_knots(with_k, d, half_w, zr, angle) if p[2] > p[4]]
     return b, b0, want, (d, half_w, zr)
 
@@ -386,8 +411,8 @@ def test_knots_are_placed_branches_distinct_and_aperiodic(c):
     without knots, at the crossings); their heights have no period (gaps as irregular as a Poisson
     process's: a grid's would have none); a specimen with no knots gets none."""
     spec = sp.load("walnut_knotty")
-    smap = synthmap.build(spec.pixels, spec.uc, c, seed=0)
-    assert len(synthmap.source_knots(spec.pixels, spec.uc)) >= len(me.knots(spec.pixels)) // 2 > 0
+    smap = synthesis.build(spec.pixels, spec.uc, c, seed=0)
+    assert len(synthesis.source_knots(spec.pixels, spec.uc)) >= len(me.knots(spec.pixels)) // 2 > 0
     n_want = n_found = 0
     for angle in (0.0, math.pi / 2, math.pi):
         b, b0, want, (d, half_w, zr) = _boards(smap, spec, c, angle)
@@ -415,17 +440,17 @@ def test_knots_are_placed_branches_distinct_and_aperiodic(c):
     print(f"  ring surface r = {0.8 * c * spec.usable_radius:.0f}: {len(found)} knots, similarity "
           f"{me.knot_similarity(rs, found):.3f}, in the knots' own signal {me.knot_similarity(lr, found):.3f}")
     assert len(found) >= 6 and me.knot_similarity(rs, found) <= 0.9 and me.knot_similarity(lr, found) <= 0.9
-    gaps = np.diff(np.sort(smap.knots[:, 0]))
+    gaps = np.diff(np.sort(smap.knots[:, KNOT_Z0]))
     assert gaps.size >= 8 and gaps.std() / gaps.mean() > 0.5, gaps      # a grid: 0, Poisson: 1
     plain = sp.load("pine_straight")
-    assert synthmap.build(plain.pixels, plain.uc, c).knots.shape[0] == 0
+    assert synthesis.build(plain.pixels, plain.uc, c).knots.shape[0] == 0
 
 
 def _knot_signal(spec, smap, r, zr):
     """(ring surface of radius r, the knots' own signal there: log luminance ratio to the same surface
     without knots, the knots found on it where that signal is a knot's)."""
     rs = _ring_surface(spec, smap, r, zr)
-    none = synthmap.SynthMap(**{**smap.__dict__, "knots": smap.knots[:0], "knot_z": smap.knot_z[:0]})
+    none = synthesis.SynthesisMap(**{**smap.__dict__, "knots": smap.knots[:0], "knot_z": smap.knot_z[:0]})
     lr = np.log(np.maximum(me.luminance(rs), 1e-6) / np.maximum(me.luminance(_ring_surface(spec, none, r, zr)), 1e-6))
     found = [p for p in me.knots(rs) if lr[max(0, p[0] - 6):p[0] + 7, max(0, p[1] - 6):p[1] + 7].min() < -0.2]
     return rs, lr, found
@@ -436,11 +461,11 @@ def test_knot_similarity_catches_copied_knots_on_a_ring_surface():
     flips and full size, its knots on a ring surface correlate above 0.9, in the wood and in the
     knots' own signal."""
     spec = sp.load("walnut_knotty")
-    smap = synthmap.build(spec.pixels, spec.uc, 3.3, seed=0)
+    smap = synthesis.build(spec.pixels, spec.uc, 3.3, seed=0)
     kn = smap.knots.copy()
-    kn[:, 4:9] = kn[0, 4:9]
-    kn[:, 9] = 1e-3                # no bud: every knot at full size
-    rs, lr, found = _knot_signal(spec, synthmap.SynthMap(**{**smap.__dict__, "knots": kn}),
+    kn[:, KNOT_SCALE_X:KNOT_SOURCE + 1] = kn[0, KNOT_SCALE_X:KNOT_SOURCE + 1]   # scales, flips and source
+    kn[:, KNOT_RAMP] = 1e-3        # no bud: every knot at full size
+    rs, lr, found = _knot_signal(spec, synthesis.SynthesisMap(**{**smap.__dict__, "knots": kn}),
                                  0.8 * 3.3 * spec.usable_radius, (-0.5 * 3.3 * spec.height, 0.5 * 3.3 * spec.height))
     print(f"the same knot everywhere: similarity {me.knot_similarity(rs, found):.3f}, "
           f"in the knots' own signal {me.knot_similarity(lr, found):.3f}")
@@ -451,7 +476,7 @@ def test_filtered_taps_through_the_map_equal_point_taps_under_one_px():
     """Each cell's tap is filtered at its own source window and blended with the point path's
     weights, so a footprint within 1 px gives the point sample (every filter), a larger one differs."""
     spec = sp.load("walnut_knotty")
-    smap = synthmap.build(spec.pixels, spec.uc, 2.0)
+    smap = synthesis.build(spec.pixels, spec.uc, 2.0)
     rng = np.random.default_rng(0)
     n = 4000
     r = rng.uniform(0, 2 * spec.usable_radius, n).astype(np.float32)
@@ -460,12 +485,12 @@ def test_filtered_taps_through_the_map_equal_point_taps_under_one_px():
     wt = rng.uniform(0, 1, n).astype(np.float32)
     spec4 = prepare_specimen(spec.pixels)
     point = np.empty((n, 3), np.float32)
-    gather_points(spec4, 1, u1, u2, v, wt, smap.args(), no_prefilter().args(), 0.0, point)
+    synthesis_points(spec4, smap.args(), no_prefilter().args(spec4), 1, Lookup(u1, u2, v, wt), 0.0, point)
     for name in ("box", "sat", "aniso", "trilinear"):
         pf = prefilter.prepare(name, spec.pixels)
         for half, same in ((0.5, True), (2.0, False)):
             got = np.empty((n, 3), np.float32)
-            gather_points(spec4, 1, u1, u2, v, wt, smap.args(), pf.args(), half, got)
+            synthesis_points(spec4, smap.args(), pf.args(spec4), 1, Lookup(u1, u2, v, wt), half, got)
             err = float(np.abs(got - point).max())
             assert (err < 1e-5) if same else (err > 0.01), (name, half, err)
 
@@ -529,7 +554,7 @@ def _ring_slope(img, x0, bounds):
 
 
 def test_extension_continues_the_rims_colour_drift():
-    """Radial growth with the colour drift of the rim (issue 17): on a specimen whose colour drifts
+    """Radial growth with the colour drift of the rim: on a specimen whose colour drifts
     outward (pine, times exp(+-0.003 r)) the extension's first rim width of rings drifts as the rim
     does (slope of the rings' log mean luminance, 3 seeds, within 35 % of the rim's, bounded to 0.25
     over the rim's width by design), and is flat beyond it (the drift stops after one rim width).
@@ -542,7 +567,7 @@ def test_extension_continues_the_rims_colour_drift():
                            path="mem", centre_u=w / 2)
         got, flat, none = [], [], []
         for seed in (0, 1, 2):
-            smap = synthmap.build(spec.pixels, spec.uc, 2.0, seed=seed)
+            smap = synthesis.build(spec.pixels, spec.uc, 2.0, seed=seed)
             lo, hi = smap.rim
             wd, e0, u = hi - lo, smap.ext_start, int(round(spec.uc))
             rim = _ring_slope(spec.pixels[:, u + lo:u + hi], lo, smap.rings)
@@ -550,12 +575,12 @@ def test_extension_continues_the_rims_colour_drift():
             sh = smap.shift                       # the extension's rings: runs of one shift in the ring table
             eb = np.array([i for i in range(e0 + 1, e0 + 3 * wd) if sh[i] != sh[i - 1]], np.float64)
             c0 = int(math.floor(spec.uc * 2)) + e0
-            ext, _ = synthmap.materialise(spec.pixels, spec.uc, smap, columns=(c0, c0 + 3 * wd))
+            ext, _ = synthesis.materialise(spec.pixels, spec.uc, smap, columns=(c0, c0 + 3 * wd))
             got.append(_ring_slope(ext, e0, eb[eb < e0 + wd + 3]))
             flat.append(_ring_slope(ext, e0, eb[eb > hi + wd]))
-            off = synthmap.SynthMap(**{**smap.__dict__, "params": np.concatenate([smap.params[:12], [0, 0, 0],
-                                                                                  smap.params[15:]])})
-            ext0, _ = synthmap.materialise(spec.pixels, spec.uc, off, columns=(c0, c0 + wd + 3))
+            off = synthesis.SynthesisMap(**{**smap.__dict__, "params": smap.params._replace(drift_r=0.0, drift_g=0.0,
+                                                                                            drift_b=0.0)})
+            ext0, _ = synthesis.materialise(spec.pixels, spec.uc, off, columns=(c0, c0 + wd + 3))
             none.append(_ring_slope(ext0, e0, eb[eb < e0 + wd + 3]))
         g, f, n = np.mean(got), np.mean(flat), np.mean(none)
         print(f"k={k}: rim slope x width {rim * wd:.3f} (bounded {want * wd:.3f}), extension {g * wd:.3f}, "

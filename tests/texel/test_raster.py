@@ -21,15 +21,16 @@ def test_affine_map_reproduces_corners_and_barycentric_points():
     q, geom, ok = triangle_setup(uv, faces, pts, res)
     assert ok.all()
     for f in range(len(faces)):
-        x0, dx, dy = geom[f, 2:5], geom[f, 5:8], geom[f, 8:11]
+        x0, dx, dy = geom.x0[f], geom.dxdx[f], geom.dxdy[f]
+        q0x, q0y = geom.q0[f]
         for k in range(3):
             # X(q_k) = X0 + dXdx (x - q0x) + dXdy (y - q0y) must be the corner itself
-            got = x0 + dx * (q[f, k, 0] - geom[f, 0]) + dy * (q[f, k, 1] - geom[f, 1])
+            got = x0 + dx * (q[f, k, 0] - q0x) + dy * (q[f, k, 1] - q0y)
             assert np.allclose(got, pts[faces[f, k]], atol=1e-9)
         # and a barycentric interior point maps to the barycentric mix of the corners
         w = rng.dirichlet([1, 1, 1])
         qx, qy = w @ q[f]
-        got = x0 + dx * (qx - geom[f, 0]) + dy * (qy - geom[f, 1])
+        got = x0 + dx * (qx - q0x) + dy * (qy - q0y)
         assert np.allclose(got, w @ pts[faces[f]], atol=1e-9)
     # texel y runs down: v = 1 is row 0
     assert np.allclose(q[..., 1], (1 - uv[faces, 1]) * res)
@@ -38,7 +39,7 @@ def test_affine_map_reproduces_corners_and_barycentric_points():
 def test_degenerate_uv_triangles_are_never_rasterised():
     uv = np.array([[0.1, 0.1], [0.5, 0.5], [0.9, 0.9]])      # collinear in UV
     q, geom, ok = triangle_setup(uv, np.array([[0, 1, 2]]), np.eye(3), 64)
-    assert not ok[0] and not geom[0, 5:].any()
+    assert not ok[0] and not geom.dxdx[0].any() and not geom.dxdy[0].any()
     plan = TexelPlan(uv, np.array([[0, 1, 2]]), np.eye(3), 64, 16, 2)
     assert len(plan.items) == 0
 

@@ -108,7 +108,7 @@ def test_one_thread_equals_threads(atlas_plan, monkeypatch):
     for serial in (1 << 40, 0):
         monkeypatch.setattr(baker, "SERIAL_SAMPLES", serial)
         rgb, mask, count = baker.bake_texture(plan, 4, spec, 128.0, 2, amps, freqs)
-        _, _, _, maps = baker.bake_pbr(plan, 4, spec, 128.0, 2, amps, freqs, frames, fin)
+        _, _, _, maps = baker.bake_pbr(plan, 4, spec, 128.0, 2, amps, freqs, frames=frames, finish=fin)
         runs.append((rgb, mask, count, maps))
     (a, b) = runs
     assert a[2] == b[2] and np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])

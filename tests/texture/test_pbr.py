@@ -1,4 +1,4 @@
-"""PBR maps (issue 15): roughness, normal and anisotropy maps baked beside the colour.
+"""PBR maps: roughness, normal and anisotropy maps baked beside the colour.
 
 Everything is read back from the written GLB, as a viewer reads it: the images, and POSITION,
 NORMAL, TANGENT, TEXCOORD_0 and the indices, decoded with the glTF conventions (v down, bitangent
@@ -347,20 +347,20 @@ def test_frame_table_turns_by_the_placement_rotation():
     for q in (Rotation.from_euler("xyz", [10, 70, -30], degrees=True).as_matrix(),
               np.diag([1.0, -1.0, 1.0]) @ Rotation.from_euler("z", 40, degrees=True).as_matrix()):
         x = 137.0 * v @ q.T + np.array([5.0, -2.0, 40.0])
-        fr = frame_table(x, v, f, n, tg).astype(np.float64)
+        fr = frame_table(x, v, f, n, tg)
         nn = n / np.linalg.norm(n, axis=1, keepdims=True)
         co = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
         uo = (co / np.linalg.norm(co, axis=1, keepdims=True))[:, None, :]
-        for k, attr in enumerate((nn, tg[:, :3], b)):
+        for got, attr in zip((fr.normal, fr.tangent, fr.bitangent), (nn, tg[:, :3], b)):
+            got = got.astype(np.float64)
             w = attr[f]                                              # (F, 3 corners, 3)
             if np.linalg.det(q) < 0:                                 # the mirror in the face plane first
                 w = w - 2.0 * np.sum(w * uo, axis=2, keepdims=True) * uo
             want = w @ q.T
-            got0 = fr[:, 9 + 9 * k: 12 + 9 * k]
-            assert np.abs(got0 - want[:, 0]).max() < 1e-5
-            assert np.abs(fr[:, 12 + 9 * k: 15 + 9 * k] - (want[:, 1] - want[:, 0])).max() < 1e-5
+            assert np.abs(got[:, 0] - want[:, 0]).max() < 1e-5                 # at corner a
+            assert np.abs(got[:, 1] - (want[:, 1] - want[:, 0])).max() < 1e-5  # its difference to corner b
         # barycentric map: W (P_b - P_a) = (1, 0), W (P_c - P_a) = (0, 1)
-        w = fr[:, 3:9].reshape(-1, 2, 3)
+        w = fr.bary.astype(np.float64)
         e1 = x[f[:, 1]] - x[f[:, 0]]
         e2 = x[f[:, 2]] - x[f[:, 0]]
         assert np.allclose(np.einsum("fij,fj->fi", w, e1), [1.0, 0.0], atol=1e-4)

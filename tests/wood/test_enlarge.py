@@ -85,6 +85,6 @@ def test_huge_enlargement_is_not_refused(tmp_path):
     summary = bake_file(mesh_path, out, BakeOptions(resolution=64, samples=1))
     assert summary["specimen"]["enlarge"] > 10
     assert out.is_file()
-    t = summary["timings"]                      # every second accounted for (issue 12): the stages
+    t = summary["timings"]                      # every second accounted for: the stages
     stages = sum(v for k, v in t.items() if k != "total_s")   # sum to >= 95 % of the total
     assert "enlarge_s" in t and stages >= 0.95 * t["total_s"], t

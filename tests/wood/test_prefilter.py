@@ -1,4 +1,4 @@
-"""Area sampling (issue #8): footprints, prefilter tables, and the default bake against a dense
+"""Area sampling: footprints, prefilter tables, and the default bake against a dense
 reference (32 x 32 point samples per texel) on an aliasing and a non-aliasing case."""
 
 from __future__ import annotations
@@ -15,7 +15,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import aliasing  # noqa: E402
 
+from bake.texel.raster import TriangleMaps  # noqa: E402
+from bake.wood import footprint as fpm  # noqa: E402
 from bake.wood import prefilter as pf  # noqa: E402
+from bake.wood import pyramid, taps  # noqa: E402
 from bake.errors import UsageError  # noqa: E402
 from bake.pipeline import BakeOptions  # noqa: E402
 from bake.wood.model import PAPER_PERTURB, bilinear  # noqa: E402
@@ -157,7 +160,7 @@ def test_footprint_matches_finite_differences():
     for x, y in _off_pith(rng, 200, 400, 50):
         hx = rng.normal(0, 0.5, 3)
         hy = rng.normal(0, 0.5, 3)
-        rho_m, dux, duy, dvx, dvy = pf.footprint(x, y, *hx, *hy, amps, freqs, 3)
+        rho_m, dux, duy, dvx, dvy = fpm.footprint(x, y, hx, hy, amps, freqs, 3)
         if abs(y) < 2.0:   # theta = atan2(|y|, x) folds at y = 0: the gradient jumps there
             continue
         eps = 1e-4
@@ -178,7 +181,7 @@ def test_footprint_folds_at_the_pith():
     amps = np.zeros(0, np.float32)
     freqs = np.zeros(0, np.float32)
     for x, y in ((0.0, 0.0), (0.1, -0.05), (0.3, 0.2)):
-        rho_m, dux, duy, _, _ = pf.footprint(x, y, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, amps, freqs, 0)
+        rho_m, dux, duy, _, _ = fpm.footprint(x, y, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), amps, freqs, 0)
         r = math.hypot(x, y)
         e = abs(dux) + abs(duy)
         assert rho_m - e == pytest.approx(0.0, abs=1e-9)        # the interval starts at the pith
@@ -190,10 +193,11 @@ def test_pyramid_levels_are_area_averages_at_odd_sizes():
     rng = np.random.default_rng(0)
     spec = rng.random((37, 53, 3)).astype(np.float32)
     for kernel in ("box", "tent"):
-        pyr, levels, scales = pf.build_pyramid(spec, kernel)
-        assert tuple(levels[-1, 1:]) == (1, 1)
-        assert tuple(levels[1, 1:]) == (27, 19)
-        top = pyr[levels[-1, 0]]
+        pyr, levels, scales = pyramid.build_pyramid(spec, kernel)
+        size = [pyramid.LEVEL_WIDTH, pyramid.LEVEL_HEIGHT]
+        assert tuple(levels[-1, size]) == (1, 1)
+        assert tuple(levels[1, size]) == (27, 19)
+        top = pyr[levels[-1, pyramid.LEVEL_OFFSET]]
         # area averages keep the mean up to the clamped edge weights of odd sizes
         np.testing.assert_allclose(top, spec.reshape(-1, 3).mean(0), atol=0.02)
 
@@ -204,13 +208,13 @@ def test_sat_one_pixel_box_is_the_bilinear_tap():
 
     rng = np.random.default_rng(1)
     spec = rng.random((20, 30, 3)).astype(np.float32)
-    sat = pf.build_sat(spec)
+    sat = pyramid.build_sat(spec)
 
     @njit
     def taps(sat, us, vs):
         out = np.empty((us.shape[0], 3))
         for k in range(us.shape[0]):
-            r, g, b = pf.tap_sat(sat, pf.SAT_MARGIN, us[k], vs[k], 0.5, 0.5)
+            r, g, b = taps.tap_sat(sat, pyramid.SAT_MARGIN, us[k], vs[k], 0.5, 0.5)
             out[k] = (r, g, b)
         return out
 
@@ -231,7 +235,7 @@ def test_filter_option_validated_and_reported(cases, folder):
 
 
 def test_footprint_of_a_tabulated_ring_shape():
-    """Disc specimens tabulate eta(phi) at the full angle (wood.shape_eta): the footprint takes its
+    """Disc specimens tabulate eta(phi) at the full angle (wood.model.shape_eta): the footprint takes its
     derivative, with no fold at y = 0."""
     from bake.wood.model import shape_eta
 
@@ -246,7 +250,7 @@ def test_footprint_of_a_tabulated_ring_shape():
     rng = np.random.default_rng(5)
     for x, y in _off_pith(rng, 100, 300, 60):
         h = rng.normal(0, 0.5, 3)
-        _, du, dv_zero, _, _ = pf.footprint(x, y, *h, 0.0, 0.0, 0.0, tab, empty, n)
+        _, du, dv_zero, _, _ = fpm.footprint(x, y, h, np.zeros(3), tab, empty, n)
         eps = 1e-3
         fd = _along(rho, x, y, h, eps)
         assert abs(du) == pytest.approx(abs(fd), rel=0.05, abs=0.02)
@@ -270,13 +274,13 @@ def _box_taps(spec, max_half, us, vs, hus, hvs):
 
     spec4 = prepare_specimen(spec)
     base = spec4.reshape(-1, 4)
-    pyr, rows = pf.build_box_levels(spec, pf.box_levels_needed(max_half))
+    pyr, rows = pyramid.build_box_levels(spec, pyramid.box_levels_needed(max_half))
 
     @njit
     def taps(base, pyr, rows, us, vs, hus, hvs):
         out = np.empty((us.shape[0], 3))
         for k in range(us.shape[0]):
-            r, g, b = pf.tap_box(base, pyr, rows, np.float32(us[k]), np.float32(vs[k]),
+            r, g, b = taps.tap_box(base, pyr, rows, np.float32(us[k]), np.float32(vs[k]),
                                  np.float32(hus[k]), np.float32(hvs[k]))
             out[k] = (r, g, b)
         return out
@@ -292,9 +296,9 @@ def test_box_is_the_exact_pixel_integral_up_to_its_span():
     n = 400
     us = rng.uniform(-6, 56, n)
     vs = rng.uniform(-6, 46, n)
-    hus = rng.uniform(0.5, pf.BOX_SPAN / 2, n)
-    hvs = rng.uniform(0.5, pf.BOX_SPAN / 2, n)
-    got, rows = _box_taps(spec, pf.BOX_SPAN / 2, us, vs, hus, hvs)
+    hus = rng.uniform(0.5, pyramid.BOX_SPAN / 2, n)
+    hvs = rng.uniform(0.5, pyramid.BOX_SPAN / 2, n)
+    got, rows = _box_taps(spec, pyramid.BOX_SPAN / 2, us, vs, hus, hvs)
     assert rows.shape[0] == 1          # nothing that wide needs a coarse level: no table is built
     for k in range(n):
         u = min(max(us[k], -0.5), 50.5)
@@ -331,33 +335,40 @@ def test_box_on_coarse_levels():
     assert np.abs(got - ref).max() < 0.03         # the pixels are uniform in [0, 1]: sd 0.29
 
 
+def _maps(dxdx, dxdy):
+    """raster.TriangleMaps with these Jacobians (the rest unused here)."""
+    n = len(dxdx)
+    return TriangleMaps(np.zeros((n, 2)), np.zeros((n, 3)), np.asarray(dxdx, np.float64), np.asarray(dxdy, np.float64))
+
+
 def test_sub_grid_merges_only_box_grids_of_large_cells():
     """Filter box merges 4 x 4 grids of >= 1 px cells to 2 x 2; finer grids, smaller cells and other
     filters keep n x n."""
-    geom = np.zeros((2, 11))
-    geom[0, 5], geom[0, 9] = 8.0, 6.0          # cells of 2 x 1.5 px at n = 4
-    geom[1, 5], geom[1, 9] = 8.0, 3.0          # 0.75 px along y: not merged
-    np.testing.assert_array_equal(pf.sub_grid(geom, 4, "box"), [2, 4])
-    np.testing.assert_array_equal(pf.sub_grid(geom, 8, "box"), [8, 8])
-    np.testing.assert_array_equal(pf.sub_grid(geom, 4, "sat"), [4, 4])
-    np.testing.assert_array_equal(pf.sub_grid(geom, 1, "box"), [1, 1])
+    dxdx, dxdy = np.zeros((2, 3)), np.zeros((2, 3))
+    dxdx[0, 0], dxdy[0, 1] = 8.0, 6.0          # cells of 2 x 1.5 px at n = 4
+    dxdx[1, 0], dxdy[1, 1] = 8.0, 3.0          # 0.75 px along y: not merged
+    geom = _maps(dxdx, dxdy)
+    np.testing.assert_array_equal(fpm.sub_grid(geom, 4, "box"), [2, 4])
+    np.testing.assert_array_equal(fpm.sub_grid(geom, 8, "box"), [8, 8])
+    np.testing.assert_array_equal(fpm.sub_grid(geom, 4, "sat"), [4, 4])
+    np.testing.assert_array_equal(fpm.sub_grid(geom, 1, "box"), [1, 1])
 
 
 def test_footprint_bound_holds():
     """footprint_bound is >= every half width the footprint gives for the triangles' cells."""
     rng = np.random.default_rng(6)
     amps, freqs = _paper_terms()
-    geom = np.zeros((50, 11))
-    geom[:, 5:11] = rng.normal(0, 6, (50, 6))
+    jac = rng.normal(0, 6, (50, 6))
+    geom = _maps(jac[:, :3], jac[:, 3:])
     for samples in (1, 16, 64):
         n = int(round(math.sqrt(samples)))
-        sub = pf.sub_grid(geom, n, "box")
-        bound = pf.footprint_bound(geom, sub, amps, freqs)
+        sub = fpm.sub_grid(geom, n, "box")
+        bound = fpm.footprint_bound(geom, sub, amps, freqs)
         worst = 0.0
         for t in range(50):
-            h = geom[t, 5:11] / (2 * sub[t])
+            hx, hy = geom.dxdx[t] / (2 * sub[t]), geom.dxdy[t] / (2 * sub[t])
             for x, y in rng.uniform(-30, 30, (40, 2)):
-                _, dux, duy, dvx, dvy = pf.footprint(x, y, *h, amps, freqs, 3)
+                _, dux, duy, dvx, dvy = fpm.footprint(x, y, hx, hy, amps, freqs, 3)
                 worst = max(worst, math.hypot(dux, duy), abs(dux) + abs(duy), abs(dvx) + abs(dvy))
         assert worst <= bound, (samples, worst, bound)
 
@@ -366,23 +377,24 @@ def test_footprint_skip_bound_holds():
     """Where the baker skips the footprint pass (baker._needs_footprints is False), the footprint
     really is within the 1 px box that equals the plain tap: every half width <= 1/2."""
     from bake.texture.bake import _needs_footprints
+    from bake.wood.model import Batch
 
     rng = np.random.default_rng(7)
     amps, freqs = _paper_terms()
-    g, k = pf.footprint_gain(amps, freqs)
+    g, k = fpm.footprint_gain(amps, freqs)
     skipped = 0
     for _ in range(3000):
         x, y = rng.uniform(-3, 3, 2) * 10.0 ** rng.uniform(-2, 2)
-        geom = np.zeros((1, 11))
-        geom[0, 5:11] = rng.normal(0, 1.0, 6) * 10.0 ** rng.uniform(-1, 0.5)
-        fp = np.zeros((6, 1), np.float32)
-        fp[5, 0] = 0.125                                   # 4 x 4 cells
+        jac = rng.normal(0, 1.0, 6) * 10.0 ** rng.uniform(-1, 0.5)
+        dxdx, dxdy = jac[:3], jac[3:]
+        fp = np.zeros((fpm.FP_ROWS, 1), np.float32)
+        fp[fpm.FP_HALF, 0] = 0.125                                   # 4 x 4 cells
         px, py = np.array([x], np.float32), np.array([y], np.float32)
-        cj = np.array([np.linalg.norm(geom[0, 5:8]) + np.linalg.norm(geom[0, 8:11])], np.float32)
-        if _needs_footprints(cj, np.zeros(1, np.int32), fp, px, py, 0, 1, g, k):
+        pts = Batch(px, py, *(np.zeros(1, np.float32) for _ in range(5)))
+        cj = np.array([np.linalg.norm(dxdx) + np.linalg.norm(dxdy)], np.float32)
+        if _needs_footprints(cj, np.zeros(1, np.int32), fp, pts, 0, 1, g, k):
             continue
         skipped += 1
-        h = geom[0, 5:11] * 0.125
-        _, dux, duy, dvx, dvy = pf.footprint(float(px[0]), float(py[0]), *h, amps, freqs, 3)
+        _, dux, duy, dvx, dvy = fpm.footprint(float(px[0]), float(py[0]), dxdx * 0.125, dxdy * 0.125, amps, freqs, 3)
         assert abs(dux) + abs(duy) <= 0.5 + 1e-6 and abs(dvx) + abs(dvy) <= 0.5 + 1e-6
     assert skipped > 300          # the bound is not vacuous
