@@ -132,9 +132,9 @@ def shape_eta(x, y, tab):
 # The baker hands the wood a batch of texture-space points (all sub-samples of a row of texels) and
 # gets linear colours back. Two passes: `wood_coords` is pure arithmetic without gathers (branch-free,
 # so LLVM vectorises it: AVX2/AVX-512 where present) and turns each point into the two specimen
-# lookups (u1, u2, v) and the blend weight theta/pi; `wood_gather` then does the bilinear taps from
-# the specimen prepared once by `prepare_specimen`. A prefiltered lookup (footprint per sample) slots in as an extra per-sample input to
-# `wood_gather`.
+# lookups (u1, u2, v) and the blend weight theta/pi; `wood_gather_one` then does the bilinear taps from
+# the specimen prepared once by `prepare_specimen` (a prefiltered lookup, footprint per sample, takes
+# its place: bake.wood.prefilter.gather_filtered).
 
 _ATAN_C = (0.9999994161532377, -0.3333022301899926, 0.19951119254101682, -0.1393327518544935,
            0.09709477935293026, -0.056882765989498464, 0.022568219028797385, -0.004257820308311106)
@@ -290,7 +290,9 @@ def tap_axis(u, lim):
 @njit(cache=True, error_model="numpy")
 def bilerp(c00, c10, c01, c11, fx, gx, fy, gy):
     """The bilinear weighting: the one formula of every tap in the package (specimen, latewood,
-    pyramid level, push-pull, synthesis low-pass, preview texture; each keeps its own addressing).
+    pyramid level, push-pull, synthesis low-pass, preview texture). Addressing: `tap_axis` for the
+    specimen, `bilinear_axis` for pyramid and push-pull levels; the synthesis low-pass and the
+    preview's repeating texture clamp their own ways.
     Rows lerped by fx (gx = 1 - fx), then across by fy (gy = 1 - fy), in the numpy statement's order
     (`bilinear`). A plain compiled function: LLVM inlines it where it is called."""
     return (c00 * gx + c10 * fx) * gy + (c01 * gx + c11 * fx) * fy

@@ -211,7 +211,7 @@ def test_sat_one_pixel_box_is_the_bilinear_tap():
     sat = pyramid.build_sat(spec)
 
     @njit
-    def taps(sat, us, vs):
+    def sat_taps(sat, us, vs):
         out = np.empty((us.shape[0], 3))
         for k in range(us.shape[0]):
             r, g, b = taps.tap_sat(sat, pyramid.SAT_MARGIN, us[k], vs[k], 0.5, 0.5)
@@ -220,7 +220,7 @@ def test_sat_one_pixel_box_is_the_bilinear_tap():
 
     us = rng.uniform(-3, 33, 500)
     vs = rng.uniform(-3, 23, 500)
-    np.testing.assert_allclose(taps(sat, us, vs), bilinear(spec, us, vs), atol=2e-5)
+    np.testing.assert_allclose(sat_taps(sat, us, vs), bilinear(spec, us, vs), atol=2e-5)
 
 
 def test_filter_option_validated_and_reported(cases, folder):
@@ -277,7 +277,7 @@ def _box_taps(spec, max_half, us, vs, hus, hvs):
     pyr, rows = pyramid.build_box_levels(spec, pyramid.box_levels_needed(max_half))
 
     @njit
-    def taps(base, pyr, rows, us, vs, hus, hvs):
+    def box_taps(base, pyr, rows, us, vs, hus, hvs):
         out = np.empty((us.shape[0], 3))
         for k in range(us.shape[0]):
             r, g, b = taps.tap_box(base, pyr, rows, np.float32(us[k]), np.float32(vs[k]),
@@ -285,7 +285,7 @@ def _box_taps(spec, max_half, us, vs, hus, hvs):
             out[k] = (r, g, b)
         return out
 
-    return taps(base, pyr, rows, us, vs, hus, hvs), rows
+    return box_taps(base, pyr, rows, us, vs, hus, hvs), rows
 
 
 def test_box_is_the_exact_pixel_integral_up_to_its_span():
