@@ -19,7 +19,7 @@ from pathlib import Path
 
 import trimesh
 
-import bake.pipeline as pipeline_mod
+import bake.pipeline.stages as pipeline_mod
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
 

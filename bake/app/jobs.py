@@ -21,13 +21,15 @@ def run_asset(index: int, input_path: str, output: str, options, texel_progress=
     """Bake one asset; every failure becomes a record (one-line error and its exit code)."""
     # heavy (numba kernels): imported when the first asset runs, so a pool worker has sized numba's
     # thread pool (batch._init_worker) before the kernels load
-    from bake.pipeline import bake_file
+    from bake.app.ahead import CompileAhead
+    from bake.pipeline import bake_file  # as above
 
     t0 = time.perf_counter()
     rec = {"index": index, "input": input_path, "outputs": [], "status": "failed", "error": None,
            "exit_code": 0, "seconds": 0.0, "summary": None}
     try:
-        rec["summary"] = bake_file(input_path, output, options, progress=texel_progress)
+        with CompileAhead() as ahead:   # a first run compiles the kernels on the second core meanwhile
+            rec["summary"] = bake_file(input_path, output, options, progress=texel_progress, watch=ahead)
         rec["outputs"] = list(rec["summary"]["outputs"])
         rec["status"] = "baked"
     except WoodbakeError as exc:
@@ -42,7 +44,9 @@ def run_asset(index: int, input_path: str, output: str, options, texel_progress=
         if os.environ.get("WOODBAKE_DEBUG") and multiprocessing.parent_process() is None:
             raise
         first = (str(exc).strip().splitlines() or [""])[0]
-        rec["error"] = f"internal error ({type(exc).__name__}: {first[:200]}); please report it"
+        stage = getattr(exc, "woodbake_stage", None)   # the pipeline stage it came from
+        where = f" in the {stage} stage" if stage else ""
+        rec["error"] = f"internal error{where} ({type(exc).__name__}: {first[:200]}); please report it"
         rec["exit_code"] = 1
     rec["seconds"] = round(time.perf_counter() - t0, 4)
     return rec

@@ -74,16 +74,17 @@ def colour_bytes(texture: np.ndarray, texture_format: str, fmt: str) -> tuple[by
     return png, coded
 
 
-def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | os.PathLike, parts=None,
-                 gltf=None, name: str = "wood", up: str = "y", png: bytes | None = None, pbr: dict | None = None,
-                 texture_format: str = "png", coded: bytes | None = None) -> list[str]:
-    """Write the baked asset (world-space arrays, OBJ-style UVs) to `path`; returns every file written.
+def export_asset(geom, texture: np.ndarray, path: str | os.PathLike, *, parts=None, gltf=None, name: str = "wood",
+                 up: str = "y", png: bytes | None = None, pbr: dict | None = None, texture_format: str = "png",
+                 coded: bytes | None = None) -> list[str]:
+    """Write the baked asset to `path`; returns every file written. `geom` holds world-space
+    `vertices`, `faces`, `normals` and OBJ-style `uv` (an atlas).
 
     GLB / glTF: written here (`bake.export.gltf`): the input's scene when `gltf` (its `GltfInfo`) is known
     (nodes, names, transforms, one mesh per input mesh with one primitive per input primitive),
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
     input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
-    `pbr`: the PBR maps of `bake.texture.pbr` (None: the colour-only asset, as before); see bake.export.pbr.
+    `pbr`: the PBR maps of `bake.texture.pbr` (None: the colour-only asset); see bake.export.pbr.
     `texture_format`: png, jpeg or webp for every texture; `coded`: the colour already in that format
     (`colour_bytes`).
     """
@@ -95,8 +96,8 @@ def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | 
     if tf == "png" or (tf == "webp" and fmt != "obj"):
         png = png if png is not None else png_bytes(texture)
     if fmt == "obj":
-        files = export(textured_mesh(vertices, faces, normals, uv, texture), texture, path, parts=parts,
-                       png=png if tf == "png" else coded, suffix=SUFFIX[tf])
+        files = export(textured_mesh(geom.vertices, geom.faces, geom.normals, geom.uv, texture), texture, path,
+                       parts=parts, png=png if tf == "png" else coded, suffix=SUFFIX[tf])
         if pbr is not None:
             files += obj_maps(path, pbr, tf)
         return files
@@ -105,9 +106,8 @@ def export_asset(vertices, faces, normals, uv, texture: np.ndarray, path: str | 
         extra = gltf_extra(pbr, "jpeg" if tf == "jpeg" else "png")
     if tf == "webp":
         webp = [coded] + ([encode(img, "webp", "data") for img in map_images(pbr)] if pbr is not None else [])
-    doc, binary = gltf_mod.scene_doc(vertices, np.asarray(faces), normals, uv, parts or [], gltf,
-                                     coded if tf == "jpeg" else png, name, up, extra=extra,
-                                     mime=MIME["jpeg" if tf == "jpeg" else "png"], webp=webp)
+    doc, binary = gltf_mod.scene_doc(geom, parts or [], gltf, coded if tf == "jpeg" else png, name=name, up=up,
+                                     extra=extra, mime=MIME["jpeg" if tf == "jpeg" else "png"], webp=webp)
     data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
     write_bytes_atomic(path, data)
     return [str(path)]

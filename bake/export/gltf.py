@@ -99,13 +99,13 @@ class _Buffer:
         return len(self.accessors) - 1
 
 
-def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray, rot: np.ndarray | None,
-               tangents=None) -> dict:
-    """One triangle primitive of `faces` (world-space arrays), in the frame `to_local` (4x4 world -> node).
-    `tangents` (V, 4): also a TANGENT attribute, turned like directions (w flips with a mirroring frame)."""
+def _primitive(buf: _Buffer, geom, faces, to_local: np.ndarray, rot: np.ndarray | None, tangents=None) -> dict:
+    """One triangle primitive of `faces` of `geom` (world-space vertices, normals, uv), in the frame
+    `to_local` (4x4 world -> node). `tangents` (V, 4): also a TANGENT attribute, turned like
+    directions (w flips with a mirroring frame)."""
     used, inverse = np.unique(faces.reshape(-1), return_inverse=True)
-    v = np.asarray(vertices, np.float64)[used]
-    n = np.asarray(normals, np.float64)[used]
+    v = np.asarray(geom.vertices, np.float64)[used]
+    n = np.asarray(geom.normals, np.float64)[used]
     if not np.allclose(to_local, np.eye(4)):
         v = v @ to_local[:3, :3].T + to_local[:3, 3]
         n = n @ np.linalg.inv(to_local[:3, :3])          # normals: inverse-transpose of to_local
@@ -114,7 +114,7 @@ def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray,
     length = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), [0.0, 0.0, 1.0]).astype(np.float32)
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    t = np.asarray(uv, np.float64)[used]
+    t = np.asarray(geom.uv, np.float64)[used]
     t = np.column_stack([t[:, 0], 1.0 - t[:, 1]]).astype(np.float32)   # glTF: v down
     v32 = v.astype(np.float32)
     idx = inverse.reshape(-1).astype(np.uint32)
@@ -129,72 +129,83 @@ def _primitive(buf: _Buffer, vertices, faces, normals, uv, to_local: np.ndarray,
             "material": 0, "mode": 4}
 
 
-def scene_doc(vertices, faces, normals, uv, parts, info: GltfInfo | None, png: bytes, name: str,
-              up: str = "y", extra: dict | None = None, mime: str = "image/png",
-              webp: list[bytes] | None = None) -> tuple[dict, bytes]:
-    """The glTF JSON and binary buffer of the baked asset (the input's scene when `info` is known).
+def _input_scene(buf: _Buffer, geom, parts, info: GltfInfo, rot, tangents):
+    """The input's own scene: its nodes (names, TRS or matrix, children, cameras, extras) and one mesh per
+    input mesh with one primitive per input primitive, in each node's local frame.
+    Returns (nodes, meshes, cameras, scenes, scene index)."""
+    faces = np.asarray(geom.faces)
+    doc = info.doc
+    nodes, meshes = [], []
+    for node in doc.get("nodes", []):
+        keep = {k: copy.deepcopy(node[k]) for k in ("name", "children", "matrix", "translation", "rotation",
+                                                     "scale", "camera", "extras") if k in node}
+        if "matrix" in keep and np.allclose(np.asarray(keep["matrix"], np.float64), np.eye(4).reshape(-1)):
+            del keep["matrix"]
+        nodes.append(keep)
+    by_node: dict[int, list] = {}
+    for p in parts:
+        if p.gltf is not None:
+            by_node.setdefault(p.gltf[0], []).append(p)
+    for i, node in enumerate(nodes):
+        got = sorted(by_node.get(i, []), key=lambda p: p.gltf[1])
+        if not got:
+            continue
+        src = doc["meshes"][doc["nodes"][i]["mesh"]]
+        mesh = {"primitives": []}
+        if src.get("name") is not None:
+            mesh["name"] = src["name"]
+        if isinstance(src.get("extras"), dict):
+            mesh["extras"] = copy.deepcopy(src["extras"])
+        to_local = np.linalg.inv(got[0].transform)
+        for p in got:
+            mesh["primitives"].append(_primitive(buf, geom, faces[p.face_start:p.face_stop], to_local, rot, tangents))
+        meshes.append(mesh)
+        node["mesh"] = len(meshes) - 1
+    if rot is not None:
+        for node in nodes:
+            _conjugate_node(node, rot, "camera" in node)
+    scenes_in = doc.get("scenes") or [{"nodes": [i for i in range(len(nodes))
+                                                 if not any(i in n.get("children", []) for n in nodes)]}]
+    scene_index = int(doc.get("scene", 0)) if doc.get("scenes") else 0
+    scenes = [{k: copy.deepcopy(s[k]) for k in ("name", "nodes", "extras") if k in s} for s in scenes_in]
+    return nodes, meshes, doc.get("cameras"), scenes, scene_index
+
+
+def _part_scene(buf: _Buffer, geom, parts, name: str, rot, tangents):
+    """A node and a mesh per part (or one for the whole asset), each in its part's frame.
+    Returns (nodes, meshes, cameras, scenes, scene index) like `_input_scene`."""
+    faces = np.asarray(geom.faces)
+    nodes, meshes = [], []
+    for p in parts or [None]:
+        sel = faces if p is None else faces[p.face_start:p.face_stop]
+        label = name if p is None else p.name
+        tf = np.eye(4) if p is None else np.asarray(p.transform, np.float64)
+        meshes.append({"name": label, "primitives": [_primitive(buf, geom, sel, np.linalg.inv(tf), rot, tangents)]})
+        node = {"name": label, "mesh": len(meshes) - 1}
+        if not np.allclose(tf, np.eye(4)):
+            node["matrix"] = [float(c) for c in tf.T.reshape(-1)]
+            if rot is not None:
+                _conjugate_node(node, rot, False)
+        nodes.append(node)
+    return nodes, meshes, None, [{"nodes": list(range(len(nodes)))}], 0
+
+
+def scene_doc(geom, parts, info: GltfInfo | None, image: bytes, *, name: str, up: str = "y",
+              extra: dict | None = None, mime: str = "image/png", webp: list[bytes] | None = None) -> tuple[dict, bytes]:
+    """The glTF JSON and binary buffer of the baked asset: `geom` (world-space vertices, faces, normals,
+    uv: an atlas) in the input's scene when `info` is known, else a node per part of `parts`.
     `extra` (bake.export.pbr.gltf_extra): the PBR maps' tangents, material and images.
-    `png`: the colour image's bytes, of type `mime` (PNG or JPEG: every image of a bake has one type).
+    `image`: the colour image's bytes, of type `mime` (PNG or JPEG: every image of a bake has one type).
     `webp`: the WebP of every image (colour first, then the maps in order): each texture's `source`
     stays the PNG (the fallback) and `extensions.EXT_texture_webp.source` names the WebP."""
     rot = UP_Z_TO_Y if up == "z" else None
     tangents = extra["tangents"] if extra else None
     buf = _Buffer()
-    meshes: list[dict] = []
     if info is not None:
-        doc = info.doc
-        nodes = []
-        for node in doc.get("nodes", []):
-            keep = {k: copy.deepcopy(node[k]) for k in ("name", "children", "matrix", "translation", "rotation",
-                                                         "scale", "camera", "extras") if k in node}
-            if "matrix" in keep and np.allclose(np.asarray(keep["matrix"], np.float64), np.eye(4).reshape(-1)):
-                del keep["matrix"]
-            nodes.append(keep)
-        by_node: dict[int, list] = {}
-        for p in parts:
-            if p.gltf is not None:
-                by_node.setdefault(p.gltf[0], []).append(p)
-        for i, node in enumerate(nodes):
-            got = sorted(by_node.get(i, []), key=lambda p: p.gltf[1])
-            if not got:
-                continue
-            src = doc["meshes"][doc["nodes"][i]["mesh"]]
-            mesh = {"primitives": []}
-            if src.get("name") is not None:
-                mesh["name"] = src["name"]
-            if isinstance(src.get("extras"), dict):
-                mesh["extras"] = copy.deepcopy(src["extras"])
-            to_local = np.linalg.inv(got[0].transform)
-            for p in got:
-                mesh["primitives"].append(_primitive(buf, vertices, faces[p.face_start:p.face_stop], normals, uv,
-                                                     to_local, rot, tangents))
-            meshes.append(mesh)
-            node["mesh"] = len(meshes) - 1
-        cameras = doc.get("cameras")
-        if rot is not None:
-            for node in nodes:
-                _conjugate_node(node, rot, "camera" in node)
-        scenes_in = doc.get("scenes") or [{"nodes": [i for i in range(len(nodes))
-                                                     if not any(i in n.get("children", []) for n in nodes)]}]
-        scene_index = int(doc.get("scene", 0)) if doc.get("scenes") else 0
-        scenes = [{k: copy.deepcopy(s[k]) for k in ("name", "nodes", "extras") if k in s} for s in scenes_in]
+        nodes, meshes, cameras, scenes, scene_index = _input_scene(buf, geom, parts or [], info, rot, tangents)
     else:
-        nodes, cameras = [], None
-        groups = parts or [None]
-        for p in groups:
-            sel = faces if p is None else faces[p.face_start:p.face_stop]
-            label = name if p is None else p.name
-            tf = np.eye(4) if p is None else np.asarray(p.transform, np.float64)
-            meshes.append({"name": label, "primitives": [_primitive(buf, vertices, sel, normals, uv,
-                                                                    np.linalg.inv(tf), rot, tangents)]})
-            node = {"name": label, "mesh": len(meshes) - 1}
-            if not np.allclose(tf, np.eye(4)):
-                node["matrix"] = [float(c) for c in tf.T.reshape(-1)]
-                if rot is not None:
-                    _conjugate_node(node, rot, False)
-            nodes.append(node)
-        scenes, scene_index = [{"nodes": list(range(len(nodes)))}], 0
-    image_view = buf.view(png)
+        nodes, meshes, cameras, scenes, scene_index = _part_scene(buf, geom, parts or [], name, rot, tangents)
+    image_view = buf.view(image)
     out = {"asset": {"version": "2.0", "generator": "woodbake"},
            "scene": scene_index, "scenes": scenes, "nodes": nodes, "meshes": meshes,
            "materials": [{"name": "wood", "pbrMetallicRoughness": {

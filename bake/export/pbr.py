@@ -55,7 +55,7 @@ def map_images(pbr: dict) -> list[np.ndarray]:
 
 
 def gltf_extra(pbr: dict, fmt: str = "png") -> dict:
-    """What bake.gltf.scene_doc needs of a PBR bake: tangents (when a map needs them), material, images
+    """What bake.export.gltf.scene_doc needs of a PBR bake: tangents (when a map needs them), material, images
     (encoded as `fmt`: png or jpeg; webp's fallback is the PNG, its WebP images come by `add_webp`)."""
     mat, _, used = material(pbr["maps"], pbr["finish"])
     if fmt == "jpeg" and "metallicRoughnessTexture" in mat["pbrMetallicRoughness"]:

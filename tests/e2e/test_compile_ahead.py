@@ -1,4 +1,5 @@
-"""A first run compiles the tile kernel in a forked child while the unwrap runs (pipeline._compile_ahead).
+"""A first run compiles the tile kernel in a forked child while the unwrap runs (bake.app.ahead, a
+pipeline Watch the program passes to every bake).
 
 The child must compile exactly the kernel the bake then calls (else the first run compiles it twice),
 must not change a byte of the output, and must never outlive the bake, failed or not.
@@ -13,6 +14,7 @@ import sys
 import numpy as np
 import pytest
 
+from bake.app import ahead as ahead_mod
 from bake.errors import WoodbakeError
 from bake.mesh import load as mesh_mod
 from bake.options import BakeOptions
@@ -26,17 +28,22 @@ SMALL = dict(resolution=64, samples=1, padding=4)
 @pytest.fixture
 def ahead_pids(monkeypatch):
     """The pids of the compile-ahead children started during a test."""
-    import bake.pipeline as pipeline
-    pids, real = [], pipeline._compile_ahead
+    pids, real = [], ahead_mod.start
 
     def recording(mesh, options):
         got = real(mesh, options)
         if got is not None:
-            pids.append(got.pid)
+            pids.append(got)
         return got
 
-    monkeypatch.setattr(pipeline, "_compile_ahead", recording)
+    monkeypatch.setattr(ahead_mod, "start", recording)
     return pids
+
+
+def _bake(mesh, opts):
+    """bake_mesh as the program runs it: with the compile-ahead watching."""
+    with ahead_mod.CompileAhead() as ahead:
+        return bake_mesh(mesh, opts, watch=ahead)
 
 
 def _reaped(pid: int) -> bool:
@@ -54,9 +61,9 @@ def test_compile_ahead_changes_nothing_and_is_reaped(monkeypatch, maps, ahead_pi
     mesh = mesh_mod.load(BOX)
     opts = BakeOptions(maps=maps, **SMALL)
     monkeypatch.setenv("WOODBAKE_COMPILE_AHEAD", "off")
-    plain = bake_mesh(mesh, opts)
+    plain = _bake(mesh, opts)
     monkeypatch.setenv("WOODBAKE_COMPILE_AHEAD", "always")
-    ahead = bake_mesh(mesh, opts)
+    ahead = _bake(mesh, opts)
     assert np.array_equal(plain.texture, ahead.texture)
     for k, v in (plain.pbr or {}).get("images", {}).items():
         assert (v is None and ahead.pbr["images"][k] is None) or np.array_equal(v, ahead.pbr["images"][k]), k
@@ -71,7 +78,7 @@ def test_compile_ahead_child_is_stopped_when_the_bake_fails(monkeypatch, ahead_p
     mesh = mesh_mod.load(BOX)
     mesh.uv = None
     with pytest.raises(WoodbakeError, match="no UVs to keep"):
-        bake_mesh(mesh, BakeOptions(uv="keep", **SMALL))
+        _bake(mesh, BakeOptions(uv="keep", **SMALL))
     assert len(ahead_pids) == 1 and _reaped(ahead_pids[0]), ahead_pids
 
 

@@ -12,7 +12,7 @@ MUTANTS = [
     dict(name="kernel-perturbation-dropped", why="perturbation dropped in the kernel",
          patches=[("bake/wood/model.py", "        rr = u1[s] * (_F1 + u2[s])", "        rr = u1[s]")]),
     dict(name="pipeline-amps-zeroed", python_only=True, why="perturbation amplitudes zeroed in the pipeline (outside the kernel)",
-         patches=[("bake/pipeline.py", "    amps, freqs = params.terms()\n",
+         patches=[("bake/pipeline/stages.py", "    amps, freqs = params.terms()\n",
                    "    amps, freqs = params.terms()\n    amps = amps * np.float32(0.0)\n")]),
     dict(name="srgb-average", why="samples averaged in sRGB instead of linear light",
          patches=[("bake/texture/bake.py", "@njit(cache=True, error_model=\"numpy\")\ndef _bake_tile(",
@@ -33,7 +33,7 @@ MUTANTS = [
                    "                owner = -1\n")]),
     # --- our own --------------------------------------------------------------------------------
     dict(name="centre-u-ignored", python_only=True, why="--centre-u / the catalogue centre line ignored (w_s / 2 used)",
-         patches=[("bake/pipeline.py", "bake_texture(plan, options.samples, spec.pixels, spec.uc,",
+         patches=[("bake/pipeline/stages.py", "bake_texture(plan, options.samples, spec.pixels, spec.uc,",
                    "bake_texture(plan, options.samples, spec.pixels, spec.width / 2.0,")]),
     dict(name="v-sign-flipped", why="v = h_s/2 - z instead of + z",
          patches=[("bake/wood/model.py", "        v[s] = half_h + pz[s]", "        v[s] = half_h - pz[s]")]),

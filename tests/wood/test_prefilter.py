@@ -17,7 +17,7 @@ import aliasing  # noqa: E402
 
 from bake.wood import prefilter as pf  # noqa: E402
 from bake.errors import UsageError  # noqa: E402
-from bake.pipeline import BakeOptions  # noqa: E402
+from bake.options import BakeOptions  # noqa: E402
 from bake.wood.model import PAPER_PERTURB, bilinear  # noqa: E402
 
 RES = 64   # 8 specimen px per texel
