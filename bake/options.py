@@ -50,7 +50,7 @@ class BakeOptions:
     flatten: bool = False                # divide out low-frequency uneven lighting of the specimen photo
     specimen_kind: str | None = None     # radial | disc (end-grain photo); None = catalogue kind, else radial
     pith: tuple[float, float] | None = None  # disc pith, image px from the top-left; None = catalogue or detected
-    enlarge: str = "bspline"             # eq. 7: bspline (rings grow) | synthesize (quilting, ring scale kept)
+    enlarge: str = "bspline"             # eq. 7: bspline (rings grow) | synthesize (texture synthesis, ring scale kept)
     up: str = "y"                        # the input's up axis: z = turn to glTF's +Y up on glTF export (OBJ keeps it)
     maps: str = "auto"                   # maps baked (bake.texture.pbr): auto = base,roughness,normal (+anisotropy if glossy); base = colour only
     finish: str = "raw"                  # raw | oiled | varnished (bake.texture.pbr.FINISHES)
@@ -173,7 +173,8 @@ HELP = {
     "flatten": "Divide out low-frequency uneven lighting of the specimen photo.",
     "specimen_kind": "radial (a cut through the pith) or disc (an end-grain cross-section). Default: catalogue, else radial.",
     "pith": "Disc pith X,Y in image px from the top-left (default: catalogue, else detected).",
-    "enlarge": "Eq. 7 when the object outgrows the specimen: B-spline resize (rings grow) or quilting (ring scale kept).",
+    "enlarge": "Eq. 7 when the object outgrows the specimen: B-spline resize (rings grow) or texture synthesis at lookup "
+              "time (ring scale kept).",
     "units": "Mesh units, for specimens of known physical width: auto (glTF = m, others unknown), none, m, cm, mm, in, ft.",
     "resolution": "Texture size in texels (square).",
     "samples": "Samples per texel, a square number; 1 = texel centre.",

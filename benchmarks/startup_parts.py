@@ -6,7 +6,7 @@
   (`pbr.prepare_pbr_specimen(pixels, cached_latewood(pixels))`, what every bake did) against
   `specimen.library.cached_prepared` (mapped from the cache; the content hash included);
 - numba: numba's scan of the installed packages for extensions (`entrypoints.init_all`) and the
-  import of cffi its typing registry makes, which the woodbake program skips (app.cli._light_numba_start);
+  import of cffi its typing registry makes, which the woodbake program skips (app.startup.light_numba_start);
 - deflate: the PNG deflate of a baked 2048² colour texture (examples/vase.obj, 1 sample) on one
   thread, zlib at level 6 against ISA-L at level 2 (bake.export.png.codec), with the sizes.
 """

@@ -297,7 +297,7 @@ class _DaskRunner:
         try:
             # optional: Dask (pip install 'woodbake[dask]'), only for --engine dask
             from bake.app.dask import DaskEngine
-        except ImportError:   # pragma: no cover - engine_dask itself guards the dask import
+        except ImportError:   # pragma: no cover - bake.app.dask itself guards the dask import
             raise UsageError("--engine dask needs Dask: pip install 'woodbake[dask]'") from None
         self.engine = DaskEngine(**kw)
 
@@ -316,6 +316,25 @@ def make_engine(engine: str = "local", *, jobs=None, scheduler=None, shared_fs=F
     if engine == "dask":
         return _DaskRunner(scheduler=scheduler, jobs=jobs, shared_fs=shared_fs, dashboard=dashboard)
     return LocalEngine(jobs, texel_progress)
+
+
+def choose_engine(engine: str | None, scheduler: str | None = None, *, shared_fs=False, dashboard=False) -> str:
+    """The engine the command line's flags ask for: dask with a --scheduler, else --engine (local by
+    default); UsageError for flags that contradict it."""
+    if scheduler is not None and engine == "local":
+        raise UsageError("--scheduler runs the batch on Dask: drop --engine local (or the --scheduler)")
+    engine = "dask" if scheduler is not None else (engine or "local")
+    if (shared_fs or dashboard) and engine != "dask":
+        raise UsageError(f"--{'shared-fs' if shared_fs else 'dashboard'} only applies to --engine dask "
+                         "(or --scheduler)")
+    return engine
+
+
+def failure(record: dict) -> WoodbakeError:
+    """A failed asset's record as the error it was: its one-line message and exit code."""
+    err = WoodbakeError(record["error"])
+    err.exit_code = record["exit_code"] or 1
+    return err
 
 
 # ---------------------------------------------------------------- the batch

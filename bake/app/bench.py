@@ -54,9 +54,8 @@ def make_mesh(name: str, folder: Path) -> Path:
 def _child_bake(mesh: str, res: int, samples: int, out: str) -> dict:
     """One bake in this (child) process: the pipeline's timings, plus CPU time and peak RSS."""
 
-    opts = BakeOptions(resolution=res, samples=samples, uv="unwrap")
-    if hasattr(opts, "filter"):          # the contract's point samples (issue 3), not area sampling
-        opts.filter = os.environ.get("WOODBAKE_BENCH_FILTER", "none")
+    # point samples (the mapping contract's), not area sampling, unless WOODBAKE_BENCH_FILTER names a filter
+    opts = BakeOptions(resolution=res, samples=samples, uv="unwrap", filter=os.environ.get("WOODBAKE_BENCH_FILTER", "none"))
     c0 = time.process_time()
     s = bake_file(mesh, out, opts)
     cpu = time.process_time() - c0
@@ -141,6 +140,7 @@ def unwrap_tradeoffs(meshes=("20k", "100k", "1k"), resolution=2048, padding=8, r
         "R/4 + max_cost 4": ({"max_cost": 4.0}, {"resolution": resolution // 4, "padding": max(1, padding // 4)}),
     }
     rows = []
+    echo("| mesh | xatlas options | seconds | utilisation | charts |\n|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in meshes:
             m = mesh_mod.check(mesh_mod.load(make_mesh(name, Path(tmp))))

@@ -26,8 +26,6 @@ from bake.export.asset import OUTPUT_FORMATS
 from bake.options import BakeOptions, parse_pair, parse_perturb
 
 BATCH_DEFAULTS = {"jobs": None, "format": None, "skip_existing": False}
-# Bake options whose CLI parameter has another name.
-PARAM_OF = {"uv": "uv_mode", "repair": "no_repair", "format": "fmt"}
 
 
 @dataclasses.dataclass
@@ -46,6 +44,23 @@ class Settings:
         out = {k: (_plain(v)) for k, v in dataclasses.asdict(self.options).items()}
         out.update(jobs=self.jobs, format=self.format, skip_existing=self.skip_existing)
         return out
+
+    def checked_options(self):
+        """The bake options, validated, refusing a ring perturbation the mode would ignore."""
+        options = self.options.validate()
+        check_perturb_used(options, self.sources.get("perturb", "default"))
+        return options
+
+
+def check_perturb_used(options, source: str) -> None:
+    """Refuse a ring perturbation that would be ignored: given terms (not the default, not none)
+    with --mode revolve or blend, which have none (eq. 2, eq. 3). `source`: where the terms came from."""
+    if options.mode == "perturbed" or not options.perturb or source == "default":
+        return
+    terms = ",".join(f"{a:g}:{f:g}" for a, f in options.perturb)
+    where = f"--perturb {terms}" if source == "command line" else f"perturb = {terms!r} ({source})"
+    raise UsageError(f"{where} would be ignored: mode {options.mode} has no ring perturbation "
+                     "(use --mode perturbed, or --perturb none)")
 
 
 def _plain(v):
@@ -88,10 +103,16 @@ def read_table(path: str | os.PathLike) -> dict:
     return data
 
 
-def _fields() -> dict:
-
+def field_hints() -> dict:
+    """Each BakeOptions field's type hint, in field order."""
     hints = typing.get_type_hints(BakeOptions)
     return {f.name: hints.get(f.name) for f in dataclasses.fields(BakeOptions)}
+
+
+def base_type(hint):
+    """A type hint without its None: `float | None` -> float."""
+    args = typing.get_args(hint) if typing.get_origin(hint) in (typing.Union, types.UnionType) else ()
+    return next((a for a in args if a is not type(None)), None) if args else hint
 
 
 def _number(v, where: str) -> float:
@@ -111,10 +132,9 @@ def coerce(key: str, value, hint, where: str):
         if isinstance(value, list) and all(isinstance(t, list) and len(t) == 2 for t in value):
             return tuple((_number(a, where), _number(f, where)) for a, f in value)
         raise UsageError(f"{where} must be \"none\", \"paper\", \"A:alpha,...\" or a list of [A, alpha] pairs")
-    args = set(typing.get_args(hint)) if typing.get_origin(hint) in (typing.Union, types.UnionType) else set()
-    if value is None or (type(None) in args and value == ""):
+    if value is None or (value == "" and type(None) in typing.get_args(hint)):   # "" unsets an optional field
         return None
-    base = hint if not args else next((a for a in args if a is not type(None)), None)
+    base = base_type(hint)
     if typing.get_origin(base) is tuple and typing.get_args(base) == (float, float):   # offset, pith
         if isinstance(value, str):
             return parse_pair(value, where)
@@ -157,7 +177,7 @@ def config_values(config: str | os.PathLike | None = None, preset: str | None = 
             names = ", ".join(sorted(presets)) or "none defined"
             raise UsageError(f"--preset {preset} is not in {path} (presets: {names})")
         layers.append((presets[preset], f"{path} [presets.{preset}]"))
-    fields = _fields()
+    fields = field_hints()
     values, sources = {}, {}
     for layer, label in layers:
         for raw, value in layer.items():
@@ -205,15 +225,14 @@ def load_settings(options=None, explicit: typing.Iterable[str] = (), config: str
                     skip_existing=batch["skip_existing"], sources=src, files=files)
 
 
-def explicit_from_click(ctx) -> set:
-    """Option names the user gave on the command line (or in the environment) of a click command."""
-
+def explicit_from_click(ctx, key_of: dict | None = None) -> set:
+    """Setting names the user gave on the command line (or in the environment) of a click command:
+    its parameter names, or `key_of[parameter]` for a parameter named otherwise (no_repair -> repair)."""
     given = set()
-    names = dict((v, k) for k, v in PARAM_OF.items())
     for name in ctx.params:
         source = ctx.get_parameter_source(name)
         if source in (click.core.ParameterSource.COMMANDLINE, click.core.ParameterSource.ENVIRONMENT):
-            given.add(names.get(name, name))
+            given.add((key_of or {}).get(name, name))
     return given
 
 

@@ -202,15 +202,15 @@ _EXIT_HOOKED = False
 
 
 def _exit_quietly_at_shutdown() -> None:
-    """Once per worker process: silence library warnings (numba's, while it compiles) and, at interpreter exit, after the worker has closed, skip the
-    interpreter's final teardown. Libraries used from the worker's task thread (not its main
+    """Once per worker process: silence library warnings (numba's, while it compiles) and, at
+    interpreter exit, after the worker has closed, skip the interpreter's final teardown. Libraries used from the worker's task thread (not its main
     thread) can abort in their destructors there ("malloc_consolidate(): unaligned fastbin chunk"),
     after all work is done; nothing is lost by not running them."""
     global _EXIT_HOOKED
     if _EXIT_HOOKED:
         return
     _EXIT_HOOKED = True
-    if not os.environ.get("WOODBAKE_DEBUG"):   # as bake.app.cli.main: library warnings are not the user's business
+    if not os.environ.get("WOODBAKE_DEBUG"):   # as the woodbake program (bake.app.cli): library warnings are not the user's business
         warnings.simplefilter("ignore")
 
     def _quit():
@@ -226,7 +226,7 @@ def bake_remote(index: int, input_path: str, output: str, options, payload, spec
                 version: str) -> dict:
     """One asset on a worker. `payload` None: shared filesystem (paths used directly). Returns the
     record of `bake.app.jobs.run_asset`, with `worker`, and (no shared filesystem) `files`:
-    {output file name: bytes}; paths in it are still the worker's (`bake_local_paths` maps them)."""
+    {output file name: bytes}; paths in it are still the worker's (`_to_client` maps them)."""
 
     worker = distributed.get_worker().address
     _exit_quietly_at_shutdown()

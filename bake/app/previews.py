@@ -1,14 +1,22 @@
-"""Previews beside bakes (`--preview`): which PNG each baked asset gets, checked before any baking
-starts, and the renders written after it."""
+"""Pictures to look at: previews beside bakes (`--preview`: which PNG each baked asset gets, checked
+before any baking starts, and the renders written after it), of a baked asset (`woodbake preview`),
+and of a specimen enlarged as a bake sees it (`woodbake specimens prepare`)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import numpy as np
+
 from bake.app.batch import plan_outputs
+from bake.colour import linear_to_srgb8
 from bake.errors import UsageError, WoodbakeError
 from bake.export.asset import FORMATS
 from bake.export.encode import SUFFIX
+from bake.export.png import encode_png
+from bake.files import write_bytes_atomic
+from bake.specimen import library as sp
 
 
 def check_png(png: Path, avoid: list[Path], label: str) -> None:
@@ -61,3 +69,45 @@ def write_previews(records, pngs, say=None) -> None:
                 outputs.append(str(png))
         if say is not None:
             say(f"wrote {png} (preview of {asset})")
+
+
+def preview_asset(asset: Path, output: Path | None, size: int, turntable: int) -> Path:
+    """Render a baked asset to a PNG (`woodbake preview`) and return the PNG: `output`, or
+    <stem>_preview.png in the folder `output` or, None, here. The request is checked first."""
+    if asset.suffix.lower() not in FORMATS:
+        raise UsageError(f"cannot preview {asset}: give a .glb, .gltf or .obj file")
+    if not 16 <= size <= 8192:
+        raise UsageError(f"--size {size} is out of range: use 16 to 8192 px")
+    if not 0 <= turntable <= 64:
+        raise UsageError(f"--turntable {turntable} is out of range: use 0 to 64 views")
+    columns = next(c for c in range(1, 9) if c * c >= max(turntable, 1))   # the sheet's grid (bake.preview.render)
+    if size * columns > 16384:
+        raise UsageError(f"--size {size} with --turntable {turntable} makes a sheet over 16384 px wide: "
+                         "use a smaller --size")
+    if output is None:
+        output = Path.cwd() / f"{asset.stem}_preview.png"
+    elif output.is_dir():
+        output = output / f"{asset.stem}_preview.png"
+    check_png(output, asset_files(asset), "-o")
+    from bake.preview.render import preview_file  # lazy: the renderer (and trimesh) only for this verb
+    preview_file(asset, output, size=size, turntable=turntable)
+    return output
+
+
+def write_enlarged_specimen(specimen: str, factor: float, method: str, seed: int, output: Path):
+    """Write `specimen` enlarged `factor` times as a bake sees it (eq. 7: bspline or synthesize) to the
+    PNG `output` (sRGB), to look at; returns (the specimen, the enlarged specimen)."""
+    if not (math.isfinite(factor) and 1.0 <= factor <= 1000.0):
+        raise UsageError(f"--enlarge {factor:g} must be a number from 1 to 1000 (C times the specimen's size)")
+    if Path(output).suffix.lower() != ".png":
+        raise UsageError(f"-o {output}: prepare writes PNG, use a .png name")
+    if not Path(output).parent.is_dir():
+        raise WoodbakeError(f"output folder {Path(output).parent} does not exist: create it or choose another -o")
+    spec = sp.load(specimen)
+    nw, nh = int(round(spec.width * factor)), int(round(spec.height * factor))
+    if nw * nh > sp.MAX_SPECIMEN_PIXELS:
+        raise WoodbakeError(f"the specimen enlarged {factor:g}x is {nw}x{nh} px, more than memory allows "
+                            f"({sp.MAX_SPECIMEN_PIXELS} px): use a smaller --enlarge")
+    big = sp.enlarge_bspline(spec, factor) if method == "bspline" else sp.enlarge_synthesize(spec, factor, seed)
+    write_bytes_atomic(output, encode_png(np.ascontiguousarray(linear_to_srgb8(np.clip(big.pixels[::-1], 0.0, 1.0)))))
+    return spec, big

@@ -9,12 +9,13 @@ import click
 from click.testing import CliRunner
 
 from bake import __version__
-from bake.app.cli import bake_cmd, cli
+from bake.app.bake_cmd import bake_cmd
+from bake.app.cli import cli
 from bake.options import HELP, BakeOptions, format_pair, parse_pair, parse_perturb
 
 # BakeOptions fields that are not CLI options of `woodbake bake` (set through the config or the API)
 NOT_OPTIONS = {"tile"}
-PARAM = {"uv": "uv_mode", "filter": "filt", "repair": "no_repair"}
+PARAM = {"repair": "no_repair"}
 
 
 def _params():

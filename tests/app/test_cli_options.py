@@ -591,7 +591,7 @@ def test_random_placement_and_seed(tmp_path, bar):
 
 def test_quiet_and_json_in_a_real_process(tmp_path, box):
     """-q: nothing on stdout or stderr; default: one `wrote` line; --json: strict JSON on stdout, no stderr."""
-    from bake.app.cli import COMPILE_NOTICE      # the one line a first run (cold kernel cache) may add
+    from bake.app.progress import COMPILE_NOTICE      # the one line a first run (cold kernel cache) may add
 
     def said(proc):
         return [ln for ln in proc.stderr.splitlines() if ln != COMPILE_NOTICE]
@@ -839,15 +839,16 @@ def test_readme_summary_fields_all_have_types():
 @pytest.mark.parametrize("program", [True, False])
 def test_light_numba_start_only_in_the_program(tmp_path, program):
     """The woodbake program sets numba up without CFFI support and without the extension scan
-    (app.cli._light_numba_start); cffi stays importable where installed, and a program that imports
+    (app.startup.light_numba_start); cffi stays importable where installed, and a program that imports
     bake as a library keeps numba's own start (CFFI support on where cffi is installed)."""
     code = f"""
 import sys
-import bake.app.cli as cli
+import bake.app.cli                # the program's imports first, as the woodbake script has them
+import bake.app.startup as startup
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
 if {program}:
-    cli._light_numba_start()
+    startup.light_numba_start()
 bake_file({str(ROOT / 'examples' / 'box.obj')!r}, {str(tmp_path / 'b.glb')!r}, BakeOptions(resolution=32, samples=1))
 import numba.core.typing.cffi_utils as cu, numba.core.entrypoints as ep
 try:
@@ -855,7 +856,7 @@ try:
     have = True
 except ImportError:
     have = False
-print(cu.SUPPORTED, ep._already_initialized, cli._NoCffiForNumba in sys.meta_path, have)
+print(cu.SUPPORTED, ep._already_initialized, startup.NoCffiForNumba in sys.meta_path, have)
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

@@ -103,3 +103,35 @@ def test_bake_uses_config_and_flags_take_precedence(project, tmp_path):
     assert summary["texture"]["width"] == 64 and summary["samples_per_texel"] == 1      # from pyproject
     assert summary["placement"]["mode"] == "revolve"                                    # the flag wins
     assert summary["placement"]["random"]["seed"] == 4 and summary["options"]["specimen_width"] == 3.0
+
+
+def test_every_flag_given_beats_the_config(project, tmp_path, monkeypatch):
+    """Flags win for options whose click parameter is named otherwise too (--filter, --uv, --no-repair,
+    --format): the command line's values reach the batch, each with its source "command line"."""
+    import bake.app.bake_cmd as bake_cmd
+    import bake.app.config as config
+
+    (project / "pyproject.toml").write_text(PYPROJECT + '\n[tool.woodbake.presets.other]\nfilter = "box"\nuv = "unwrap"\n'
+                                            'repair = true\nformat = "gltf"\ncharts = "xatlas"\n')
+    seen = {}
+    real = config.load_settings
+
+    def spy(*args, **kw):
+        seen["settings"] = real(*args, **kw)
+        return seen["settings"]
+
+    def stop(files, output, options, **kw):
+        seen["options"], seen["kw"] = options, kw
+        raise SystemExit(0)
+
+    monkeypatch.setattr(bake_cmd, "load_settings", spy)
+    monkeypatch.setattr(bake_cmd, "bake_batch", stop)
+    mesh = tmp_path / "tet.obj"
+    mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n")
+    res = CliRunner().invoke(cli, ["bake", str(mesh), "-o", str(tmp_path / "out"), "--preset", "other", "--filter", "sat",
+                                   "--uv", "keep", "--no-repair", "--format", "obj", "--charts", "fast"])
+    assert res.exit_code == 0, res.output
+    o, s = seen["options"], seen["settings"]
+    assert (o.filter, o.uv, o.repair, o.charts, seen["kw"]["fmt"]) == ("sat", "keep", False, "fast", "obj")
+    assert all(s.sources[k] == "command line" for k in ("filter", "uv", "repair", "charts", "format")), s.sources
+    assert s.sources["resolution"] == str(project / "pyproject.toml")

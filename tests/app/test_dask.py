@@ -1,4 +1,4 @@
-"""Batches on a Dask cluster (issue 16): a real scheduler and two workers started with the `dask`
+"""Batches on a Dask cluster: a real scheduler and two workers started with the `dask`
 CLI on 127.0.0.1 give the bytes and the report of `--jobs 1`; a worker SIGKILLed mid-asset loses
 nothing; an asset that kills its worker every time fails alone; a LocalCluster gets the files an
 OBJ refers to and a specimen image by path, without a shared filesystem."""

@@ -275,7 +275,7 @@ def test_odd_but_valid_specimen_bakes_the_same_wood(tmp_path, cube, case):
     out = tmp_path / "out.glb"
     proc = run_cli(cube, "-o", out, "-s", spec, *FAST, "--centre-u", "32", "--json")
     assert proc.returncode == 0, proc.stderr
-    from bake.app.cli import COMPILE_NOTICE    # the one line a first run (cold kernel cache) may say
+    from bake.app.progress import COMPILE_NOTICE    # the one line a first run (cold kernel cache) may say
     assert proc.stderr.replace(COMPILE_NOTICE, "").strip() == "", proc.stderr
     summary = json.loads(proc.stdout)
     assert (summary["specimen"]["width_px"], summary["specimen"]["height_px"]) == (64, 64)

@@ -1,0 +1,104 @@
+"""What `woodbake bake` shows on stderr while it runs: the first run's compile notice, a texel bar (one
+asset) or an asset bar (a batch) on a terminal, one line per asset, and a batch's totals."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from bake.texture.bake import kernels_cached
+
+COMPILE_NOTICE = "woodbake: compiling the bake kernels for this machine (first run only, about half a minute)"
+DISC_NOTE = "looks like an end-grain disc"   # the note of bake.specimen.library.load that the user sees
+
+
+def texel_bar(quiet: bool):
+    """(progress(done, total), close()) drawing a bar of baked texels on a terminal; (None, no-op)
+    with --quiet or without a terminal."""
+    if quiet or not sys.stderr.isatty():
+        return None, lambda: None
+    state = {}
+
+    def progress(done, total):
+        if done == 0:              # the bake is about to start (bake.texture.bake.bake_texture)
+            return
+        bar = state.get("bar")
+        if bar is None:
+            bar = click.progressbar(length=total, label="baking", file=sys.stderr)
+            bar.__enter__()
+            state["bar"] = bar
+        bar.update(done - bar.pos)
+
+    def close():
+        if "bar" in state:
+            state.pop("bar").__exit__(None, None, None)
+
+    return progress, close
+
+
+def kind_note(rec) -> str | None:
+    """The note of a specimen recognised as an end-grain disc (bake.specimen.library.load), if any."""
+    notes = (rec.get("summary") or {}).get("notes") or []
+    return next((n for n in notes if DISC_NOTE in n), None)
+
+
+class BakeDisplay:
+    """A bake's messages, as a context: entering says the compile notice (a first run) and opens the
+    batch's bar; `on_asset` is `bake_batch`'s callback, `texel` its texel progress (one asset only)."""
+
+    def __init__(self, total: int, *, is_batch: bool, quiet: bool, as_json: bool):
+        self.total, self.is_batch, self.quiet = total, is_batch, quiet
+        self.show = not quiet and not as_json          # the `wrote` and `skipped` lines
+        self.texel, self._close_texel = texel_bar(quiet) if not is_batch else (None, None)
+        self._bar = None
+
+    def __enter__(self) -> "BakeDisplay":
+        if not self.quiet and not kernels_cached():   # before anything runs: the compiling starts with the unwrap
+            click.echo(COMPILE_NOTICE, err=True)
+        if self.is_batch and sys.stderr.isatty() and not self.quiet:
+            self._bar = click.progressbar(length=self.total, label=f"baking {self.total} assets", file=sys.stderr)
+            self._bar.__enter__()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._close_texel is not None:
+            self._close_texel()
+        if self._bar is not None:
+            self._bar.__exit__(None, None, None)   # kept: `say` still clears the bar's line after it
+
+    def say(self, line: str) -> None:
+        """One line on stderr, over the bar's line when there is a bar."""
+        if self._bar is not None:
+            sys.stderr.write("\r\033[K")
+        click.echo(line, err=True)
+
+    def on_asset(self, rec, done, n) -> None:
+        where = f"[{done}/{n}] " if self.is_batch else ""
+        if self._close_texel is not None:
+            self._close_texel()  # end the single asset's texel bar before its line
+        if rec["status"] == "failed":
+            if self.is_batch:
+                self.say(f"woodbake: error: {rec['input']}: {rec['error']}")
+        elif self.show and rec["status"] == "skipped":
+            self.say(f"{where}skipped {rec['input']}: {rec['outputs'][0]} is up to date")
+        elif self.show:
+            tex = rec["summary"]["texture"]
+            self.say(f"{where}wrote {', '.join(rec['outputs'])} ({tex['width']}x{tex['height']}, "
+                     f"{rec['summary']['samples_per_texel']} samples/texel, {rec['seconds']:.2f} s)")
+        note = kind_note(rec)
+        if note and not self.quiet:
+            self.say(f"woodbake: note: {rec['input']}: {note}" if self.is_batch else f"woodbake: note: {note}")
+        if self._bar is not None:
+            self._bar.update(1)
+
+    def totals(self, report: dict) -> None:
+        """A batch's last line: how many assets baked, skipped and failed, in how long, on what."""
+        if self.quiet:
+            return
+        totals = report["totals"]
+        click.echo(f"{totals['baked']} baked, {totals['skipped']} skipped, {totals['failed']} failed of "
+                   f"{totals['assets']} assets in {totals['wall_s']:.1f} s "
+                   + (f"(--jobs {report['jobs']})" if report.get("engine", "local") == "local"
+                      else f"(dask, {report.get('workers')} worker{'' if report.get('workers') == 1 else 's'} at "
+                         f"{report.get('scheduler')})"), err=True)
