@@ -9,7 +9,6 @@ UV atlas so any viewer shows it.
 
 import hashlib
 import importlib
-import importlib.util
 import os
 import shutil
 import sys
@@ -65,47 +64,6 @@ def _numba_cache_dir() -> None:
 
 _numba_cache_dir()
 
-
-class _LightBlasCheck:
-    """A one-shot import hook: while numba.np.arraymath runs its module code, numba.np.linalg.ensure_blas
-    claims BLAS without importing scipy.linalg (issue 12). arraymath only records at import whether
-    BLAS is there (for np.dot and friends in compiled code, which woodbake's kernels do not use) and
-    that import costs ~0.15 s CPU of every process that loads a kernel; scipy is a dependency, so the
-    answer is the same. Compiled code that does use BLAS calls the real ensure_blas, restored at once."""
-
-    @staticmethod
-    def find_spec(name, path=None, target=None):
-        if name != "numba.np.arraymath" or os.environ.get("WOODBAKE_LIGHT_BLAS") == "off":
-            return None
-        sys.meta_path[:] = [f for f in sys.meta_path if f is not _LightBlasCheck]
-        spec = importlib.util.find_spec(name)
-        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
-            return spec
-        spec.loader = _ClaimBlas(spec.loader)
-        return spec
-
-
-class _ClaimBlas:
-    """The loader of numba.np.arraymath with ensure_blas a no-op while the module code runs."""
-
-    def __init__(self, loader):
-        self.loader = loader
-
-    def create_module(self, spec):
-        return self.loader.create_module(spec)
-
-    def exec_module(self, module):
-        linalg = importlib.import_module("numba.np.linalg")
-        real = linalg.ensure_blas
-        linalg.ensure_blas = lambda: None
-        try:
-            self.loader.exec_module(module)
-        finally:
-            linalg.ensure_blas = real
-
-
-if "numba.np.arraymath" not in sys.modules:
-    sys.meta_path.insert(0, _LightBlasCheck)
 
 # The Python API (see README "Pipelines"), imported on first use so `import bake` stays light
 # and pool workers can size numba's threads before the kernels load.

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import importlib
+import importlib.util
 import os
 import sys
 
@@ -27,10 +29,50 @@ class NoCffiForNumba:
         return None
 
 
+class LightBlasCheck:
+    """A one-shot import hook: while numba.np.arraymath runs its module code, numba.np.linalg.ensure_blas
+    claims BLAS without importing scipy.linalg. arraymath only records at import whether
+    BLAS is there (for np.dot and friends in compiled code, which woodbake's kernels do not use) and
+    that import costs ~0.15 s CPU of every process that loads a kernel; scipy is a dependency, so the
+    answer is the same. Compiled code that does use BLAS calls the real ensure_blas, restored at once."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name != "numba.np.arraymath" or os.environ.get("WOODBAKE_LIGHT_BLAS") == "off":
+            return None
+        sys.meta_path[:] = [f for f in sys.meta_path if f is not LightBlasCheck]
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        spec.loader = _ClaimBlas(spec.loader)
+        return spec
+
+
+class _ClaimBlas:
+    """The loader of numba.np.arraymath with ensure_blas a no-op while the module code runs."""
+
+    def __init__(self, loader):
+        self.loader = loader
+
+    def create_module(self, spec):
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module):
+        linalg = importlib.import_module("numba.np.linalg")
+        real = linalg.ensure_blas
+        linalg.ensure_blas = lambda: None
+        try:
+            self.loader.exec_module(module)
+        finally:
+            linalg.ensure_blas = real
+
+
 def light_numba_start() -> None:
     """The program's numba set-up: no CFFI support (`NoCffiForNumba`) and no scan of the installed
     packages for numba extensions (numba.core.entrypoints, 16 ms of the first kernel load; woodbake's
     kernels use none). WOODBAKE_LIGHT_NUMBA=off keeps numba's own start."""
+    if "numba.np.arraymath" not in sys.modules and os.environ.get("WOODBAKE_LIGHT_BLAS") != "off":
+        sys.meta_path.insert(0, LightBlasCheck)
     if os.environ.get("WOODBAKE_LIGHT_NUMBA") == "off" or "numba.core.typing.cffi_utils" in sys.modules:
         return
     sys.meta_path.insert(0, NoCffiForNumba)
