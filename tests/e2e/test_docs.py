@@ -15,6 +15,9 @@
 
 from __future__ import annotations
 
+import ast
+import functools
+import importlib.util
 import json
 import os
 import re
@@ -64,6 +67,7 @@ def env_for(tmp: Path) -> dict:
     return env
 
 
+@functools.lru_cache(maxsize=None)
 def woodbake_help(*verb: str) -> str:
     r = subprocess.run([sys.executable, "-m", "bake", *verb, "--help"], capture_output=True, text=True,
                        env=env_for(Path("/nonexistent")), timeout=120, cwd=ROOT)
@@ -135,6 +139,7 @@ def test_every_code_block_is_fenced_with_a_known_language():
     assert not indented, f"README.md lines {indented}: indented code blocks; fence them with a language"
 
 
+@pytest.mark.slow
 def test_readme_code_blocks_run(tmp_path):
     """Every sh and python block of the README, as written, in order, in one folder (as a reader would)."""
     work = tmp_path / "reader"
@@ -268,7 +273,7 @@ def test_console_blocks_are_honest():
 
 
 def check_woodbake_options(cmds: list[list[str]]) -> None:
-    """Every option a README woodbake command gives is one its verb's --help lists."""
+    """Every option a woodbake command of the pages gives is one its verb's --help lists."""
     helps: dict[tuple, set] = {}
     top = help_commands(woodbake_help())
     bad = []
@@ -276,6 +281,8 @@ def check_woodbake_options(cmds: list[list[str]]) -> None:
         if c[0] != "woodbake":
             continue
         args = c[1:]
+        if len(args) == 1 and args[0] in ("--version", "-h", "--help"):     # the group's own options
+            continue
         verb = ["bake"]
         if args and args[0] in top:
             verb, args = [args[0]], args[1:]
@@ -287,10 +294,145 @@ def check_woodbake_options(cmds: list[list[str]]) -> None:
         for a in args:
             if a.startswith("-") and not re.fullmatch(r"-\d.*", a) and a.split("=")[0] not in helps[key]:
                 bad.append(f"woodbake {' '.join(verb)}: {a} ({' '.join(c)})")
-    assert not bad, "README commands with options the program does not have:\n" + "\n".join(bad)
+    assert not bad, "commands with options the program does not have:\n" + "\n".join(bad)
 
 
 GROUPS = ("specimens", "config")
+
+
+def prose_commands(md: Path) -> list[list[str]]:
+    """The commands of a page: its sh / console blocks and its inline code that starts like a command."""
+    text = md.read_text()
+    cmds = [c for lang, code, _ in code_blocks(text) if lang in ("sh", "console") for c in commands_in(code)]
+    prose = re.sub(r"```.*?```", "", text, flags=re.S)
+    for span in re.findall(r"`([^`\n]+)`", prose.replace("\n", " ")):
+        if re.match(r"(?:\w+=\S*\s+)*(?:woodbake|python3?|bash|/usr/bin/time)\s", span):
+            cmds += commands_in(span)
+    out = []
+    for c in cmds:
+        while c and re.fullmatch(r"\w+=\S*", c[0]):                # VAR=value command
+            c = c[1:]
+        if c[:1] == ["env"]:
+            c = [w for w in c[1:] if not w.startswith("-") and w != "PYTHONDONTWRITEBYTECODE"]
+        if c[:1] == ["/usr/bin/time"]:
+            c = [w for w in c[1:] if not w.startswith("-") and not w.startswith("%")]
+        if c:
+            out.append(c)
+    return out
+
+
+def test_commands_in_the_pages_are_real():
+    """Every command README.md and docs/ show, run or not: woodbake options its verbs have, scripts and
+    modules that exist."""
+    cmds, missing = [], []
+    for md in markdown_files():
+        for c in prose_commands(md):
+            cmds.append(c)
+            if c[0] in ("python", "python3", "bash") and len(c) > 1:
+                if c[1] == "-m" and len(c) > 2 and c[2] not in ("pytest", "venv", "pip", "build", "bake"):
+                    if importlib.util.find_spec(c[2]) is None:
+                        missing.append(f"{md.relative_to(ROOT)}: module {c[2]}")
+                elif re.match(r"(?:benchmarks|examples|tests|\.ci|bake)/", c[1]) and not (ROOT / c[1]).exists():
+                    missing.append(f"{md.relative_to(ROOT)}: {c[1]}")
+    assert not missing, "pages name scripts or modules that do not exist:\n" + "\n".join(missing)
+    # the options given to the project's argparse scripts are theirs
+    helps, bad = {}, []
+    for c in cmds:
+        if c[0] not in ("python", "python3") or len(c) < 2 or not c[1].endswith(".py") or not (ROOT / c[1]).is_file():
+            continue
+        if "argparse" not in (ROOT / c[1]).read_text():
+            continue
+        if c[1] not in helps:
+            r = subprocess.run([sys.executable, c[1], "--help"], cwd=ROOT, env=env_for(Path("/nonexistent")),
+                               capture_output=True, text=True, timeout=120)
+            assert r.returncode == 0, (c[1], r.stderr[-2000:])
+            helps[c[1]] = set(re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", r.stdout))
+        bad += [f"{c[1]}: {a}" for a in c[2:] if a.startswith("-") and " " not in a
+                and a.split("=")[0] not in helps[c[1]]]
+    assert not bad, "pages give scripts options they do not have:\n" + "\n".join(sorted(set(bad)))
+    assert sum(c[0] == "woodbake" for c in cmds) >= 30, "fewer woodbake commands than expected: parsing broke?"
+    check_woodbake_options(cmds)
+
+
+def package_names() -> dict[str, set[str]]:
+    """Every module of bake/ (dotted) -> the names it defines or imports at its top level."""
+    out = {}
+    for f in sorted((ROOT / "bake").rglob("*.py")):
+        parts = list(f.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        names = set()
+        for node in ast.parse(f.read_text()).body:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                names.add(node.name)
+            elif isinstance(node, ast.Assign):
+                names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+                names |= {e.id for t in node.targets if isinstance(t, ast.Tuple) for e in t.elts
+                          if isinstance(e, ast.Name)}
+            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                names.add(node.target.id)
+            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                names |= {(a.asname or a.name).split(".")[0] for a in node.names}
+        out[".".join(parts)] = names
+    out["bake"] |= set(bake_api())
+    return out
+
+
+def bake_api() -> list[str]:
+    """The lazily imported public names of `bake` (its `_API` table)."""
+    tree = ast.parse((ROOT / "bake" / "__init__.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "_API" for t in node.targets):
+            return [k.value for k in node.value.keys]
+    return []
+
+
+# first words of dotted names in the pages that are summary sections or records, not modules
+NOT_MODULES = {"specimen", "atlas", "texture", "placement", "repair", "timings", "mesh", "options", "summary"}
+FILE_SUFFIXES = {"py", "json", "toml", "obj", "glb", "gltf", "png", "jpg", "mtl", "md", "sh", "npy", "webp"}
+
+
+def test_code_names_in_the_pages_exist():
+    """A page that names a module, a function or a file of the project names one that exists: paths
+    (`bake/...py`, `tests/...py::test_x`, `benchmarks/...`), dotted names (`bake.wood.model.evaluate`)
+    and short ones (`synthmap.track_rings`: a module or subpackage of bake/ and a name it defines)."""
+    mods = package_names()
+    short: dict[str, list[str]] = {}
+    for m in mods:
+        for i, part in enumerate(m.split(".")[1:], 1):
+            short.setdefault(part, []).append(m)      # bake.wood.model under "wood" and "model"
+    bad = []
+    for md in markdown_files():
+        text = md.read_text()
+        prose = re.sub(r"```.*?```", "", text, flags=re.S)
+        where = md.relative_to(ROOT)
+        for span in re.findall(r"`([^`]+)`", prose.replace("\n", " ")):
+            for path in re.findall(r"(?<![\w./])((?:bake|tests|benchmarks|examples|\.ci|docs|specimens)/[\w./-]*\w"
+                                   r"(?:::\w+)?)", span):
+                file, _, test = path.partition("::")
+                dest = ROOT / file if not file.startswith("docs/") else ROOT / file
+                if not dest.exists() and not (md.parent / file).exists():
+                    bad.append(f"{where}: {path}: no such file")
+                elif test and not re.search(rf"^def {test}\(", dest.read_text(), re.M):
+                    bad.append(f"{where}: {path}: no such test")
+            m = re.match(r"([a-z_]\w*(?:\.\w+)+)", span)
+            if not m:
+                continue
+            parts = m.group(1).split(".")
+            if parts[-1] in FILE_SUFFIXES:
+                continue
+            if parts[0] == "bake":
+                k = max(i for i in range(1, len(parts) + 1) if ".".join(parts[:i]) in mods or i == 1)
+                module = ".".join(parts[:k])
+                if module not in mods:
+                    bad.append(f"{where}: `{m.group(1)}`: no module {module}")
+                elif k < len(parts) and parts[k] not in mods[module]:
+                    bad.append(f"{where}: `{m.group(1)}`: {module} has no {parts[k]}")
+            elif parts[0] in short and parts[0] not in NOT_MODULES:
+                cands = [c for c in mods if c.split(".")[-1] == parts[0] or f".{parts[0]}." in c + "."]
+                if not any(parts[1] in mods[c] or f"{c}.{parts[1]}" in mods for c in cands):
+                    bad.append(f"{where}: `{m.group(1)}`: no {parts[1]} in {', '.join(sorted(set(cands)))}")
+    assert not bad, "pages name code that does not exist:\n" + "\n".join(sorted(set(bad)))
 
 
 # ----------------------------------------------------------------------------- the options table
