@@ -1,4 +1,4 @@
-"""Area-sampling benchmark (issue #8): N x N supersamples with and without the specimen prefilter,
+"""Area-sampling benchmark: N x N supersamples with and without the specimen prefilter,
 against a brute-force reference (32 x 32 point samples per texel, no prefilter).
 
 Cases (synthetic, built in a temp folder): a 2 x 2 flat quad with its own UVs and a generated

@@ -1,4 +1,4 @@
-"""Where a cold first bake's compile time goes (issue 12): numba's compile CPU per jitted function.
+"""Where a cold first bake's compile time goes: numba's compile CPU per jitted function.
 
     python benchmarks/compile_time.py [MESH]        # default examples/vase.obj, default options
 

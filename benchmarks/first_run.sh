@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 12's first run, whole wall clock: a fresh clone of this checkout, a fresh venv and an empty HOME,
+# The first run, whole wall clock: a fresh clone of this checkout, a fresh venv and an empty HOME,
 # then `pip install -e . && woodbake examples/vase.obj` (the kernels compile: nothing is cached).
 #   bash benchmarks/first_run.sh [auto|off]     # off: WOODBAKE_COMPILE_AHEAD=off, the one-core compile
 # Prints pip's seconds, the bake's line and the total. Needs the machine's pip index / wheel folder

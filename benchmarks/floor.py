@@ -1,4 +1,4 @@
-"""The warm floor (issue 12): whole-process wall time of the smallest bake, and where it goes.
+"""The warm floor: whole-process wall time of the smallest bake, and where it goes.
 
     python benchmarks/floor.py [--runs 7] [--extra "--maps base"] [--against CHECKOUT] [MESH]
 

@@ -1,4 +1,4 @@
-"""PBR maps' cost (issue 15): bake time of the one pass with roughness + normal (+ anisotropy)
+"""PBR maps' cost: bake time of the one pass with roughness + normal (+ anisotropy)
 against the colour-only bake (--maps base), 2048² / 16 samples on a 20k-face mesh.
 
     python benchmarks/pbr.py [REPEATS]

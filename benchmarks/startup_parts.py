@@ -1,4 +1,4 @@
-"""The small start-up items of issue 12, each timed in fresh processes (median of --runs):
+"""The small start-up items, each timed in fresh processes (median of --runs):
 
     python benchmarks/startup_parts.py [--runs 5]
 

@@ -1,4 +1,4 @@
-"""Issue 17's measures of eq. 7 by synthesis over seeds: the README's seed sweeps.
+"""The measures of eq. 7 by synthesis over seeds: the seed sweeps of docs/specimens.md.
 
     python benchmarks/synthesis_measures.py [--c 2] [--seeds 8] [--cols 256] SPECIMEN [SPECIMEN ...]
     PYTHONPATH=<another checkout> python benchmarks/synthesis_measures.py ...   (run from outside a checkout)

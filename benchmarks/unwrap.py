@@ -1,4 +1,4 @@
-"""Unwrap cost and quality of `--charts fast` (issue 12), as the README's Unwrap tables report it.
+"""Unwrap cost and quality of `--charts fast`, as docs/unwrap.md's tables report it.
 
     python benchmarks/unwrap.py [MESH ...]      # default: the 20k / 82k icospheres, the 100k torus and
                                                 # ../shared's bunny, spot, fandisk, teapot when present

@@ -1,4 +1,4 @@
-"""Regenerate the README's eq. 7 synthesis figures (issue 17) in docs/synthesis/:
+"""Regenerate the eq. 7 synthesis figures of docs/specimens.md in docs/synthesis/:
 
     python examples/synthesis_figures.py [--out docs/synthesis] [--only NAME ...]
 
