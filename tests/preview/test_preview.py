@@ -14,9 +14,10 @@ import pytest
 import trimesh
 from PIL import Image
 
-from bake.preview import render as preview
 from bake.errors import UsageError, WoodbakeError
+from bake.preview.camera import VIEWS
 from bake.preview.render import BACKGROUND_SRGB, preview_file, render, turntable
+from bake.preview.textures import build_textures
 
 BG = np.asarray(BACKGROUND_SRGB, dtype=np.int16)
 
@@ -281,14 +282,14 @@ def test_minified_fine_checker_averages_in_linear_light():
 def test_mip_pyramid_is_box_filtered_in_linear_light():
     img = np.zeros((4, 6, 3), np.uint8)
     img[:, ::2] = 255
-    texels, levels, nlev = preview._build_textures([img])
-    assert nlev[0] == 3  # 4x6 -> 2x3 -> 1x1
-    assert tuple(levels[0, 1, 1:]) == (3, 2)
-    off = levels[0, 1, 0]
-    lvl1 = texels[off : off + 6]
+    mips = build_textures([img])
+    assert mips.count[0] == 3  # 4x6 -> 2x3 -> 1x1
+    assert (mips.width[0, 1], mips.height[0, 1]) == (3, 2)
+    off = mips.offset[0, 1]
+    lvl1 = mips.texels[off : off + 6]
     assert np.allclose(lvl1, 0.5, atol=1e-6)  # mean of linear 1 and 0
-    off = levels[0, 2, 0]
-    assert np.allclose(texels[off], 0.5, atol=1e-6)
+    off = mips.offset[0, 2]
+    assert np.allclose(mips.texels[off], 0.5, atol=1e-6)
 
 
 def test_perspective_correct_uv_interpolation():
@@ -337,7 +338,7 @@ def test_views_and_angles(sphere):
     b = render(mesh, size=64, azimuth_deg=220.0)
     assert np.abs(a.astype(int) - b.astype(int)).max() > 50
     assert (render(mesh, size=64, view="3/4", azimuth_deg=40.0, elevation_deg=28.0) == a).all()
-    for view in preview.VIEWS:
+    for view in VIEWS:
         assert object_mask(render(mesh, size=48, view=view)).mean() > 0.15
     with pytest.raises(UsageError):
         render(mesh, size=48, view="isometric-ish")

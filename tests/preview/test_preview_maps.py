@@ -17,8 +17,8 @@ from PIL import Image
 
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
-from bake.preview import render as preview
-from bake.preview.render import BACKGROUND_SRGB, load_scene, render
+from bake.preview.render import BACKGROUND_SRGB, load_scene, preview_file, render
+from bake.preview.scene import TANGENT_KEY
 
 ROOT = Path(__file__).resolve().parents[2]
 VASE = ROOT / "examples" / "vase.obj"
@@ -47,7 +47,7 @@ def mesh(v, uv, f, normals=None, normal_map=None, tangents=None, mr=None, rough=
         baseColorTexture=colour,
         normalTexture=None if normal_map is None else Image.fromarray(normal_map),
         metallicRoughnessTexture=None if mr is None else Image.fromarray(mr), roughnessFactor=rough)
-    attrs = {} if tangents is None else {preview.TANGENT_KEY: tangents}
+    attrs = {} if tangents is None else {TANGENT_KEY: tangents}
     m = trimesh.Trimesh(v, f, vertex_normals=normals if normals is not None else np.tile([0.0, 0.0, 1.0], (len(v), 1)),
                         visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False,
                         vertex_attributes=attrs)
@@ -142,7 +142,7 @@ def test_baked_normal_map_changes_the_wood(finishes):
     """The vase's baked relief, decoded against the GLB's TANGENT, changes the lit wood; without it the
     preview is the colour-only bake's (same base colour, same default lobe but the roughness map's)."""
     scene = load_scene(finishes["raw"])
-    assert all(preview.TANGENT_KEY in g.vertex_attributes for g in scene.geometry.values())
+    assert all(TANGENT_KEY in g.vertex_attributes for g in scene.geometry.values())
     with_map = render(scene, size=200)
     for g in scene.geometry.values():
         g.visual.material.normalTexture = None
@@ -168,7 +168,7 @@ def test_webp_bake_previews_like_the_png_bake(finishes, tmp_path):
     """A WebP bake previews like the PNG bake (trimesh reads EXT_texture_webp: the colour is WebP q90,
     the maps lossless)."""
     a, b = tmp_path / "a.png", tmp_path / "b.png"
-    preview.preview_file(finishes["raw"], a, size=96)
-    preview.preview_file(finishes["webp"], b, size=96)
+    preview_file(finishes["raw"], a, size=96)
+    preview_file(finishes["webp"], b, size=96)
     a, b = np.asarray(Image.open(a)).astype(float), np.asarray(Image.open(b)).astype(float)
     assert 10 * np.log10(255.0 ** 2 / max(np.mean((a - b) ** 2), 1e-12)) > 38.0
