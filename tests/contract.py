@@ -62,8 +62,3 @@ def srgb_decode(c):
 def srgb_encode(c):
     c = np.clip(np.asarray(c, float), 0, 1)
     return np.where(c <= 0.0031308, c * 12.92, 1.055 * c ** (1 / 2.4) - 0.055)
-
-
-def psnr(a, b, peak=1.0):
-    mse = float(np.mean((np.asarray(a, float) - np.asarray(b, float)) ** 2))
-    return float("inf") if mse == 0 else 10 * np.log10(peak ** 2 / mse)

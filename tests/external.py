@@ -402,21 +402,6 @@ def render_in_browser(asset_path: str | os.PathLike, kind: str | None = None, si
     return render_many([job], timeout=timeout)[0]
 
 
-def object_mask(img: np.ndarray, background=(0, 0, 0), tol: int = 0) -> np.ndarray:
-    """Pixels that differ from the background colour by more than ``tol`` in any channel."""
-    diff = np.abs(img.astype(np.int16) - np.asarray(background, dtype=np.int16))
-    return diff.max(axis=-1) > tol
-
-
-def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
-    a = a.astype(np.float64)
-    b = b.astype(np.float64)
-    if mask is not None:
-        a, b = a[mask], b[mask]
-    mse = float(np.mean((a - b) ** 2)) if a.size else 0.0
-    return float("inf") if mse == 0 else 10.0 * math.log10(255.0 ** 2 / mse)
-
-
 # --------------------------------------------------------------------------
 # Ground truth by ray casting
 
@@ -752,7 +737,7 @@ def textured_box(texture: np.ndarray | None = None, margin: int = 6):
 
 __all__: Iterable[str] = [
     "Camera", "DEFAULT_CAMERA", "RenderJob", "validate_gltf", "assert_valid_gltf", "issue_summary",
-    "render_in_browser", "render_many", "object_mask", "psnr", "expected_colors",
+    "render_in_browser", "render_many", "expected_colors",
     "raycast", "raycast_uv", "ray_triangle_hits", "nearest_texel", "texture_of", "min_texel_distance", "grid_pixels",
     "interior_pixels", "uv_charts", "have_browser", "require_node_packages", "chromium_executable",
     "serve_directory", "make_test_texture", "textured_box",

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, shared_path
+from helpers import shared_path, tetra_obj, woodbake_subprocess
 
 from bake import BakeOptions
 
@@ -22,18 +22,6 @@ from bake.wood.placement import _unit
 
 FAST = ["-r", "64", "--samples", "1", "--padding", "2"]
 FAST_OPTS = dict(resolution=64, samples=1, padding=2)
-
-
-def _tetra(path: Path, scale: float = 1.0) -> Path:
-    s = scale
-    path.write_text(f"v 0 0 0\nv {s} 0 0\nv 0 {s} 0\nv 0 0 {1.5 * s}\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n")
-    return path
-
-
-def _woodbake(*args, cwd=None) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONHASHSEED": "random"}
-    return subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, env=env, timeout=900)
 
 
 def test_plan_outputs_handles_name_clashes(tmp_path):
@@ -75,8 +63,8 @@ def test_batch_isolates_failures_and_is_byte_identical_across_runs_and_jobs(tmp_
     two --jobs 2 runs and a --jobs 1 run give the same bytes while the assets differ."""
     src = tmp_path / "src"
     src.mkdir()
-    _tetra(src / "chair.obj")
-    _tetra(src / "table.obj")
+    tetra_obj(src / "chair.obj")
+    tetra_obj(src / "table.obj")
     (src / "broken.glb").write_bytes(b"glTF\x02\x00\x00\x00garbage")
     outs = {}
     for run, jobs in (("a", 2), ("b", 2), ("c", 1)):
@@ -85,7 +73,7 @@ def test_batch_isolates_failures_and_is_byte_identical_across_runs_and_jobs(tmp_
             report = bake_batch([src], out, BakeOptions(**FAST_OPTS, random_placement=True, seed=3, max_tilt=20.0),
                                 jobs=1)
         else:
-            proc = _woodbake(src, "-o", out, *FAST, "--jobs", jobs, "--random-placement", "--seed", 3,
+            proc = woodbake_subprocess(src, "-o", out, *FAST, "--jobs", jobs, "--random-placement", "--seed", 3,
                              "--max-tilt", 20, "--report", tmp_path / f"{run}.json")
             assert proc.returncode == 1, proc.stderr
             errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("woodbake: error:")]
@@ -114,12 +102,12 @@ def test_batch_isolates_failures_and_is_byte_identical_across_runs_and_jobs(tmp_
 
 
 def test_json_report_on_stdout_and_single_summary(tmp_path):
-    src = _tetra(tmp_path / "one.obj")
-    proc = _woodbake(src, "-o", tmp_path / "one.obj.glb", *FAST, "--json")
+    src = tetra_obj(tmp_path / "one.obj")
+    proc = woodbake_subprocess(src, "-o", tmp_path / "one.obj.glb", *FAST, "--json")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert summary["outputs"] == [str(tmp_path / "one.obj.glb")] and summary["placement"]["random"] is None
-    proc = _woodbake(str(tmp_path / "*.obj"), "-o", tmp_path / "out", *FAST, "--json", "--format", "obj")
+    proc = woodbake_subprocess(str(tmp_path / "*.obj"), "-o", tmp_path / "out", *FAST, "--json", "--format", "obj")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["totals"]["baked"] == 1 and report["assets"][0]["outputs"][0].endswith("one_wood.obj")
@@ -127,7 +115,7 @@ def test_json_report_on_stdout_and_single_summary(tmp_path):
 
 
 def test_skip_existing(tmp_path):
-    src = _tetra(tmp_path / "part.obj")
+    src = tetra_obj(tmp_path / "part.obj")
     out = tmp_path / "out"
     opts = BakeOptions(**FAST_OPTS)
     r1 = bake_batch([src], out, opts, skip_existing=True, jobs=1)

@@ -23,8 +23,8 @@ import trimesh
 from click.testing import CliRunner
 from PIL import Image
 
-from conftest import ROOT, load_baked, surface_samples, texture_lookup, write_png
-from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
+from contract import solid, srgb_decode, srgb_encode, to_texture_space
+from helpers import ROOT, load_baked, psnr, quad_obj, strict_json, surface_samples, texture_lookup, write_png
 
 from bake.app.cli import cli
 from bake.wood.model import PAPER_PERTURB
@@ -36,13 +36,6 @@ TINY = ["-r", "32", "--samples", "1", "--padding", "2"]
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def strict_json(text: str):
-    """json.loads that refuses NaN, Infinity and -Infinity (they are not JSON)."""
-    def bad(name):
-        raise ValueError(f"non-JSON constant {name} in the output")
-    return json.loads(text, parse_constant=bad)
-
 
 def woodbake(*args, cwd=None):
     """The CLI in this process (click's runner, stdout and stderr apart)."""
@@ -109,12 +102,6 @@ def bar(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def box() -> Path:
     return ROOT / "examples" / "box.obj"
-
-
-def _quad_obj(path, w=2.0, h=4.0):
-    path.write_text(f"v {-w/2} 0 {-h/2}\nv {w/2} 0 {-h/2}\nv {w/2} 0 {h/2}\nv {-w/2} 0 {h/2}\n"
-                    "vt 0.05 0.05\nvt 0.95 0.05\nvt 0.95 0.95\nvt 0.05 0.95\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")
-    return path
 
 
 def _two_parts_obj(path) -> Path:
@@ -357,7 +344,7 @@ def test_padding_grows_the_gutter(tmp_path, box):
 def test_uv_keep_unwrap_auto(tmp_path, smooth_specimen):
     """--uv: auto and keep bake on the asset's own UVs (the exported UVs are the input's); unwrap
     replaces them; a mesh without UVs is unwrapped by auto."""
-    quad = _quad_obj(tmp_path / "quad.obj")
+    quad = quad_obj(tmp_path / "quad.obj", uv=(0.05, 0.95))
     own = np.array([[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]])
     for uv in ("auto", "keep", "unwrap"):
         out = tmp_path / f"{uv}.glb"
@@ -694,7 +681,7 @@ def check_summary_types(summary: dict, res: int, samples: int) -> None:
 @pytest.mark.parametrize("kind", ["unwrapped", "kept", "no-repair"])
 def test_summary_field_types(tmp_path, box, kind):
     """Every summary field of the README, strictly parsed, has its type (unwrapped, kept UVs, no repair)."""
-    src = box if kind != "kept" else _quad_obj(tmp_path / "q.obj")
+    src = box if kind != "kept" else quad_obj(tmp_path / "q.obj", uv=(0.05, 0.95))
     extra = ["--no-repair"] if kind == "no-repair" else []
     s = bake_json(src, "-o", tmp_path / "s.glb", "-r", 64, "--samples", 4, "--padding", 2, *extra)
     check_summary_types(s, 64, 4)

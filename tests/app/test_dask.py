@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, SHARED
+from helpers import ROOT, SHARED, tetra_obj
 
 pytest.importorskip("distributed")
 
@@ -29,11 +29,6 @@ from bake.app.dask import MISSING  # noqa: E402
 FAST = ["-r", "64", "--samples", "1", "--padding", "2"]
 FAST_OPTS = dict(resolution=64, samples=1, padding=2)
 TIMING = ("engine", "scheduler", "jobs", "threads_per_job", "workers", "startup_s")
-
-
-def _tetra(path: Path) -> Path:
-    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1.5\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n")
-    return path
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +91,7 @@ def _batch_inputs(tmp: Path) -> list[Path]:
     files = [ROOT / "examples" / n for n in ("box.obj", "sphere.obj", "torus.obj")]
     files += [p for p in (SHARED / "meshes" / "spot.obj", SHARED / "meshes" / "Duck.glb") if p.exists()]
     (tmp / "broken.glb").write_bytes(b"glTF\x02\x00\x00\x00garbage")   # fails alone, the same line
-    return files + [_tetra(tmp / "chair.obj"), tmp / "broken.glb"]
+    return files + [tetra_obj(tmp / "chair.obj"), tmp / "broken.glb"]
 
 
 def test_dask_cli_matches_jobs_1_bytes_and_report(cluster, tmp_path):
@@ -132,7 +127,7 @@ def test_dask_cli_matches_jobs_1_bytes_and_report(cluster, tmp_path):
 
 
 def test_worker_sigkilled_mid_asset_loses_nothing(cluster, tmp_path):
-    inputs = [_tetra(tmp_path / n) for n in ("stall.obj", "a.obj", "b.obj", "c.obj")]
+    inputs = [tetra_obj(tmp_path / n) for n in ("stall.obj", "a.obj", "b.obj", "c.obj")]
     pid_file = cluster["stall_pid"]
 
     def killer():
@@ -153,7 +148,7 @@ def test_worker_sigkilled_mid_asset_loses_nothing(cluster, tmp_path):
 
 
 def test_poisoned_asset_fails_alone(cluster, tmp_path):
-    inputs = [_tetra(tmp_path / n) for n in ("poison.obj", "good.obj")]
+    inputs = [tetra_obj(tmp_path / n) for n in ("poison.obj", "good.obj")]
     proc = subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,
                            "--scheduler", cluster["address"], "--report", tmp_path / "r.json"],
                           capture_output=True, text=True, timeout=300)
@@ -217,7 +212,7 @@ def test_ctrl_c_cancels_and_leaves_no_partial_outputs(tmp_path):
     finished assets' outputs complete, nothing else written, and the worker processes gone."""
     src = tmp_path / "src"
     src.mkdir()
-    inputs = [_tetra(src / n) for n in ("a.obj", "b.obj", "stall.obj")]
+    inputs = [tetra_obj(src / n) for n in ("a.obj", "b.obj", "stall.obj")]
     pid_file = tmp_path / "stall.pid"
     env = {**os.environ, "WOODBAKE_TEST_STALL": f"stall.obj:{pid_file}"}
     proc = subprocess.Popen([sys.executable, "-m", "bake.app.cli", *map(str, inputs), "-o", tmp_path / "out", *FAST,

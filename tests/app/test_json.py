@@ -5,11 +5,7 @@ catalogue of `specimens add`. Also: --perturb none with every mode, and the part
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,21 +13,13 @@ import pytest
 import trimesh
 from PIL import Image
 
+from helpers import strict_json, woodbake_subprocess
+
 from bake.files import dumps_json, finite_or_none
 
 FAST = ["-r", "64", "--samples", "1", "--padding", "2"]
 
 
-def strict_loads(text: str):
-    """json.loads that refuses the non-standard constants NaN, Infinity and -Infinity."""
-    def refuse(token):
-        raise AssertionError(f"non-strict JSON constant {token} in woodbake output")
-    return json.loads(text, parse_constant=refuse)
-
-
-def _woodbake(*args, cwd=None, env=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bake", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, env={**os.environ, **(env or {})}, timeout=900)
 
 
 def _quad(x0: float, y0: float, u0: float, v0: float, size: float, usize: float):
@@ -64,7 +52,7 @@ def test_finite_or_none_and_strict_writer():
     clean = finite_or_none(data)
     assert clean == {"a": None, "b": [1.0, None, [2, None]], "c": 0.5, "d": [1.0, None], "e": True, "f": None,
                      "g": "x", "h": 3}
-    assert strict_loads(dumps_json(clean)) == clean
+    assert strict_json(dumps_json(clean)) == clean
     with pytest.raises(ValueError):
         dumps_json({"x": float("nan")})
 
@@ -74,9 +62,9 @@ def test_bake_json_outputs_are_strict(tmp_path, kind):
     mesh = _uv_glb(tmp_path / "asset.glb") if kind == "kept" else _no_uv_obj(tmp_path / "asset.obj")
     out = tmp_path / "out.glb"
     report = tmp_path / "report.json"
-    proc = _woodbake(mesh, "-o", out, *FAST, "--json", "--report", report, "--skip-existing")
+    proc = woodbake_subprocess(mesh, "-o", out, *FAST, "--json", "--report", report, "--skip-existing")
     assert proc.returncode == 0, proc.stderr
-    summary = strict_loads(proc.stdout)
+    summary = strict_json(proc.stdout)
     atlas = summary["atlas"]
     if kind == "kept":
         assert atlas["method"] == "kept" and atlas["uv"] == "kept the mesh's own UVs"
@@ -86,14 +74,14 @@ def test_bake_json_outputs_are_strict(tmp_path, kind):
     else:
         assert atlas["method"] == "xatlas" and atlas["uv"] == "unwrapped: the mesh has no UVs"
         assert 0 < atlas["utilization"] <= 1
-    rep = strict_loads(report.read_text())
+    rep = strict_json(report.read_text())
     assert rep["totals"]["baked"] == 1 and rep["assets"][0]["summary"]["atlas"] == atlas
     side = out.parent / f".{out.name}.woodbake.json"
-    assert strict_loads(side.read_text())["summary"]["atlas"] == atlas
+    assert strict_json(side.read_text())["summary"]["atlas"] == atlas
     # a re-run is skipped and reports the stored summary: still strict
-    again = _woodbake(mesh, "-o", out, *FAST, "--json", "--skip-existing")
+    again = woodbake_subprocess(mesh, "-o", out, *FAST, "--json", "--skip-existing")
     assert again.returncode == 0, again.stderr
-    assert strict_loads(again.stdout)["atlas"] == atlas
+    assert strict_json(again.stdout)["atlas"] == atlas
 
 
 def test_single_chart_gap_is_null(tmp_path):
@@ -118,23 +106,23 @@ def test_single_chart_gap_is_null(tmp_path):
 def test_batch_report_on_stdout_is_strict(tmp_path):
     a = _uv_glb(tmp_path / "a.glb")
     b = _no_uv_obj(tmp_path / "b.obj")
-    proc = _woodbake(a, b, "-o", tmp_path / "out", *FAST, "--json", "--jobs", "1")
+    proc = woodbake_subprocess(a, b, "-o", tmp_path / "out", *FAST, "--json", "--jobs", "1")
     assert proc.returncode == 0, proc.stderr
-    rep = strict_loads(proc.stdout)
+    rep = strict_json(proc.stdout)
     assert [r["summary"]["atlas"]["method"] for r in rep["assets"]] == ["kept", "xatlas"]
 
 
 def test_listing_and_config_json_are_strict(tmp_path):
     env = {"WOODBAKE_SPECIMENS": str(tmp_path / "lib")}
-    listing = _woodbake("specimens", "list", "--json", cwd=tmp_path, env=env)
+    listing = woodbake_subprocess("specimens", "list", "--json", cwd=tmp_path, env=env)
     assert listing.returncode == 0, listing.stderr
-    rows = strict_loads(listing.stdout)
+    rows = strict_json(listing.stdout)
     assert [r["name"] for r in rows] == ["pine_straight", "oak_twisted", "ash_dense", "walnut_knotty"]
-    show = _woodbake("specimens", "show", "oak_twisted", cwd=tmp_path, env=env)
-    assert strict_loads(show.stdout)["name"] == "oak_twisted"
-    cfg = _woodbake("config", "show", "--json", cwd=tmp_path, env=env)
+    show = woodbake_subprocess("specimens", "show", "oak_twisted", cwd=tmp_path, env=env)
+    assert strict_json(show.stdout)["name"] == "oak_twisted"
+    cfg = woodbake_subprocess("config", "show", "--json", cwd=tmp_path, env=env)
     assert cfg.returncode == 0, cfg.stderr
-    assert strict_loads(cfg.stdout)["settings"]["resolution"] == 2048
+    assert strict_json(cfg.stdout)["settings"]["resolution"] == 2048
     # a user catalogue holding NaN (hand-edited) is listed and rewritten strictly
     photo = tmp_path / "photo.png"
     Image.new("RGB", (64, 128), (150, 100, 60)).save(photo)
@@ -142,27 +130,27 @@ def test_listing_and_config_json_are_strict(tmp_path):
     lib.mkdir()
     (lib / "catalog.json").write_text('[{"name": "old", "file": "old.png", "kind": "radial", "centre_u": NaN,'
                                       ' "width_m": null}]')
-    listing = _woodbake("specimens", "list", "--json", cwd=tmp_path, env=env)
-    assert strict_loads(listing.stdout)[-1] == {**strict_loads(listing.stdout)[-1], "name": "old", "centre_u": None}
-    add = _woodbake("specimens", "add", photo, "--name", "mine", "--centre-u", "32", cwd=tmp_path, env=env)
+    listing = woodbake_subprocess("specimens", "list", "--json", cwd=tmp_path, env=env)
+    assert strict_json(listing.stdout)[-1] == {**strict_json(listing.stdout)[-1], "name": "old", "centre_u": None}
+    add = woodbake_subprocess("specimens", "add", photo, "--name", "mine", "--centre-u", "32", cwd=tmp_path, env=env)
     assert add.returncode == 0, add.stderr
-    entries = strict_loads((lib / "catalog.json").read_text())
+    entries = strict_json((lib / "catalog.json").read_text())
     assert [e["name"] for e in entries] == ["old", "mine"] and entries[0]["centre_u"] is None
 
 
 @pytest.mark.parametrize("mode", ["revolve", "blend", "perturbed"])
 def test_perturb_none_with_every_mode(tmp_path, mode):
     mesh = _no_uv_obj(tmp_path / "m.obj")
-    proc = _woodbake(mesh, "-o", tmp_path / "m.glb", *FAST, "--mode", mode, "--perturb", "none", "--json")
+    proc = woodbake_subprocess(mesh, "-o", tmp_path / "m.glb", *FAST, "--mode", mode, "--perturb", "none", "--json")
     assert proc.returncode == 0, proc.stderr
-    placement = strict_loads(proc.stdout)["placement"]
+    placement = strict_json(proc.stdout)["placement"]
     assert placement["mode"] == mode and placement["perturb"] == []
 
 
 @pytest.mark.parametrize("args", [["--mode", "revolve", "--perturb", "0.1:3"], ["--mode", "blend", "--perturb", "paper"]])
 def test_ignored_perturbation_is_a_usage_error(tmp_path, args):
     mesh = _no_uv_obj(tmp_path / "m.obj")
-    proc = _woodbake(mesh, "-o", tmp_path / "m.glb", *FAST, *args)
+    proc = woodbake_subprocess(mesh, "-o", tmp_path / "m.glb", *FAST, *args)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("woodbake: error: --perturb ") and "would be ignored" in lines[0]
@@ -172,7 +160,7 @@ def test_ignored_perturbation_is_a_usage_error(tmp_path, args):
 def test_ignored_perturbation_from_a_config_is_a_usage_error(tmp_path):
     mesh = _no_uv_obj(tmp_path / "m.obj")
     (tmp_path / "pyproject.toml").write_text('[tool.woodbake]\nperturb = "0.05:4"\n')
-    proc = _woodbake(mesh, "-o", tmp_path / "m.glb", *FAST, "--mode", "revolve", cwd=tmp_path)
+    proc = woodbake_subprocess(mesh, "-o", tmp_path / "m.glb", *FAST, "--mode", "revolve", cwd=tmp_path)
     assert proc.returncode == 2 and "would be ignored" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
@@ -200,7 +188,7 @@ def test_partial_uvs_say_which_parts_lack_them(tmp_path):
     from bake.atlas.uvcheck import uv_decision
     keep, note, _ = uv_decision(mesh, "auto", 2048, mesh.parts_without_uv, len(mesh.parts))
     assert not keep and note == "unwrapped: 2 of its 4 parts have no UVs (b, d)"
-    proc = _woodbake(glb, "-o", tmp_path / "o.glb", *FAST, "--uv", "keep")
+    proc = woodbake_subprocess(glb, "-o", tmp_path / "o.glb", *FAST, "--uv", "keep")
     assert proc.returncode == 2
     assert proc.stderr.strip() == ("woodbake: error: mesh parts cannot keep its UVs: 2 of its 4 parts have no "
                                    "UVs (b, d); use --uv auto or --uv unwrap")

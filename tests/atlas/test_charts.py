@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import trimesh
 from numba import njit
-from PIL import Image
 from scipy import ndimage
 
-from conftest import load_baked, shared_path, surface_samples, texture_lookup
-from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
+from contract import solid, srgb_encode, to_texture_space
+from helpers import (load_baked, mesh_bounds, psnr, shared_path, specimen_linear, surface_samples, texture_lookup,
+                     torus, uv_seams)
 
 from bake.atlas import charts as charts_mod
 
@@ -37,7 +37,7 @@ def _icosphere():
 
 
 def _torus():
-    return _mesh(trimesh.creation.torus(1.0, 0.35, major_sections=120, minor_sections=60), "torus")
+    return _mesh(torus(120, 60), "torus")
 
 
 def _helix_strip(turns=1.6, n=400):
@@ -170,26 +170,6 @@ def test_bunny_targets():
 
 # ----------------------------------------------------------------------------- seams of a bake
 
-def _seam_edges(mesh):
-    """Edges shared by two triangles with different UVs: (3D ends, UV ends side a, side b, third UV a, b)."""
-    v = np.round(mesh.vertices, 9)
-    _, pos = np.unique(v, axis=0, return_inverse=True)
-    pos = pos.reshape(-1)
-    edges = {}
-    for fi, tri in enumerate(mesh.faces):
-        for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-            lo, hi = (tri[a], tri[b]) if pos[tri[a]] < pos[tri[b]] else (tri[b], tri[a])
-            edges.setdefault((pos[lo], pos[hi]), []).append((lo, hi, tri[c], fi))
-    out = []
-    uv = mesh.visual.uv
-    for sides in edges.values():
-        if len(sides) == 2:
-            (a0, a1, ac, fa), (b0, b1, bc, fb) = sides
-            if np.abs(uv[[a0, a1]] - uv[[b0, b1]]).max() > 1e-6:
-                out.append((a0, a1, ac, fa, b0, b1, bc, fb))
-    return out
-
-
 def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
     width = 6.0
     out = tmp_path / f"{charts}.glb"
@@ -198,9 +178,8 @@ def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
                                                      filter="none"))
     assert summary["atlas"]["charting"] == charts
     mesh, texture = load_baked(out)
-    src = trimesh.load(str(mesh_path), process=False, force="mesh")
-    bounds = np.array([src.vertices.min(0), src.vertices.max(0)])
-    spec = srgb_decode(np.asarray(Image.open(spec_path).convert("RGB"), float) / 255.0)[::-1]
+    bounds = mesh_bounds(mesh_path)
+    spec = specimen_linear(spec_path)
     axis = summary["placement"]["axis"]
 
     def want(p):
@@ -215,7 +194,7 @@ def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
     uv, x = mesh.visual.uv, mesh.vertices
     t = np.linspace(0.05, 0.95, 9)[:, None]
     seam_uv, seam_p, gap_uv, gap_p = [], [], [], []
-    for a0, a1, ac, fa, b0, b1, bc, fb in _seam_edges(mesh):
+    for a0, a1, ac, fa, b0, b1, bc, fb in uv_seams(mesh):
         p3 = x[a0] + t * (x[a1] - x[a0])
         for e0, e1, ec in ((a0, a1, ac), (b0, b1, bc)):
             puv = uv[e0] + t * (uv[e1] - uv[e0])
@@ -241,7 +220,7 @@ def test_seam_psnr_fast_vs_xatlas(tmp_path, smooth_specimen, shape):
     """At 1024^2 the fast charts' surface / seam / gap PSNRs match xatlas charts' (within 1 dB) and stay high."""
     if shape == "torus":
         path = tmp_path / "torus.obj"
-        trimesh.creation.torus(1.0, 0.35, major_sections=64, minor_sections=32).export(path)
+        torus(64, 32).export(path)
     else:
         path = shared_path("meshes", "spot.obj")
     fast = _seam_psnrs(tmp_path, path, "fast", smooth_specimen)

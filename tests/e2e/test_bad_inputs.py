@@ -265,7 +265,7 @@ SPECIMEN_OK = {
 def test_odd_but_valid_specimen_bakes_the_same_wood(tmp_path, cube, case):
     """An odd-format specimen bakes (CLI, quiet, exit 0) the texture that the same pixels as an
     8-bit RGB PNG give, texel for texel within quantisation."""
-    from conftest import load_baked
+    from helpers import load_baked
     from bake.pipeline import bake_file
     from bake.options import BakeOptions
 

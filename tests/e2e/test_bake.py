@@ -1,7 +1,7 @@
 """The main job against the mathematics: identity, equations, export round trips.
 
 Seam and multi-part continuity are in test_continuity.py, per-texel linear-light averaging and the
-contract on a specimen with detail everywhere in test_contract_rich.py (issue 18)."""
+contract on a specimen with detail everywhere in test_contract_rich.py."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from PIL import Image
 
-from conftest import load_baked, shared_path, surface_samples, texture_lookup
-from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
+from contract import solid, srgb_encode, to_texture_space
+from helpers import (load_baked, mesh_bounds, psnr, quad_obj, shared_path, specimen_linear, surface_samples,
+                     texture_lookup, torus)
 
 from bake.pipeline import bake_file
 
@@ -21,23 +21,11 @@ from bake.options import BakeOptions
 from bake.wood.model import PAPER_PERTURB
 
 
-def _specimen_linear(path):
-    img = np.asarray(Image.open(path).convert("RGB"), float) / 255.0
-    return srgb_decode(img[::-1])
-
-
-def _quad_obj(path, w, h):
-    path.write_text(
-        f"v {-w/2} 0 {-h/2}\nv {w/2} 0 {-h/2}\nv {w/2} 0 {h/2}\nv {-w/2} 0 {h/2}\n"
-        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")
-    return path
-
-
 def test_identity_quad_reproduces_specimen(tmp_path, smooth_specimen):
     """A quad on the specimen plane (y = 0, axis z, blend, no perturbation) shows the specimen."""
-    spec = _specimen_linear(smooth_specimen)
+    spec = specimen_linear(smooth_specimen)
     hs, ws = spec.shape[:2]
-    quad = _quad_obj(tmp_path / "quad.obj", 2.0, 2.0 * hs / ws)
+    quad = quad_obj(tmp_path / "quad.obj", 2.0, 2.0 * hs / ws)
     out = tmp_path / "quad.glb"
     summary = bake_file(quad, out, BakeOptions(specimen=str(smooth_specimen), specimen_width=2.0, axis="z",
                                                mode="blend", resolution=512, samples=4, uv="auto"))
@@ -60,7 +48,7 @@ def _sphere(path):
 
 
 def _torus(path):
-    trimesh.creation.torus(1.0, 0.35, major_sections=48, minor_sections=24).export(path)
+    torus().export(path)
     return path
 
 
@@ -84,9 +72,8 @@ def test_lookups_match_contract(tmp_path, smooth_specimen, make, mode, placement
                        uv="unwrap", padding=4, **placement)
     summary = bake_file(mesh_path, out, opts)
     mesh, texture = load_baked(out)
-    src = trimesh.load(str(mesh_path), process=False, force="mesh")
-    bounds = np.array([src.vertices.min(0), src.vertices.max(0)])
-    spec = _specimen_linear(smooth_specimen)
+    bounds = mesh_bounds(mesh_path)
+    spec = specimen_linear(smooth_specimen)
     axis = summary["placement"]["axis"]
     assert axis == "xyz"[int(np.argmax(bounds[1] - bounds[0]))]
     pts, uv, _ = surface_samples(mesh, 20000, seed=2)

@@ -21,10 +21,8 @@ import os
 import numpy as np
 import pytest
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
+from helpers import object_mask, psnr
 
 pytestmark = pytest.mark.browser
 
@@ -110,14 +108,14 @@ def test_webgl_runs_and_loads_textured_meshes(renders):
         assert info["glRenderer"], info
         assert img.shape == (SIZE, SIZE, 3), key
         assert info["meshes"] >= 1 and info["textured"] >= 1, (key, info)
-        frac = ext.object_mask(img).mean()
+        frac = object_mask(img).mean()
         assert 0.1 < frac < 0.9, (key, frac)  # the box is on screen, not the whole screen
 
 
 def test_object_pixels_are_texture_colours(renders, box):
     """(a) Unlit + nearest sampling: every object pixel is (within rounding) a texel colour."""
     for key, (img, _) in renders.items():
-        mask = ext.object_mask(img)
+        mask = object_mask(img)
         d = ext.min_texel_distance(img[mask], box["texture"])
         assert np.percentile(d, 99.5) <= 3.0, (key, np.percentile(d, [50, 99, 99.5, 100]))
         assert d.max() <= 12.0, (key, d.max())
@@ -128,10 +126,10 @@ def test_glb_and_obj_renders_agree(renders):
     for name in CAMERAS:
         g, _ = renders[("glb", name)]
         o, _ = renders[("obj", name)]
-        mg, mo = ext.object_mask(g), ext.object_mask(o)
+        mg, mo = object_mask(g), object_mask(o)
         union = mg | mo
         assert (mg != mo).sum() <= 0.002 * union.sum(), (name, int((mg != mo).sum()))
-        p = ext.psnr(g, o, union)
+        p = psnr(g, o, union, peak=255)
         assert p >= 40.0, (name, p)
 
 
@@ -146,7 +144,7 @@ def test_matches_raycast_ground_truth(renders, box, kind, cam_name):
 
     # Silhouette: the ray cast and the rasteriser agree on which pixels are object.
     _, hit, _, _ = ext.expected_colors(mesh, cam, grid, SIZE)
-    mask = ext.object_mask(img)[grid[:, 1], grid[:, 0]]
+    mask = object_mask(img)[grid[:, 1], grid[:, 0]]
     assert hit.sum() > 200
     assert (mask != hit).sum() <= max(3, 0.01 * hit.sum()), int((mask != hit).sum())
 
@@ -174,7 +172,7 @@ def test_render_in_browser_white_background_non_square(box):
                                 background=(255, 255, 255))
     assert img.shape == (120, 200, 3)
     assert (img[0, 0] == 255).all() and (img[-1, -1] == 255).all()
-    mask = ext.object_mask(img, background=(255, 255, 255))
+    mask = object_mask(img, background=(255, 255, 255))
     assert 0.1 < mask.mean() < 0.9
     d = ext.min_texel_distance(img[mask], box["texture"])
     assert np.percentile(d, 99.5) <= 3.0
@@ -192,7 +190,7 @@ def test_back_face_culling_matches_raycast(renders, box, side):
     cam, mesh, tex = CAMERAS["front"], box["open_mesh"], box["texture"]
     grid = ext.grid_pixels(SIZE, step=4)
     _, hit, _, face = ext.expected_colors(mesh, cam, grid, SIZE, side=side)
-    mask = ext.object_mask(img)[grid[:, 1], grid[:, 0]]
+    mask = object_mask(img)[grid[:, 1], grid[:, 0]]
     assert (mask != hit).sum() <= max(3, 0.01 * hit.sum()), int((mask != hit).sum())
     px = ext.interior_pixels(mesh, cam, grid, SIZE, side=side)
     expected, hit, uv, face = ext.expected_colors(mesh, cam, px, SIZE, side=side)
@@ -200,6 +198,6 @@ def test_back_face_culling_matches_raycast(renders, box, side):
     assert ext.neighbourhood_match(tex, uv, got, tol=2).all()
     # Culled: the inner (back) sides of -x/-y/-z are hidden, so fewer object pixels.
     other = "double" if side == "front" else "front"
-    n_self = ext.object_mask(img).sum()
-    n_other = ext.object_mask(renders[("open", other)][0]).sum()
+    n_self = object_mask(img).sum()
+    n_other = object_mask(renders[("open", other)][0]).sum()
     assert (n_self < n_other) == (side == "front")

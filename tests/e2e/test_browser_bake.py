@@ -24,10 +24,8 @@ import numpy as np
 import pytest
 import trimesh
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
+from helpers import object_mask, psnr
 
 from bake.pipeline import bake_file
 
@@ -124,7 +122,7 @@ def test_webgl_renders_the_textured_bakes(baked):
     for key, (img, _, info) in baked["renders"].items():
         assert info["glRenderer"], (key, info)
         assert info["meshes"] >= 1 and info["textured"] >= 1, (key, info)
-        share = ext.object_mask(img).mean()
+        share = object_mask(img).mean()
         assert 0.15 < share < 0.85, (key, share)
 
 
@@ -133,7 +131,7 @@ def test_object_pixels_are_baked_texture_colours(baked):
     for key, (img, _, _) in baked["renders"].items():
         name, kind, _ = key.split("/")
         tex = ext.texture_of(baked["meshes"][f"{name}/{kind}"])
-        d = ext.min_texel_distance(img[ext.object_mask(img)], tex)
+        d = ext.min_texel_distance(img[object_mask(img)], tex)
         assert np.percentile(d, 99.5) <= 3.0, (key, np.percentile(d, [50, 99, 99.5, 100]))
 
 
@@ -148,7 +146,7 @@ def test_matches_raycast_ground_truth(baked, name, kind):
     for view in DIRECTIONS:
         img, cam, _ = baked["renders"][f"{name}/{kind}/{view}"]
         _, hit, _, _ = ext.expected_colors(mesh, cam, grid, SIZE, texture=tex)
-        mask = ext.object_mask(img)[grid[:, 1], grid[:, 0]]
+        mask = object_mask(img)[grid[:, 1], grid[:, 0]]
         assert hit.sum() > 400
         assert (mask != hit).sum() <= max(3, 0.01 * hit.sum()), (view, int((mask != hit).sum()))
         px = ext.interior_pixels(mesh, cam, grid, SIZE)
@@ -172,7 +170,7 @@ def test_glb_and_obj_renders_agree(baked, name):
     for view in DIRECTIONS:
         g = baked["renders"][f"{name}/glb/{view}"][0]
         o = baked["renders"][f"{name}/obj/{view}"][0]
-        mg, mo = ext.object_mask(g), ext.object_mask(o)
+        mg, mo = object_mask(g), object_mask(o)
         union = mg | mo
         assert (mg != mo).sum() <= 0.002 * union.sum(), (view, int((mg != mo).sum()))
-        assert ext.psnr(g, o, union) >= 40.0, (view, ext.psnr(g, o, union))
+        assert psnr(g, o, union, peak=255) >= 40.0, (view, psnr(g, o, union, peak=255))

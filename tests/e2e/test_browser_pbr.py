@@ -14,10 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
+from helpers import object_mask, psnr
 
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
@@ -55,7 +53,7 @@ def test_three_js_loads_and_lights_the_maps(tmp_path):
         imgs[finish, nm] = img
     for finish in FINISHES:
         a, b = imgs[finish, True], imgs[finish, False]
-        obj = ext.object_mask(a) & ext.object_mask(b)
+        obj = object_mask(a) & object_mask(b)
         assert obj.mean() > 0.05
         diff = np.abs(a.astype(int) - b.astype(int)).max(axis=-1)[obj]
         # measured: 35 / 25 / 14 % of the vase's pixels change by more than 2 levels (raw / oiled /
@@ -119,8 +117,8 @@ def test_three_js_reads_the_webp_textures(tmp_path):
         assert not bad, (n, bad)
         assert info["meshes"] >= 1 and info["textured"] == info["meshes"] and info["normalMaps"] == info["meshes"]
     ref = results["png"][0]
-    obj = ext.object_mask(ref)
+    obj = object_mask(ref)
     assert obj.mean() > 0.05
-    got = {n: ext.psnr(ref, results[n][0], obj) for n in names[1:]}
+    got = {n: psnr(ref, results[n][0], obj, peak=255) for n in names[1:]}
     # measured: webp 46.5, jpeg 45.8, grey 46.5 (the WebP shown), fallback 9.6 dB (the grey PNGs shown)
     assert min(got["webp"], got["jpeg"], got["grey"]) >= 35.0 and got["fallback"] < 25.0, got

@@ -17,7 +17,7 @@ from bake.errors import WoodbakeError
 from bake.mesh import load as mesh_mod
 from bake.options import BakeOptions
 from bake.pipeline import bake_mesh
-from conftest import ROOT
+from helpers import ROOT
 
 BOX = ROOT / "examples" / "box.obj"
 SMALL = dict(resolution=64, samples=1, padding=4)

@@ -1,4 +1,4 @@
-"""Continuity across UV seams and across touching parts, and determinism of a full-size bake (issue 18).
+"""Continuity across UV seams and across touching parts, and determinism of a full-size bake.
 
 Each continuity bound sits between what the correct bake measures and what the wrong variant the
 bound exists to refuse measures (both stated beside it); the wrong variants are baked here too, so a
@@ -11,44 +11,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import load_baked, texture_lookup, two_part_scene
-from contract import srgb_encode
+from helpers import seam_rms, texture_lookup, torus, two_part_scene
 
 from bake.pipeline import bake_file
 
 from bake.options import BakeOptions
-
-
-def seam_pairs(mesh):
-    """Pairs of atlas edges at the same 3D position with different UVs (UV seams)."""
-    v = np.round(mesh.vertices, 9)
-    _, pos_id = np.unique(v, axis=0, return_inverse=True)
-    pos_id = pos_id.reshape(-1)
-    edges = {}
-    for tri in mesh.faces:
-        for a, b in ((0, 1), (1, 2), (2, 0)):
-            key = tuple(sorted((pos_id[tri[a]], pos_id[tri[b]])))
-            ends = (tri[a], tri[b]) if pos_id[tri[a]] < pos_id[tri[b]] else (tri[b], tri[a])
-            edges.setdefault(key, []).append(ends)
-    pairs = []
-    for sides in edges.values():
-        if len(sides) == 2:
-            (a0, a1), (b0, b1) = sides
-            uva, uvb = mesh.visual.uv[[a0, a1]], mesh.visual.uv[[b0, b1]]
-            if np.abs(uva - uvb).max() > 1e-6:
-                pairs.append((uva, uvb))
-    return pairs
-
-
-def seam_rms(out):
-    """RMS (8-bit sRGB in [0, 1]) of the difference of the two sides' lookups along every UV seam."""
-    mesh, texture = load_baked(out)
-    pairs = seam_pairs(mesh)
-    assert len(pairs) > 10
-    t = np.linspace(0.02, 0.98, 25)[:, None]
-    diffs = [srgb_encode(texture_lookup(texture, a[0] + t * (a[1] - a[0])))
-             - srgb_encode(texture_lookup(texture, b[0] + t * (b[1] - b[0]))) for a, b in pairs]
-    return float(np.sqrt(np.mean(np.concatenate(diffs) ** 2)))
 
 
 def _shape(tmp_path, shape):
@@ -56,7 +23,7 @@ def _shape(tmp_path, shape):
         m = trimesh.creation.box(extents=(1.0, 0.7, 0.5))
         m.unmerge_vertices()
     else:
-        m = trimesh.creation.torus(1.0, 0.35, major_sections=48, minor_sections=24)
+        m = torus()
     path = tmp_path / f"{shape}.obj"
     m.export(path)
     return path

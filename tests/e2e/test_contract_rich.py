@@ -1,6 +1,6 @@
-"""End-to-end contract tests that a wrong mapping cannot pass (issue 18).
+"""End-to-end contract tests that a wrong mapping cannot pass.
 
-The specimen (`conftest.rich_specimen`) has detail over its whole width and height, halves that
+The specimen (the `rich_specimen` fixture) has detail over its whole width and height, halves that
 differ and an off-centre centre line; the mesh fills the specimen cylinder, so every part of the
 mapping (axis, eq. 6 placement, eq. 3 blend, eq. 4-5 perturbation, v, centre line) moves the
 colours. The bake uses `--filter none` (the contract's point samples) and the bar sits 3 dB below
@@ -15,8 +15,8 @@ import pytest
 import trimesh
 from PIL import Image
 
-from conftest import ROOT, load_baked, shared_path, surface_samples, texture_lookup
-from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
+from contract import solid, srgb_decode, srgb_encode, to_texture_space
+from helpers import ROOT, load_baked, psnr, shared_path, surface_samples, specimen_linear, texture_lookup
 
 from bake.pipeline import bake_file
 
@@ -24,10 +24,6 @@ from bake.options import BakeOptions
 from bake.wood.model import PAPER_PERTURB
 
 STRONG = ((0.12, 3.0), (0.06, 7.0))   # a perturbation big enough to move rings by several px
-
-
-def _spec_linear(path):
-    return srgb_decode(np.asarray(Image.open(path).convert("RGB"), float)[::-1] / 255.0)
 
 
 def _torus(tmp_path):
@@ -71,7 +67,7 @@ def rich_bake(tmp_path, rich_specimen, make, mode, perturb, axis, placement, cen
     """Bake `make`'s mesh with the rich specimen; return PSNR (dB) of lookups vs the contract."""
     spec_path, uc_default = rich_specimen
     uc = uc_default if centre_u is None else centre_u
-    spec = _spec_linear(spec_path)
+    spec = specimen_linear(spec_path)
     hs, ws = spec.shape[:2]
     mesh_path = make(tmp_path)
     src = trimesh.load(str(mesh_path), process=False, force="mesh")

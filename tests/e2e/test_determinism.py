@@ -1,5 +1,5 @@
 """A full-size bake (2048², 16 samples: 256 tiles, so threads and tile order do vary) gives the same
-texture whatever `--jobs` and numba's thread count (issue 18; the old check was 64², one tile)."""
+texture whatever `--jobs` and numba's thread count."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numba
 import numpy as np
 import trimesh
 
-from conftest import load_baked
+from helpers import load_baked
 
 from bake import bake_batch
 from bake.pipeline import bake_file

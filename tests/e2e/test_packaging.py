@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 import bake
-from conftest import ROOT
+from helpers import ROOT
 
 SPECIMENS = ["pine_straight", "oak_twisted", "ash_dense", "walnut_knotty"]
 IGNORE = shutil.ignore_patterns(".git", "node_modules", "js", "build", "dist", "*.egg-info", "__pycache__",

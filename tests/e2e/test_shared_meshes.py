@@ -1,10 +1,11 @@
-"""Every mesh in ../shared/data/meshes bakes to a GLB the Khronos glTF-Validator accepts (0 errors)."""
+"""Every mesh of the shared data folder (`helpers.SHARED / "meshes"`) bakes to a GLB the Khronos
+glTF-Validator accepts (0 errors)."""
 
 from __future__ import annotations
 
 import pytest
 
-from conftest import SHARED, shared_path
+from helpers import SHARED, shared_path
 from external import validate_gltf, issue_summary
 
 from bake.pipeline import bake_file
@@ -18,7 +19,7 @@ MESHES = ["Duck.glb", "bunny_zipper_res2_broken.ply", "chair_model_broken.obj", 
 def test_the_list_is_complete():
     folder = SHARED / "meshes"
     if not folder.is_dir():
-        pytest.skip("../shared is absent")
+        pytest.skip("no shared data folder beside the checkout")
     present = sorted(p.name for p in folder.iterdir() if p.suffix.lower() in (".obj", ".ply", ".stl", ".glb", ".gltf", ".off"))
     assert present == sorted(MESHES)
 

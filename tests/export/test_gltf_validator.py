@@ -9,10 +9,7 @@ from pathlib import Path
 
 import pytest
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Issue 13: a multi-mesh, multi-primitive glTF keeps its scene through a bake.
+"""A multi-mesh, multi-primitive glTF keeps its scene through a bake.
 
 The fixture is hand-built glTF JSON (trimesh cannot write several primitives per mesh): two
 named meshes, `body` with three primitives and `handle` with one, under five nodes (named and
@@ -21,10 +21,7 @@ from bake.mesh.gltf import read_doc
 from bake.pipeline import bake_file
 from bake.options import BakeOptions
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
 
 FAST = dict(resolution=128, samples=1, padding=2, filter="none")
 

@@ -17,31 +17,22 @@ import numpy as np
 import pytest
 from PIL import Image
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
+from helpers import bake_small, psnr
 
 from bake.mesh.gltf import read_doc
 from bake.options import BakeOptions
-from bake.pipeline import bake_file
 
 ROOT = Path(__file__).resolve().parents[2]
 VASE = ROOT / "examples" / "vase.obj"
 SPHERE = ROOT / "examples" / "sphere.obj"
-SMALL = dict(resolution=256, samples=4)
-
-
-def _bake(folder: Path, name: str, **kw) -> tuple[Path, dict]:
-    out = folder / name
-    return out, bake_file(VASE, out, BakeOptions(**{**SMALL, **kw}))
 
 
 @pytest.fixture(scope="module")
 def bakes(tmp_path_factory):
     """The varnished vase (every map: roughness, normal, anisotropy, clearcoat) as png, jpeg and webp GLBs."""
     folder = tmp_path_factory.mktemp("tf")
-    return {tf: _bake(folder, f"v_{tf}.glb", finish="varnished", texture_format=tf)[0] for tf in ("png", "jpeg", "webp")}
+    return {tf: bake_small(folder, VASE, f"v_{tf}.glb", finish="varnished", texture_format=tf)[0] for tf in ("png", "jpeg", "webp")}
 
 
 class Doc:
@@ -56,11 +47,6 @@ class Doc:
         return np.asarray(Image.open(io.BytesIO(self.raw(image))).convert("RGB")).astype(np.float64)
 
 
-def _psnr(a: np.ndarray, b: np.ndarray) -> float:
-    mse = np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2)
-    return float("inf") if mse == 0 else 10 * np.log10(255.0 ** 2 / mse)
-
-
 def _normal_error_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angles between the normals two encoded normal maps decode to (glTF: n = 2 c / 255 - 1, renormalised)."""
     na, nb = a / 127.5 - 1.0, b / 127.5 - 1.0
@@ -73,7 +59,7 @@ def _normal_error_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("suffix", [".glb", ".gltf"])
 def test_validator_passes_jpeg_and_webp(tmp_path, bakes, tf, suffix):
     """glTF-Validator: 0 errors, 0 warnings (and no infos / hints) for JPEG and WebP, GLB and .gltf."""
-    out = bakes[tf] if suffix == ".glb" else _bake(tmp_path, f"v{suffix}", finish="varnished", texture_format=tf)[0]
+    out = bakes[tf] if suffix == ".glb" else bake_small(tmp_path, VASE, f"v{suffix}", finish="varnished", texture_format=tf)[0]
     report = ext.assert_valid_gltf(out)
     assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, ext.issue_summary(report)
     assert not ext.issue_summary(report), ext.issue_summary(report)
@@ -100,8 +86,8 @@ def test_decoded_textures_match_the_png_bake(bakes):
     normal = ref.doc["materials"][0]["normalTexture"]["index"]
     for i in range(4):
         a = ref.decoded(i)
-        pj = _psnr(a, jpg.decoded(i))
-        pw = _psnr(a, webp.decoded(webp.doc["textures"][i]["extensions"]["EXT_texture_webp"]["source"]))
+        pj = psnr(a, jpg.decoded(i), peak=255)
+        pw = psnr(a, webp.decoded(webp.doc["textures"][i]["extensions"]["EXT_texture_webp"]["source"]), peak=255)
         # measured at 256^2 (vase, varnished): colour 36.7 / 37.6 dB (JPEG q92 / WebP q90),
         # maps 45.8-48.8 dB (JPEG q98 4:4:4), WebP maps lossless
         assert pj >= (35.0 if i == 0 else 40.0), (i, pj)
@@ -124,14 +110,14 @@ def test_webp_fallback_is_the_same_texture(bakes):
         assert webp.doc["images"][src]["mimeType"] == "image/png" and webp.doc["images"][alt]["mimeType"] == "image/webp"
         assert webp.raw(src) == ref.raw(ref.doc["textures"][i]["source"])
         assert webp.raw(alt)[:4] == b"RIFF" and webp.raw(alt)[8:12] == b"WEBP"
-        assert _psnr(webp.decoded(src), webp.decoded(alt)) >= (33.0 if i == 0 else float("inf"))
+        assert psnr(webp.decoded(src), webp.decoded(alt), peak=255) >= (33.0 if i == 0 else float("inf"))
 
 
 def test_obj_maps_in_the_format(tmp_path):
     """OBJ + MTL: the colour and the maps as .jpg / .webp files the MTL names, decodable, near the PNG bake's."""
-    ref, _ = _bake(tmp_path, "p.obj", resolution=128)
+    ref, _ = bake_small(tmp_path, VASE, "p.obj", resolution=128)
     for tf, suffix in (("jpeg", ".jpg"), ("webp", ".webp")):
-        out, s = _bake(tmp_path, f"{tf}.obj", resolution=128, texture_format=tf)
+        out, s = bake_small(tmp_path, VASE, f"{tf}.obj", resolution=128, texture_format=tf)
         names = {f"{tf}{suffix}", f"{tf}_roughness{suffix}", f"{tf}_normal{suffix}"}
         assert {Path(p).name for p in s["outputs"]} == {f"{tf}.obj", f"{tf}.mtl"} | names
         mtl = (tmp_path / f"{tf}.mtl").read_text()
@@ -139,23 +125,23 @@ def test_obj_maps_in_the_format(tmp_path):
         for part in ("", "_roughness", "_normal"):
             a = np.asarray(Image.open(tmp_path / f"p{part}.png").convert("RGB"))
             b = np.asarray(Image.open(tmp_path / f"{tf}{part}{suffix}").convert("RGB"))
-            assert a.shape == b.shape and _psnr(a, b) >= 33.0, (tf, part, _psnr(a, b))
+            assert a.shape == b.shape and psnr(a, b, peak=255) >= 33.0, (tf, part, psnr(a, b, peak=255))
         assert not list(tmp_path.glob(f"{tf}*.png"))
 
 
 def test_jpeg_and_webp_bakes_are_deterministic(tmp_path):
     for tf in ("jpeg", "webp"):
-        a, _ = _bake(tmp_path, f"a_{tf}.glb", resolution=64, texture_format=tf)
-        b, _ = _bake(tmp_path, f"b_{tf}.glb", resolution=64, texture_format=tf)
+        a, _ = bake_small(tmp_path, VASE, f"a_{tf}.glb", resolution=64, texture_format=tf)
+        b, _ = bake_small(tmp_path, VASE, f"b_{tf}.glb", resolution=64, texture_format=tf)
         assert a.read_bytes() == b.read_bytes()
 
 
 def test_png_is_the_default_and_reaches_the_summary(tmp_path):
-    a, s = _bake(tmp_path, "a.glb", resolution=64)
-    b, t = _bake(tmp_path, "b.glb", resolution=64, texture_format="png")
+    a, s = bake_small(tmp_path, VASE, "a.glb", resolution=64)
+    b, t = bake_small(tmp_path, VASE, "b.glb", resolution=64, texture_format="png")
     assert a.read_bytes() == b.read_bytes() and s["options"]["texture_format"] == "png"
     assert [im["mimeType"] for im in Doc(a).doc["images"]] == ["image/png"] * 3
-    _, j = _bake(tmp_path, "c.glb", resolution=64, texture_format="jpeg", maps="base")
+    _, j = bake_small(tmp_path, VASE, "c.glb", resolution=64, texture_format="jpeg", maps="base")
     assert j["options"]["texture_format"] == "jpeg"
 
 

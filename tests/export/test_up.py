@@ -1,4 +1,4 @@
-"""Issue 13: `--up z` writes a Z-up mesh Y up in glTF, with the same wood."""
+"""`--up z` writes a Z-up mesh Y up in glTF, with the same wood."""
 
 from __future__ import annotations
 
@@ -10,10 +10,7 @@ from bake.mesh.gltf import read_doc
 from bake.pipeline import bake_file
 from bake.options import BakeOptions
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
 
 FAST = dict(resolution=128, samples=1, padding=2, filter="none")
 

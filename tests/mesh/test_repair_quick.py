@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import shared_path, two_part_scene
+from helpers import shared_path, two_part_scene
 
 from bake.mesh import load as mesh_mod
 from bake.mesh import repair as repair_mod

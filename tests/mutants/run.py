@@ -1,4 +1,4 @@
-"""Mutation check (issue 18): apply each deliberate bug of `mutants.MUTANTS` to a scratch copy of the
+"""Mutation check: apply each deliberate bug of `mutants.MUTANTS` to a scratch copy of the
 repo, run the fast tests there and report which test caught it. Every mutant must be caught.
 
     python tests/mutants/run.py                  # all mutants (each recompiles the numba kernels: ~3-5 min)
@@ -28,10 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from mutants import MUTANTS   # the sibling module: a script's own folder is first on sys.path
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
-sys.path.insert(0, str(HERE))
-from mutants import MUTANTS  # noqa: E402
 
 # The fast subset, cheapest catchers first (-x stops at the first failure).
 FAST = ["tests/texture/test_kernel.py", "tests/e2e/test_contract_rich.py", "tests/e2e/test_continuity.py", "tests/e2e/test_bake.py"]
@@ -39,7 +39,7 @@ COPY = ["bake", "tests", "examples", "benchmarks", "specimens", "pyproject.toml"
 
 
 def _copy_repo(dst: Path, root: Path = ROOT) -> Path:
-    """Copy the files the fast tests need from `root` to dst/repo (with ../shared linked beside it)."""
+    """Copy the files the fast tests need from `root` to dst/repo (with the shared data folder linked beside it)."""
     repo = dst / "repo"
     repo.mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "node_modules", "js", "mutants", "*.pyc")
@@ -50,7 +50,7 @@ def _copy_repo(dst: Path, root: Path = ROOT) -> Path:
         elif src.exists():
             shutil.copy2(src, repo / name)
     shared = ROOT.parent / "shared"
-    if shared.exists():   # tests find ../shared/data beside the repo (conftest.shared_path)
+    if shared.exists():   # tests find shared/data beside the repo (helpers.shared_path)
         (dst / "shared").symlink_to(shared)
     return repo
 

@@ -14,6 +14,8 @@ import pytest
 import trimesh
 from PIL import Image
 
+from helpers import hue_chroma, linear8, preview_mask
+
 from bake.errors import UsageError, WoodbakeError
 from bake.preview.camera import VIEWS
 from bake.preview.render import BACKGROUND_SRGB, preview_file, render, turntable
@@ -68,27 +70,6 @@ def halves_tb(h=64, w=128, top=(255, 0, 0), bottom=(0, 0, 255)) -> np.ndarray:
     return img
 
 
-def object_mask(img: np.ndarray, tol: int = 3) -> np.ndarray:
-    return (np.abs(img.astype(np.int16) - BG).max(axis=2) > tol)
-
-
-def linear(img: np.ndarray) -> np.ndarray:
-    c = img.astype(np.float64) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def hue_chroma(rgb: np.ndarray):
-    """HSV hue (degrees) and chroma (max - min) of (..., 3) values. Hue is unchanged by adding
-    white or scaling, so in linear light it survives diffuse shading, white specular and
-    blending with the grey background."""
-    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    mx, mn = rgb.max(-1), rgb.min(-1)
-    ch = mx - mn
-    safe = np.where(ch > 0, ch, 1.0)
-    h = np.where(mx == r, ((g - b) / safe) % 6.0, np.where(mx == g, (b - r) / safe + 2.0, (r - g) / safe + 4.0))
-    return h * 60.0, ch
-
-
 def hue_distance(h, ref):
     d = np.abs(h - ref) % 360.0
     return np.minimum(d, 360.0 - d)
@@ -107,24 +88,24 @@ def sphere():
 def test_render_shape_dtype_and_framing(sphere):
     img = render(textured(*sphere, halves_lr()), size=(160, 120))
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8
-    share = object_mask(img).mean()
+    share = preview_mask(img).mean()
     assert 0.15 <= share <= 0.70, share
     # the background is the neutral light grey and the corners are background
     assert (img[0, 0] == BG).all() and (img[-1, -1] == BG).all()
     # the object is centred: its pixel centroid is near the image centre
-    ys, xs = np.nonzero(object_mask(img))
+    ys, xs = np.nonzero(preview_mask(img))
     assert abs(xs.mean() - 80) < 8 and abs(ys.mean() - 60) < 8
 
 
 def test_framing_is_sensible_for_a_box_too():
     img = render(trimesh.creation.box(extents=(2.0, 0.5, 1.0)), size=128)
-    share = object_mask(img).mean()
+    share = preview_mask(img).mean()
     assert 0.10 <= share <= 0.70, share
 
 
 def test_red_blue_texture_gives_red_or_blue_never_green(sphere):
     img = render(textured(*sphere, halves_lr()), size=160)
-    lin = linear(img)[object_mask(img)]
+    lin = linear8(img)[preview_mask(img)]
     hue, chroma = hue_chroma(lin)
     coloured = chroma > 0.02
     assert coloured.mean() > 0.9
@@ -135,23 +116,23 @@ def test_red_blue_texture_gives_red_or_blue_never_green(sphere):
     assert red.mean() > 0.2 and blue.mean() > 0.05  # both halves are visible at the 3/4 view
     assert (red | blue | purple).all()
     assert not ((h > 60) & (h < 180)).any()  # nothing green-ish or yellow-green or cyan
-    rgb = img[object_mask(img)].astype(int)
+    rgb = img[preview_mask(img)].astype(int)
     assert not ((rgb[:, 1] > rgb[:, 0] + 2) & (rgb[:, 1] > rgb[:, 2] + 2)).any()
 
 
 def test_uniform_texture_chroma_matches_up_to_shading(sphere):
     colour = (200, 120, 40)
     img = render(textured(*sphere, np.full((16, 16, 3), colour, np.uint8)), size=160)
-    mask = object_mask(img)
-    lin = linear(img)[mask]
+    mask = preview_mask(img)
+    lin = linear8(img)[mask]
     hue, chroma = hue_chroma(lin)
-    ref_hue, _ = hue_chroma(linear(np.asarray([colour], np.uint8))[0])
+    ref_hue, _ = hue_chroma(linear8(np.asarray([colour], np.uint8))[0])
     ok = chroma > 0.03
     assert ok.mean() > 0.9
     assert np.median(hue_distance(hue[ok], ref_hue)) < 1.5
     assert np.percentile(hue_distance(hue[ok], ref_hue), 95) < 4.0
     # diffuse shading scales the albedo: away from highlights the linear channel ratios match
-    ref = linear(np.asarray([colour], np.uint8))[0]
+    ref = linear8(np.asarray([colour], np.uint8))[0]
     diffuse_only = lin[(lin.min(axis=1) < 0.01) & ok]  # no specular white added
     assert len(diffuse_only) > 50
     ratio = diffuse_only[:, 1] / diffuse_only[:, 0]
@@ -161,29 +142,28 @@ def test_uniform_texture_chroma_matches_up_to_shading(sphere):
     assert np.percentile(lum, 95) > 2.0 * np.percentile(lum, 5)
 
 
+def _red_blue(img: np.ndarray):
+    """The object's clearly red and clearly blue pixels (linear light, one channel 3 x the other)."""
+    lin = linear8(img)
+    mask = preview_mask(img)
+    return mask & (lin[..., 0] > 3 * lin[..., 2]), mask & (lin[..., 2] > 3 * lin[..., 0])
+
+
 def test_texture_orientation_v_up_and_not_mirrored(sphere):
     # image top rows (v near 1) red -> north pole (+Y, image top) red
-    img = render(textured(*sphere, halves_tb()), size=160, view="front")
-    lin = linear(img)
-    mask = object_mask(img)
-    red = mask & (lin[..., 0] > 3 * lin[..., 2])
-    blue = mask & (lin[..., 2] > 3 * lin[..., 0])
+    red, blue = _red_blue(render(textured(*sphere, halves_tb()), size=160, view="front"))
     assert red.sum() > 500 and blue.sum() > 500
     assert np.nonzero(red)[0].mean() < np.nonzero(blue)[0].mean() - 20
     # u in [0, 0.5) red: from the front, u grows to the right (towards +X), so red is right of
     # centre and blue (u near 1, i.e. just below 0 after wrapping) is left of it
-    img = render(textured(*sphere, halves_lr()), size=160, view="front")
-    lin = linear(img)
-    mask = object_mask(img)
-    red = mask & (lin[..., 0] > 3 * lin[..., 2])
-    blue = mask & (lin[..., 2] > 3 * lin[..., 0])
+    red, blue = _red_blue(render(textured(*sphere, halves_lr()), size=160, view="front"))
     assert np.nonzero(red)[1].mean() > 80 + 10
     assert np.nonzero(blue)[1].mean() < 80 - 10
 
 
 def test_untextured_mesh_renders_grey():
     img = render(trimesh.creation.icosphere(subdivisions=3), size=128)
-    mask = object_mask(img)
+    mask = preview_mask(img)
     assert 0.15 <= mask.mean() <= 0.70
     rgb = img[mask].astype(int)
     assert (rgb.max(axis=1) - rgb.min(axis=1) <= 1).all()
@@ -196,7 +176,7 @@ def test_pbr_base_color_factor_multiplies_the_texture(sphere):
     mesh = textured(v, uv, f, np.full((8, 8, 3), 255, np.uint8))
     mesh.visual.material.baseColorFactor = (1.0, 0.5, 0.0, 1.0)  # linear, as in glTF
     img = render(mesh, size=96)
-    hue, chroma = hue_chroma(linear(img)[object_mask(img)])
+    hue, chroma = hue_chroma(linear8(img)[preview_mask(img)])
     ok = chroma > 0.03
     assert ok.mean() > 0.9
     assert np.median(hue_distance(hue[ok], 30.0)) < 1.5  # linear (1, 0.5, 0) has hue 30
@@ -216,20 +196,20 @@ def test_two_sided_lighting_and_inverted_normals():
     flipped.invert()
     under = render(sheet, size=64, azimuth_deg=0.0, elevation_deg=-35.0)
     under_flipped = render(flipped, size=64, azimuth_deg=0.0, elevation_deg=-35.0)
-    assert object_mask(under).mean() > 0.05
+    assert preview_mask(under).mean() > 0.05
     assert np.abs(under.astype(int) - under_flipped.astype(int)).max() <= 2
 
 
 def test_simple_material_texture_is_used(sphere):
     img = render(textured(*sphere, halves_lr(), simple=True), size=96)
-    rgb = img[object_mask(img)].astype(int)
+    rgb = img[preview_mask(img)].astype(int)
     assert ((rgb[:, 0] > rgb[:, 1] + 40) | (rgb[:, 2] > rgb[:, 1] + 40)).mean() > 0.9
 
 
 def test_no_holes_in_a_closed_mesh(sphere):
     # a closed sphere's silhouette is a filled disc: no background pixel inside it
     img = render(textured(*sphere, np.full((4, 4, 3), 90, np.uint8)), size=200, ssaa=1)
-    mask = object_mask(img, tol=0)
+    mask = preview_mask(img, tol=0)
     for row in np.nonzero(mask.any(axis=1))[0]:
         xs = np.nonzero(mask[row])[0]
         assert mask[row, xs.min() : xs.max() + 1].all(), f"hole in row {row}"
@@ -270,7 +250,7 @@ def test_minified_fine_checker_averages_in_linear_light():
     got = render(textured(v, uv, f, chk), **kw)
     flat_linear_half = render(textured(v, uv, f, np.full((4, 4, 3), 188, np.uint8)), **kw)
     flat_srgb_half = render(textured(v, uv, f, np.full((4, 4, 3), 128, np.uint8)), **kw)
-    inner = object_mask(flat_linear_half)
+    inner = preview_mask(flat_linear_half)
     inner[:, :] = inner & np.roll(inner, 2, 0) & np.roll(inner, -2, 0) & np.roll(inner, 2, 1) & np.roll(inner, -2, 1)
     assert inner.sum() > 1000
     g = got[inner].astype(float)
@@ -305,7 +285,7 @@ def test_perspective_correct_uv_interpolation():
     coarse = render(textured(*quad_grid(1), img), **kw)
     fine = render(textured(*quad_grid(32), img), **kw)
     diff = np.abs(coarse.astype(int) - fine.astype(int)).max(axis=2)
-    assert object_mask(fine).mean() > 0.1
+    assert preview_mask(fine).mean() > 0.1
     assert (diff > 24).mean() < 0.002, (diff > 24).mean()
 
 
@@ -327,7 +307,7 @@ def test_scene_node_transforms_are_applied(sphere):
     img_meshes = render(trimesh.Scene([mesh, moved]), size=128)
     assert np.abs(img_scene.astype(int) - img_meshes.astype(int)).max() <= 1
     # both objects are there: grey box pixels and red/blue ball pixels
-    rgb = img_scene[object_mask(img_scene)].astype(int)
+    rgb = img_scene[preview_mask(img_scene)].astype(int)
     assert ((rgb.max(axis=1) - rgb.min(axis=1)) <= 1).sum() > 200
     assert (rgb[:, 0] > rgb[:, 1] + 40).sum() > 200
 
@@ -339,7 +319,7 @@ def test_views_and_angles(sphere):
     assert np.abs(a.astype(int) - b.astype(int)).max() > 50
     assert (render(mesh, size=64, view="3/4", azimuth_deg=40.0, elevation_deg=28.0) == a).all()
     for view in VIEWS:
-        assert object_mask(render(mesh, size=48, view=view)).mean() > 0.15
+        assert preview_mask(render(mesh, size=48, view=view)).mean() > 0.15
     with pytest.raises(UsageError):
         render(mesh, size=48, view="isometric-ish")
     with pytest.raises(WoodbakeError):
@@ -352,7 +332,7 @@ def test_turntable_grid_shape_and_distinct_views(sphere):
     assert sheet.shape == (2 * 30, 3 * 40, 3) and sheet.dtype == np.uint8
     cells = [sheet[r * 30 : (r + 1) * 30, c * 40 : (c + 1) * 40] for r in range(2) for c in range(3)]
     assert (cells[5] == BG).all()  # spare cell is background
-    assert all(object_mask(c).mean() > 0.15 for c in cells[:5])
+    assert all(preview_mask(c).mean() > 0.15 for c in cells[:5])
     assert np.abs(cells[0].astype(int) - cells[2].astype(int)).max() > 50
     assert (cells[0] == render(mesh, size=(40, 30))).all()  # first view is the 3/4 view
     assert turntable(mesh, 4, 16).shape == (32, 32, 3)
@@ -367,7 +347,7 @@ def test_turntable_grid_shape_and_distinct_views(sphere):
 def _assert_red_blue_preview(png, size):
     img = np.asarray(Image.open(png).convert("RGB"))
     assert img.shape == (size, size, 3)
-    mask = object_mask(img)
+    mask = preview_mask(img)
     assert 0.15 <= mask.mean() <= 0.70
     rgb = img[mask].astype(int)
     red = (rgb[:, 0] > rgb[:, 1] + 40).mean()

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bake.app.cli import main
-from bake.preview.render import BACKGROUND_SRGB
+from helpers import ROOT, hue_chroma, linear8, preview_mask
 
-ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+from bake.app.cli import main
+
 BOX = ROOT / "examples" / "box.obj"
 SPHERE = ROOT / "examples" / "sphere.obj"
 FAST = ["-r", "128", "--samples", "1", "-q"]
@@ -40,27 +40,9 @@ def load(path) -> np.ndarray:
         return np.asarray(im.convert("RGB")).copy()
 
 
-def object_mask(img: np.ndarray, tol: int = 3) -> np.ndarray:
-    return np.abs(img.astype(np.int16) - np.asarray(BACKGROUND_SRGB, np.int16)).max(axis=2) > tol
-
-
-def linear(img: np.ndarray) -> np.ndarray:
-    c = np.asarray(img, np.float64) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def hue(rgb: np.ndarray) -> np.ndarray:
-    """HSV hue in degrees; unchanged by scaling a colour or adding white (diffuse + specular)."""
-    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    mx, mn = rgb.max(axis=-1), rgb.min(axis=-1)
-    c = np.maximum(mx - mn, 1e-12)
-    h = np.where(mx == r, ((g - b) / c) % 6, np.where(mx == g, (b - r) / c + 2, (r - g) / c + 4))
-    return 60.0 * h
-
-
 def assert_framed(img: np.ndarray, lo: float = 0.12, hi: float = 0.85) -> np.ndarray:
     """The object covers a sensible share of the image, centred, and never touches its border."""
-    mask = object_mask(img)
+    mask = preview_mask(img)
     share = mask.mean()
     assert lo < share < hi, share
     ys, xs = np.nonzero(mask)
@@ -97,15 +79,15 @@ def test_bake_preview_frames_the_object(baked):
 
 def test_bake_preview_colours_come_from_the_texture(baked):
     img = load(baked["png"])
-    mask = object_mask(img)
+    mask = preview_mask(img)
     tex = load(baked["obj"].with_suffix(".png"))
     # Wood hues: lighting scales a colour and adds white, which keeps its hue, so each object
     # pixel's hue (linear light) lies in the texture's hue range.
-    th = hue(linear(tex.reshape(-1, 3)))
+    th, _ = hue_chroma(linear8(tex.reshape(-1, 3)))
     lo, hi = np.percentile(th, [0.5, 99.5])
-    px = linear(img[mask])
+    px = linear8(img[mask])
     chroma = px.max(axis=1) - px.min(axis=1)
-    ph = hue(px[chroma > 0.01])
+    ph, _ = hue_chroma(px[chroma > 0.01])
     assert len(ph) > 0.9 * mask.sum()             # coloured, not grey (an untextured render is grey)
     inside = (ph >= lo - 3) & (ph <= hi + 3)
     assert inside.mean() > 0.98, (lo, hi, np.percentile(ph, [1, 50, 99]))

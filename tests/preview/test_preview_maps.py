@@ -1,4 +1,4 @@
-"""The preview shades with the PBR maps (issue 15): normal map, roughness, clearcoat.
+"""The preview shades with the PBR maps: normal map, roughness, clearcoat.
 
 References: the same renderer fed geometry whose *vertex normals* are the normals a normal map
 encodes (so the decode against TANGENT is checked against plain Phong, not against itself), the
@@ -8,25 +8,19 @@ sharper, so its peak is brighter than raw wood's.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import trimesh
 from PIL import Image
 
+from helpers import ROOT, preview_mask
+
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
-from bake.preview.render import BACKGROUND_SRGB, load_scene, preview_file, render
+from bake.preview.render import load_scene, preview_file, render
 from bake.preview.scene import TANGENT_KEY
 
-ROOT = Path(__file__).resolve().parents[2]
 VASE = ROOT / "examples" / "vase.obj"
-BG = np.asarray(BACKGROUND_SRGB, dtype=np.int16)
-
-
-def object_mask(img: np.ndarray, tol: int = 3) -> np.ndarray:
-    return np.abs(img.astype(np.int16) - BG).max(axis=2) > tol
 
 
 def plane(n: int = 8):
@@ -73,7 +67,7 @@ def test_normal_map_decodes_against_the_tangents(tilt, given_tangents):
     got = render(mesh(v, uv, f, normal_map=c, tangents=tangents), size=96, view="front")
     ref = render(mesh(v, uv, f, normals=np.tile(decoded, (len(v), 1))), size=96, view="front")
     flat = render(mesh(v, uv, f), size=96, view="front")
-    obj = object_mask(ref)
+    obj = preview_mask(ref)
     assert obj.mean() > 0.3
     assert np.abs(got.astype(int) - ref.astype(int)).max() <= 1
     assert np.abs(flat.astype(int) - ref.astype(int))[obj].mean() > 2     # the tilt is visible at all
@@ -117,7 +111,7 @@ def test_roughness_narrows_and_brightens_the_highlight():
         mr = np.zeros((8, 8, 3), np.uint8)
         mr[..., 0], mr[..., 1] = 255, round(r * 255)
         imgs[r] = render(mesh(s.vertices, uv, s.faces, normals=s.vertex_normals, mr=mr, rough=1.0), size=128)
-    obj = object_mask(imgs[0.3]) & object_mask(imgs[0.8])
+    obj = preview_mask(imgs[0.3]) & preview_mask(imgs[0.8])
     lum = {r: im.astype(float).mean(axis=2)[obj] for r, im in imgs.items()}
     assert lum[0.3].max() > lum[0.8].max() + 10
     far = lum[0.3] < lum[0.3].max() - 40
@@ -147,7 +141,7 @@ def test_baked_normal_map_changes_the_wood(finishes):
     for g in scene.geometry.values():
         g.visual.material.normalTexture = None
     without = render(scene, size=200)
-    obj = object_mask(with_map) & object_mask(without)
+    obj = preview_mask(with_map) & preview_mask(without)
     diff = np.abs(with_map.astype(int) - without.astype(int)).max(axis=2)[obj]
     # measured: 39 % of the vase's pixels change by more than 2 levels, 3.1 on average (400 px)
     assert (diff > 2).mean() > 0.1 and diff.mean() > 1.0, ((diff > 2).mean(), diff.mean())
@@ -157,7 +151,7 @@ def test_finishes_differ_and_varnish_has_the_brightest_peak(finishes):
     """raw / oiled / varnished previews differ; the varnish's clearcoat peak is brighter than raw wood's
     (the base colour is the same bytes in all three, so the difference is the shading)."""
     imgs = {f: render(load_scene(finishes[f]), size=200) for f in ("raw", "oiled", "varnished")}
-    lum = {f: im.astype(float).mean(axis=2)[object_mask(im)] for f, im in imgs.items()}
+    lum = {f: im.astype(float).mean(axis=2)[preview_mask(im)] for f, im in imgs.items()}
     peak = {f: np.percentile(v, 99.9) for f, v in lum.items()}
     assert peak["varnished"] > peak["raw"] + 5, peak
     for a, b in (("raw", "oiled"), ("oiled", "varnished"), ("raw", "varnished")):

@@ -2,23 +2,16 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 import pytest
+
+from helpers import synthesized
 
 from bake.specimen import procedural as synth
 from bake.specimen.centreline import detect_centre_u, flatten_lighting, luminance
 
 STYLES = sorted(synth.STYLES)
 W, H = 256, 512
-
-
-@lru_cache(maxsize=None)
-def _img(style: str, seed: int, c: float | None = None, w: int = W, h: int = H) -> np.ndarray:
-    img = synth.synthesize(style, seed, w, h, c)
-    img.setflags(write=False)
-    return img
 
 
 def _gradient(h: int, w: int) -> np.ndarray:
@@ -30,7 +23,7 @@ def _gradient(h: int, w: int) -> np.ndarray:
 @pytest.mark.parametrize("seed", [1, 2])
 def test_detect_shifted_centre(style, seed):
     c = 0.4 * W
-    cu, conf = detect_centre_u(_img(style, seed, c))
+    cu, conf = detect_centre_u(synthesized(style, seed, W, H, c))
     assert abs(cu - c) < 2.0, cu
     assert conf > 0.8
 
@@ -38,14 +31,14 @@ def test_detect_shifted_centre(style, seed):
 @pytest.mark.parametrize("style", STYLES)
 @pytest.mark.parametrize("c", [0.6 * W + 0.25, 0.5 * W, 0.33 * W])
 def test_detect_other_centres(style, c):
-    cu, _ = detect_centre_u(_img(style, 4, c))
+    cu, _ = detect_centre_u(synthesized(style, 4, W, H, c))
     assert abs(cu - c) < 2.0, cu
 
 
 @pytest.mark.parametrize("style", STYLES)
 def test_detect_under_uneven_lighting(style):
     c = 0.4 * W
-    lit = np.clip(_img(style, 1, c) * _gradient(H, W)[..., None], 0, 1)
+    lit = np.clip(synthesized(style, 1, W, H, c) * _gradient(H, W)[..., None], 0, 1)
     cu, conf = detect_centre_u(lit)
     assert abs(cu - c) < 2.0, cu
     assert conf > 0.6
@@ -53,7 +46,7 @@ def test_detect_under_uneven_lighting(style):
 
 def test_detect_uint8_and_grey():
     c = 0.42 * W
-    img = _img("oak_twisted", 2, c)
+    img = synthesized("oak_twisted", 2, W, H, c)
     u8 = synth.to_uint8(img)
     assert abs(detect_centre_u(u8)[0] - c) < 2.0
     assert abs(detect_centre_u(luminance(img))[0] - c) < 2.0
@@ -65,11 +58,11 @@ def test_confidence_low_without_symmetry():
     _, conf = detect_centre_u(noise)
     assert conf < 0.3
     # a specimen with one half replaced by another specimen's half: much less symmetric
-    a = np.array(_img("pine_straight", 1))
-    b = _img("pine_straight", 2)
+    a = np.array(synthesized("pine_straight", 1, W, H))
+    b = synthesized("pine_straight", 2, W, H)
     a[:, W // 2 :] = b[:, W // 2 :]
     _, conf_mixed = detect_centre_u(a)
-    _, conf_true = detect_centre_u(_img("pine_straight", 1))
+    _, conf_true = detect_centre_u(synthesized("pine_straight", 1, W, H))
     assert conf_mixed < conf_true - 0.2
 
 
@@ -80,7 +73,7 @@ def test_detect_rejects_bad_shape():
 
 @pytest.mark.parametrize("style,tol", [("pine_straight", 0.01), ("walnut_knotty", 0.04)])
 def test_flatten_removes_linear_gradient(style, tol):
-    img = _img(style, 1)
+    img = synthesized(style, 1, W, H)
     g = _gradient(H, W)
     lit = img * g[..., None]
     sigma = W / 4
@@ -102,7 +95,7 @@ def test_flatten_removes_linear_gradient(style, tol):
 
 
 def test_flatten_keeps_detail_and_brightness():
-    img = _img("ash_dense", 1)
+    img = synthesized("ash_dense", 1, W, H)
     flat = flatten_lighting(img, W / 4)
     y0, y1 = luminance(img), luminance(flat)
     assert abs(y1.mean() - y0.mean()) < 0.01 * y0.mean()

@@ -13,7 +13,7 @@ from bake.pipeline import bake_file
 from bake.options import BakeOptions
 from bake.wood import model as wood
 from bake.wood.model import WoodParams, evaluate
-from conftest import ROOT, shared_path
+from helpers import ROOT, shared_path
 
 PITHS = {"douglasfir_C08d_crosssection.jpeg": (974, 846),               # estimated (+-10 px) in SOURCES.md
          "urudendro_F02c_pinus_taeda_crosssection.jpg": (1204, 1264)}   # given by the data authors

@@ -12,7 +12,7 @@ from bake.specimen import disc
 from bake.specimen import library as sp
 from bake.pipeline import bake_file
 from bake.options import BakeOptions
-from conftest import ROOT, shared_path, write_png
+from helpers import ROOT, shared_path, write_png
 from test_disc import PITHS, synthetic_disc
 
 SHARED_NOT_DISCS = ["mokume_H11_E_quartersawn_face.png", "polyhaven_rosewood_veneer1_diff_1k.jpg",

@@ -15,7 +15,7 @@ from bake.specimen import procedural as synth
 from bake.app.cli import cli
 from bake.pipeline import bake_file
 from bake.options import BakeOptions
-from conftest import ROOT, shared_path
+from helpers import ROOT, shared_path
 
 EXAMPLES = ["box", "sphere", "torus", "vase"]
 
@@ -96,7 +96,7 @@ def test_flatten_removes_a_lighting_ramp(tmp_path):
 
 
 def test_offcentre_line_is_noted(tmp_path):
-    from conftest import write_png
+    from helpers import write_png
     img = synth.synthesize("ash_dense", 4, 256, 256, centre_u=90.0)
     write_png(tmp_path / "off.png", img)
     s = bake_file(ROOT / "examples" / "sphere.obj", tmp_path / "o.obj",

@@ -3,25 +3,19 @@
 from __future__ import annotations
 
 import json
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import ndimage
 
+from helpers import psnr, synthesized
+
 from bake.specimen import procedural as synth
 from bake.specimen.centreline import detect_centre_u, luminance
 
 SPECIMENS = Path(__file__).resolve().parents[2] / "specimens"
 STYLES = sorted(synth.STYLES)
-
-
-@lru_cache(maxsize=None)
-def _img(style: str, seed: int, w: int = 256, h: int = 512, c: float | None = None) -> np.ndarray:
-    img = synth.synthesize(style, seed, w, h, c)
-    img.setflags(write=False)
-    return img
 
 
 def _read_png(path: Path) -> np.ndarray:
@@ -33,11 +27,6 @@ def _read_png(path: Path) -> np.ndarray:
     data = inp.read_image(0, 0, 0, spec.nchannels, "uint8")
     inp.close()
     return np.asarray(data).reshape(spec.height, spec.width, spec.nchannels)
-
-
-def _psnr(a: np.ndarray, b: np.ndarray) -> float:
-    mse = float(np.mean((np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2))
-    return float("inf") if mse == 0 else 10.0 * np.log10(1.0 / mse)
 
 
 def _band_spectrum(rows: np.ndarray, nfft: int = 1024) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +43,7 @@ def _band_spectrum(rows: np.ndarray, nfft: int = 1024) -> tuple[np.ndarray, np.n
 
 @pytest.mark.parametrize("style", STYLES)
 def test_shape_dtype_range(style):
-    img = _img(style, 1)
+    img = synthesized(style, 1)
     assert img.shape == (512, 256, 3)
     assert img.dtype == np.float32
     assert np.isfinite(img).all()
@@ -86,7 +75,7 @@ def test_determinism(style):
 
 
 def test_png_roundtrip_and_atomic(tmp_path):
-    img = _img("pine_straight", 1)
+    img = synthesized("pine_straight", 1)
     out = tmp_path / "x.png"
     synth.write_png(out, img)
     first = out.read_bytes()
@@ -105,30 +94,30 @@ def test_png_roundtrip_and_atomic(tmp_path):
 @pytest.mark.parametrize("centre", [128.0, 102.5, 171.0])
 def test_mirror_symmetry(style, centre):
     """Column i mirrors column j where (i + 0.5) + (j + 0.5) = 2 * centre."""
-    img = _img(style, 3, c=centre)
+    img = synthesized(style, 3, c=centre)
     w = img.shape[1]
     i = np.arange(w)
     j = (2 * centre - 1 - i).astype(int)
     ok = (j >= 0) & (j < w)
     assert ok.sum() > 0.5 * w
-    assert _psnr(img[:, i[ok]], img[:, j[ok]]) > 60.0
+    assert psnr(img[:, i[ok]], img[:, j[ok]]) > 60.0
     # and the image is NOT mirrored about some other axis (the test can fail)
     j2 = j + 6
     ok2 = (j2 >= 0) & (j2 < w)
-    assert _psnr(img[:, i[ok2]], img[:, j2[ok2]]) < 35.0
+    assert psnr(img[:, i[ok2]], img[:, j2[ok2]]) < 35.0
 
 
 @pytest.mark.parametrize("style", STYLES)
 def test_fractional_centre_detected(style):
     centre = 0.4 * 256 + 0.3
-    cu, conf = detect_centre_u(_img(style, 1, c=centre))
+    cu, conf = detect_centre_u(synthesized(style, 1, c=centre))
     assert abs(cu - centre) < 0.5
     assert conf > 0.6
 
 
 def test_mean_column_profile_has_dominant_ring_frequency():
     """Straight pine: the column profile averaged over v shows the rings as one dominant period."""
-    img = _img("pine_straight", 1, 512, 1024)
+    img = synthesized("pine_straight", 1, 512, 1024)
     prof = luminance(img).mean(axis=0)
     half = prof[256 + 4 :]  # pith to rim, right half
     f, p = _band_spectrum(half[None, :])
@@ -143,7 +132,7 @@ def test_mean_column_profile_has_dominant_ring_frequency():
 def test_ring_spacing_wider_near_pith(style):
     """Dominant ring period in the inner third of the radius exceeds the one in the outer third."""
     w, h = 512, 1024
-    y = luminance(_img(style, 2, w, h))
+    y = luminance(synthesized(style, 2, w, h))
     right = y[:, w // 2 :]
     rim = right.shape[1]
     inner = right[:, 4 : rim // 3]
@@ -174,7 +163,7 @@ def test_ring_boundaries_growth_series(style):
 
 def test_latewood_profile_sharp_boundary():
     """Across each ring the wood darkens gradually (earlywood -> latewood) and brightens sharply."""
-    img = _img("pine_straight", 1, 512, 1024)
+    img = synthesized("pine_straight", 1, 512, 1024)
     y = luminance(img)[:, 256:].mean(axis=0)  # straight pine: rows agree
     d = np.diff(y)
     # the largest brightening steps (next year's earlywood) are larger than the largest darkenings
@@ -186,7 +175,7 @@ def test_latewood_profile_sharp_boundary():
 
 @pytest.mark.parametrize("style", STYLES)
 def test_heartwood_differs_from_sapwood(style):
-    img = _img(style, 1, 512, 1024)
+    img = synthesized(style, 1, 512, 1024)
     w = img.shape[1]
     r = np.abs(np.arange(w) + 0.5 - w / 2)
     rim = r.max()
@@ -199,7 +188,7 @@ def test_heartwood_differs_from_sapwood(style):
 
 def test_streaks_elongated_along_trunk():
     """Fine texture correlates much further along v than along u."""
-    y = luminance(_img("ash_dense", 1, 512, 1024))
+    y = luminance(synthesized("ash_dense", 1, 512, 1024))
     hp = y - np.mean(y, axis=0, keepdims=True)
 
     def corr(a, b):
@@ -214,7 +203,7 @@ def test_streaks_elongated_along_trunk():
 
 def test_rings_wave_along_trunk():
     """Ring radius is a smooth function of v: the ring pattern at the rim shifts between rows."""
-    y = luminance(_img("oak_twisted", 1, 512, 1024))
+    y = luminance(synthesized("oak_twisted", 1, 512, 1024))
     top, bottom = y[:40, 400:].mean(axis=0), y[-40:, 400:].mean(axis=0)
     assert np.corrcoef(top, bottom)[0, 1] < 0.9
     # but neighbouring rows agree (smooth)
@@ -224,7 +213,7 @@ def test_rings_wave_along_trunk():
 def test_knots_present_in_walnut():
     """Knots are dark ellipses at the listed places, on both sides of the centre line."""
     w, h = 512, 1024
-    y = luminance(_img("walnut_knotty", 1, w, h))
+    y = luminance(synthesized("walnut_knotty", 1, w, h))
     knots = synth.knot_positions("walnut_knotty", 1, w, h)
     assert len(knots) >= 3
     assert synth.knot_positions("pine_straight", 1, w, h) == []

@@ -5,21 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from helpers import synthetic_specimen
+
 from bake.specimen import library as sp
-from bake.specimen import procedural as synth
 from bake.specimen import quilt as synthesis
-from bake.colour import srgb_to_linear
 from bake.specimen.scale import choose_scale, enlargement
 from bake.options import BakeOptions
 
 
-def _spec(style="pine_straight", w=512, h=384, seed=3):
-    px = srgb_to_linear(synth.synthesize(style, seed, w, h)).astype(np.float32)
-    return sp.Specimen(pixels=np.ascontiguousarray(px[::-1]), path="mem", centre_u=w / 2)
-
-
 def test_twice_as_wide_gets_c_2():
-    spec = _spec(w=256, h=512)
+    spec = synthetic_specimen(w=256, h=512)
     ang = np.linspace(0, 2 * np.pi, 64)
     # a cylinder of radius 2 units, height 1, at 128 px per unit: 256 px, twice the 128 px specimen radius
     pts = np.column_stack([2 * np.cos(ang), 2 * np.sin(ang), np.linspace(-0.5, 0.5, 64)])
@@ -58,7 +53,7 @@ def test_synthesis_keeps_ring_frequency_and_hides_seams(style):
 
 
 def test_same_seed_same_synthesis():
-    spec = _spec(w=256, h=256)
+    spec = synthetic_specimen(w=256, h=256)
     a = synthesis.synthesize_enlarge(spec.pixels, spec.uc, 1.5, seed=4).pixels
     b = synthesis.synthesize_enlarge(spec.pixels, spec.uc, 1.5, seed=4).pixels
     assert np.array_equal(a, b)

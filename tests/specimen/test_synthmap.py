@@ -14,15 +14,16 @@ import os
 import resource
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 from PIL import Image
 
-from conftest import load_baked, surface_samples, texture_lookup, write_png
-from contract import psnr, solid, srgb_encode, to_texture_space
+from contract import solid, srgb_encode, to_texture_space
+from helpers import SHARED as SHARED_DATA
+from helpers import (RICH_CENTRE_U, load_baked, mesh_bounds, psnr, rich_specimen_srgb, seam_rms, surface_samples,
+                     synthetic_specimen, texture_lookup, write_png)
 
 from bake.colour import srgb_to_linear
 from bake.options import BakeOptions
@@ -36,7 +37,7 @@ from bake.wood import prefilter
 from bake.wood.prefilter import no_prefilter
 from bake.wood.synthesis import gather_points
 
-SHARED = Path("/work/shared/data/specimens")
+SHARED = SHARED_DATA / "specimens"
 
 
 def _prepared_slice(spec, c, seed=0, ext_cols=512, inner=True):
@@ -133,15 +134,10 @@ def test_measures_catch_tiling_steps_copies_and_ring_scale():
     assert me.ring_frequency(grown, highpass_px=hp) < 0.75 * me.ring_frequency(rim, highpass_px=hp)
 
 
-def _small_spec(style="walnut_knotty", w=512, h=768, seed=3):
-    px = srgb_to_linear(synth.synthesize(style, seed, w, h)).astype(np.float32)
-    return sp.Specimen(pixels=np.ascontiguousarray(px[::-1]), path="mem", centre_u=w / 2)
-
-
 def test_middle_is_the_specimen_and_seed_decides():
     """Away from the blends at its border, the middle of the enlarged specimen is the specimen itself,
     pixel for pixel; the same seed gives the same bytes, another seed another extension."""
-    spec = _small_spec()
+    spec = synthetic_specimen("walnut_knotty", 512, 768)
     smap = synthmap.build(spec.pixels, spec.uc, 2.0, seed=5)
     img, uc = synthmap.materialise(spec.pixels, spec.uc, smap)
     assert img.shape == (2 * spec.height, 2 * spec.width, 3) and uc == 2 * spec.uc
@@ -177,7 +173,7 @@ def test_the_photos_frame_lines_are_not_read():
     are found (`synthmap.frame_rows`) and never read: the enlarged specimen shows no line where its
     cells read the specimen's ends (they are mirrored inside them); read, they show as a dip of
     ~10 % in the row mean. Smooth end gradients of the bundled specimens are no frame."""
-    spec = _small_spec(style="pine_straight", w=384, h=512)
+    spec = synthetic_specimen("pine_straight", 384, 512)
     px = spec.pixels.copy()
     px[0] *= 0.5
     px[-2:] = np.minimum(px[-2:] * 1.6, 1.0)
@@ -225,7 +221,7 @@ def test_cell_joins_meet_the_rings():
 def test_bake_reads_the_prepared_specimen(tmp_path):
     """A bake with --enlarge synthesize (filter none, mode blend) equals the contract's lookups in the
     enlarged specimen `materialise` builds (the same map, evaluated per sample in the kernel)."""
-    spec = _small_spec(w=384, h=512)
+    spec = synthetic_specimen("walnut_knotty", 384, 512)
     path = write_png(tmp_path / "s.png", np.clip(synth.synthesize("walnut_knotty", 3, 384, 512), 0, 1))
     mesh_path = tmp_path / "box.obj"
     trimesh.creation.box((0.8, 0.8, 1.8)).export(mesh_path)
@@ -240,8 +236,7 @@ def test_bake_reads_the_prepared_specimen(tmp_path):
     smap = synthmap.build(spec.pixels, spec.uc, s["enlarge"], seed=2)
     big, ucb = synthmap.materialise(spec.pixels, spec.uc, smap)
     mesh, texture = load_baked(out)
-    src = trimesh.load(str(mesh_path), process=False, force="mesh")
-    bounds = np.array([src.vertices.min(0), src.vertices.max(0)])
+    bounds = mesh_bounds(mesh_path)
     pts, uv, _ = surface_samples(mesh, 20000, seed=5)
     tpts = to_texture_space(pts, bounds, summary["placement"]["axis"], s["px_per_unit"])
     want = solid(tpts, big, "blend", (), centre_u=ucb)
@@ -255,7 +250,7 @@ def test_bake_reads_the_prepared_specimen(tmp_path):
 def test_prepare_cli(tmp_path):
     """`woodbake specimens prepare` writes the enlarged specimen (C times the size), refuses sizes over
     the memory bound and bad factors with one line and a non-zero exit."""
-    spec = _small_spec(w=256, h=256)
+    spec = synthetic_specimen("walnut_knotty", 256, 256)
     src = tmp_path / "s.png"
     synth.write_png(src, synth.synthesize("pine_straight", 3, 256, 256))
     env = dict(os.environ)
@@ -474,9 +469,6 @@ def test_filtered_taps_through_the_map_equal_point_taps_under_one_px():
 def filter_bakes(tmp_path_factory):
     """--enlarge synthesize bakes of a box (C = 2.7) on the rich specimen with every --filter, 1024^2,
     4 samples (cells under ~1 specimen px), and the point-sampled one without gutters."""
-    from conftest import RICH_CENTRE_U, rich_specimen_srgb   # test helpers (the fixture's own image)
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
-    from test_continuity import seam_rms                       # the seam measure of the e2e tests
     tmp = tmp_path_factory.mktemp("synth_filter")
     spec = write_png(tmp / "rich.png", rich_specimen_srgb())
     m = trimesh.creation.box((0.8, 0.8, 1.8))

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import trimesh
 
 from contract import solid, srgb_encode
+from helpers import torus
 
 from bake.texture import bake as baker
 
@@ -62,7 +62,7 @@ def test_srgb_tables_equal_encoder():
 
 @pytest.fixture(scope="module")
 def atlas_plan():
-    tm = trimesh.creation.torus(1.0, 0.35, major_sections=24, minor_sections=12)
+    tm = torus(24, 12)
     mesh = mesh_mod.MeshData(vertices=np.asarray(tm.vertices, float), faces=np.asarray(tm.faces, np.int64),
                              normals=np.asarray(tm.vertex_normals, np.float32), uv=None, name="torus")
     atlas = unwrap_mod.unwrap(mesh, 256, 4)

@@ -17,10 +17,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-try:
-    import external as ext
-except ImportError:  # tests/ turned into a package
-    from tests import external as ext
+import external as ext
+from helpers import bake_small
 
 from bake.mesh.gltf import read_doc
 from bake.options import BakeOptions
@@ -67,12 +65,6 @@ class Glb:
     @property
     def material(self) -> dict:
         return self.doc["materials"][0]
-
-
-def _bake(tmp_path, src, name="a.glb", **kw) -> tuple[Path, dict]:
-    out = tmp_path / name
-    opts = {**SMALL, **kw}
-    return out, bake_file(src, out, BakeOptions(**opts))
 
 
 def _bilinear(img: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -179,8 +171,8 @@ def covered(glb: Glb) -> np.ndarray:
 def test_maps_base_is_the_colour_only_bake(tmp_path):
     """--maps base writes the colour-only asset (no TANGENT, one image, roughnessFactor 0.6), and the
     full bake's base colour is that very texture, byte for byte (the one pass changes no colour)."""
-    base, s0 = _bake(tmp_path, VASE, "base.glb", maps="base")
-    full, s1 = _bake(tmp_path, VASE, "full.glb")
+    base, s0 = bake_small(tmp_path, VASE, "base.glb", maps="base")
+    full, s1 = bake_small(tmp_path, VASE, "full.glb")
     g0, g1 = Glb(base), Glb(full)
     assert s0["maps"] == ["base"] and s1["maps"] == ["base", "roughness", "normal"]
     assert len(g0.doc["images"]) == 1 and "TANGENT" not in g0.doc["meshes"][0]["primitives"][0]["attributes"]
@@ -194,7 +186,7 @@ def test_maps_base_is_the_colour_only_bake(tmp_path):
 @pytest.mark.parametrize("finish", ["raw", "oiled", "varnished"])
 def test_pbr_glb_passes_the_validator(tmp_path, finish):
     """glTF-Validator: 0 errors, 0 warnings, with TANGENT and (glossy) clearcoat + anisotropy."""
-    out, s = _bake(tmp_path, VASE, f"{finish}.glb", finish=finish)
+    out, s = bake_small(tmp_path, VASE, f"{finish}.glb", finish=finish)
     report = ext.assert_valid_gltf(out)
     assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, ext.issue_summary(report)
     g = Glb(out)
@@ -210,7 +202,7 @@ def test_pbr_glb_passes_the_validator(tmp_path, finish):
 
 
 def test_gltf_text_output_with_maps_is_valid(tmp_path):
-    out, _ = _bake(tmp_path, SPHERE, "s.gltf", finish="varnished")
+    out, _ = bake_small(tmp_path, SPHERE, "s.gltf", finish="varnished")
     report = ext.assert_valid_gltf(out)
     assert report["issues"]["numWarnings"] == 0
 
@@ -227,7 +219,7 @@ def test_roughness_follows_the_latewood(tmp_path, entry):
     """On every bundled specimen the baked roughness correlates with the procedural model's own
     latewood density at the same 3D points (|r| >= 0.5): eq. 1-6 of the density image (numpy)."""
     mesh = _plane_obj(tmp_path / "plane.obj", 0.35)
-    out, s = _bake(tmp_path, mesh, "p.glb", specimen=entry["name"], uv="keep", axis="z", resolution=192,
+    out, s = bake_small(tmp_path, mesh, "p.glb", specimen=entry["name"], uv="keep", axis="z", resolution=192,
                    samples=4, specimen_width=2.4)
     g = Glb(out)
     rough = g.texture(g.material["pbrMetallicRoughness"]["metallicRoughnessTexture"])[..., 1] / 255.0
@@ -251,7 +243,7 @@ def test_normal_map_tilts_and_agrees_across_seams(tmp_path):
     normals on the two sides of every UV seam agree within 2 deg at the 95th percentile, at the default
     resolution (the disagreement is the texel footprint's: measured p95 3.7 / 2.2 / 0.8 deg at 512 / 1024 /
     2048 texels on this vase)."""
-    out, s = _bake(tmp_path, VASE, "v.glb", resolution=2048, samples=16)
+    out, s = bake_small(tmp_path, VASE, "v.glb", resolution=2048, samples=16)
     g = Glb(out)
     m = g.texture(g.material["normalTexture"]) / 255.0 * 2.0 - 1.0
     cov = covered(g)
@@ -271,7 +263,7 @@ def test_normal_map_tilts_and_agrees_across_seams(tmp_path):
 
 def test_anisotropy_follows_the_trunk_axis(tmp_path):
     """The anisotropy map's direction, decoded against TANGENT, is the trunk axis on the tangent plane."""
-    out, s = _bake(tmp_path, VASE, "o.glb", finish="oiled", resolution=128)
+    out, s = bake_small(tmp_path, VASE, "o.glb", finish="oiled", resolution=128)
     g = Glb(out)
     p = g.primitive()
     a = g.texture(g.material["extensions"]["KHR_materials_anisotropy"]["anisotropyTexture"]) / 255.0
@@ -296,7 +288,7 @@ def test_anisotropy_follows_the_trunk_axis(tmp_path):
 
 
 def test_obj_gets_the_pbr_mtl_lines(tmp_path):
-    out, s = _bake(tmp_path, SPHERE, "s.obj")
+    out, s = bake_small(tmp_path, SPHERE, "s.obj")
     mtl = (tmp_path / "s.mtl").read_text()
     assert "map_Pr s_roughness.png" in mtl and "norm s_normal.png" in mtl and "map_Kd s.png" in mtl
     assert {Path(p).name for p in s["outputs"]} == {"s.obj", "s.mtl", "s.png", "s_roughness.png", "s_normal.png"}
@@ -321,7 +313,7 @@ def test_bad_maps_and_finish_are_one_line(tmp_path, args, message):
 
 
 def test_maps_and_finish_reach_the_summary(tmp_path):
-    out, s = _bake(tmp_path, SPHERE, "s.glb", maps="base,normal", finish="varnished", resolution=64)
+    out, s = bake_small(tmp_path, SPHERE, "s.glb", maps="base,normal", finish="varnished", resolution=64)
     assert s["maps"] == ["base", "normal"] and s["finish"] == "varnished"
     g = Glb(out)
     assert "metallicRoughnessTexture" not in g.material["pbrMetallicRoughness"]
@@ -385,7 +377,7 @@ def test_synthesize_bakes_the_maps_through_the_synthesis_map(tmp_path):
     weights as the colour: roughness (rho = a - b L) follows the baked colour's dark latewood bands
     (a lookup of L at the unsynthesised coordinates would not); the normal map tilts and its two
     sides of UV seams agree as closely as a plain bake's; the validator passes."""
-    out, s = _bake(tmp_path, VASE, "syn.glb", resolution=1024, samples=16, specimen_width=0.08,
+    out, s = bake_small(tmp_path, VASE, "syn.glb", resolution=1024, samples=16, specimen_width=0.08,
                    enlarge="synthesize")
     assert s["specimen"]["enlarge"] > 1.5 and s["specimen"]["enlarge_method"] == "synthesize", s["specimen"]
     assert s["maps"] == ["base", "roughness", "normal"]
@@ -404,7 +396,7 @@ def test_synthesize_bakes_the_maps_through_the_synthesis_map(tmp_path):
     # seams: the disagreement is the texel footprint's, and synthesis keeps the ring scale (rings 2.8x
     # narrower than the auto-fitted plain bake's here), so it is bounded against the plain bake at the
     # same resolution (measured p95 6.0 vs 3.6 deg): a lookup that differed by side would be far off
-    plain, _ = _bake(tmp_path, VASE, "plain.glb", resolution=1024, samples=16)
+    plain, _ = bake_small(tmp_path, VASE, "plain.glb", resolution=1024, samples=16)
 
     def seam_angles(glb):
         fa, ba, fb, bb = seam_points(glb)

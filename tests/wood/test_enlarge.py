@@ -12,8 +12,8 @@ import pytest
 import trimesh
 from PIL import Image
 
-from conftest import load_baked, surface_samples, texture_lookup, write_png
-from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
+from contract import solid, srgb_decode, srgb_encode, to_texture_space
+from helpers import load_baked, mesh_bounds, psnr, specimen_linear, surface_samples, texture_lookup, torus, write_png
 
 from bake.pipeline import bake_file
 
@@ -49,7 +49,7 @@ def _enlarged_linear(path, c):
 def test_bspline_enlargement_matches_enlarged_specimen(tmp_path, detailed_specimen, mode):
     """A torus that needs C ~ 2.7: lookups equal the contract on the really enlarged specimen."""
     mesh_path = tmp_path / "t.obj"
-    trimesh.creation.torus(1.0, 0.35, major_sections=48, minor_sections=24).export(mesh_path)
+    torus().export(mesh_path)
     width = 1.08           # specimen width in mesh units: the torus (diameter 2.7) needs C ~ 2.7
     out = tmp_path / "t.glb"
     summary = bake_file(mesh_path, out, BakeOptions(specimen=str(detailed_specimen), specimen_width=width, mode=mode,
@@ -62,15 +62,14 @@ def test_bspline_enlargement_matches_enlarged_specimen(tmp_path, detailed_specim
     assert summary["specimen"]["px_per_unit"] == pytest.approx(256 / width / c, rel=1e-9)   # original px
     big, sx = _enlarged_linear(detailed_specimen, c)
     mesh, texture = load_baked(out)
-    src = trimesh.load(str(mesh_path), process=False, force="mesh")
-    bounds = np.array([src.vertices.min(0), src.vertices.max(0)])
+    bounds = mesh_bounds(mesh_path)
     pts, uv, _ = surface_samples(mesh, 20000, seed=5)
     tpts = to_texture_space(pts, bounds, summary["placement"]["axis"], summary["specimen"]["px_per_unit"] * sx)
     want = solid(tpts, big, mode, (), centre_u=uc * sx)
     got = texture_lookup(texture, uv)
     value = psnr(srgb_encode(got), srgb_encode(want))
     # C ignored (the object at s px per unit on the specimen as it is: rings C times too fine)
-    small = srgb_decode(np.asarray(Image.open(detailed_specimen).convert("RGB"), float) / 255.0)[::-1]
+    small = specimen_linear(detailed_specimen)
     wrong = psnr(srgb_encode(got), srgb_encode(solid(tpts / sx * c, small, mode, (), centre_u=uc)))
     print(f"eq. 7 bspline {mode}: {value:.1f} dB (C ignored: {wrong:.1f} dB)")
     assert value >= 52.0, value     # measured 54.6 dB (revolve), 54.9 dB (blend): what the image OIIO builds gives

@@ -4,21 +4,18 @@ reference (32 x 32 point samples per texel) on an aliasing and a non-aliasing ca
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from benchmarks import aliasing   # the benchmark's cases (the repository root is on pytest's sys.path)
+from contract import solid, srgb_encode, to_texture_space
+from helpers import specimen_linear
 
-import aliasing  # noqa: E402
-
-from bake.wood import prefilter as pf  # noqa: E402
-from bake.errors import UsageError  # noqa: E402
-from bake.pipeline import BakeOptions  # noqa: E402
-from bake.wood.model import PAPER_PERTURB, bilinear  # noqa: E402
+from bake.wood import prefilter as pf
+from bake.errors import UsageError
+from bake.pipeline import BakeOptions
+from bake.wood.model import PAPER_PERTURB, bilinear
 
 RES = 64   # 8 specimen px per texel
 
@@ -74,12 +71,8 @@ def test_default_is_never_worse_than_plain(cases, folder, name, samples):
 def _contract_point_bake(case, samples):
     """The contract's point-sample bake of an aliasing.Case quad, computed here: each texel the
     linear-light mean of the contract at its n x n cell centres, encoded to 8-bit sRGB."""
-    from PIL import Image
-
-    from contract import solid, srgb_decode, srgb_encode, to_texture_space
-
     res, n = case.resolution, int(round(math.sqrt(samples)))
-    spec = srgb_decode(np.asarray(Image.open(case.specimen).convert("RGB"), float)[::-1] / 255.0)
+    spec = specimen_linear(case.specimen)
     s = spec.shape[1] / case.base["specimen_width"]
     plane = aliasing.CASES[case.name.split("/")[0]][0]
     place = {k: case.base[k] for k in ("offset", "tilt", "spin") if k in case.base}
