@@ -23,8 +23,9 @@ import trimesh
 from click.testing import CliRunner
 from PIL import Image
 
-from contract import solid, srgb_decode, srgb_encode, to_texture_space
-from helpers import ROOT, load_baked, psnr, quad_obj, strict_json, surface_samples, texture_lookup, write_png
+from contract import solid, srgb_encode, to_texture_space
+from helpers import (ROOT, load_baked, mesh_bounds, psnr, quad_obj, specimen_linear, strict_json, surface_samples,
+                     texture_lookup, write_png)
 
 from bake.app.cli import cli
 from bake.wood.model import PAPER_PERTURB
@@ -62,11 +63,6 @@ def subprocess_cli(*args, cwd=None):
                           cwd=cwd or ROOT, env=env, timeout=600)
 
 
-def spec_linear(path) -> np.ndarray:
-    """The specimen as the contract reads it: linear light, row 0 = bottom."""
-    return srgb_decode(np.asarray(Image.open(path).convert("RGB"), float)[::-1] / 255.0)
-
-
 def contract_psnr(baked, bounds, spec_png, axis, s, mode="perturbed", perturb=PAPER_PERTURB, centre_u=None,
                   n=8000, seed=3, points_filter=None, **placement) -> float:
     """PSNR (sRGB) of texture lookups at random surface points of the baked asset against the contract."""
@@ -75,16 +71,11 @@ def contract_psnr(baked, bounds, spec_png, axis, s, mode="perturbed", perturb=PA
     if points_filter is not None:
         keep = points_filter(pts)
         pts, uv = pts[keep], uv[keep]
-    spec = spec_linear(spec_png)
+    spec = specimen_linear(spec_png)
     tp = to_texture_space(pts, np.asarray(bounds, float), axis, s, **placement)
     want = solid(tp, spec, mode, perturb if mode == "perturbed" else (), centre_u=centre_u)
     got = texture_lookup(texture, uv)
     return psnr(srgb_encode(got), srgb_encode(want))
-
-
-def mesh_bounds(path) -> np.ndarray:
-    m = trimesh.load(str(path), process=False, force="mesh")
-    return np.array([m.vertices.min(0), m.vertices.max(0)])
 
 
 def texture_of(path) -> np.ndarray:
