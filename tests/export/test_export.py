@@ -8,10 +8,7 @@ from pathlib import Path
 
 import pytest
 
-try:
-    import external
-except ImportError:  # tests/ as a package
-    from tests import external
+import external
 
 from bake.pipeline import bake_file
 
