@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from conftest import load_baked
+from helpers import load_baked
 from contract import srgb_decode
 
 LUM = np.array([0.2126, 0.7152, 0.0722])

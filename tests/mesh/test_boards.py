@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from bake.mesh import boards as boards_mod
-from conftest import ROOT, shared_path
+from helpers import ROOT, shared_path
 
 spec = importlib.util.spec_from_file_location("furniture", ROOT / "examples" / "furniture.py")
 furniture = importlib.util.module_from_spec(spec)

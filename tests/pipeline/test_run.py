@@ -11,7 +11,7 @@ from bake.mesh import load as mesh_mod
 from bake.options import BakeOptions
 from bake.pipeline import FILE_STAGES, MESH_STAGES, Stage, bake_mesh, run_stages
 from bake.pipeline.run import TIMINGS
-from conftest import ROOT
+from helpers import ROOT
 
 BOX = ROOT / "examples" / "box.obj"
 SMALL = BakeOptions(resolution=64, samples=1, padding=4, maps="base")
