@@ -1,1 +1,1 @@
-"""Specimens: the library (bundled and user), photo reading and linearisation, centre line and disc detection, the scale on the object and eq. 7's enlargement (B-spline, quilting), the procedural specimens."""
+"""Specimens: the catalogue (bundled and user), photo reading and linearisation, the on-disk caches, centre line and disc detection, the scale on the object and eq. 7's enlargement (B-spline, synthesis), the procedural specimens."""

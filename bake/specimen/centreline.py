@@ -1,4 +1,5 @@
-"""Centre line (pith line) detection for radial wood specimens, and lighting flattening.
+"""Centre line (pith line) detection for radial wood specimens, whether a photo has stripes to find
+it by, and lighting flattening.
 
 A radial specimen is mirrored about the vertical line ``u = centre_u``: pixel column ``i``
 (centre ``i + 0.5``) matches column ``j`` when ``i + j + 1 = 2 * centre_u``.  The detector
@@ -139,3 +140,18 @@ def detect_centre_u(img: np.ndarray, band_rows: int = 8, search: float = 0.8) ->
     centre = (k + delta + 1) / 2.0
     conf = float(np.clip(ncc[k], 0.0, 1.0))
     return float(centre), conf
+
+
+def has_ring_texture(img: np.ndarray, min_crossings: int = 8) -> bool:
+    """Whether an image shows enough stripes across its width for a centre line to be detected:
+    the median row of the high-passed luminance changes sign at least `min_crossings` times.
+    (A plain or two-tone image has no mirror axis to find; it keeps the paper's w_s / 2.)"""
+    from scipy import ndimage  # lazy: scipy.ndimage costs ~0.2 s of start-up to every bake, most never call this
+
+    step = max(1, img.shape[0] // 64)
+    rows = luminance(img[::step])
+    hp = rows - ndimage.gaussian_filter1d(rows, max(2.0, rows.shape[1] / 48.0), axis=1, mode="reflect")
+    tol = 1e-3 * max(float(np.abs(rows).max()), 1e-6)
+    sg = np.where(hp > tol, 1, np.where(hp < -tol, -1, 0))
+    counts = [int(np.sum(np.diff(r[r != 0]) != 0)) for r in sg]
+    return bool(np.median(counts) >= min_crossings)

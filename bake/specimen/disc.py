@@ -180,7 +180,7 @@ class DiscEvidence:
                 f"ring normals along the radius in every direction ({self.closure:.2f}){bg}")
 
 
-ANISOTROPY_MAX = 0.4  # discs: 0.06 and 0.11 (the two ../shared photos); radial and board photos >= 0.71
+ANISOTROPY_MAX = 0.4  # discs: 0.06 and 0.11 (the two shared disc photos); radial and board photos >= 0.71
 CLOSURE_MIN = 0.7     # discs: 0.88 and 0.98 (1.0 generated); radial and board photos <= 0.37
 
 

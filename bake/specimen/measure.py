@@ -1,4 +1,4 @@
-"""Measures of an enlarged specimen against the specimen itself (issue 17: eq. 7 by synthesis).
+"""Measures of an enlarged specimen against the specimen itself (eq. 7 by synthesis).
 
 All take linear RGB (rows, cols, 3) float arrays with row 0 at the bottom (the order of
 `Specimen.pixels` and of `bake.specimen.synthmap.materialise`), the grain running along the rows' axis (v).

@@ -29,111 +29,19 @@ from __future__ import annotations
 
 import argparse
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import OpenImageIO as oiio
 from scipy import ndimage
 
-from bake.files import atomic_path, dumps_json
+from bake.files import write_json_atomic
+from bake.specimen.catalog import CATALOG_NAME
+from bake.specimen.image import to_uint8, write_png
+from bake.specimen.styles import PARAMS, STYLES, Style
 
-# ---------------------------------------------------------------------------------------------
-# styles
-
-STYLES: dict[str, str] = {
-    "pine_straight": "Straight-grained pine: wide regular rings, low noise, pale sapwood, orange heartwood.",
-    "oak_twisted": "Oak with twisted, wandering grain: irregular rings, open pores and ray flecks.",
-    "ash_dense": "Ash with dense rings and strong high-frequency pore noise.",
-    "walnut_knotty": "Knotty walnut: dark heartwood, pale sapwood, small dark knots with rings bending round them.",
-}
-
-
-@dataclass(frozen=True)
-class _Style:
-    # growth series, lengths in px at width 1024 (scaled with width / 1024)
-    ring_px_pith: float
-    ring_px_rim: float
-    ring_decay: float  # rings over which the width decays from pith to rim value
-    climate_sigma: float  # std of the AR(1) innovations of log ring width
-    climate_phi: float  # AR(1) coefficient
-    # earlywood / latewood profile
-    latewood_frac: float
-    latewood_jitter: float
-    transition: float  # softness of the earlywood -> latewood transition (ring fraction)
-    earlywood_slope: float  # density rise across the earlywood
-    latewood_strength_jitter: float
-    # colours (sRGB), sap/heart x early/late
-    sap_early: tuple[float, float, float]
-    sap_late: tuple[float, float, float]
-    heart_early: tuple[float, float, float]
-    heart_late: tuple[float, float, float]
-    heart_frac: float  # heartwood radius / rim radius
-    heart_soft_px: float
-    # geometry of the rings along the trunk
-    wave_amp_px: float  # smooth waviness at the rim
-    wave_len_px: float  # typical wavelength along v
-    wander_amp_px: float  # low-frequency wandering (twisted grain)
-    wander_len_px: float
-    pinch_amp_px: float  # short-range irregularity of rings (pinch and swell)
-    # surface texture
-    streak_amp: float
-    streak_sigma_v: float
-    fine_amp: float
-    pore_amp: float  # ring-porous earlywood pores
-    pore_len_px: float
-    stain_amp: float  # low-frequency colour variation
-    ray_amp: float
-    n_knots: int
-    width_m: float
-
-
-_PARAMS: dict[str, _Style] = {
-    "pine_straight": _Style(
-        ring_px_pith=34.0, ring_px_rim=13.0, ring_decay=9.0, climate_sigma=0.12, climate_phi=0.6,
-        latewood_frac=0.30, latewood_jitter=0.04, transition=0.10, earlywood_slope=0.12,
-        latewood_strength_jitter=0.10,
-        sap_early=(0.91, 0.80, 0.60), sap_late=(0.78, 0.55, 0.31),
-        heart_early=(0.86, 0.69, 0.48), heart_late=(0.67, 0.43, 0.24),
-        heart_frac=0.55, heart_soft_px=10.0,
-        wave_amp_px=5.0, wave_len_px=900.0, wander_amp_px=2.0, wander_len_px=2500.0, pinch_amp_px=0.8,
-        streak_amp=0.035, streak_sigma_v=40.0, fine_amp=0.018, pore_amp=0.0, pore_len_px=6.0,
-        stain_amp=0.03, ray_amp=0.0, n_knots=0, width_m=0.6,
-    ),
-    "oak_twisted": _Style(
-        ring_px_pith=26.0, ring_px_rim=12.0, ring_decay=10.0, climate_sigma=0.28, climate_phi=0.5,
-        latewood_frac=0.55, latewood_jitter=0.10, transition=0.18, earlywood_slope=0.2,
-        latewood_strength_jitter=0.18,
-        sap_early=(0.87, 0.76, 0.58), sap_late=(0.72, 0.57, 0.38),
-        heart_early=(0.76, 0.60, 0.41), heart_late=(0.58, 0.42, 0.26),
-        heart_frac=0.72, heart_soft_px=14.0,
-        wave_amp_px=9.0, wave_len_px=500.0, wander_amp_px=26.0, wander_len_px=1400.0, pinch_amp_px=3.5,
-        streak_amp=0.05, streak_sigma_v=22.0, fine_amp=0.025, pore_amp=0.30, pore_len_px=10.0,
-        stain_amp=0.05, ray_amp=0.22, n_knots=0, width_m=0.7,
-    ),
-    "ash_dense": _Style(
-        ring_px_pith=18.0, ring_px_rim=8.5, ring_decay=12.0, climate_sigma=0.16, climate_phi=0.6,
-        latewood_frac=0.55, latewood_jitter=0.06, transition=0.12, earlywood_slope=0.15,
-        latewood_strength_jitter=0.12,
-        sap_early=(0.93, 0.87, 0.74), sap_late=(0.80, 0.70, 0.54),
-        heart_early=(0.84, 0.73, 0.57), heart_late=(0.68, 0.55, 0.38),
-        heart_frac=0.50, heart_soft_px=12.0,
-        wave_amp_px=4.0, wave_len_px=700.0, wander_amp_px=3.0, wander_len_px=2000.0, pinch_amp_px=1.0,
-        streak_amp=0.07, streak_sigma_v=10.0, fine_amp=0.05, pore_amp=0.40, pore_len_px=5.0,
-        stain_amp=0.03, ray_amp=0.0, n_knots=0, width_m=0.45,
-    ),
-    "walnut_knotty": _Style(
-        ring_px_pith=24.0, ring_px_rim=12.0, ring_decay=10.0, climate_sigma=0.18, climate_phi=0.6,
-        latewood_frac=0.35, latewood_jitter=0.06, transition=0.16, earlywood_slope=0.15,
-        latewood_strength_jitter=0.15,
-        sap_early=(0.82, 0.70, 0.54), sap_late=(0.68, 0.54, 0.39),
-        heart_early=(0.50, 0.35, 0.24), heart_late=(0.33, 0.21, 0.13),
-        heart_frac=0.76, heart_soft_px=9.0,
-        wave_amp_px=6.0, wave_len_px=700.0, wander_amp_px=5.0, wander_len_px=1800.0, pinch_amp_px=1.5,
-        streak_amp=0.05, streak_sigma_v=30.0, fine_amp=0.025, pore_amp=0.12, pore_len_px=8.0,
-        stain_amp=0.05, ray_amp=0.0, n_knots=4, width_m=0.5,
-    ),
-}
+# the writer is part of the synthesiser's public names (its images are written as 8-bit sRGB PNGs)
+__all__ = ["BUNDLED", "PARAMS", "SPECIMENS_DIR", "STYLES", "generate_bundled", "knot_positions", "main",
+           "ring_boundaries", "synthesize", "to_uint8", "write_png"]
 
 # sub-stream ids for default_rng((seed, id)): keep stable so images stay reproducible
 _RNG_RINGS, _RNG_WAVE, _RNG_HEART, _RNG_NOISE, _RNG_KNOTS, _RNG_RAYS = range(6)
@@ -157,7 +65,7 @@ def ring_boundaries(style: str, seed: int, r_max: float, scale: float = 1.0) -> 
 
     Widths follow ``rim + (pith - rim) * exp(-k / decay)`` times ``exp(AR(1) climate walk)``.
     """
-    p = _PARAMS[style]
+    p = PARAMS[style]
     rng = _rng(seed, _RNG_RINGS)
     w_pith = p.ring_px_pith * scale
     w_rim = max(p.ring_px_rim * scale, 3.0)
@@ -221,7 +129,7 @@ def _lookup_r(field: np.ndarray, r: np.ndarray) -> np.ndarray:
     return a + (b - a) * w
 
 
-def _density(t: np.ndarray, late_start: np.ndarray, p: _Style) -> np.ndarray:
+def _density(t: np.ndarray, late_start: np.ndarray, p: Style) -> np.ndarray:
     """Earlywood -> latewood density across a ring; t in [0, 1) is the position within the ring."""
     early = p.earlywood_slope * t
     late = _smoothstep((t - late_start + p.transition) / (2.0 * p.transition + 1e-6))
@@ -244,11 +152,11 @@ def synthesize(style: str, seed: int, width: int = 1024, height: int = 2048, cen
     ``centre_u`` is the pith line in px from the left edge (default ``width / 2``).  Lengths of
     the style are given for a 1024 px wide image and scale with ``width / 1024``.
     """
-    if style not in _PARAMS:
+    if style not in PARAMS:
         raise ValueError(f"unknown style {style!r}; choose one of {', '.join(STYLES)}")
     if width < 8 or height < 8:
         raise ValueError("width and height must be at least 8 px")
-    p = _PARAMS[style]
+    p = PARAMS[style]
     W, H = int(width), int(height)
     c = W / 2.0 if centre_u is None else float(centre_u)
     s = W / 1024.0
@@ -370,7 +278,7 @@ def knot_positions(style: str, seed: int, width: int = 1024, height: int = 2048,
 
     Every knot appears twice, mirrored about the centre line (at ``centre_u -/+ radius``).
     """
-    p = _PARAMS[style]
+    p = PARAMS[style]
     if not p.n_knots:
         return []
     W = int(width)
@@ -408,9 +316,9 @@ def _deflect(r_e: np.ndarray, r_col: np.ndarray, knots) -> np.ndarray:
     return out
 
 
-def _paint_knots(img, r_col, knots, heart, p: _Style, s: float, seed: int) -> np.ndarray:
+def _paint_knots(img, r_col, knots, heart, p: Style, s: float, seed: int) -> np.ndarray:
     """Paint each knot: a dark ellipse with its own rings round its own pith. Knots of distinct
-    branches look distinct (issue 17: a synthesis placing them must not show one knot everywhere),
+    branches look distinct (a synthesis placing them must not show one knot everywhere),
     so each draws its pith offset (up to 0.5 of its half sizes), tilt (+-25 degrees), number of
     inner rings (2-7), their spacing and contrast, the width and strength of its dark rim (bark remnant), a
     one-sided darkening (the branch's compression wood) and its colour."""
@@ -461,45 +369,6 @@ def _paint_knots(img, r_col, knots, heart, p: _Style, s: float, seed: int) -> np
 
 
 # ---------------------------------------------------------------------------------------------
-# output
-
-
-def to_uint8(img: np.ndarray) -> np.ndarray:
-    """Quantise a [0, 1] float image to uint8 (round to nearest)."""
-    return np.clip(np.rint(np.asarray(img, np.float32) * 255.0), 0, 255).astype(np.uint8)
-
-
-def _ordinary_permissions(path) -> None:
-    """mkstemp creates files 0600; give the finished file the usual umask-based permissions."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-
-
-def write_png(path: str | os.PathLike, img: np.ndarray) -> None:
-    """Write an (H, W, 3) [0, 1] sRGB image as an 8-bit PNG, atomically (temp file + os.replace)."""
-
-
-    data = np.ascontiguousarray(to_uint8(img))
-    h, w = data.shape[:2]
-    nch = data.shape[2] if data.ndim == 3 else 1
-    with atomic_path(path) as tmp:
-        out = oiio.ImageOutput.create(str(tmp))
-        if out is None:
-            raise OSError(f"cannot create PNG writer for {tmp}: {oiio.geterror()}")
-        spec = oiio.ImageSpec(w, h, nch, "uint8")
-        spec.attribute("oiio:ColorSpace", "sRGB")
-        spec.attribute("png:compressionLevel", 9)
-        if not out.open(str(tmp), spec):
-            raise OSError(f"cannot open {tmp} for writing: {out.geterror()}")
-        ok = out.write_image(data)
-        out.close()
-        _ordinary_permissions(tmp)
-        if not ok:
-            raise OSError(f"cannot write {tmp}: {out.geterror()}")
-
-
-# ---------------------------------------------------------------------------------------------
 # bundled specimens
 
 # The top-level specimens/ folder of a source checkout (shipped in wheels as bake/specimens).
@@ -528,13 +397,11 @@ def generate_bundled(folder: str | os.PathLike = SPECIMENS_DIR, names: list[str]
             write_png(folder / fname, img)
         catalog.append({
             "name": entry["name"], "file": fname, "label": entry["label"], "kind": "radial",
-            "centre_u": float(centre), "width_m": _PARAMS[entry["style"]].width_m,
+            "centre_u": float(centre), "width_m": PARAMS[entry["style"]].width_m,
             "description": STYLES[entry["style"]],
         })
 
-    with atomic_path(folder / "catalog.json") as tmp:
-        Path(tmp).write_text(dumps_json(catalog) + "\n", encoding="utf-8")
-        _ordinary_permissions(tmp)
+    write_json_atomic(folder / CATALOG_NAME, catalog)
     return catalog
 
 

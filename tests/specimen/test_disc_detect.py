@@ -1,5 +1,5 @@
-"""Issue 13: an end-grain disc photo given without --specimen-kind is recognised and used as a disc;
-a radial specimen never is (the bundled four, the radial and board photos of ../shared)."""
+"""An end-grain disc photo given without --specimen-kind is recognised and used as a disc; a radial
+specimen never is (the bundled four, the shared radial and board photos)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from bake.specimen import disc
+from bake.specimen import disc, image
 from bake.specimen import library as sp
 from bake.pipeline import bake_file
 from bake.options import BakeOptions
@@ -22,8 +22,7 @@ FAST = dict(resolution=32, samples=1, padding=2, filter="none")
 
 
 def _linear(path):
-    px, is_linear = sp.read_image(path)
-    return sp._linear_top(px, is_linear)
+    return image.to_linear(*image.read_image(path))
 
 
 def test_generated_disc_is_recognised():

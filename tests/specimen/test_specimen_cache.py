@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image
 
+from bake.specimen import cache, image
 from bake.specimen import library as sp
 from bake.specimen import procedural as synth
 
@@ -44,17 +45,17 @@ def test_unwritable_cache_still_detects(tmp_path, monkeypatch):
 
 
 def test_decoded_specimen_is_cached_by_content_and_equals_the_decode(tmp_path, monkeypatch):
-    """The decoded linear pixels are kept per file content (bake.specimen.library._cached_linear): the same
+    """The decoded linear pixels are kept per file content (bake.specimen.cache.cached_linear): the same
     float32 values as OpenImageIO's decode and the sRGB decode; a damaged entry or other bytes decode anew."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     photo = _shifted_rings(tmp_path / "log.png")
-    want = sp._linear_top(*sp.read_image(str(photo)))
+    want = image.to_linear(*image.read_image(str(photo)))
     first = sp.load(str(photo), centre_u=96.0)
     files = list((tmp_path / "cache" / "woodbake" / "specimens").glob("*.npy"))
     assert len(files) == 1 and np.array_equal(np.load(files[0]), want[::-1])   # kept bottom-up, as pixels are
     calls = []
-    real = sp.read_image
-    monkeypatch.setattr(sp, "read_image", lambda p: calls.append(p) or real(p))
+    real = image.read_image
+    monkeypatch.setattr(cache, "read_image", lambda p: calls.append(p) or real(p))
     again = sp.load(str(photo), centre_u=96.0)
     assert calls == [] and again.pixels.dtype == np.float32 and np.array_equal(again.pixels, first.pixels)
     assert np.array_equal(again.pixels, np.ascontiguousarray(want[::-1]))
@@ -75,7 +76,7 @@ def test_decoded_specimen_is_cached_by_content_and_equals_the_decode(tmp_path, m
 
 def test_decoded_cache_keeps_the_most_recent_few(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(sp, "DECODED_KEEP", 2)
+    monkeypatch.setattr(cache, "DECODED_KEEP", 2)
     for k in range(4):
         sp.load(str(_shifted_rings(tmp_path / f"log{k}.png", centre=60.0 + 10 * k, w=64, h=64)), centre_u=30.0)
     assert len(list((tmp_path / "cache" / "woodbake" / "specimens").glob("*.npy"))) == 2
@@ -94,7 +95,7 @@ def test_latewood_is_cached_by_pixels(tmp_path, monkeypatch):
     files = list((tmp_path / "cache" / "woodbake" / "specimens").glob("*-latewood.npy"))
     assert len(files) == 1
     calls = []
-    monkeypatch.setattr("bake.specimen.library.latewood", lambda a: calls.append(1) or pbr.latewood(a))
+    monkeypatch.setattr("bake.specimen.cache.latewood", lambda a: calls.append(1) or pbr.latewood(a))
     assert np.array_equal(sp.cached_latewood(px), want) and calls == []
     other = px.copy()
     other[5, 7, 1] += 0.25
@@ -123,7 +124,7 @@ def test_prepared_specimen_is_cached_mapped_and_equal(tmp_path, monkeypatch):
     files = list((tmp_path / "cache" / "woodbake" / "specimens").glob("*-prepared.npy"))
     assert len(files) == 1
     calls = []
-    monkeypatch.setattr("bake.specimen.library.prepare_pbr_specimen",
+    monkeypatch.setattr("bake.specimen.cache.prepare_pbr_specimen",
                         lambda *a: calls.append(1) or pbr.prepare_pbr_specimen(*a))
     again = sp.cached_prepared(px)
     assert calls == [] and np.array_equal(again, want) and again.flags.writeable and again.flags.c_contiguous
