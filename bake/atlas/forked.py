@@ -1,7 +1,7 @@
-"""Calls run side by side in forked children (issue 12: several xatlas packings at once, one per core).
+"""Calls run side by side in forked children (several xatlas packings at once, one per core).
 
 Each child computes one call, sends its pickled result through a pipe and leaves with os._exit, so
-nothing it holds is destroyed (xatlas's Atlas destructor was seen to deadlock: bake/charts.py,
+nothing it holds is destroyed (xatlas's Atlas destructor was seen to deadlock: bake.atlas.pack,
 `pack_xatlas_isolated`). A child that has not answered by the deadline is killed. Results come back
 in the order of the calls, each ("ok", value) or ("error", text).
 """

@@ -1,9 +1,9 @@
 """UV atlas: charts packed into ONE atlas.
 
 `charts="xatlas"` (default): xatlas charts and packs, in a child process so it cannot take us down.
-`charts="fast"` (`--charts fast`): bake/charts.py grows normal-cone charts and projects each onto its
-plane (compiled, verified injective), and xatlas packs them in this process (`Atlas.add_uv_mesh`:
-packing only).
+`charts="fast"` (`--charts fast`): bake.atlas.charts grows normal-cone charts and projects each onto
+its plane (compiled, verified injective), and xatlas packs them in forked children (bake.atlas.pack,
+`Atlas.add_uv_mesh`: packing only).
 
 xatlas's `resolution` does not fix the atlas size (it may come back larger or smaller), so its
 normalised UVs are stretched onto the requested square texture; the chart gap it was asked
@@ -23,7 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bake.atlas import charts as charts_mod
+from bake.atlas.charts import make_charts
+from bake.atlas.pack import chart_vertices, pack_xatlas_best
+from bake.atlas.stretch import uv_areas, uv_stats
 from bake.errors import UsageError, WoodbakeError
 from bake.mesh.load import MeshData
 from bake.texel.raster import uv_overlaps
@@ -43,7 +45,7 @@ class Atlas:
     gap_px: float
     method: str               # "xatlas" or "kept"
     attempts: int = 1         # xatlas runs (> 1: it crashed and was retried with jitter)
-    charting: str = "xatlas"  # who made the charts: "fast" (bake/charts.py) or "xatlas"; "" when kept
+    charting: str = "xatlas"  # who made the charts: "fast" (bake.atlas.charts) or "xatlas"; "" when kept
     uv_area: float = float("nan")        # fraction of [0,1]^2 covered by UV triangles
     stretch_mean: float = float("nan")   # texel stretch (3D area / UV area, normalised), mean by 3D area
     stretch_p95: float = float("nan")    # ... its 95th percentile by 3D area
@@ -110,7 +112,7 @@ def _split_atlas(mesh: MeshData, corner_key: np.ndarray, corner_uv: np.ndarray):
 
 
 def _with_stats(atlas: Atlas) -> Atlas:
-    st = charts_mod.uv_stats(atlas.vertices, atlas.faces, atlas.uv)
+    st = uv_stats(atlas.vertices, atlas.faces, atlas.uv)
     atlas.uv_area, atlas.stretch_mean, atlas.stretch_p95 = st["uv_area"], st["stretch_mean"], st["stretch_p95"]
     return atlas
 
@@ -122,16 +124,16 @@ def _timed_out(mesh: MeshData, timeout: float, t0: float) -> None:
 
 
 def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
-    """Fast charts (bake/charts.py) packed by xatlas, in this process; checked overlap-free at `resolution`.
+    """Fast charts (bake.atlas.charts) packed by xatlas (bake.atlas.pack); checked overlap-free at `resolution`.
     The timeout is checked after charting and after packing (neither is interrupted)."""
 
     t0 = time.perf_counter()
     welded, wfaces = _welded(mesh)
-    chart, planar, nc, _splits = charts_mod.make_charts(welded, wfaces)
+    chart, planar, nc, _splits = make_charts(welded, wfaces)
     _timed_out(mesh, timeout, t0)
     t1 = time.perf_counter()
-    _keys, cv = charts_mod.chart_vertices(chart, wfaces, len(welded))
-    packed, gap, util, _rounds = charts_mod.pack_xatlas_best(planar, chart, nc, cv, resolution, padding)
+    _keys, cv = chart_vertices(chart, wfaces, len(welded))
+    packed, gap, util, _rounds = pack_xatlas_best(planar, chart, nc, cv, resolution, padding)
     _timed_out(mesh, timeout, t0)
     sv, faces, uv = _split_atlas(mesh, cv, packed)
     if uv_overlaps(uv, faces, resolution):
@@ -145,7 +147,7 @@ def unwrap(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAU
            chart: dict | None = None, pack: dict | None = None, charts: str = "xatlas") -> Atlas:
     """Chart and pack `mesh` into one atlas of `resolution` x `resolution` texels.
 
-    charts="fast": bake/charts.py's charts, xatlas packing (falls back to xatlas charting if the
+    charts="fast": bake.atlas.charts's charts, xatlas packing (falls back to xatlas charting if the
     result is not overlap-free, which the charter's checks should make impossible).
     charts="xatlas": xatlas charts and packs in a child process. On a crash the positions are
     jittered by a tiny deterministic amount and xatlas retried (a known upstream segfault is avoided
@@ -213,9 +215,7 @@ def keep_uvs(mesh: MeshData, charts: int = 0, gap_px: float = math.inf) -> Atlas
     """
     if mesh.uv is None:
         raise UsageError(f"mesh {mesh.name} has no UVs to keep: use --uv auto or --uv unwrap")
-    q = mesh.uv[mesh.faces]
-    e1, e2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
-    area = float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() / 2.0)
+    area = float(uv_areas(mesh.uv[mesh.faces]).sum())
     return _with_stats(Atlas(mesh.vertices, mesh.faces, mesh.normals, mesh.uv, np.arange(len(mesh.vertices)),
                              charts=int(charts), utilization=min(area, 1.0), gap_px=float(gap_px), method="kept",
                              charting=""))

@@ -7,28 +7,25 @@ import math
 
 import numpy as np
 
+from bake.atlas.stretch import uv_areas
 from bake.errors import UsageError, WoodbakeError
 from bake.mesh.load import MeshData
-from bake.mesh.topology import halfedges
+from bake.mesh.topology import components, halfedges
 from bake.texel.raster import uv_overlaps
 
 
 def _uv_charts(mesh: MeshData) -> np.ndarray:
-    """Chart id of each face: faces joined by corners that share both position and UV."""
-    import scipy.sparse as sp  # lazy: scipy (~0.2-0.3 s of imports) only for a mesh with UVs to check
-    from scipy.sparse.csgraph import connected_components  # lazy: as above
+    """Chart id of each face: faces joined by corners that share both position and UV (ids in first-face order)."""
     key = np.concatenate([mesh.vertices, mesh.uv], axis=1)
     _, vid = np.unique(key, axis=0, return_inverse=True)
     fv = vid.reshape(-1)[mesh.faces]
     nf, nv = len(fv), int(fv.max()) + 1
-    rows = np.repeat(np.arange(nf), 3)
-    g = sp.coo_matrix((np.ones(3 * nf), (rows, nf + fv.reshape(-1))), shape=(nf + nv, nf + nv))
-    return connected_components(g, directed=False)[1][:nf]
+    return components(nf + nv, np.repeat(np.arange(nf), 3), nf + fv.reshape(-1))[0][:nf]
 
 
 def _chart_gap_texels(mesh: MeshData, charts: np.ndarray, resolution: int) -> float:
     """Smallest UV distance (texels) between two different charts, from points along their borders."""
-    from scipy.spatial import cKDTree  # lazy: as in _uv_charts
+    from scipy.spatial import cKDTree  # lazy: scipy (~0.2-0.3 s of imports) only for a mesh with UVs to check
     if charts.max() == 0:
         return math.inf
     f = mesh.faces
@@ -54,7 +51,7 @@ def _chart_gap_texels(mesh: MeshData, charts: np.ndarray, resolution: int) -> fl
 
 def _overlapping_faces(mesh: MeshData, limit: int = 3) -> list[tuple[int, int]]:
     """Some face pairs whose UV triangles overlap (a face's UV centroid strictly inside another)."""
-    from scipy.spatial import cKDTree  # lazy: as in _uv_charts
+    from scipy.spatial import cKDTree  # lazy: as in _chart_gap_texels
     q = mesh.uv[mesh.faces]
     cen = q.mean(axis=1)
     rad = np.linalg.norm(q - cen[:, None], axis=2).max(axis=1)
@@ -105,8 +102,7 @@ def uv_decision(mesh: MeshData, mode: str, resolution: int, without_uv: tuple[st
             raise UsageError(f"mesh {mesh.name} cannot keep its UVs: {what}; use --uv auto or --uv unwrap")
         return False, f"unwrapped: {what}", {}
     uv = mesh.uv[mesh.faces]
-    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
-    uv_area2 = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * resolution ** 2
+    uv_area2 = 2.0 * uv_areas(uv) * resolution ** 2      # twice the area in texels^2
     reason, kept = "", {}
     if not np.all(np.isfinite(uv)) or uv.min() < -1e-6 or uv.max() > 1 + 1e-6:
         reason = "its UVs leave the [0, 1] square"

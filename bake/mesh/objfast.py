@@ -1,4 +1,4 @@
-"""A plain triangle OBJ read without trimesh (issue 12: trimesh's import costs ~0.6 s of a small bake).
+"""A plain triangle OBJ read without trimesh (trimesh's import costs ~0.6 s of a small bake).
 
 `read_obj` takes only the simplest files: `v x y z`, `vn x y z` and `f a b c` lines (every face plain
 `a b c`, or every face `a//a b//b c//c` with the normal index equal to the vertex index), comments and

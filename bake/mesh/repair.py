@@ -18,7 +18,7 @@ import numpy as np
 from bake.errors import WoodbakeError
 from bake.mesh.load import MeshData, Part
 from bake.mesh.repair_check import pymeshlab_noop
-from bake.mesh.topology import boundary_halfedges, edge_components, halfedges, unique_rows
+from bake.mesh.topology import boundary_halfedges, edge_components, unique_rows, walked_twice
 
 MAX_FILL_LOOP = 64  # longest hole (edges) the repair closes again
 
@@ -146,11 +146,7 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
     report["non_manifold_vertices_split"] = ms.current_mesh().vertex_number() - nv0
     # Re-orient only when some edge is walked the same way by two faces: pymeshlab re-orients every
     # component from its first face and would otherwise turn consistent regions around.
-    cur = np.asarray(ms.current_mesh().face_matrix(), np.int64)
-    he = halfedges(cur)
-    n_v = int(cur.max()) + 1 if len(cur) else 1
-    walked = np.sort(he[:, 0] * n_v + he[:, 1])
-    if np.any(walked[1:] == walked[:-1]):
+    if walked_twice(np.asarray(ms.current_mesh().face_matrix(), np.int64)):
         ms.meshing_re_orient_faces_coherently()
     cm = ms.current_mesh()
     out_f = np.asarray(cm.face_matrix(), np.int64)
@@ -174,7 +170,7 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
     flipped = ((perm[:, 1] - perm[:, 0]) % 3) != 1
     # pymeshlab orients each component after its first face; keep the file's majority orientation
     # (by area) per component so consistently wound pieces are never turned inside out.
-    comp = edge_components(out_f, len(out_v))
+    comp = edge_components(out_f)
     area = np.linalg.norm(np.cross(pv[:, 1] - pv[:, 0], pv[:, 2] - pv[:, 0]), axis=1)
     flipped_area = np.bincount(comp, weights=area * flipped)
     total_area = np.bincount(comp, weights=area)

@@ -1,14 +1,18 @@
-"""Mesh topology over face arrays: half-edges, undirected edge keys, boundaries, edge-connected
-components, face adjacency, and bit-exact unique rows. One statement each, shared by the repair, the
-charts and the UV checks."""
+"""Mesh topology over face arrays: half-edges, undirected edge keys, twins, boundaries, connected
+components, face adjacency, and bit-exact unique rows. One statement each, shared by the repair, its
+cheap check, the charts and the UV checks."""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
-def halfedges(faces: np.ndarray) -> np.ndarray:
-    """(3F, 2) directed edges: all faces' edge (0, 1), then (1, 2), then (2, 0) (row k F + f is edge k of face f)."""
+def halfedges(faces: np.ndarray, by_face: bool = False) -> np.ndarray:
+    """(3F, 2) directed edges, edge k of face f running from corner k to corner k + 1: all faces' edge 0,
+    then edge 1, then edge 2 (row k F + f), or with `by_face` each face's three in turn (row 3 f + k)."""
+    if by_face:
+        return np.stack([faces.reshape(-1), faces[:, [1, 2, 0]].reshape(-1)], axis=1)
     return np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
 
 
@@ -30,54 +34,97 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order[new], inverse
 
 
-def edge_keys(und: np.ndarray) -> np.ndarray:
-    """One int64 per undirected edge (rows (a, b), a <= b), ordered as the rows are lexicographically."""
-    n = int(und.max()) + 1 if len(und) else 1
-    return und[:, 0].astype(np.int64) * n + und[:, 1]
+def edge_keys(he: np.ndarray, undirected: bool = False) -> np.ndarray:
+    """One int64 per edge row (a, b), ordered as the rows are lexicographically; `undirected`: the key
+    of (min, max), the same for (a, b) and (b, a)."""
+    a, b = he[:, 0], he[:, 1]
+    if undirected:
+        a, b = np.minimum(a, b), np.maximum(a, b)
+    n = int(max(a.max(), b.max())) + 1 if len(he) else 1
+    return a.astype(np.int64) * n + b
+
+
+def walked_twice(faces: np.ndarray) -> bool:
+    """Whether two half-edges run the same way along one edge (faces wound against each other, or a
+    duplicate face)."""
+    he = halfedges(faces)
+    return bool(len(he)) and bool(np.any(np.diff(np.sort(edge_keys(he))) == 0))
+
+
+def twin_halfedges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The face-major half-edges (rows 3 f + k, `halfedges(by_face=True)`) paired across their edge:
+    (i, j) for every edge exactly two of them lie on, and whether some edge has three or more."""
+    key = edge_keys(halfedges(faces, by_face=True), undirected=True)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    same = ks[1:] == ks[:-1]
+    start = np.flatnonzero(same)
+    before = np.concatenate([[False], same[:-1]])[start]     # preceded by an equal key: a third
+    after = np.concatenate([same[1:], [False]])[start]       # followed by one
+    two = start[~before & ~after]
+    return order[two], order[two + 1], bool(np.any(same[1:] & same[:-1]))
 
 
 def boundary_halfedges(faces: np.ndarray) -> np.ndarray:
     """Directed edges (a, b) of `faces` whose twin (b, a) and whose copies are absent: the boundary."""
     he = halfedges(faces)
-    und = np.sort(he, axis=1)
-    _, inv, cnt = np.unique(edge_keys(und), return_inverse=True, return_counts=True)
+    _, inv, cnt = np.unique(edge_keys(he, undirected=True), return_inverse=True, return_counts=True)
     return he[cnt[inv.reshape(-1)] == 1]
 
 
-def edge_components(faces: np.ndarray, nverts: int) -> np.ndarray:
-    """Edge-connected component id of each face."""
-    import scipy.sparse as sp  # lazy: scipy (~0.2 s of imports) only when repair's pymeshlab pass ran
-    from scipy.sparse.csgraph import connected_components  # lazy: as above
-    he = halfedges(faces)
-    und = np.sort(he, axis=1)
-    _, inv = np.unique(edge_keys(und), return_inverse=True)
+@njit(cache=True)
+def _root(parent, x):
+    """The root of x's tree, halving the path on the way."""
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@njit(cache=True)
+def _union_find(n, rows, cols):
+    parent = np.arange(n)
+    for k in range(rows.shape[0]):
+        a = _root(parent, rows[k])
+        b = _root(parent, cols[k])
+        if a < b:
+            parent[b] = a
+        elif b < a:
+            parent[a] = b
+    label = np.full(n, -1, np.int64)
+    out = np.empty(n, np.int64)
+    count = 0
+    for x in range(n):
+        r = _root(parent, x)
+        if label[r] < 0:
+            label[r] = count
+            count += 1
+        out[x] = label[r]
+    return out, count
+
+
+def components(n: int, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, int]:
+    """Connected components of the undirected graph on nodes 0..n-1 with edges (rows[k], cols[k]):
+    (label of each node, count), labels numbered in the order of each component's first node (as
+    scipy's connected_components numbers them, without its ~0.2 s of imports). A union-find compiled
+    with numba: linear time, where the charts relabel 70k faces a few times per unwrap."""
+    return _union_find(int(n), np.ascontiguousarray(rows, np.int64), np.ascontiguousarray(cols, np.int64))
+
+
+def edge_components(faces: np.ndarray) -> np.ndarray:
+    """Edge-connected component id of each face (ids in first-face order)."""
+    _, inv = np.unique(edge_keys(halfedges(faces), undirected=True), return_inverse=True)
     inv = inv.reshape(-1)
-    fid = np.tile(np.arange(len(faces)), 3)
-    # faces sharing an edge: connect each face to a node per edge
+    nf = len(faces)
+    # faces sharing an edge: each face is joined to a node per edge
     n_e = int(inv.max()) + 1 if len(inv) else 0
-    g = sp.coo_matrix((np.ones(len(fid)), (fid, len(faces) + inv)), shape=(len(faces) + n_e,) * 2)
-    _, lab = connected_components(g, directed=False)
-    return lab[:len(faces)]
+    return components(nf + n_e, np.tile(np.arange(nf), 3), nf + inv)[0][:nf]
 
 
-def face_adjacency(faces: np.ndarray, nverts: int) -> np.ndarray:
+def face_adjacency(faces: np.ndarray) -> np.ndarray:
     """(F, 3) neighbour across edge k = (corner k, corner k+1), -1 where the edge is a boundary or non-manifold."""
-    f = len(faces)
-    a = faces.reshape(-1)
-    b = faces[:, [1, 2, 0]].reshape(-1)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = lo.astype(np.int64) * np.int64(nverts) + hi
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    nbr = np.full(3 * f, -1, np.int64)
-    same = ks[1:] == ks[:-1]
-    # an edge shared by exactly two corners-edges (not three or more)
-    start = np.flatnonzero(same)
-    ok = np.ones(len(start), bool)
-    ok &= ~np.concatenate([[False], same[:-1]])[start]          # not preceded by an equal key
-    nxt = np.concatenate([same[1:], [False]])
-    ok &= ~nxt[start]                                             # not followed by a third
-    i, j = order[start[ok]], order[start[ok] + 1]
+    i, j, _ = twin_halfedges(faces)
+    nbr = np.full(3 * len(faces), -1, np.int64)
     nbr[i] = j // 3
     nbr[j] = i // 3
-    return nbr.reshape(f, 3)
+    return nbr.reshape(len(faces), 3)

@@ -1,5 +1,5 @@
-"""Fast charts (issue 12, bake/atlas/charts.py): overlap-free with gutters, positive UV area, utilisation,
-stretch, determinism, a chart that must be split, and seam continuity of a bake against xatlas charts."""
+"""Fast charts (bake/atlas/charts.py, packed by bake/atlas/pack.py): overlap-free with gutters, positive
+UV area, utilisation, stretch, determinism, a chart that must be split, and seam continuity of a bake against xatlas charts."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from conftest import load_baked, shared_path, surface_samples, texture_lookup
 from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
 
 from bake.atlas import charts as charts_mod
+from bake.atlas.crossings import crossing_charts
 
 from bake.mesh import load as mesh_mod
 from bake.mesh.topology import face_adjacency
@@ -137,7 +138,7 @@ def test_self_overlapping_chart_is_split():
     v, f = unwrap_mod._welded(m)
     chart, planar, nc, splits = charts_mod.make_charts(v, f)
     assert splits >= 1 and nc >= 2
-    assert not charts_mod._crossing_charts(planar, f, face_adjacency(f, len(v)), chart, nc).any()
+    assert not crossing_charts(planar, f, face_adjacency(f), chart, nc).any()
 
 
 @pytest.mark.parametrize("make", [_icosphere, _torus], ids=["icosphere", "torus"])
@@ -158,7 +159,7 @@ def test_fast_charts_deterministic():
 
 
 def test_bunny_targets():
-    """Issue 12's targets on a real 69k-face scan (time is not asserted: the machine is shared)."""
+    """The fast charts' targets on a real 69k-face scan (time is not asserted: the machine is shared)."""
     m = mesh_mod.check(mesh_mod.load(shared_path("meshes", "stanford-bunny.obj")))
     atlas = unwrap_mod.unwrap(m, 2048, 8, charts="fast")
     assert atlas.charting == "fast"
@@ -282,9 +283,9 @@ def test_boundary_smoothing_shortens_boundaries(monkeypatch):
     """Boundary smoothing moves teeth over: fewer chart-boundary edges on a scan, charts stay connected."""
     m = mesh_mod.check(mesh_mod.load(shared_path("meshes", "spot.obj")))
     v, f = unwrap_mod._welded(m)
-    nbr = charts_mod.face_adjacency(f, len(v))
+    nbr = face_adjacency(f)
     smooth = charts_mod.make_charts(v, f)
     monkeypatch.setattr(charts_mod, "SMOOTH_PASSES", 0)
     rough = charts_mod.make_charts(v, f)
     assert _boundary_edges(smooth[0], nbr) < 0.95 * _boundary_edges(rough[0], nbr)
-    assert charts_mod._components(smooth[0], nbr)[1] == smooth[2]
+    assert charts_mod._connected_charts(smooth[0], charts_mod._face_pairs(nbr))[1] == smooth[2]

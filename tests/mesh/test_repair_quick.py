@@ -1,4 +1,4 @@
-"""Repair's cheap check (issue 12, bake/repair_check.py): a clean mesh skips pymeshlab, a broken one
+"""Repair's cheap check (bake/mesh/repair_check.py): a clean mesh skips pymeshlab, a broken one
 does not, and the result is byte for byte the full repair's either way."""
 
 from __future__ import annotations
