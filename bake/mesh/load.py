@@ -226,7 +226,8 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
         key = gltf.part_key(node) if gltf is not None else None
         label = node
         if key is not None:
-            label = gltf.node_label(key[0]) + (f".{key[1]}" if gltf.primitive_count(key[0]) > 1 else "")
+            gnode, prim = key
+            label = gltf.node_label(gnode) + (f".{prim}" if gltf.primitive_count(gnode) > 1 else "")
         parts.append(Part(label, nface, nface + len(f), label if graph is not None else None, tf, key))
         if _uv_of(geom) is None:
             without_uv.append(label)

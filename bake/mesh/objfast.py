@@ -57,12 +57,11 @@ def _diagonal_dot(a, b):
 
 def _angles(tri: np.ndarray) -> np.ndarray:
     """trimesh.triangles.angles."""
-    u = _unitize(tri[:, 1] - tri[:, 0])
-    v = _unitize(tri[:, 2] - tri[:, 0])
-    w = _unitize(tri[:, 2] - tri[:, 1])
-    if not (u[1].all() and v[1].all() and w[1].all()):
+    u, u_ok = _unitize(tri[:, 1] - tri[:, 0])
+    v, v_ok = _unitize(tri[:, 2] - tri[:, 0])
+    w, w_ok = _unitize(tri[:, 2] - tri[:, 1])
+    if not (u_ok.all() and v_ok.all() and w_ok.all()):
         return None   # trimesh's unitize without check_valid keeps zero rows: leave such meshes to it
-    u, v, w = u[0], v[0], w[0]
     result = np.zeros((len(tri), 3), dtype=np.float64)
     result[:, 0] = np.arccos(np.clip(_diagonal_dot(u, v), -1, 1))
     result[:, 1] = np.arccos(np.clip(_diagonal_dot(-u, w), -1, 1))

@@ -183,10 +183,10 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
 
     # Non-manifold vertex splits: a corner's topology id is pymeshlab's vertex; an asset vertex used
     # under two ids is split so the unwrapper sees the repaired topology.
-    ckey = np.stack([aligned.reshape(-1), out_f.reshape(-1)], axis=1)
-    cfirst, cinv = unique_rows(ckey)
-    new_src_vertex = ckey[cfirst, 0]
-    weld_id = ckey[cfirst, 1]
+    corner_vertex, corner_weld = aligned.reshape(-1), out_f.reshape(-1)
+    cfirst, cinv = unique_rows(np.stack([corner_vertex, corner_weld], axis=1))
+    new_src_vertex = corner_vertex[cfirst]
+    weld_id = corner_weld[cfirst]
     faces_out = cinv.reshape(-1, 3)
     verts, normals = verts[new_src_vertex], normals[new_src_vertex]
     uv = uv[new_src_vertex] if uv is not None else None

@@ -66,7 +66,7 @@ def row_mean_step(img: np.ndarray, sigma: float = 2.0) -> float:
 
 
 def knots(img: np.ndarray, min_area: int = 20, k: float = 7.0, max_aspect: float = 1.6) -> list[tuple[int, int]]:
-    """Centres (row, col) of knot-sized dark blobs: bake.synthmap.knot_mask components of at least
+    """Centres (row, col) of knot-sized dark blobs: components of the synthesis's `knot_mask` of at least
     `min_area` half-resolution px whose bounding box is compact (neither side over `max_aspect` x the
     other: a knot is a round patch; a heartwood boundary bending is long along the grain)."""
     m = knot_mask(np.asarray(img, np.float32), k=k, min_area=min_area)
