@@ -56,7 +56,7 @@ def manifold_components(welded: np.ndarray) -> np.ndarray:
     that touch along an edge (planks side by side, welded by position) stay apart."""
     import scipy.sparse as sp  # lazy: as bake.mesh.topology does, scipy only where pieces are found
     from scipy.sparse.csgraph import connected_components  # lazy: as above
-    nbr = face_adjacency(welded, int(welded.max()) + 1 if len(welded) else 0)
+    nbr = face_adjacency(welded)
     f = np.repeat(np.arange(len(welded)), 3)
     g = nbr.reshape(-1)
     ok = g >= 0
@@ -384,7 +384,7 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
         return []
     face_part = np.zeros(len(faces), np.int64) if face_part is None else np.asarray(face_part, np.int64)
     welded = welded_faces(vertices, faces, topology)
-    comp = edge_components(welded, int(welded.max()) + 1)
+    comp = edge_components(welded)
     _, shell = np.unique(comp * (int(face_part.max()) + 1) + face_part, return_inverse=True)
     tri, normal, area, centroid = _face_geometry(vertices, faces)
     total = max(float(area.sum()), 1e-300)

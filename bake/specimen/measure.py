@@ -1,4 +1,4 @@
-"""Measures of an enlarged specimen against the specimen itself (issue 17: eq. 7 by synthesis).
+"""Measures of an enlarged specimen against the specimen itself (eq. 7 by synthesis).
 
 All take linear RGB (rows, cols, 3) float arrays with row 0 at the bottom (the order of
 `Specimen.pixels` and of `bake.specimen.synthmap.materialise`), the grain running along the rows' axis (v).
@@ -66,7 +66,7 @@ def row_mean_step(img: np.ndarray, sigma: float = 2.0) -> float:
 
 
 def knots(img: np.ndarray, min_area: int = 20, k: float = 7.0, max_aspect: float = 1.6) -> list[tuple[int, int]]:
-    """Centres (row, col) of knot-sized dark blobs: bake.synthmap.knot_mask components of at least
+    """Centres (row, col) of knot-sized dark blobs: components of the synthesis's `knot_mask` of at least
     `min_area` half-resolution px whose bounding box is compact (neither side over `max_aspect` x the
     other: a knot is a round patch; a heartwood boundary bending is long along the grain)."""
     m = knot_mask(np.asarray(img, np.float32), k=k, min_area=min_area)
