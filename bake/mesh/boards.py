@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bake.mesh.topology import edge_components, face_adjacency, unique_rows
+from bake.mesh.topology import components, edge_components, face_adjacency, unique_rows
 
 BOARD_BOXINESS = 0.75   # a piece with this share of its area on its oriented box's faces is a board
 BOARD_ELONGATION = 3.0  # ... as is one this many times longer than wide (a leg, a turned spindle, a rail)
@@ -54,14 +54,11 @@ def welded_faces(vertices: np.ndarray, faces: np.ndarray, topology: np.ndarray |
 def manifold_components(welded: np.ndarray) -> np.ndarray:
     """Component id of each face, faces joined only across edges that exactly two faces share: boards
     that touch along an edge (planks side by side, welded by position) stay apart."""
-    import scipy.sparse as sp  # lazy: as bake.mesh.topology does, scipy only where pieces are found
-    from scipy.sparse.csgraph import connected_components  # lazy: as above
     nbr = face_adjacency(welded)
     f = np.repeat(np.arange(len(welded)), 3)
     g = nbr.reshape(-1)
     ok = g >= 0
-    adj = sp.coo_matrix((np.ones(int(ok.sum())), (f[ok], g[ok])), shape=(len(welded), len(welded)))
-    return connected_components(adj, directed=False)[1]
+    return components(len(welded), f[ok], g[ok])[0]
 
 
 def _face_geometry(vertices, faces):
