@@ -4,8 +4,6 @@ wander along the trunk (measured and synthetic), the rim's colour drift, a photo
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 LUM = np.array([0.2126, 0.7152, 0.0722], np.float32)

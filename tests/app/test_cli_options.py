@@ -23,8 +23,9 @@ import trimesh
 from click.testing import CliRunner
 from PIL import Image
 
-from conftest import ROOT, load_baked, surface_samples, texture_lookup, write_png
-from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
+from contract import solid, srgb_encode, to_texture_space
+from helpers import (ROOT, load_baked, mesh_bounds, psnr, quad_obj, specimen_linear, strict_json, surface_samples,
+                     texture_lookup, write_png)
 
 from bake.app.cli import cli
 from bake.wood.model import PAPER_PERTURB
@@ -36,13 +37,6 @@ TINY = ["-r", "32", "--samples", "1", "--padding", "2"]
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def strict_json(text: str):
-    """json.loads that refuses NaN, Infinity and -Infinity (they are not JSON)."""
-    def bad(name):
-        raise ValueError(f"non-JSON constant {name} in the output")
-    return json.loads(text, parse_constant=bad)
-
 
 def woodbake(*args, cwd=None):
     """The CLI in this process (click's runner, stdout and stderr apart)."""
@@ -69,11 +63,6 @@ def subprocess_cli(*args, cwd=None):
                           cwd=cwd or ROOT, env=env, timeout=600)
 
 
-def spec_linear(path) -> np.ndarray:
-    """The specimen as the contract reads it: linear light, row 0 = bottom."""
-    return srgb_decode(np.asarray(Image.open(path).convert("RGB"), float)[::-1] / 255.0)
-
-
 def contract_psnr(baked, bounds, spec_png, axis, s, mode="perturbed", perturb=PAPER_PERTURB, centre_u=None,
                   n=8000, seed=3, points_filter=None, **placement) -> float:
     """PSNR (sRGB) of texture lookups at random surface points of the baked asset against the contract."""
@@ -82,16 +71,11 @@ def contract_psnr(baked, bounds, spec_png, axis, s, mode="perturbed", perturb=PA
     if points_filter is not None:
         keep = points_filter(pts)
         pts, uv = pts[keep], uv[keep]
-    spec = spec_linear(spec_png)
+    spec = specimen_linear(spec_png)
     tp = to_texture_space(pts, np.asarray(bounds, float), axis, s, **placement)
     want = solid(tp, spec, mode, perturb if mode == "perturbed" else (), centre_u=centre_u)
     got = texture_lookup(texture, uv)
     return psnr(srgb_encode(got), srgb_encode(want))
-
-
-def mesh_bounds(path) -> np.ndarray:
-    m = trimesh.load(str(path), process=False, force="mesh")
-    return np.array([m.vertices.min(0), m.vertices.max(0)])
 
 
 def texture_of(path) -> np.ndarray:
@@ -109,12 +93,6 @@ def bar(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def box() -> Path:
     return ROOT / "examples" / "box.obj"
-
-
-def _quad_obj(path, w=2.0, h=4.0):
-    path.write_text(f"v {-w/2} 0 {-h/2}\nv {w/2} 0 {-h/2}\nv {w/2} 0 {h/2}\nv {-w/2} 0 {h/2}\n"
-                    "vt 0.05 0.05\nvt 0.95 0.05\nvt 0.95 0.95\nvt 0.05 0.95\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n")
-    return path
 
 
 def _two_parts_obj(path) -> Path:
@@ -357,7 +335,7 @@ def test_padding_grows_the_gutter(tmp_path, box):
 def test_uv_keep_unwrap_auto(tmp_path, smooth_specimen):
     """--uv: auto and keep bake on the asset's own UVs (the exported UVs are the input's); unwrap
     replaces them; a mesh without UVs is unwrapped by auto."""
-    quad = _quad_obj(tmp_path / "quad.obj")
+    quad = quad_obj(tmp_path / "quad.obj", uv=(0.05, 0.95))
     own = np.array([[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]])
     for uv in ("auto", "keep", "unwrap"):
         out = tmp_path / f"{uv}.glb"
@@ -591,7 +569,7 @@ def test_random_placement_and_seed(tmp_path, bar):
 
 def test_quiet_and_json_in_a_real_process(tmp_path, box):
     """-q: nothing on stdout or stderr; default: one `wrote` line; --json: strict JSON on stdout, no stderr."""
-    from bake.app.cli import COMPILE_NOTICE      # the one line a first run (cold kernel cache) may add
+    from bake.app.progress import COMPILE_NOTICE      # the one line a first run (cold kernel cache) may add
 
     def said(proc):
         return [ln for ln in proc.stderr.splitlines() if ln != COMPILE_NOTICE]
@@ -694,7 +672,7 @@ def check_summary_types(summary: dict, res: int, samples: int) -> None:
 @pytest.mark.parametrize("kind", ["unwrapped", "kept", "no-repair"])
 def test_summary_field_types(tmp_path, box, kind):
     """Every summary field of the README, strictly parsed, has its type (unwrapped, kept UVs, no repair)."""
-    src = box if kind != "kept" else _quad_obj(tmp_path / "q.obj")
+    src = box if kind != "kept" else quad_obj(tmp_path / "q.obj", uv=(0.05, 0.95))
     extra = ["--no-repair"] if kind == "no-repair" else []
     s = bake_json(src, "-o", tmp_path / "s.glb", "-r", 64, "--samples", 4, "--padding", 2, *extra)
     check_summary_types(s, 64, 4)
@@ -839,15 +817,16 @@ def test_readme_summary_fields_all_have_types():
 @pytest.mark.parametrize("program", [True, False])
 def test_light_numba_start_only_in_the_program(tmp_path, program):
     """The woodbake program sets numba up without CFFI support and without the extension scan
-    (app.cli._light_numba_start); cffi stays importable where installed, and a program that imports
+    (app.startup.light_numba_start); cffi stays importable where installed, and a program that imports
     bake as a library keeps numba's own start (CFFI support on where cffi is installed)."""
     code = f"""
 import sys
-import bake.app.cli as cli
+import bake.app.cli                # the program's imports first, as the woodbake script has them
+import bake.app.startup as startup
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
 if {program}:
-    cli._light_numba_start()
+    startup.light_numba_start()
 bake_file({str(ROOT / 'examples' / 'box.obj')!r}, {str(tmp_path / 'b.glb')!r}, BakeOptions(resolution=32, samples=1))
 import numba.core.typing.cffi_utils as cu, numba.core.entrypoints as ep
 try:
@@ -855,7 +834,7 @@ try:
     have = True
 except ImportError:
     have = False
-print(cu.SUPPORTED, ep._already_initialized, cli._NoCffiForNumba in sys.meta_path, have)
+print(cu.SUPPORTED, ep._already_initialized, startup.NoCffiForNumba in sys.meta_path, have)
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

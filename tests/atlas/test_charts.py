@@ -1,5 +1,5 @@
-"""Fast charts (issue 12, bake/atlas/charts.py): overlap-free with gutters, positive UV area, utilisation,
-stretch, determinism, a chart that must be split, and seam continuity of a bake against xatlas charts."""
+"""Fast charts (bake/atlas/charts.py, packed by bake/atlas/pack.py): overlap-free with gutters, positive
+UV area, utilisation, stretch, determinism, a chart that must be split, and seam continuity of a bake against xatlas charts."""
 
 from __future__ import annotations
 
@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 import trimesh
 from numba import njit
-from PIL import Image
 from scipy import ndimage
 
-from conftest import load_baked, shared_path, surface_samples, texture_lookup
-from contract import psnr, solid, srgb_decode, srgb_encode, to_texture_space
+from contract import solid, srgb_encode, to_texture_space
+from helpers import (load_baked, mesh_bounds, psnr, shared_path, specimen_linear, surface_samples, texture_lookup,
+                     torus, uv_seams)
 
 from bake.atlas import charts as charts_mod
+from bake.atlas.crossings import crossing_charts
 
 from bake.mesh import load as mesh_mod
 from bake.mesh.topology import face_adjacency
@@ -37,7 +38,7 @@ def _icosphere():
 
 
 def _torus():
-    return _mesh(trimesh.creation.torus(1.0, 0.35, major_sections=120, minor_sections=60), "torus")
+    return _mesh(torus(120, 60), "torus")
 
 
 def _helix_strip(turns=1.6, n=400):
@@ -137,7 +138,7 @@ def test_self_overlapping_chart_is_split():
     v, f = unwrap_mod._welded(m)
     chart, planar, nc, splits = charts_mod.make_charts(v, f)
     assert splits >= 1 and nc >= 2
-    assert not charts_mod._crossing_charts(planar, f, face_adjacency(f, len(v)), chart, nc).any()
+    assert not crossing_charts(planar, f, face_adjacency(f), chart, nc).any()
 
 
 @pytest.mark.parametrize("make", [_icosphere, _torus], ids=["icosphere", "torus"])
@@ -158,7 +159,7 @@ def test_fast_charts_deterministic():
 
 
 def test_bunny_targets():
-    """Issue 12's targets on a real 69k-face scan (time is not asserted: the machine is shared)."""
+    """The fast charts' targets on a real 69k-face scan (time is not asserted: the machine is shared)."""
     m = mesh_mod.check(mesh_mod.load(shared_path("meshes", "stanford-bunny.obj")))
     atlas = unwrap_mod.unwrap(m, 2048, 8, charts="fast")
     assert atlas.charting == "fast"
@@ -170,26 +171,6 @@ def test_bunny_targets():
 
 # ----------------------------------------------------------------------------- seams of a bake
 
-def _seam_edges(mesh):
-    """Edges shared by two triangles with different UVs: (3D ends, UV ends side a, side b, third UV a, b)."""
-    v = np.round(mesh.vertices, 9)
-    _, pos = np.unique(v, axis=0, return_inverse=True)
-    pos = pos.reshape(-1)
-    edges = {}
-    for fi, tri in enumerate(mesh.faces):
-        for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-            lo, hi = (tri[a], tri[b]) if pos[tri[a]] < pos[tri[b]] else (tri[b], tri[a])
-            edges.setdefault((pos[lo], pos[hi]), []).append((lo, hi, tri[c], fi))
-    out = []
-    uv = mesh.visual.uv
-    for sides in edges.values():
-        if len(sides) == 2:
-            (a0, a1, ac, fa), (b0, b1, bc, fb) = sides
-            if np.abs(uv[[a0, a1]] - uv[[b0, b1]]).max() > 1e-6:
-                out.append((a0, a1, ac, fa, b0, b1, bc, fb))
-    return out
-
-
 def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
     width = 6.0
     out = tmp_path / f"{charts}.glb"
@@ -198,9 +179,8 @@ def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
                                                      filter="none"))
     assert summary["atlas"]["charting"] == charts
     mesh, texture = load_baked(out)
-    src = trimesh.load(str(mesh_path), process=False, force="mesh")
-    bounds = np.array([src.vertices.min(0), src.vertices.max(0)])
-    spec = srgb_decode(np.asarray(Image.open(spec_path).convert("RGB"), float) / 255.0)[::-1]
+    bounds = mesh_bounds(mesh_path)
+    spec = specimen_linear(spec_path)
     axis = summary["placement"]["axis"]
 
     def want(p):
@@ -215,7 +195,7 @@ def _seam_psnrs(tmp_path, mesh_path, charts, spec_path, res=1024):
     uv, x = mesh.visual.uv, mesh.vertices
     t = np.linspace(0.05, 0.95, 9)[:, None]
     seam_uv, seam_p, gap_uv, gap_p = [], [], [], []
-    for a0, a1, ac, fa, b0, b1, bc, fb in _seam_edges(mesh):
+    for a0, a1, ac, fa, b0, b1, bc, fb in uv_seams(mesh):
         p3 = x[a0] + t * (x[a1] - x[a0])
         for e0, e1, ec in ((a0, a1, ac), (b0, b1, bc)):
             puv = uv[e0] + t * (uv[e1] - uv[e0])
@@ -241,7 +221,7 @@ def test_seam_psnr_fast_vs_xatlas(tmp_path, smooth_specimen, shape):
     """At 1024^2 the fast charts' surface / seam / gap PSNRs match xatlas charts' (within 1 dB) and stay high."""
     if shape == "torus":
         path = tmp_path / "torus.obj"
-        trimesh.creation.torus(1.0, 0.35, major_sections=64, minor_sections=32).export(path)
+        torus(64, 32).export(path)
     else:
         path = shared_path("meshes", "spot.obj")
     fast = _seam_psnrs(tmp_path, path, "fast", smooth_specimen)
@@ -282,9 +262,9 @@ def test_boundary_smoothing_shortens_boundaries(monkeypatch):
     """Boundary smoothing moves teeth over: fewer chart-boundary edges on a scan, charts stay connected."""
     m = mesh_mod.check(mesh_mod.load(shared_path("meshes", "spot.obj")))
     v, f = unwrap_mod._welded(m)
-    nbr = charts_mod.face_adjacency(f, len(v))
+    nbr = face_adjacency(f)
     smooth = charts_mod.make_charts(v, f)
     monkeypatch.setattr(charts_mod, "SMOOTH_PASSES", 0)
     rough = charts_mod.make_charts(v, f)
     assert _boundary_edges(smooth[0], nbr) < 0.95 * _boundary_edges(rough[0], nbr)
-    assert charts_mod._components(smooth[0], nbr)[1] == smooth[2]
+    assert charts_mod._connected_charts(smooth[0], charts_mod._face_pairs(nbr))[1] == smooth[2]
