@@ -1,11 +1,11 @@
-"""Deliberate bugs the test suite must catch (issue 18). Each is a list of exact textual patches
+"""Deliberate bugs the test suite must catch. Each is a list of exact textual patches
 (file under the repo, old text, new text); every `old` must occur exactly once in its file.
 
 `tests` optionally names the fast subset that catches it (default: run.FAST), `select` a pytest -k
 expression; `python_only` marks a mutant that changes no numba-compiled code (see run.py)."""
 
 MUTANTS = [
-    # --- the five of issue 18 -------------------------------------------------------------------
+    # --- the first five -------------------------------------------------------------------------
     dict(name="kernel-u1-u2-swapped", why="u1/u2 swapped in the compiled kernel",
          patches=[("bake/wood/model.py", "        u1[s] = centre_u - rr\n        u2[s] = centre_u + rr\n",
                    "        u1[s] = centre_u + rr\n        u2[s] = centre_u - rr\n")]),
