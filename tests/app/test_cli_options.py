@@ -604,8 +604,8 @@ def _int(x) -> bool:
     return isinstance(x, int) and not isinstance(x, bool)
 
 
-TIMINGS = ("load_s", "specimen_s", "repair_s", "unwrap_s", "enlarge_s", "raster_s", "bake_s", "pad_s", "encode_s",
-           "export_s", "total_s")
+TIMINGS = ("load_s", "specimen_s", "repair_s", "unwrap_s", "place_s", "enlarge_s", "raster_s", "bake_s", "pad_s",
+           "encode_s", "export_s", "total_s")
 
 FIELD_TYPES = {
     "atlas.charting": lambda v: v == "" or (isinstance(v, str) and v.split()[0] in ("fast", "xatlas")),
