@@ -14,6 +14,7 @@ from bake.specimen.scale import UNITS_M
 from bake.texture.pbr import parse_maps
 from bake.wood.model import MODES, PAPER_PERTURB
 from bake.wood.prefilter import DEFAULT_FILTER, FILTERS
+from bake.wood.sawing import SAWINGS
 
 MAX_RESOLUTION = 16384
 BYTES_PER_TEXEL = 48  # texture + mask + push-pull buffers, measured order of magnitude
@@ -38,9 +39,11 @@ class BakeOptions:
     padding: int = 8
     uv: str = "auto"
     unwrap_timeout: float = DEFAULT_TIMEOUT_S
-    charts: str = "fast"                 # fast (bake/charts.py + xatlas packing) | xatlas (xatlas charts and packs)
+    charts: str = "fast"                 # fast (atlas/charts.py + xatlas packing) | xatlas (xatlas charts and packs)
     repair: bool = True                  # pymeshlab repair before unwrapping (--no-repair skips it)
-    per_part: bool = False               # each part its own placement (default: one world-space placement)
+    per_part: bool = False               # the same as grain="part" (the older name)
+    grain: str | None = None             # boards | part | whole; None = boards, or whole with an explicit placement
+    sawing: str = "mixed"                # each board's cut: mixed | flat | quarter | rift (bake.wood.sawing)
     tile: int = 128
     filter: str = DEFAULT_FILTER         # area sampling prefilter (bake.wood.prefilter.FILTERS); none = point samples
     random_placement: bool = False       # add a per-asset offset/tilt/spin drawn from seed + asset name
@@ -108,10 +111,31 @@ class BakeOptions:
             raise UsageError(f"--max-tilt {self.max_tilt} is out of range: use 0 to 90 degrees")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise UsageError(f"--seed {self.seed!r} must be an integer")
+        if self.grain not in (None, *GRAINS):
+            raise UsageError(f"--grain {self.grain!r} is unknown: use boards, part or whole")
+        if self.per_part and self.grain not in (None, "part"):
+            raise UsageError(f"--per-part is --grain part: drop it or the --grain {self.grain}")
+        if self.sawing not in SAWINGS:
+            raise UsageError(f"--sawing {self.sawing!r} is unknown: use {', '.join(SAWINGS)}")
+        if self.grain == "boards" and self.axis != "auto":
+            raise UsageError("--axis sets one trunk axis, but --grain boards gives every board its own (along its "
+                             "length): drop --axis, or use --grain whole or part")
         parse_maps(self.maps, self.finish)
         if self.texture_format not in TEXTURE_FORMATS:
             raise UsageError(f"--texture-format {self.texture_format!r} is unknown: use png, jpeg or webp")
         return self
+
+
+    @property
+    def placement_grain(self) -> str:
+        """How the wood is placed: `grain` as given; else part for `per_part`, whole when the placement
+        is given explicitly (--axis, --offset, --tilt, --spin), else boards."""
+        if self.grain is not None:
+            return self.grain
+        if self.per_part:
+            return "part"
+        explicit = self.axis != "auto" or tuple(self.offset) != (0.0, 0.0) or self.tilt != 0 or self.spin != 0
+        return "whole" if explicit else "boards"
 
 
 def _available_memory() -> int:
@@ -164,6 +188,7 @@ UPS = ("y", "z")
 ENLARGE = ("bspline", "synthesize")
 KINDS = ("radial", "disc")
 UNITS = ("auto", "none", *UNITS_M)
+GRAINS = ("boards", "part", "whole")
 
 # Each field's one-line help: `woodbake bake --help`, the README's options table and the config share it.
 HELP = {
@@ -193,7 +218,12 @@ HELP = {
               "charts and packs: 10-100x slower, more UV area on small meshes).",
     "repair": "Skip the mesh repair (duplicates, non-manifold, orientation) before unwrapping.",
     "up": "The input's up axis; z turns a Z-up mesh to glTF's +Y up in GLB/glTF output (OBJ keeps its frame).",
-    "per_part": "Place the wood for each part (node / object) on its own, not once in world space.",
+    "per_part": "The same as --grain part.",
+    "grain": "How the wood is placed: boards (default: each board, leg and rail cut along its length from its own "
+             "place in the log; carvings one piece), part (each node / object once), whole (one log through the "
+             "asset). Default whole when --axis, --offset, --tilt or --spin is given.",
+    "sawing": "How each board is cut from the log: mixed (a lumber yard's mix), flat (cathedral figure), quarter "
+              "(straight stripes) or rift.",
     "random_placement": "Add a per-asset offset, tilt and spin drawn from --seed and the asset's file name.",
     "max_offset": "--random-placement offset bound, a fraction of the object's bounding radius.",
     "max_tilt": "--random-placement tilt bound, degrees.",

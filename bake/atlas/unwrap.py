@@ -96,6 +96,13 @@ def _welded(mesh: MeshData) -> tuple[np.ndarray, np.ndarray]:
         first = np.zeros(len(ids), np.int64)
         first[inverse[::-1]] = np.arange(len(inverse))[::-1]
         return mesh.vertices[first], inverse.reshape(-1)[mesh.faces]
+    if mesh.face_group is not None:   # boards (bake.mesh.boards): welded within a board only
+        board = np.zeros(len(mesh.vertices))
+        board[mesh.faces.reshape(-1)] = np.repeat(mesh.face_group, 3)
+        _, inverse = np.unique(np.column_stack([board, mesh.vertices]), axis=0, return_inverse=True)
+        first = np.zeros(inverse.max() + 1, np.int64)
+        first[inverse[::-1]] = np.arange(len(inverse))[::-1]
+        return mesh.vertices[first], inverse.reshape(-1)[mesh.faces]
     return weld(mesh.vertices, mesh.faces)
 
 

@@ -11,10 +11,11 @@ Pure functions over face arrays; `split` is the entry point.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from bake.mesh.load import MeshData
 from bake.mesh.topology import edge_components, face_adjacency, unique_rows
 
 BOARD_BOXINESS = 0.75   # a piece with this share of its area on its oriented box's faces is a board
@@ -415,3 +416,20 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
         pieces = [b for b in pieces if not any(b is d for d in debris)]
         pieces.append(piece(np.sort(np.concatenate([h for h, _ in carved] + [d.faces for d in debris])), "carving"))
     return sorted(pieces, key=lambda b: int(b.faces[0]))
+
+
+def grouped(mesh: MeshData, boards: list[Board]) -> MeshData:
+    """`mesh` with each face's board in `face_group` and every vertex two boards share given to each
+    of them (their own copies, first use first), so nothing welds boards together again."""
+    face_group = np.empty(len(mesh.faces), np.int64)
+    for i, b in enumerate(boards):
+        face_group[b.faces] = i
+    key = mesh.faces.reshape(-1).astype(np.int64) * np.int64(len(boards)) + np.repeat(face_group, 3)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")           # new vertices in the order of their first use
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    src = mesh.faces.reshape(-1)[first[order]]
+    return replace(mesh, vertices=mesh.vertices[src], faces=rank[inverse.reshape(-1)].reshape(-1, 3),
+                   normals=mesh.normals[src], uv=mesh.uv[src] if mesh.uv is not None else None, topology=None,
+                   face_group=face_group)

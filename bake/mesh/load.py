@@ -51,14 +51,16 @@ class MeshData:
     scene: "SceneGraph | None" = None   # node hierarchy of a scene input, for export
     gltf: "object | None" = None        # bake.mesh.gltf.GltfInfo of a glTF/GLB input: its nodes and meshes, for export
     parts_without_uv: tuple[str, ...] = ()  # names of the loaded parts that had no UVs (when uv is None)
+    face_group: np.ndarray | None = None  # (F,) board of each face (bake.mesh.boards): welded within a board only
 
     def with_faces(self, keep: np.ndarray) -> "MeshData":
-        """This mesh with only the faces `keep` (bool mask); parts follow."""
+        """This mesh with only the faces `keep` (bool mask); parts and boards follow."""
         starts = np.cumsum(np.concatenate([[0], keep]))
         parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop]), p.node, p.transform, p.gltf)
                  for p in self.parts]
         return MeshData(self.vertices, self.faces[keep], self.normals, self.uv, self.name,
-                        [p for p in parts if p.face_stop > p.face_start], self.topology, self.scene, self.gltf)
+                        [p for p in parts if p.face_stop > p.face_start], self.topology, self.scene, self.gltf,
+                        face_group=self.face_group[keep] if self.face_group is not None else None)
 
     @property
     def bounds(self) -> np.ndarray:

@@ -23,18 +23,27 @@ from bake.mesh.topology import boundary_halfedges, edge_components, halfedges, u
 MAX_FILL_LOOP = 64  # longest hole (edges) the repair closes again
 
 
-def _part_of_vertex(mesh: MeshData) -> np.ndarray:
-    part = np.zeros(len(mesh.vertices), np.int64)
-    for i, p in enumerate(mesh.parts):
-        part[mesh.faces[p.face_start:p.face_stop].reshape(-1)] = i
-    return part
+def _groups(mesh: MeshData) -> int:
+    """How many boards the mesh's faces are grouped in (1 without boards)."""
+    return int(mesh.face_group.max()) + 1 if mesh.face_group is not None and len(mesh.face_group) else 1
 
 
 def _face_parts(mesh: MeshData) -> np.ndarray:
+    """The weld unit of each face: its part, and within it its board (part * boards + board), so that
+    nothing welds across parts or boards; `_regroup` recovers both."""
     fp = np.zeros(len(mesh.faces), np.int64)
     for i, p in enumerate(mesh.parts):
         fp[p.face_start:p.face_stop] = i
+    if mesh.face_group is not None:
+        fp = fp * _groups(mesh) + mesh.face_group
     return fp
+
+
+def _part_of_vertex(mesh: MeshData) -> np.ndarray:
+    """The weld unit of each vertex (`_face_parts` of a face using it; no vertex is two boards')."""
+    part = np.zeros(len(mesh.vertices), np.int64)
+    part[mesh.faces.reshape(-1)] = np.repeat(_face_parts(mesh), 3)
+    return part
 
 
 def _fill_new_holes(faces: np.ndarray, old_boundary: set) -> tuple[np.ndarray, int]:
@@ -73,9 +82,11 @@ def _fill_new_holes(faces: np.ndarray, old_boundary: set) -> tuple[np.ndarray, i
 
 
 def _regroup(mesh: MeshData, verts, normals, uv, faces_out, fpart_out, weld_id) -> MeshData:
-    """5. Faces grouped by part again (stable), parts renumbered."""
-    order = np.argsort(fpart_out, kind="stable")
-    faces_out, fpart_out = faces_out[order], fpart_out[order]
+    """5. Faces grouped by part again (stable), parts renumbered; each face keeps its board."""
+    g = _groups(mesh)
+    order = np.argsort(fpart_out // g, kind="stable")
+    faces_out, unit = faces_out[order], fpart_out[order]
+    fpart_out = unit // g
     parts = []
     for i, p in enumerate(mesh.parts):
         idx = np.nonzero(fpart_out == i)[0]
@@ -84,7 +95,8 @@ def _regroup(mesh: MeshData, verts, normals, uv, faces_out, fpart_out, weld_id) 
     if not mesh.parts:
         parts = [Part(mesh.name, 0, len(faces_out))]
     return MeshData(vertices=verts, faces=faces_out, normals=normals, uv=uv, name=mesh.name, parts=parts,
-                    topology=np.asarray(weld_id, np.int64), scene=mesh.scene, gltf=mesh.gltf)
+                    topology=np.asarray(weld_id, np.int64), scene=mesh.scene, gltf=mesh.gltf,
+                    face_group=unit % g if mesh.face_group is not None else None)
 
 
 def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:

@@ -22,7 +22,7 @@ class Cut:
     """Where the piece was cut from the log (eq. 6) and the specimen's scale on it.
 
     `placement` is the whole asset's, at the lookup scale; `points` the texture-space point
-    (specimen px) of every atlas vertex (each part's own placement under `--per-part`).
+    (specimen px) of every atlas vertex (each part's or board's own under `--grain part` or `boards`).
     """
 
     placement: Placement
@@ -33,8 +33,9 @@ class Cut:
     half_height: float
     enlarge: float                # eq. 7: C = max(d / w_s, h_b / h_s), 1 when the object fits
     drawn: dict | None = None     # the seeded part of `--random-placement`
-    parts: list = field(default_factory=list)   # `--per-part`: each part's name, axis, centre, px_per_unit
+    parts: list = field(default_factory=list)   # `--grain part`: each part's name, axis, centre, px_per_unit
     notes: tuple[str, ...] = ()
+    boards: list = field(default_factory=list)  # `--grain boards`: the cut list, a dict per board
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from bake.export.encode import SUFFIX
 from bake.files import finite_or_none, probe_writable
 from bake.mesh import load as mesh_mod
 from bake.options import BakeOptions
-from bake.pipeline import stages
+from bake.pipeline import grain, stages
 from bake.pipeline.records import BakeResult
 
 
@@ -38,9 +38,10 @@ class Stage:
 
 MESH_STAGES: tuple[Stage, ...] = (
     Stage("specimen", stages.load_specimen, ("options",), ("specimen",)),
+    Stage("boards", stages.find_boards, ("loaded", "options"), ("loaded", "boards")),
     Stage("repair", stages.repair_mesh, ("loaded", "options"), ("mesh", "repair")),
     Stage("unwrap", stages.unwrap_mesh, ("mesh", "loaded", "options"), ("atlas", "uv_note")),
-    Stage("place", stages.place, ("mesh", "atlas", "specimen", "options", "key", "suffix"), ("cut",)),
+    Stage("place", grain.place, ("mesh", "atlas", "specimen", "boards", "options", "key", "suffix"), ("cut",)),
     Stage("enlarge", stages.enlarge, ("cut", "specimen", "options"), ("log",)),
     Stage("raster", stages.rasterise, ("atlas", "cut", "options"), ("plan",)),
     Stage("bake", stages.bake_maps, ("plan", "atlas", "cut", "log", "options", "progress"), ("maps",)),
@@ -116,6 +117,8 @@ def _result(values: dict) -> BakeResult:
                                            cut.half_height),
         "repair": values["repair"],
         "parts": cut.parts or [p.name for p in mesh.parts],
+        "grain": options.placement_grain,
+        "boards": cut.boards,
         "atlas": summary_mod.atlas(values["atlas"], values["uv_note"]),
         "samples_per_texel": options.samples,
         "maps": list(maps.pbr["maps"]) if maps.pbr is not None else ["base"],

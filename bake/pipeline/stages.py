@@ -1,7 +1,8 @@
 """The bake's stages, each a plain function from the records it needs to the records it makes.
 
-`bake.pipeline.run` lists them in order (load -> specimen -> repair -> unwrap -> place -> enlarge ->
-raster -> bake -> pad -> encode -> export) and times each; nothing here keeps state between calls.
+`bake.pipeline.run` lists them in order (load -> specimen -> boards -> repair -> unwrap -> place ->
+enlarge -> raster -> bake -> pad -> encode -> export) and times each; the place stage is
+`bake.pipeline.grain.place`. Nothing here keeps state between calls.
 """
 
 from __future__ import annotations
@@ -15,19 +16,18 @@ import numpy as np
 from bake.atlas import unwrap as unwrap_mod
 from bake.atlas.uvcheck import uv_decision
 from bake.export import asset as export_mod
+from bake.mesh import boards as boards_mod
 from bake.mesh import load as mesh_mod
 from bake.mesh import repair as repair_mod
 from bake.options import BakeOptions
 from bake.pipeline.records import Cut, Log, Maps
 from bake.specimen import library as specimen_mod
 from bake.specimen.library import Specimen
-from bake.specimen.scale import choose_scale, enlargement, fit_scale, mesh_units_m, ring_reach
 from bake.texel.raster import TexelPlan
 from bake.texture import pbr as pbr_mod
 from bake.texture.bake import bake_pbr, bake_texture
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
-from bake.wood.placement import Placement, auto_axis, bounding_cylinder, draw_placement
 from bake.wood.prefilter import MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
 from bake.wood.prefilter import prepare as prepare_prefilter
 
@@ -41,6 +41,21 @@ def load_specimen(options: BakeOptions) -> Specimen:
     """The specimen photo, decoded to linear light and prepared (centre line, disc, flattening)."""
     return specimen_mod.load(options.specimen, options.centre_u, kind=options.specimen_kind, pith=options.pith,
                              flatten=options.flatten)
+
+
+def find_boards(loaded: mesh_mod.MeshData, options: BakeOptions) -> tuple[mesh_mod.MeshData, tuple]:
+    """`--grain boards`: the boards of the asset (bake.mesh.boards), each face's board in the mesh's
+    `face_group` and no vertex shared by two boards, so the repair and the unwrap keep them apart.
+    Other grains, and an asset that is one carving, go on unchanged."""
+    if options.placement_grain != "boards" or not len(loaded.faces):
+        return loaded, ()
+    face_part = np.zeros(len(loaded.faces), np.int64)
+    for i, p in enumerate(loaded.parts):
+        face_part[p.face_start:p.face_stop] = i
+    found = tuple(boards_mod.split(loaded.vertices, loaded.faces, face_part))
+    if len(found) <= 1:
+        return loaded, found
+    return boards_mod.grouped(loaded, found), found
 
 
 def repair_mesh(loaded: mesh_mod.MeshData, options: BakeOptions) -> tuple[mesh_mod.MeshData, dict]:
@@ -64,67 +79,6 @@ def unwrap_mesh(mesh: mesh_mod.MeshData, loaded: mesh_mod.MeshData,
         return unwrap_mod.keep_uvs(mesh, **kept), uv_note
     return unwrap_mod.unwrap(mesh, options.resolution, options.padding, timeout=options.unwrap_timeout,
                              charts=options.charts), uv_note
-
-
-def place(mesh: mesh_mod.MeshData, atlas: unwrap_mod.Atlas, specimen: Specimen, options: BakeOptions,
-          key: str | None, suffix: str) -> Cut:
-    """Eq. 6 and the scale: the trunk axis, offset, tilt and spin (drawn per asset with
-    `--random-placement`), s (specimen px per mesh unit) and eq. 7's C; the atlas vertices in texture space."""
-    bounds = mesh.bounds
-    axis = auto_axis(bounds) if options.axis == "auto" else options.axis
-    centre = tuple(float(c) for c in (bounds[0] + bounds[1]) / 2.0)
-    offset, tilt, spin, drawn = tuple(options.offset), options.tilt, options.spin, None
-    if options.random_placement:
-        drawn = draw_placement(options.seed, key or mesh.name, atlas.vertices, centre, axis, options.offset,
-                               options.tilt, options.spin, options.max_offset, options.max_tilt)
-        offset, tilt, spin = tuple(drawn["offset"]), drawn["tilt"], drawn["spin"]
-    base = Placement(centre, axis, offset, tilt, spin)   # s = 1: mesh units
-    reach = ring_reach(options.mode, options.perturb, specimen)
-    s, scale_source, radius, half_h = choose_scale(base.apply(atlas.vertices), specimen, options.specimen_width,
-                                                   mesh_units_m(options.units, suffix), reach)
-    c = enlargement(specimen, s, radius * reach, half_h)
-    at_lookup = c > 1.0   # eq. 7 at lookup time: B-spline divides texture space by C; synthesis keeps it
-    if at_lookup and options.enlarge != "synthesize":
-        s = s / c
-    notes = [specimen.kind_note] if specimen.kind_note else []
-    if scale_source == "auto-fit" and specimen.usable_radius < specimen.width / 2 - 0.5 and \
-            specimen.usable_radius / radius <= specimen.height / 2 / max(half_h, 1e-300):
-        notes.append(f"the centre line at u={specimen.uc:g} px leaves a usable radius of {specimen.usable_radius:g} px "
-                     "(the shorter side), which limits the fit")
-    placement = base.scaled(s)
-    points = placement.apply(atlas.vertices)
-    parts = []
-    if options.per_part and len(mesh.parts) > 1:
-        points, parts = _per_part_points(mesh, atlas, points, specimen, options, scale_source, s,
-                                         1.0 if at_lookup else c)
-    return Cut(placement, points, s, scale_source, radius, half_h, c, drawn, parts, tuple(notes))
-
-
-def _per_part_points(mesh, atlas, points, spec, options, scale_source, s_global, c_global):
-    """--per-part: each part's atlas vertices placed by the part's own centre, axis and scale."""
-    points = points.copy()
-    face_part = np.zeros(len(atlas.faces), np.int64)
-    for i, p in enumerate(mesh.parts):
-        face_part[p.face_start:p.face_stop] = i
-    vpart = np.full(len(atlas.vertices), -1, np.int64)
-    vpart[atlas.faces.reshape(-1)] = np.repeat(face_part, 3)
-    out = []
-    for i, p in enumerate(mesh.parts):
-        sel = vpart == i
-        if not sel.any():
-            continue
-        pv = atlas.vertices[sel]
-        b = np.array([pv.min(axis=0), pv.max(axis=0)])
-        axis = auto_axis(b) if options.axis == "auto" else options.axis
-        centre = tuple(float(x) for x in (b[0] + b[1]) / 2.0)
-        base = Placement(centre, axis, tuple(options.offset), options.tilt, options.spin)
-        s = s_global   # --specimen-width or a physical width: the same px per unit for every part
-        if scale_source == "auto-fit":   # auto-fit on the specimen the whole bake uses
-            radius, half_h = bounding_cylinder(base.apply(pv))
-            s = fit_scale(spec, radius, half_h, ring_reach(options.mode, options.perturb, spec)) or 1.0
-        points[sel] = base.scaled(s).apply(pv)
-        out.append({"name": p.name, "axis": axis, "centre": list(centre), "px_per_unit": s / c_global})
-    return points, out
 
 
 def enlarge(cut: Cut, specimen: Specimen, options: BakeOptions) -> Log:
