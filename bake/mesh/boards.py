@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from bake.mesh.load import MeshData
-from bake.mesh.topology import edge_components, face_adjacency, unique_rows
+from bake.mesh.topology import components, edge_components, face_adjacency, unique_rows
 
 BOARD_BOXINESS = 0.75   # a piece with this share of its area on its oriented box's faces is a board
 BOARD_ELONGATION = 3.0  # ... as is one this many times longer than wide (a leg, a turned spindle, a rail)
@@ -55,14 +55,11 @@ def welded_faces(vertices: np.ndarray, faces: np.ndarray, topology: np.ndarray |
 def manifold_components(welded: np.ndarray) -> np.ndarray:
     """Component id of each face, faces joined only across edges that exactly two faces share: boards
     that touch along an edge (planks side by side, welded by position) stay apart."""
-    import scipy.sparse as sp  # lazy: as bake.mesh.topology does, scipy only where pieces are found
-    from scipy.sparse.csgraph import connected_components  # lazy: as above
-    nbr = face_adjacency(welded, int(welded.max()) + 1 if len(welded) else 0)
+    nbr = face_adjacency(welded)
     f = np.repeat(np.arange(len(welded)), 3)
     g = nbr.reshape(-1)
     ok = g >= 0
-    adj = sp.coo_matrix((np.ones(int(ok.sum())), (f[ok], g[ok])), shape=(len(welded), len(welded)))
-    return connected_components(adj, directed=False)[1]
+    return components(len(welded), f[ok], g[ok])[0]
 
 
 def _face_geometry(vertices, faces):
@@ -385,7 +382,7 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
         return []
     face_part = np.zeros(len(faces), np.int64) if face_part is None else np.asarray(face_part, np.int64)
     welded = welded_faces(vertices, faces, topology)
-    comp = edge_components(welded, int(welded.max()) + 1)
+    comp = edge_components(welded)
     _, shell = np.unique(comp * (int(face_part.max()) + 1) + face_part, return_inverse=True)
     tri, normal, area, centroid = _face_geometry(vertices, faces)
     total = max(float(area.sum()), 1e-300)

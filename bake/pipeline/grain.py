@@ -174,7 +174,8 @@ def _entry(mesh: MeshData, b: Board, i: int, vertices: int, cut, axis) -> dict:
     """One line of the cut list (the summary's `boards`)."""
     part = mesh.parts[b.part].name if 0 <= b.part < len(mesh.parts) else mesh.name
     out = {"board": i, "part": part, "kind": b.kind, "faces": int(len(b.faces)),
-           "size": [float(x) for x in b.size], "joined": bool(b.joined)}
+           "size": [float(x) for x in b.size], "centre": [float(x) for x in b.centre],
+           "axes": [[float(x) for x in row] for row in b.axes], "joined": bool(b.joined)}
     if isinstance(cut, str):
         return {**out, "axis": axis, "sawing": None}
     return {**out, "axis": [float(x) for x in axis], "sawing": cut.sawing, "offset": cut.offset, "spin": cut.spin,
