@@ -28,20 +28,17 @@ class Box:
 
     @classmethod
     def of(cls, mesh: trimesh.Trimesh) -> "Box":
-        """The box of a generated board (a closed box mesh, possibly turned): its own edge directions."""
-        v = mesh.vertices
-        e = np.array([v[f[1]] - v[f[0]] for f in mesh.faces] + [v[f[2]] - v[f[1]] for f in mesh.faces])
-        dirs = []
-        for d in e[np.argsort(-np.linalg.norm(e, axis=1))]:
-            d = d / np.linalg.norm(d)
-            if all(abs(d @ q) < 1e-6 for q in dirs) and len(dirs) < 3:
-                dirs.append(d)
-        axes = np.array(dirs[:2] + [np.cross(dirs[0], dirs[1])])
-        local = (v - v.mean(axis=0)) @ axes.T
-        size = np.ptp(local, axis=0)
-        order = np.argsort(-size)
-        centre = v.mean(axis=0) + ((local.min(axis=0) + local.max(axis=0)) / 2) @ axes
-        return cls(centre, axes[order], size[order])
+        """The box of a generated board (a closed box mesh, possibly turned): its face normals are its axes."""
+        axes = []
+        for n in mesh.face_normals:
+            if all(abs(n @ a) < 1e-6 for a in axes):
+                axes.append(n / np.linalg.norm(n))
+        assert len(axes) == 3, "not a box"
+        axes = np.array(axes)
+        local = mesh.vertices @ axes.T
+        lo, hi = local.min(axis=0), local.max(axis=0)
+        order = np.argsort(-(hi - lo))
+        return cls(((lo + hi) / 2) @ axes, axes[order], (hi - lo)[order])
 
     def contains(self, points: np.ndarray, tol: float = 1e-4) -> np.ndarray:
         local = np.abs((points - self.centre) @ self.axes.T)
@@ -97,10 +94,18 @@ class Baked:
         return np.einsum("nij,njk,nk->ni", jac, np.linalg.inv(jtj), g_uv)
 
     def faces_in(self, box: Box) -> np.ndarray:
-        """The faces whose three corners lie in `box`."""
-        corners = self.mesh.vertices[self.mesh.faces]
+        """The faces of the board in `box`: inside it, on one of its six faces and facing out (a touching
+        board's face on the same plane faces in; a joined board's faces inside the box are not its own)."""
+        m = self.mesh
+        corners = m.vertices[m.faces]
         inside = box.contains(corners.reshape(-1, 3)).reshape(-1, 3).all(axis=1)
-        return np.flatnonzero(inside & (self.mesh.area_faces > 0))
+        local_c = (corners.mean(axis=1) - box.centre) @ box.axes.T
+        local_n = m.face_normals @ box.axes.T
+        k = np.argmax(np.abs(local_n), axis=1)
+        rows = np.arange(len(k))
+        on_face = np.abs(np.abs(local_c[rows, k]) - box.size[k] / 2) <= 1e-4
+        outward = np.sign(local_n[rows, k]) == np.sign(local_c[rows, k])
+        return np.flatnonzero(inside & on_face & outward & (m.area_faces > 0))
 
     def along_share(self, box: Box, n: int = 4000, seed: int = 0) -> float:
         """The share of the luminance gradient's energy along the box's long axis, on its faces."""
@@ -111,16 +116,28 @@ class Baked:
         return float(((g @ box.axes[0]) ** 2).sum() / max((g ** 2).sum(), 1e-300))
 
     def luminance_at(self, box: Box, local: np.ndarray) -> np.ndarray:
-        """The luminance at board-local surface points (l, w, t of `box`): each mapped to the nearest
-        point of the baked surface inside the box and read from the texture there."""
+        """The luminance at board-local surface points (l, w, t of `box`): each found in the baked
+        triangle of the box that holds it (nearest plane among those whose barycentrics hold it)."""
         pts = box.centre + local @ box.axes
         faces = self.faces_in(box)
-        sub = trimesh.Trimesh(self.mesh.vertices, self.mesh.faces[faces], process=False)
-        closest, _, tri = trimesh.proximity.closest_point(sub, pts)
-        f = faces[tri]
-        p = self.mesh.vertices[self.mesh.faces[f]]
-        bary = trimesh.triangles.points_to_barycentric(p, closest)
-        uv = np.einsum("ni,nij->nj", bary, self.mesh.visual.uv[self.mesh.faces[f]])
+        tri = self.mesh.vertices[self.mesh.faces[faces]]                    # (m, 3, 3)
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        n = np.cross(e1, e2)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        d = (pts[:, None, :] - tri[None, :, 0]) @ np.eye(3)                  # (k, m, 3)
+        dist = np.abs(np.einsum("kmi,mi->km", d, n))
+        # barycentrics of the projection: solve [e1 e2] (b1, b2) = d - (d.n) n in least squares
+        g = np.stack([e1, e2], axis=2)                                       # (m, 3, 2)
+        pinv = np.linalg.pinv(g)                                             # (m, 2, 3)
+        bc = np.einsum("mij,kmj->kmi", pinv, d)                              # (k, m, 2)
+        inside = (bc[..., 0] >= -1e-6) & (bc[..., 1] >= -1e-6) & (bc.sum(axis=-1) <= 1 + 1e-6)
+        score = np.where(inside, dist, np.inf)
+        best = np.argmin(score, axis=1)
+        assert np.all(np.isfinite(score[np.arange(len(pts)), best])), "a point on no triangle of the board"
+        b = bc[np.arange(len(pts)), best]
+        f = faces[best]
+        t = self.mesh.visual.uv[self.mesh.faces[f]]
+        uv = t[:, 0] * (1 - b[:, :1] - b[:, 1:]) + t[:, 1] * b[:, :1] + t[:, 2] * b[:, 1:]
         return self._bilinear(self.lum, uv)
 
 

@@ -109,6 +109,9 @@ def _per_part_points(mesh, atlas, points, spec, options, scale_source, s_global,
 
 # ------------------------------------------------------------------------------------------ boards
 
+LOG_PER_BOARD = 2.0   # the auto-fit's log is at least this many times as long as its longest board
+
+
 def _fit_sawings(sawing: str) -> tuple[str, ...]:
     """The sawings a board may get: the option's, or for mixed any (the draw falls back to one that fits)."""
     return ("flat", "quarter", "rift") if sawing == "mixed" else (sawing,)
@@ -130,7 +133,7 @@ def _place_boards(mesh, atlas, specimen, boards, options, key, suffix) -> Cut:
     # per piece: the log radius (before the lookups' reach) and half-length it needs, mesh units
     need_r = [min(needed_radius(b.size, SAW_ANGLE[s]) for s in _fit_sawings(options.sawing)) if b.kind == "board"
               else carve_r for b in boards]
-    need_h = [float(b.size[0]) / 2.0 if b.kind == "board" else carve_h for b in boards]
+    need_h = [LOG_PER_BOARD * float(b.size[0]) / 2.0 if b.kind == "board" else carve_h for b in boards]
     radius, half_h = max(need_r), max(need_h)
     unit_m = mesh_units_m(options.units, suffix)
     if options.specimen_width is not None:

@@ -26,6 +26,7 @@ FALLBACK = {"quarter": "rift", "rift": "flat", "flat": None}  # mixed: a board t
 PITH_CLEAR = 0.06      # a board's cross-section keeps this share of the log's radius clear of the pith
 LOG_FILL = 0.97        # ... and stays inside this share of the log's radius (the lookups' reach included)
 MAX_BOARD_TILT = 2.0   # drawn grain run-out of a board, degrees
+OFFSET_RANGE = 0.5     # boards are drawn from the inner part of the room between the pith and the bark
 
 
 def unit(seed: int, key: str, board: int, i: int) -> float:
@@ -125,7 +126,7 @@ def cut_board(size: np.ndarray, sawing: str, radius: float, half_length: float, 
     while sawing == "mixed" and near > far and FALLBACK[name] is not None:
         name = FALLBACK[name]
         near, far = radial_range(size, SAW_ANGLE[name], radius)
-    offset = near + unit(seed, key, index, 1) * max(far - near, 0.0)
+    offset = near + unit(seed, key, index, 1) * OFFSET_RANGE * max(far - near, 0.0)
     spin = 360.0 * unit(seed, key, index, 2)
     room = max(half_length - float(size[0]) / 2.0, 0.0)
     rise = (2.0 * unit(seed, key, index, 3) - 1.0) * room

@@ -39,7 +39,11 @@ TINY = ["-r", "32", "--samples", "1", "--padding", "2"]
 # ----------------------------------------------------------------------------- helpers
 
 def woodbake(*args, cwd=None):
-    """The CLI in this process (click's runner, stdout and stderr apart)."""
+    """The CLI in this process (click's runner, stdout and stderr apart). The options here are checked
+    against the contract's one placement of the whole asset: `--grain whole` unless a test says otherwise
+    (tests/e2e/test_grain.py and test_contract_boards.py check the boards)."""
+    if not any(str(a) in ("--grain", "--per-part") for a in args):
+        args = (*args, "--grain", "whole")
     old = os.getcwd()
     if cwd is not None:
         os.chdir(cwd)
@@ -604,8 +608,31 @@ def _int(x) -> bool:
     return isinstance(x, int) and not isinstance(x, bool)
 
 
-TIMINGS = ("load_s", "specimen_s", "repair_s", "unwrap_s", "enlarge_s", "raster_s", "bake_s", "pad_s", "encode_s",
-           "export_s", "total_s")
+TIMINGS = ("load_s", "specimen_s", "boards_s", "repair_s", "unwrap_s", "place_s", "enlarge_s", "raster_s", "bake_s",
+           "pad_s", "encode_s", "export_s", "total_s")
+
+
+def _unit(a) -> bool:
+    return isinstance(a, list) and len(a) == 3 and all(map(_num, a)) and abs(math.hypot(*a) - 1) < 1e-9
+
+
+# the fields of one entry of the cut list (`boards`): a board's box and where it was cut from the log
+CUT_TYPES = {
+    "board": _int, "part": lambda v: isinstance(v, str), "kind": lambda v: v in ("board", "carving"),
+    "faces": lambda v: _int(v) and v > 0, "joined": lambda v: isinstance(v, bool),
+    "size": lambda v: len(v) == 3 and all(map(_num, v)) and v[0] >= v[1] >= v[2] >= 0,
+    "centre": lambda v: len(v) == 3 and all(map(_num, v)), "axes": lambda v: len(v) == 3 and all(map(_unit, v)),
+    "axis": lambda v: v is None or _unit(v) or v in ("x", "y", "z"),
+    "sawing": lambda v: v in (None, "flat", "quarter", "rift"),
+    "offset": lambda v: _num(v) and v > 0, "spin": _num, "rise": _num, "tilt": _num,
+}
+
+
+def _cut(c) -> bool:
+    board = c["kind"] == "board"
+    return all(ok(c[k]) for k, ok in CUT_TYPES.items() if k in c) and (c["sawing"] is not None) == board and (
+        not board or all(k in c for k in CUT_TYPES))
+
 
 FIELD_TYPES = {
     "atlas.charting": lambda v: v == "" or (isinstance(v, str) and v.split()[0] in ("fast", "xatlas")),
@@ -647,6 +674,8 @@ FIELD_TYPES = {
     "repair": lambda v: v == {"skipped": True} or (isinstance(v, dict) and v and all(map(_int, v.values()))),
     "filter": lambda v: v in ("box", "sat", "aniso", "trilinear", "none"),
     "notes": lambda v: isinstance(v, list) and all(isinstance(n, str) for n in v),
+    "grain": lambda v: v in ("boards", "part", "whole"),
+    "boards": lambda v: isinstance(v, list) and all(map(_cut, v)),
     **{f"timings.{k}": (lambda v: _num(v) and v >= 0) for k in TIMINGS},
 }
 
@@ -669,16 +698,19 @@ def check_summary_types(summary: dict, res: int, samples: int) -> None:
     assert t["total_s"] >= max(t[k] for k in TIMINGS if k != "total_s")
 
 
-@pytest.mark.parametrize("kind", ["unwrapped", "kept", "no-repair"])
+@pytest.mark.parametrize("kind", ["unwrapped", "kept", "no-repair", "boards"])
 def test_summary_field_types(tmp_path, box, kind):
-    """Every summary field of the README, strictly parsed, has its type (unwrapped, kept UVs, no repair)."""
-    src = box if kind != "kept" else quad_obj(tmp_path / "q.obj", uv=(0.05, 0.95))
-    extra = ["--no-repair"] if kind == "no-repair" else []
+    """Every summary field of the README, strictly parsed, has its type (unwrapped, kept UVs, no repair,
+    a stool's boards and their cut list)."""
+    src = {"kept": quad_obj(tmp_path / "q.obj", uv=(0.05, 0.95)) if kind == "kept" else None,
+           "boards": ROOT / "examples" / "stool.obj"}.get(kind) or box
+    extra = {"no-repair": ["--no-repair"], "boards": ["--grain", "boards"]}.get(kind, [])
     s = bake_json(src, "-o", tmp_path / "s.glb", "-r", 64, "--samples", 4, "--padding", 2, *extra)
     check_summary_types(s, 64, 4)
     assert (s["atlas"]["method"] == "kept") == (kind == "kept")
     assert (s["atlas"]["gap_px"] is None) == (kind == "kept")
     assert (s["repair"] == {"skipped": True}) == (kind == "no-repair")
+    assert (len(s["boards"]) == 11) == (kind == "boards")
 
 
 def test_2048_bake_is_the_contract(tmp_path, bar, smooth_specimen):
@@ -716,6 +748,9 @@ OPTION_TESTS = {
     "--filter": ["test_filter_through_the_cli", "test_prefilter.py::test_filter_none_is_the_point_sample_bake"],
     "--no-repair": ["test_no_repair"],
     "--per-part": ["test_per_part_places_each_part_on_its_own"],
+    "--grain": ["test_every_long_board_has_long_grain", "test_one_log_through_the_asset_shows_cross_grain",
+                "test_per_part_places_each_part_on_its_own"],
+    "--sawing": ["test_sawing_asked_for_is_what_every_board_gets", "test_flat_quarter_and_rift_are_what_they_say"],
     "--unwrap-timeout": ["test_unwrap_timeout_reaches_the_options",
                          "test_bad_inputs.py::test_unwrap_timeout_is_a_clear_stop"],
     "--flatten": ["test_flatten_removes_the_lighting_from_the_bake"],
@@ -808,7 +843,7 @@ def test_readme_summary_fields_all_have_types():
         if f in FIELD_TYPES:
             continue
         # a bare name in prose (px_per_unit, specimen_s) is one of a typed group's fields
-        if "." not in f and any(k.split(".")[-1] == f for k in FIELD_TYPES):
+        if "." not in f and (any(k.split(".")[-1] == f for k in FIELD_TYPES) or f in CUT_TYPES):
             continue
         missing.append(f)
     assert not missing, f"README summary fields without a type check in FIELD_TYPES: {missing}"

@@ -89,10 +89,10 @@ def test_touching_parts_continuous_and_bound_refuses_per_part(tmp_path, rich_spe
     spec, uc = rich_specimen
     src = two_part_scene(tmp_path / "two.glb")
     values = {}
-    for per_part in (False, True):
+    for per_part in (False, True):   # one log through both (--grain whole), or one per part
         out = tmp_path / f"out_{per_part}.glb"
         bake_file(src, out, BakeOptions(specimen=str(spec), centre_u=uc, resolution=256, samples=4, padding=4,
-                                         per_part=per_part))
+                                         grain="part" if per_part else "whole"))
         values[per_part] = part_step(out)
     print(f"part step: world {values[False]:.4f}, per-part {values[True]:.4f}")
     assert values[False] < PART_BOUND, values

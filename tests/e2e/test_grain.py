@@ -39,7 +39,8 @@ def _long_boards(name: str) -> list[Box]:
 
 @pytest.mark.parametrize("name", ["stool", "crate", "shelf", "chair", "table"])
 def test_every_long_board_has_long_grain(tmp_path, name):
-    baked, summary = _bake(tmp_path, name)
+    """At the default 2048^2 (a coarser atlas beats the fine rings into moire along the boards)."""
+    baked, summary = _bake(tmp_path, name, resolution=2048)
     assert summary["grain"] == "boards" and len(summary["boards"]) >= 6
     shares = [baked.along_share(b) for b in _long_boards(name)]
     assert max(shares) <= 0.2, [round(s, 3) for s in shares]
@@ -97,3 +98,29 @@ def test_the_cut_list_is_strict_json_with_every_board(tmp_path):
 def test_sawing_asked_for_is_what_every_board_gets(tmp_path, sawing):
     _, summary = _bake(tmp_path, "planks", sawing=sawing)
     assert {c["sawing"] for c in summary["boards"]} == {sawing}
+
+
+def _rings_across(baked: Baked, box: Box) -> float:
+    """Median count of rings crossed across the board's width on its wide face (luminance peaks along
+    lines across the width at nine places along the length, the line's mean taken out)."""
+    counts = []
+    w = np.linspace(-0.48, 0.48, 161) * box.size[1]
+    for l in np.linspace(-0.4, 0.4, 9) * box.size[0]:
+        local = np.column_stack([np.full_like(w, l), w, np.full_like(w, box.size[2] / 2)])
+        lum = baked.luminance_at(box, local)
+        d = lum - np.convolve(lum, np.ones(31) / 31, mode="same")
+        d = np.convolve(d, np.ones(3) / 3, mode="same")[15:-15]
+        counts.append(int(np.sum((d[1:-1] > d[:-2]) & (d[1:-1] >= d[2:]) & (d[1:-1] > 0.2 * d.std()))))
+    return float(np.median(counts))
+
+
+def test_flat_quarter_and_rift_are_what_they_say(tmp_path):
+    """Across a plank's wide face a quarter-sawn board crosses the rings (its face is radial: straight
+    stripes), a flat-sawn one runs along them (tangent: a few broad bands), rift between."""
+    a = Box.of(furniture.boards("planks")[0])
+    rings = {}
+    for sawing in ("flat", "rift", "quarter"):
+        baked, summary = _bake(tmp_path, "planks", sawing=sawing, resolution=1024)
+        assert {c["sawing"] for c in summary["boards"]} == {sawing}
+        rings[sawing] = _rings_across(baked, a)
+    assert rings["quarter"] >= 2 * rings["flat"] and rings["rift"] > rings["flat"], rings

@@ -19,8 +19,8 @@ SMALL = BakeOptions(resolution=64, samples=1, padding=4, maps="base")
 
 def test_the_stages_are_the_readme_pipeline_in_order():
     names = [s.name for s in FILE_STAGES]
-    assert names == ["load", "specimen", "repair", "unwrap", "place", "enlarge", "raster", "bake", "pad", "encode",
-                     "export"]
+    assert names == ["load", "specimen", "boards", "repair", "unwrap", "place", "enlarge", "raster", "bake", "pad",
+                     "encode", "export"]
     assert [s.name for s in MESH_STAGES] == names[1:-2]
     assert TIMINGS == tuple(f"{n}_s" for n in names) + ("total_s",)
 
