@@ -227,7 +227,7 @@ def test_bake_reads_the_prepared_specimen(tmp_path):
     trimesh.creation.box((0.8, 0.8, 1.8)).export(mesh_path)
     out = tmp_path / "b.glb"
     summary = bake_file(mesh_path, out, BakeOptions(specimen=str(path), specimen_width=0.5, centre_u=192.0,
-                                                    mode="blend", resolution=512, samples=4, uv="unwrap",
+                                                    grain="whole", mode="blend", resolution=512, samples=4, uv="unwrap",
                                                     padding=4, filter="none", enlarge="synthesize", seed=2))
     s = summary["specimen"]
     assert s["enlarge_method"] == "synthesize" and s["enlarge"] > 1.5
@@ -478,7 +478,7 @@ def filter_bakes(tmp_path_factory):
     for f, pad in (("none", 4), ("box", 4), ("sat", 4), ("aniso", 4), ("trilinear", 4), ("none", 0)):
         path = tmp / f"{f}_{pad}.glb"
         s = bake_file(tmp / "box.obj", path, BakeOptions(specimen=str(spec), specimen_width=0.5, centre_u=RICH_CENTRE_U,
-                                                         resolution=1024, samples=4, filter=f, enlarge="synthesize",
+                                                         grain="whole", resolution=1024, samples=4, filter=f, enlarge="synthesize",
                                                          uv="unwrap", padding=pad, seed=2))
         assert s["specimen"]["enlarge_method"] == "synthesize" and s["specimen"]["enlarge"] > 2
         out[(f, pad)] = (load_baked(path)[1].astype(np.float64) / 255.0, seam_rms(path))
