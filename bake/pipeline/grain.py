@@ -38,7 +38,8 @@ def _whole_base(vertices: np.ndarray, options: BakeOptions, key: str, drawn_from
     offset, tilt, spin, drawn = tuple(options.offset), options.tilt, options.spin, None
     if options.random_placement:
         drawn = draw_placement(options.seed, key, drawn_from if drawn_from is not None else vertices, centre, axis,
-                               options.offset, options.tilt, options.spin, options.max_offset, options.max_tilt)
+                               offset=options.offset, tilt=options.tilt, spin=options.spin,
+                               max_offset=options.max_offset, max_tilt=options.max_tilt)
         offset, tilt, spin = tuple(drawn["offset"]), drawn["tilt"], drawn["spin"]
     return Placement(centre, axis, offset, tilt, spin), drawn
 
@@ -50,8 +51,9 @@ def _place_whole(mesh, atlas, specimen, options, key, suffix) -> Cut:
     centre = tuple(float(c) for c in (bounds[0] + bounds[1]) / 2.0)
     offset, tilt, spin, drawn = tuple(options.offset), options.tilt, options.spin, None
     if options.random_placement:
-        drawn = draw_placement(options.seed, key or mesh.name, atlas.vertices, centre, axis, options.offset,
-                               options.tilt, options.spin, options.max_offset, options.max_tilt)
+        drawn = draw_placement(options.seed, key or mesh.name, atlas.vertices, centre, axis,
+                               offset=options.offset, tilt=options.tilt, spin=options.spin,
+                               max_offset=options.max_offset, max_tilt=options.max_tilt)
         offset, tilt, spin = tuple(drawn["offset"]), drawn["tilt"], drawn["spin"]
     base = Placement(centre, axis, offset, tilt, spin)   # s = 1: mesh units
     reach = ring_reach(options.mode, options.perturb, specimen)

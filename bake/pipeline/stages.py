@@ -28,7 +28,7 @@ from bake.texture import pbr as pbr_mod
 from bake.texture.bake import bake_pbr, bake_texture
 from bake.texture.pad import fill_empty
 from bake.wood.model import WoodParams
-from bake.wood.prefilter import MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
+from bake.wood.footprint import MAX_HALF_PX, footprint_bound, footprint_gain, sub_grid
 from bake.wood.prefilter import prepare as prepare_prefilter
 
 
@@ -89,7 +89,7 @@ def enlarge(cut: Cut, specimen: Specimen, options: BakeOptions) -> Log:
     c, synthesis, bspline = cut.enlarge, None, False
     if c > 1.0 and options.enlarge == "synthesize":
         # lazy: only this option needs the synthesis tables (and their imports)
-        from bake.specimen.synthmap import build as build_synthesis
+        from bake.specimen.synthesis import build as build_synthesis
         synthesis = build_synthesis(specimen.pixels, specimen.uc, c, seed=options.seed)
         specimen = replace(specimen, enlarge=float(c), enlarge_method="synthesize")
     elif c > 1.0:
@@ -126,8 +126,8 @@ def bake_maps(plan: TexelPlan, atlas: unwrap_mod.Atlas, cut: Cut, log: Log, opti
     tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
     frames = pbr_mod.frame_table(cut.points, atlas.vertices, atlas.faces, atlas.normals, tangents)
     rgb, mask, evaluated, images = bake_pbr(
-        plan, options.samples, spec.pixels, spec.uc, log.mode_id, log.amps, log.freqs, frames,
-        pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=log.bspline,
+        plan, options.samples, spec.pixels, spec.uc, log.mode_id, log.amps, log.freqs, frames=frames,
+        finish=pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=log.bspline,
         synth=log.synthesis, spec4=spec4)
     pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     return Maps(rgb, mask, int(evaluated), prefilter.name, pbr)

@@ -395,7 +395,7 @@ FILE_SUFFIXES = {"py", "json", "toml", "obj", "glb", "gltf", "png", "jpg", "mtl"
 def test_code_names_in_the_pages_exist():
     """A page that names a module, a function or a file of the project names one that exists: paths
     (`bake/...py`, `tests/...py::test_x`, `benchmarks/...`), dotted names (`bake.wood.model.evaluate`)
-    and short ones (`synthmap.track_rings`: a module or subpackage of bake/ and a name it defines)."""
+    and short ones (`synthesis_rings.track_rings`: a module or subpackage of bake/ and a name it defines)."""
     mods = package_names()
     short: dict[str, list[str]] = {}
     for m in mods:
