@@ -21,6 +21,31 @@ def to_texture_space(p, bounds, axis, s, offset=(0.0, 0.0), tilt=0.0, spin=0.0):
     return s * q
 
 
+SAW_DEG = {"flat": 0.0, "rift": 45.0, "quarter": 90.0}
+
+
+def board_texture_space(p, cut, s):
+    """Mesh points of one board -> texture-space points (specimen px), from its entry of the summary's
+    cut list (docs/contract.md, Boards): the board frame (length l, width w, thickness t) as x = w,
+    y = t, z = l; tilted about x (run-out), turned about z by the sawing (flat 0, rift 45, quarter 90
+    degrees), moved `offset` from the pith along y and `rise` along z, spun about z; scaled by s."""
+    axes = np.asarray(cut["axes"], float)
+    q = (np.asarray(p, float) - np.asarray(cut["centre"], float)) @ axes.T        # (l, w, t)
+    q = q[:, [1, 2, 0]]                                                              # (w, t, l)
+    t, b, w = (np.radians(a) for a in (cut["tilt"], SAW_DEG[cut["sawing"]], cut["spin"]))
+    rx = np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
+    rb = np.array([[np.cos(b), -np.sin(b), 0], [np.sin(b), np.cos(b), 0], [0, 0, 1]])
+    rz = np.array([[np.cos(w), -np.sin(w), 0], [np.sin(w), np.cos(w), 0], [0, 0, 1]])
+    q = (q @ (rb @ rx).T + np.array([0.0, cut["offset"], cut["rise"]])) @ rz.T
+    return s * q
+
+
+def in_board(p, cut, tol=1e-6):
+    """Which of the points `p` lie in the board's box (its centre, axes and size in the cut list)."""
+    local = np.abs((np.asarray(p, float) - np.asarray(cut["centre"], float)) @ np.asarray(cut["axes"], float).T)
+    return np.all(local <= np.asarray(cut["size"], float) / 2 + tol, axis=1)
+
+
 def tex(img_bottom_up, u, v):
     """Bilinear lookup, pixel (i, j) centred at (i+.5, j+.5), j from the bottom, clamped."""
     h, w = img_bottom_up.shape[:2]

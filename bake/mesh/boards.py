@@ -287,7 +287,7 @@ def box_decomposition(tri, normal, area, centroid, axes):
     return face_box
 
 
-def _piece(faces_idx, part, tri, normal, area, centroid, kind=None, joined=False, points=None) -> Board:
+def _piece(faces_idx, part, tri, normal, area, centroid, *, kind=None, joined=False, points=None) -> Board:
     """A Board of the faces `faces_idx` (their triangles, normals, areas, centroids; `points`: their
     vertices once each, else the triangles' corners), its kind found here unless given."""
     points = tri.reshape(-1, 3) if points is None else points
@@ -389,8 +389,8 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
     vertices = np.asarray(vertices, np.float64)
 
     def piece(h, kind=None, joined=False) -> Board:
-        return _piece(h, int(face_part[h[0]]), tri[h], normal[h], area[h], centroid[h], kind, joined,
-                      vertices[np.unique(faces[h])])
+        return _piece(h, int(face_part[h[0]]), tri[h], normal[h], area[h], centroid[h], kind=kind, joined=joined,
+                      points=vertices[np.unique(faces[h])])
 
     pieces, carved = [], []
     for g in _groups(shell.reshape(-1)):
