@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from bake.mesh.load import MeshData
-from bake.mesh.topology import components, edge_components, face_adjacency, unique_rows
+from bake.mesh.topology import components, edge_components, edge_keys, face_adjacency, halfedges, unique_rows
 
 BOARD_BOXINESS = 0.75   # a piece with this share of its area on its oriented box's faces is a board
 BOARD_ELONGATION = 3.0  # ... as is one this many times longer than wide (a leg, a turned spindle, a rail)
@@ -110,7 +110,7 @@ def _normal_frame(normal: np.ndarray, area: np.ndarray) -> np.ndarray | None:
     if np.linalg.norm(second) < 1e-9:
         return None
     second /= np.linalg.norm(second)
-    return np.array([first, second, np.cross(first, second)])
+    return np.array([first, second, _cross(first, second)])
 
 
 def _pca_frame(points: np.ndarray, weight: np.ndarray) -> np.ndarray:
@@ -118,27 +118,37 @@ def _pca_frame(points: np.ndarray, weight: np.ndarray) -> np.ndarray:
     d = points - c
     cov = (d * weight[:, None]).T @ d
     vec = np.linalg.eigh(cov)[1].T[::-1]
-    vec[2] = np.cross(vec[0], vec[1])
+    vec[2] = _cross(vec[0], vec[1])
     return vec
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs tens of microseconds on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def oriented_box(points: np.ndarray, normal: np.ndarray, area: np.ndarray, centroid: np.ndarray):
-    """(centre, axes, size) of a tight box about `points`: the smaller of the box on the dominant face
-    directions and the principal-axes box; axes sorted so size descends (length, width, thickness)."""
-    frames = [_pca_frame(centroid, area)]
+    """(centre, axes, size) of a tight box about `points`: the box on the dominant face directions when
+    the surface lies on it (a board), else the smaller of that and the principal-axes box; axes sorted
+    so size descends (length, width, thickness)."""
+    best = None
     nf = _normal_frame(normal, area)
     if nf is not None:
-        frames.insert(0, nf)
-    best = None
-    for axes in frames:
-        centre, size = _extent(points, axes)
-        vol = float(np.prod(size + 1e-9 * max(size.max(), 1e-300)))
-        if best is None or vol < best[0] * (1 - 1e-6):
-            best = (vol, centre, axes, size)
+        centre, size = _extent(points, nf)
+        best = (float(np.prod(size + 1e-9 * max(size.max(), 1e-300))), centre, nf, size)
+        if boxiness(normal, area, centroid, centre, nf, size) < BOARD_BOXINESS:
+            axes = _pca_frame(centroid, area)
+            centre, size = _extent(points, axes)
+            vol = float(np.prod(size + 1e-9 * max(size.max(), 1e-300)))
+            if vol < best[0] * (1 - 1e-6):
+                best = (vol, centre, axes, size)
+    else:
+        axes = _pca_frame(centroid, area)
+        best = (0.0, *_extent(points, axes)[:1], axes, _extent(points, axes)[1])
     _, centre, axes, size = best
     order = np.argsort(-size, kind="stable")
     axes, size = axes[order], size[order]
-    axes[2] = np.cross(axes[0], axes[1])
+    axes[2] = _cross(axes[0], axes[1])
     return centre, axes, size
 
 
@@ -384,6 +394,11 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
     welded = welded_faces(vertices, faces, topology)
     comp = edge_components(welded)
     _, shell = np.unique(comp * (int(face_part.max()) + 1) + face_part, return_inverse=True)
+    # boards touch where an edge has more than two faces: only shells with such an edge are looked into
+    _, edge, uses = np.unique(edge_keys(halfedges(welded, by_face=True), undirected=True), return_inverse=True,
+                              return_counts=True)
+    crowded = np.zeros(int(shell.max()) + 1, bool)
+    crowded[np.repeat(shell.reshape(-1), 3)[uses[edge.reshape(-1)] > 2]] = True
     tri, normal, area, centroid = _face_geometry(vertices, faces)
     total = max(float(area.sum()), 1e-300)
     vertices = np.asarray(vertices, np.float64)
@@ -394,7 +409,7 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
 
     pieces, carved = [], []
     for g in _groups(shell.reshape(-1)):
-        touching = _touching_boards(welded[g], tri[g], normal[g], centroid[g]) if len(g) > 1 else None
+        touching = _touching_boards(welded[g], tri[g], normal[g], centroid[g]) if crowded[shell[g[0]]] else None
         for h in ([g] if touching is None else [g[t] for t in _groups(touching)]):
             p = piece(h)
             if p.kind == "board":

@@ -129,12 +129,16 @@ def _place_boards(mesh, atlas, specimen, boards, options, key, suffix) -> Cut:
     carving = [i for i, b in enumerate(boards) if b.kind == "carving"]
     carve_base, drawn, carve_r, carve_h = None, None, 0.0, 0.0
     if carving:
-        pv = atlas.vertices[group == carving[0]]
+        pv = atlas.vertices[group == carving[0]]   # one carving piece (bake.mesh.boards gathers them)
         carve_base, drawn = _whole_base(pv, options, key)
         carve_r, carve_h = bounding_cylinder(carve_base.apply(pv))
     # per piece: the log radius (before the lookups' reach) and half-length it needs, mesh units
-    need_r = [min(needed_radius(b.size, SAW_ANGLE[s]) for s in _fit_sawings(options.sawing)) if b.kind == "board"
-              else carve_r for b in boards]
+    radius_of = {}   # boards of one size (planks of a crate) need one log radius: found once
+    for b in boards:
+        key_size = tuple(np.round(b.size, 12))
+        if b.kind == "board" and key_size not in radius_of:
+            radius_of[key_size] = min(needed_radius(b.size, SAW_ANGLE[s]) for s in _fit_sawings(options.sawing))
+    need_r = [radius_of[tuple(np.round(b.size, 12))] if b.kind == "board" else carve_r for b in boards]
     need_h = [LOG_PER_BOARD * float(b.size[0]) / 2.0 if b.kind == "board" else carve_h for b in boards]
     radius, half_h = max(need_r), max(need_h)
     unit_m = mesh_units_m(options.units, suffix)
@@ -150,16 +154,18 @@ def _place_boards(mesh, atlas, specimen, boards, options, key, suffix) -> Cut:
     log_h = c * specimen.height / s / 2.0
     points = np.zeros_like(atlas.vertices)
     cut_list = []
+    order = np.argsort(group, kind="stable")
+    bounds = np.searchsorted(group[order], np.arange(len(boards) + 1))
     for i, b in enumerate(boards):
-        sel = group == i
+        sel = order[bounds[i]:bounds[i + 1]]      # the board's atlas vertices
         if b.kind == "carving":
             points[sel] = carve_base.scaled(s_look).apply(atlas.vertices[sel])
-            cut_list.append(_entry(mesh, b, i, int(sel.sum()), "carving", carve_base.axis))
+            cut_list.append(_entry(mesh, b, i, "carving", carve_base.axis))
             continue
         cut = cut_board(b.size, options.sawing, log_r, log_h, options.seed, key, i)
         a, t = cut.affine(b.centre, b.axes)
         points[sel] = s_look * (atlas.vertices[sel] @ a.T + t)
-        cut_list.append(_entry(mesh, b, i, int(sel.sum()), cut, b.axes[0]))
+        cut_list.append(_entry(mesh, b, i, cut, b.axes[0]))
     whole = Placement(tuple(float(x) for x in (mesh.bounds[0] + mesh.bounds[1]) / 2.0), "z").scaled(s_look)
     notes = _notes(specimen, scale_source, radius, half_h)
     return Cut(whole, points, s_look, scale_source, radius, half_h, c, drawn, [], tuple(notes), cut_list)
@@ -175,7 +181,7 @@ def _vertex_groups(mesh: MeshData, atlas: Atlas, n: int) -> np.ndarray:
     return group
 
 
-def _entry(mesh: MeshData, b: Board, i: int, vertices: int, cut, axis) -> dict:
+def _entry(mesh: MeshData, b: Board, i: int, cut, axis) -> dict:
     """One line of the cut list (the summary's `boards`)."""
     part = mesh.parts[b.part].name if 0 <= b.part < len(mesh.parts) else mesh.name
     out = {"board": i, "part": part, "kind": b.kind, "faces": int(len(b.faces)),

@@ -124,3 +124,28 @@ def test_flat_quarter_and_rift_are_what_they_say(tmp_path):
         assert {c["sawing"] for c in summary["boards"]} == {sawing}
         rings[sawing] = _rings_across(baked, a)
     assert rings["quarter"] >= 2 * rings["flat"] and rings["rift"] > rings["flat"], rings
+
+
+def test_boards_bake_the_same_bytes_with_one_or_two_jobs(tmp_path):
+    """A batch of furniture: --jobs 1 and --jobs 2 write the same bytes (the cut is the asset's, not the run's)."""
+    from helpers import woodbake_subprocess
+    src = tmp_path / "in"
+    src.mkdir()
+    for name in ("stool", "table"):
+        furniture.write(name, src)
+    digests = []
+    for jobs in (1, 2):
+        out = tmp_path / f"out{jobs}"
+        r = woodbake_subprocess(str(src), "-o", str(out), "--jobs", str(jobs), "-r", "256", "--samples", "4", "-q")
+        assert r.returncode == 0, r.stderr
+        digests.append({p.name: _digest(p) for p in sorted(out.iterdir())})
+    assert digests[0] == digests[1] and len(digests[0]) == 2
+
+
+def test_a_boards_bake_is_valid_gltf(tmp_path):
+    """The Khronos validator finds no error and no warning in a bake of many boards (with its PBR maps)."""
+    from external import assert_valid_gltf
+    src = furniture.write("crate", tmp_path)
+    out = tmp_path / "crate.glb"
+    bake_file(src, out, BakeOptions(resolution=256, samples=4))
+    assert_valid_gltf(out)
