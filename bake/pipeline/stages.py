@@ -118,17 +118,15 @@ def bake_maps(plan: TexelPlan, atlas: unwrap_mod.Atlas, cut: Cut, log: Log, opti
                                   gain=footprint_gain(log.amps, log.freqs))
     maps = pbr_mod.parse_maps(options.maps, options.finish)
     spec4 = specimen_mod.cached_prepared(spec.pixels)   # the kernels' specimen, L in its 4th channel
+    # what both bakes look up: the specimen, its centre line, the mode and eq. 4's terms
+    wood = (plan, options.samples, spec.pixels, spec.uc, log.mode_id, log.amps, log.freqs)
+    how = dict(progress=progress, prefilter=prefilter, sub=sub, bspline=log.bspline, synth=log.synthesis, spec4=spec4)
     if maps == ("base",):
-        rgb, mask, evaluated = bake_texture(plan, options.samples, spec.pixels, spec.uc, log.mode_id, log.amps,
-                                            log.freqs, progress=progress, prefilter=prefilter, sub=sub,
-                                            bspline=log.bspline, synth=log.synthesis, spec4=spec4)
+        rgb, mask, evaluated = bake_texture(*wood, **how)
         return Maps(rgb, mask, int(evaluated), prefilter.name)
     tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
     frames = pbr_mod.frame_table(cut.points, atlas.vertices, atlas.faces, atlas.normals, tangents)
-    rgb, mask, evaluated, images = bake_pbr(
-        plan, options.samples, spec.pixels, spec.uc, log.mode_id, log.amps, log.freqs, frames=frames,
-        finish=pbr_mod.FINISHES[options.finish], progress=progress, prefilter=prefilter, sub=sub, bspline=log.bspline,
-        synth=log.synthesis, spec4=spec4)
+    rgb, mask, evaluated, images = bake_pbr(*wood, frames=frames, finish=pbr_mod.FINISHES[options.finish], **how)
     pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     return Maps(rgb, mask, int(evaluated), prefilter.name, pbr)
 

@@ -33,8 +33,8 @@ MUTANTS = [
                    "                owner = -1\n")]),
     # --- our own --------------------------------------------------------------------------------
     dict(name="centre-u-ignored", python_only=True, why="--centre-u / the catalogue centre line ignored (w_s / 2 used)",
-         patches=[("bake/pipeline/stages.py", "bake_texture(plan, options.samples, spec.pixels, spec.uc,",
-                   "bake_texture(plan, options.samples, spec.pixels, spec.width / 2.0,")]),
+         patches=[("bake/pipeline/stages.py", "wood = (plan, options.samples, spec.pixels, spec.uc,",
+                   "wood = (plan, options.samples, spec.pixels, spec.width / 2.0,")]),
     dict(name="v-sign-flipped", why="v = h_s/2 - z instead of + z",
          patches=[("bake/wood/model.py", "        v[s] = half_h + pz[s]", "        v[s] = half_h - pz[s]")]),
     dict(name="theta-not-folded", why="theta = atan2(y, x), not atan2(|y|, x)",
