@@ -58,7 +58,10 @@ class BakeOptions:
     up: str = "y"                        # the input's up axis: z = turn to glTF's +Y up on glTF export (OBJ keeps it)
     maps: str = "auto"                   # maps baked (bake.texture.pbr): auto = base,roughness,normal (+anisotropy if glossy); base = colour only
     finish: str = "raw"                  # raw | oiled | varnished (bake.texture.pbr.FINISHES)
-    texture_format: str = "png"          # png | jpeg | webp: every texture file of the bake (bake.export.encode)
+    texture_format: str = "png"          # png | jpeg | webp | ktx2: every texture file of the bake (bake.export.encode)
+    ktx2_quality: int = 128              # ktx2: the colour's ETC1S quality, 1-255 (gltf-transform etc1s --quality)
+    ktx2_compression: int = 1            # ktx2: ETC1S effort, 0-6 (gltf-transform etc1s --compression)
+    ktx2_level: int = 0                  # ktx2: the maps' UASTC level, 0-4 (gltf-transform uastc --level)
     texel_density: float | None = None   # px per metre: each asset's resolution (and layout scale) chosen for it
     max_resolution: int = 4096           # the cap of --texel-density's resolution
     normal_convention: str = "gl"        # OBJ normal maps: gl (green up, glTF's) | dx (green down: DirectX, Unreal)
@@ -133,7 +136,15 @@ class BakeOptions:
                              "length): drop --axis, or use --grain whole or part")
         parse_maps(self.maps, self.finish)
         if self.texture_format not in TEXTURE_FORMATS:
-            raise UsageError(f"--texture-format {self.texture_format!r} is unknown: use png, jpeg or webp")
+            raise UsageError(f"--texture-format {self.texture_format!r} is unknown: use png, jpeg, webp or ktx2")
+        for label, value, lo, hi in (("--ktx2-quality", self.ktx2_quality, 1, 255),
+                                     ("--ktx2-compression", self.ktx2_compression, 0, 6),
+                                     ("--ktx2-level", self.ktx2_level, 0, 4)):
+            if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
+                raise UsageError(f"{label} {value} is out of range: use an integer from {lo} to {hi}")
+        if self.texture_format == "ktx2" and self.texel_density is None:
+            from bake.export.ktx2 import check_size  # lazy: the KTX2 encoder's limits, for ktx2 only
+            check_size(self.resolution, self.resolution)
         if self.normal_convention not in NORMAL_CONVENTIONS:
             raise UsageError(f"--normal-convention {self.normal_convention!r} is unknown: use gl or dx")
         return self
@@ -240,8 +251,12 @@ HELP = {
     "max_resolution": "The largest texture --texel-density may choose.",
     "normal_convention": "Normal map convention of OBJ output: gl (green up, default) or dx (green down: DirectX, "
                          "Unreal). glTF is always gl.",
-    "texture_format": "Image type of every texture: png (lossless, default), jpeg (colour q92, maps q98 4:4:4) or "
-                      "webp (colour q90, maps lossless; glTF: EXT_texture_webp over PNG fallbacks).",
+    "texture_format": "Image type of every texture: png (lossless, default), jpeg (colour q92, maps q98 4:4:4), "
+                      "webp (colour q90, maps lossless; glTF: EXT_texture_webp over PNG fallbacks) or ktx2 "
+                      "(glTF only: Basis Universal GPU textures, KHR_texture_basisu over PNG fallbacks).",
+    "ktx2_quality": "ktx2: the colour's ETC1S quality, 1-255 (higher: larger and closer).",
+    "ktx2_compression": "ktx2: the colour's ETC1S encoding effort, 0-6 (higher: slower, a little smaller).",
+    "ktx2_level": "ktx2: the maps' UASTC level, 0-4 (higher: slower, closer).",
 }
 FINISHES = ("raw", "oiled", "varnished")
 

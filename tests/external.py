@@ -125,6 +125,20 @@ def validate_gltf(path: str | os.PathLike, *, max_issues: int = 0, timeout: floa
     return report
 
 
+def decode_ktx2(path: str | os.PathLike, workdir: str | os.PathLike, timeout: float = 300) -> tuple[dict, list]:
+    """Decode a .ktx2 file with the Basis Universal transcoder of the three package (js/ktx2_decode.mjs):
+    (its info: width, height, levels, uastc, sizes, gpu_bytes; the RGBA8 image (H, W, 4) of every level)."""
+    node = require_node_packages("three")
+    prefix = Path(workdir) / (Path(path).stem + ".dec")
+    proc = subprocess.run([node, str(JS_DIR / "ktx2_decode.mjs"), str(Path(path).resolve()), str(prefix)],
+                          capture_output=True, text=True, timeout=timeout, cwd=JS_DIR)
+    if proc.returncode != 0:
+        raise RuntimeError(f"ktx2_decode.mjs failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
+    info = json.loads(proc.stdout)
+    levels = [np.fromfile(f"{prefix}.{i}.rgba", np.uint8).reshape(h, w, 4) for i, (w, h) in enumerate(info["sizes"])]
+    return info, levels
+
+
 def assert_valid_gltf(path: str | os.PathLike, *, allow_warnings: bool = False) -> dict:
     """Validate ``path``; fail with the issue list unless it has 0 errors (and 0 warnings).
 

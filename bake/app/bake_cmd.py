@@ -23,7 +23,8 @@ _D = BakeOptions()   # the product's defaults: the CLI never retypes them
 
 # The BakeOptions fields in `woodbake bake --help` order (`tile` is set through the config or the API only).
 ORDER = ("specimen", "specimen_width", "centre_u", "flatten", "specimen_kind", "pith", "enlarge", "units",
-         "resolution", "texel_density", "max_resolution", "samples", "filter", "maps", "finish", "texture_format", "normal_convention", "mode", "perturb", "axis", "offset",
+         "resolution", "texel_density", "max_resolution", "samples", "filter", "maps", "finish", "texture_format", "ktx2_quality",
+         "ktx2_compression", "ktx2_level", "normal_convention", "mode", "perturb", "axis", "offset",
          "tilt", "spin", "grain", "sawing", "padding", "uv", "unwrap_timeout", "charts", "repair", "allow_outside_refs", "up", "per_part",
          "random_placement", "max_offset", "max_tilt", "seed")
 SHORT = {"specimen": "-s", "resolution": "-r"}

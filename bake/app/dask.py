@@ -451,14 +451,37 @@ class DaskEngine:
     def _health(self, client) -> str | None:
         """None when the scheduler answers and has workers, else what is wrong."""
         try:
-            info = client.scheduler_info(n_workers=-1) if _takes_n_workers(client) else client.scheduler_info()
+            info = _within(lambda: client.scheduler_info(n_workers=-1) if _takes_n_workers(client)
+                           else client.scheduler_info(), 10.0)
             if client.status not in ("running", "connecting"):
                 raise OSError(client.status)
-        except Exception:   # noqa: BLE001
+        except Exception:   # noqa: BLE001 - no answer in 10 s counts as none
             return f"the Dask scheduler {self.info.get('scheduler')} stopped answering"
         if not info.get("workers"):
             return f"the Dask cluster at {self.info.get('scheduler')} has had no workers"
         return None
+
+
+def _within(call, seconds: float):
+    """`call()`'s value, or TimeoutError when it has not returned in `seconds` (a scheduler that
+    accepts but stalls would otherwise hold a synchronous Client call for ever)."""
+    import threading  # lazy: the bounded health check only
+    got: dict = {}
+
+    def run():
+        try:
+            got["value"] = call()
+        except BaseException as exc:   # noqa: BLE001 - handed to the caller below
+            got["error"] = exc
+
+    thread = threading.Thread(target=run, name="woodbake-dask-health", daemon=True)   # never joined at exit
+    thread.start()
+    thread.join(seconds)
+    if "error" in got:
+        raise got["error"]
+    if "value" not in got:
+        raise TimeoutError(f"no answer in {seconds:g} s")
+    return got["value"]
 
 
 def _takes_n_workers(client) -> bool:

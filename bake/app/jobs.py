@@ -3,11 +3,7 @@ record (a one-line error and its exit code), and the CPU count the engines size 
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import os
-import signal
-import sys
 import time
 
 from bake.errors import WoodbakeError
@@ -23,18 +19,6 @@ def cpu_count() -> int:
 
 def worker_terminated(signum, frame):
     raise KeyboardInterrupt   # unwinds bake.files.atomic_path: no temporary file stays behind
-
-
-def die_with_parent() -> None:
-    """Linux: this process gets SIGKILL when its parent dies (prctl PR_SET_PDEATHSIG), so a killed batch
-    leaves no workers behind holding memory and the caller's stdout / stderr; elsewhere nothing."""
-    if not sys.platform.startswith("linux"):
-        return
-    with contextlib.suppress(Exception):
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)   # PR_SET_PDEATHSIG = 1
-        if os.getppid() == 1:   # the parent died before the prctl: go now
-            os._exit(1)
 
 
 _OOM_FIX = {   # stage -> what uses the memory there, and the fix

@@ -14,19 +14,7 @@ import select
 import signal
 import time
 
-
-PR_SET_PDEATHSIG = 1   # linux/prctl.h
-
-
-def die_with_parent() -> None:
-    """Ask the kernel to SIGKILL this process when its parent dies (Linux; elsewhere nothing): a
-    packing child must not outlive a bake that was terminated (SIGTERM, SIGKILL) while it spins."""
-    try:
-        import ctypes   # only here: once per forked child, Linux only
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
+from bake.children import die_with_parent
 
 
 def run_forked(calls, timeout: float) -> list:

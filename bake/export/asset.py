@@ -1,7 +1,8 @@
 """Export the baked asset: GLB / glTF (PBR baseColor texture) or OBJ + MTL + PNG, atomically.
 
 Textures in the bake's `texture_format` (bake.export.encode): png (default), jpeg (glTF core
-`image/jpeg`), webp (glTF: EXT_texture_webp over PNG fallbacks; OBJ: .webp files).
+`image/jpeg`), webp (glTF: EXT_texture_webp over PNG fallbacks; OBJ: .webp files), ktx2 (glTF only:
+KHR_texture_basisu over PNG fallbacks, bake.export.ktx2).
 
 UVs are kept OBJ-style (v up) throughout; the glTF writer (`bake.export.gltf`) flips v, so the GLB and
 the OBJ of one bake show the same texel at the same surface point.
@@ -19,7 +20,8 @@ from bake.export import gltf as gltf_mod
 from bake.export.encode import MIME, SUFFIX, encode
 from bake.export.png import encode_png
 from bake.files import signals_deferred, write_bytes_atomic, write_set_atomic
-from bake.export.pbr import gltf_extra, map_images, obj_map_files
+from bake.export.ktx2 import encode_ktx2
+from bake.export.pbr import gltf_extra, map_entries, obj_map_files
 
 FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}   # output suffix -> format: the one table
 OUTPUT_FORMATS = tuple(FORMATS.values())
@@ -103,17 +105,26 @@ def _obj_name(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name)) or "part"
 
 
+KTX2_KIND = {"normal": "normal"}   # map name -> bake.export.ktx2 kind; the other maps are "data"
+
+
+def _png_fallback(texture_format: str, fmt: str) -> bool:
+    """Whether the colour is (also) a PNG: png, and a glTF's fallback under WebP or KTX2."""
+    return texture_format == "png" or (texture_format in ("webp", "ktx2") and fmt != "obj")
+
+
 def colour_bytes(texture: np.ndarray, texture_format: str, fmt: str) -> tuple[bytes | None, bytes | None]:
     """(PNG bytes, other-format bytes) of the colour a bake of output format `fmt` needs: PNG for png
-    and for a glTF's WebP fallback; the JPEG / WebP file for jpeg and webp."""
-    png = png_bytes(texture) if texture_format == "png" or (texture_format == "webp" and fmt != "obj") else None
-    coded = encode(texture, texture_format, "colour") if texture_format != "png" else None
+    and for a glTF's WebP or KTX2 fallback; the JPEG / WebP file for jpeg and webp (KTX2 is encoded with
+    the maps, in `export_asset`)."""
+    png = png_bytes(texture) if _png_fallback(texture_format, fmt) else None
+    coded = encode(texture, texture_format, "colour") if texture_format in ("jpeg", "webp") else None
     return png, coded
 
 
 def export_asset(geom, texture: np.ndarray, path: str | os.PathLike, *, parts=None, gltf=None, name: str = "wood",
                  up: str = "y", png: bytes | None = None, pbr: dict | None = None, texture_format: str = "png",
-                 coded: bytes | None = None, normal_convention: str = "gl") -> list[str]:
+                 coded: bytes | None = None, normal_convention: str = "gl", ktx2: dict | None = None) -> list[str]:
     """Write the baked asset to `path`; returns every file written. `geom` holds world-space
     `vertices`, `faces`, `normals` and OBJ-style `uv` (an atlas).
 
@@ -122,15 +133,19 @@ def export_asset(geom, texture: np.ndarray, path: str | os.PathLike, *, parts=No
     else one node and mesh per part; `up="z"` turns a Z-up asset to glTF's Y-up. OBJ keeps the
     input's frame, an `o NAME` line per part. `png`: the texture already encoded (`png_bytes`).
     `pbr`: the PBR maps of `bake.texture.pbr` (None: the colour-only asset); see bake.export.pbr.
-    `texture_format`: png, jpeg or webp for every texture; `coded`: the colour already in that format
-    (`colour_bytes`). `normal_convention`: the OBJ normal map's, gl or dx (glTF's is always gl).
+    `texture_format`: png, jpeg, webp or ktx2 (glTF only) for every texture; `coded`: the colour already in
+    that format (`colour_bytes`). `normal_convention`: the OBJ normal map's, gl or dx (glTF's is always gl).
+    `ktx2`: the encoder's settings (`bake.export.ktx2.encode_ktx2`'s quality, compression, level).
     """
     path = Path(path)
     fmt = format_of(path)
     tf = texture_format
-    if tf != "png" and coded is None:
+    if fmt == "obj" and tf == "ktx2":
+        raise UsageError("--texture-format ktx2 is for glTF / GLB output (KHR_texture_basisu): write a .glb, "
+                         "or use png, jpeg or webp for OBJ")
+    if tf in ("jpeg", "webp") and coded is None:
         coded = encode(texture, tf, "colour")
-    if tf == "png" or (tf == "webp" and fmt != "obj"):
+    if _png_fallback(tf, fmt):
         png = png if png is not None else png_bytes(texture)
     if fmt == "obj":   # the OBJ, MTL, colour and maps in memory, then written as one set (bake.files)
         mesh = textured_mesh(geom.vertices, geom.faces, geom.normals, geom.uv, texture)
@@ -144,13 +159,17 @@ def export_asset(geom, texture: np.ndarray, path: str | os.PathLike, *, parts=No
             names += [str(p) for p in maps]
         write_set_atomic(files, last=path)
         return names
-    extra, webp = None, None
+    extra, alternates = None, None
     if pbr is not None:
         extra = gltf_extra(pbr, "jpeg" if tf == "jpeg" else "png")
+    entries = map_entries(pbr) if pbr is not None else []
     if tf == "webp":
-        webp = [coded] + ([encode(img, "webp", "data") for img in map_images(pbr)] if pbr is not None else [])
+        alternates = (MIME["webp"], [coded] + [encode(img, "webp", "data") for _, img in entries])
+    if tf == "ktx2":   # every texture's KTX2 at once, one encoder per core
+        alternates = (MIME["ktx2"], encode_ktx2([(texture, "colour")] + [(img, KTX2_KIND.get(m, "data"))
+                                                                        for m, img in entries], **(ktx2 or {})))
     doc, binary = gltf_mod.scene_doc(geom, parts or [], gltf, coded if tf == "jpeg" else png, name=name, up=up,
-                                     extra=extra, mime=MIME["jpeg" if tf == "jpeg" else "png"], webp=webp)
+                                     extra=extra, mime=MIME["jpeg" if tf == "jpeg" else "png"], alternates=alternates)
     data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
     write_bytes_atomic(path, data)
     return [str(path)]

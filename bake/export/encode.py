@@ -1,5 +1,5 @@
 """Texture files of a bake in the chosen `--texture-format`: PNG (bake.export.png), JPEG or WebP
-(OpenImageIO), one table of suffixes, MIME types and quality settings.
+(OpenImageIO), KTX2 (bake.export.ktx2), one table of suffixes, MIME types and quality settings.
 
 Two kinds of texture: "colour" (the sRGB base colour, looked at) and "data" (metallicRoughness,
 normal, anisotropy: numbers a shader decodes). The settings, chosen by the decoded error
@@ -25,9 +25,9 @@ import numpy as np
 
 from bake.export.png import encode_png
 
-TEXTURE_FORMATS = ("png", "jpeg", "webp")
-SUFFIX = {"png": ".png", "jpeg": ".jpg", "webp": ".webp"}
-MIME = {"png": "image/png", "jpeg": "image/jpeg", "webp": "image/webp"}
+TEXTURE_FORMATS = ("png", "jpeg", "webp", "ktx2")   # ktx2: glTF only, over PNG fallbacks (bake.export.ktx2)
+SUFFIX = {"png": ".png", "jpeg": ".jpg", "webp": ".webp", "ktx2": ".ktx2"}
+MIME = {"png": "image/png", "jpeg": "image/jpeg", "webp": "image/webp", "ktx2": "image/ktx2"}
 # (OIIO "compression", extra attributes) per format and kind
 SETTINGS = {
     ("jpeg", "colour"): ("jpeg:92", {}),

@@ -19,7 +19,7 @@ import numpy as np
 
 from bake.files import dumps_json, finite_or_none
 from bake.mesh.gltf import CHUNK_BIN, CHUNK_JSON, GLB_MAGIC, GltfInfo
-from bake.export.pbr import add_material, add_webp, local_tangents
+from bake.export.pbr import add_alternates, add_material, local_tangents
 
 UP_Z_TO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])   # (x, y, z) -> (x, z, -y)
 
@@ -193,13 +193,15 @@ def _part_scene(buf: _Buffer, geom, parts, name: str, rot, tangents):
 
 
 def scene_doc(geom, parts, info: GltfInfo | None, image: bytes, *, name: str, up: str = "y",
-              extra: dict | None = None, mime: str = "image/png", webp: list[bytes] | None = None) -> tuple[dict, bytes]:
+              extra: dict | None = None, mime: str = "image/png",
+              alternates: tuple[str, list[bytes]] | None = None) -> tuple[dict, bytes]:
     """The glTF JSON and binary buffer of the baked asset: `geom` (world-space vertices, faces, normals,
     uv: an atlas) in the input's scene when `info` is known, else a node per part of `parts`.
     `extra` (bake.export.pbr.gltf_extra): the PBR maps' tangents, material and images.
     `image`: the colour image's bytes, of type `mime` (PNG or JPEG: every image of a bake has one type).
-    `webp`: the WebP of every image (colour first, then the maps in order): each texture's `source`
-    stays the PNG (the fallback) and `extensions.EXT_texture_webp.source` names the WebP."""
+    `alternates`: (MIME type, the image of every texture in it: colour first, then the maps in order), WebP
+    or KTX2: each texture's `source` stays the PNG (the fallback), its extension names the other
+    (`bake.export.pbr.add_alternates`)."""
     rot = UP_Z_TO_Y if up == "z" else None
     tangents = extra["tangents"] if extra else None
     buf = _Buffer()
@@ -220,8 +222,8 @@ def scene_doc(geom, parts, info: GltfInfo | None, image: bytes, *, name: str, up
            "buffers": [{"byteLength": len(buf.data)}]}
     if extra:
         add_material(out, buf, extra, mime)
-    if webp:
-        add_webp(out, buf, webp)
+    if alternates:
+        add_alternates(out, buf, alternates[1], alternates[0])
     if cameras:
         out["cameras"] = finite_or_none(cameras)
     else:

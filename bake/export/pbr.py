@@ -49,13 +49,18 @@ KEY = {"roughness": "mr", "normal": "normal", "anisotropy": "anisotropy"}   # ma
 
 def map_images(pbr: dict) -> list[np.ndarray]:
     """The map images of a PBR bake in texture order after the base colour (bake.texture.pbr.material)."""
+    return [img for _, img in map_entries(pbr)]
+
+
+def map_entries(pbr: dict) -> list[tuple[str, np.ndarray]]:
+    """(map name, image) of a PBR bake's maps in texture order after the base colour."""
     _, order, _ = material(pbr["maps"], pbr["finish"])
-    return [pbr["images"][KEY[m]] for m in order]
+    return [(m, pbr["images"][KEY[m]]) for m in order]
 
 
 def gltf_extra(pbr: dict, fmt: str = "png") -> dict:
     """What bake.export.gltf.scene_doc needs of a PBR bake: tangents (when a map needs them), material, images
-    (encoded as `fmt`: png or jpeg; webp's fallback is the PNG, its WebP images come by `add_webp`)."""
+    (encoded as `fmt`: png or jpeg; webp's and ktx2's fallback is the PNG, their own images come by `add_alternates`)."""
     mat, _, used = material(pbr["maps"], pbr["finish"])
     if fmt == "jpeg" and "metallicRoughnessTexture" in mat["pbrMetallicRoughness"]:
         # JPEG leaves the texture's B (metallic, 0) up to 8/255: metallicFactor 0 keeps the wood dielectric
@@ -77,16 +82,21 @@ def add_material(doc: dict, buf, extra: dict, mime: str = "image/png") -> None:
     doc["buffers"] = [{"byteLength": len(buf.data)}]
 
 
-def add_webp(doc: dict, buf, webp: list[bytes]) -> None:
-    """EXT_texture_webp with the PNG fallback: texture i keeps its PNG `source` and gets
-    `extensions.EXT_texture_webp.source` = the WebP of the same image (`webp[i]`), appended after the
-    PNGs; the extension is used, not required, so a viewer without WebP loads the PNGs."""
-    if len(webp) != len(doc["textures"]):
-        raise ValueError(f"{len(webp)} WebP images for {len(doc['textures'])} textures")
-    for tex, data in zip(doc["textures"], webp):
-        doc["images"].append({"bufferView": buf.view(data), "mimeType": "image/webp"})
-        tex["extensions"] = {"EXT_texture_webp": {"source": len(doc["images"]) - 1}}
-    doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | {"EXT_texture_webp"})
+ALTERNATES = {"image/webp": "EXT_texture_webp", "image/ktx2": "KHR_texture_basisu"}   # MIME -> texture extension
+
+
+def add_alternates(doc: dict, buf, images: list[bytes], mime: str) -> None:
+    """Every texture in a second format over its PNG (or JPEG) fallback: texture i keeps its `source`
+    and gets `extensions.<EXT_texture_webp | KHR_texture_basisu>.source` = `images[i]` (of type `mime`),
+    appended after the fallbacks; the extension is used, not required, so a viewer without it (Blender's
+    importer for KTX2) loads the fallbacks."""
+    ext = ALTERNATES[mime]
+    if len(images) != len(doc["textures"]):
+        raise ValueError(f"{len(images)} {mime} images for {len(doc['textures'])} textures")
+    for tex, data in zip(doc["textures"], images):
+        doc["images"].append({"bufferView": buf.view(data), "mimeType": mime})
+        tex["extensions"] = {ext: {"source": len(doc["images"]) - 1}}
+    doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | {ext})
     doc["buffers"] = [{"byteLength": len(buf.data)}]
 
 

@@ -18,6 +18,7 @@ from bake.atlas import unwrap as unwrap_mod
 from bake.atlas.uvcheck import uv_decision
 from bake.errors import UsageError
 from bake.export import asset as export_mod
+from bake.export import ktx2 as ktx2_mod
 from bake.files import check_input_file
 from bake.mesh import boards as boards_mod
 from bake.mesh import load as mesh_mod
@@ -122,13 +123,15 @@ def _at_density(mesh, loaded, options: BakeOptions, suffix: str) -> tuple[unwrap
         raise UsageError(f"--texel-density is pixels per metre, but a {suffix or 'mesh'} file has no units: "
                          "give --units (e.g. --units m or cm)")
     rho, cap = float(options.texel_density), options.max_resolution
+    limit, fix = "--max-resolution", "raise --max-resolution"
+    if options.texture_format == "ktx2" and cap * cap > ktx2_mod.MAX_PIXELS:   # the encoder's own cap
+        cap, limit, fix = ktx2_mod.MAX_SIDE, "the KTX2 encoder's largest texture,", "png or webp textures go larger"
     atlas, note = _unwrap_at(mesh, loaded, replace(options, resolution=min(cap, 1024)))
     exact = density.exact_resolution(atlas, rho, unit_m)
     notes = ()
     if exact > cap:
-        notes = (f"--texel-density {rho:g} px/m needs a {exact:.0f} px texture, over --max-resolution {cap}: "
-                 f"baked at {cap} px, {rho * cap / exact:.0f} px/m (raise --max-resolution; several atlases per "
-                 "asset are not made)",)
+        notes = (f"--texel-density {rho:g} px/m needs a {exact:.0f} px texture, over {limit} {cap}: "
+                 f"baked at {cap} px, {rho * cap / exact:.0f} px/m ({fix}; several atlases per asset are not made)",)
         exact = float(cap)
     size = density.texture_size(exact, cap)
     for _ in range(DENSITY_ROUNDS if atlas.method != "kept" else 0):
@@ -140,8 +143,8 @@ def _at_density(mesh, loaded, options: BakeOptions, suffix: str) -> tuple[unwrap
         size = density.texture_size(exact, cap)                  # the gutters took more: the next size up
     if atlas.method != "kept":
         if exact > size * 1.02 and not notes:
-            notes = (f"--texel-density {rho:g} px/m needs a {exact:.0f} px texture, over --max-resolution {cap}: "
-                     f"baked at {size} px, {rho * size / exact:.0f} px/m (raise --max-resolution)",)
+            notes = (f"--texel-density {rho:g} px/m needs a {exact:.0f} px texture, over {limit} {cap}: "
+                     f"baked at {size} px, {rho * size / exact:.0f} px/m ({fix})",)
         atlas = density.shrunk(atlas, min(exact, float(packed_for)) / size)
     atlas = replace(atlas, notes=tuple(atlas.notes) + notes)
     return atlas, note, replace(options, resolution=size)
@@ -218,4 +221,6 @@ def export(atlas: unwrap_mod.Atlas, mesh: mesh_mod.MeshData, maps: Maps, coded: 
     png, other = coded
     return export_mod.export_asset(atlas, maps.colour, output, parts=mesh.parts, gltf=mesh.gltf, name=mesh.name,
                                    up=options.up, png=png, pbr=maps.pbr, texture_format=options.texture_format,
-                                   coded=other, normal_convention=options.normal_convention)
+                                   coded=other, normal_convention=options.normal_convention,
+                                   ktx2={"quality": options.ktx2_quality, "compression": options.ktx2_compression,
+                                         "level": options.ktx2_level})

@@ -240,26 +240,40 @@ def test_ctrl_c_cancels_and_leaves_no_partial_outputs(tmp_path):
         pytest.fail("the stalled worker outlived the interrupted batch")
 
 
+def _wait_for(condition, seconds: float, proc: subprocess.Popen):
+    """Poll `condition` until it is truthy (returned), `seconds` pass or `proc` exits (None)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        got = condition()
+        if got:
+            return got
+        if proc.poll() is not None:
+            return condition() or None
+        time.sleep(0.05)
+    return None
+
+
 @pytest.mark.parametrize("victim", ["workers", "scheduler"])
 def test_lost_cluster_is_one_line_and_a_report(tmp_path, victim):
     """Every worker SIGKILLed mid-batch, or the scheduler: the assets still out fail with one line each
     within WOODBAKE_DASK_WAIT, the finished ones stand, the report says which (no Dask traceback)."""
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                               "--port", "0", "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              text=True)]
+    log = tmp_path / "scheduler.log"   # a file, not a pipe: a scheduler never blocks on a log nobody reads
+    with log.open("w") as sink:
+        procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                   "--port", "0", "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=sink)]
+    batch = None
     try:
-        address = None
-        for line in procs[0].stderr:
-            m = re.search(r"Scheduler at:\s+(tcp://\S+)", line)
-            if m:
-                address = m.group(1)
-                break
-        assert address, "the scheduler did not start"
+        address = _wait_for(lambda: re.search(r"Scheduler at:\s+(tcp://\S+)", log.read_text()), 120, procs[0])
+        assert address, "the scheduler did not start:\n" + log.read_text()
+        address = address.group(1)
         pid_file = tmp_path / "stall.pid"
         procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
                                        "--nworkers", "1", "--no-nanny", "--no-dashboard"],
                                       env={**os.environ, "WOODBAKE_TEST_STALL": f"stall.obj:{pid_file}"},
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        # The batch's own wait for workers is WOODBAKE_DASK_WAIT (5 s): start it once the worker is in.
+        assert _wait_for(lambda: "Register worker" in log.read_text(), 120, procs[1]), \
+            "the worker did not join:\n" + log.read_text()
         src = tmp_path / "src"
         src.mkdir()
         for n in ("a.obj", "stall.obj"):
@@ -268,14 +282,17 @@ def test_lost_cluster_is_one_line_and_a_report(tmp_path, victim):
                                   "--scheduler", address, "--report", tmp_path / "r.json"],
                                  env={**os.environ, "WOODBAKE_DASK_WAIT": "5"}, stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, text=True)
-        for _ in range(2400):
-            if pid_file.exists() and pid_file.read_text():
-                break
-            time.sleep(0.05)
+        if not _wait_for(lambda: pid_file.exists() and pid_file.read_text(), 240, batch):
+            batch.kill()
+            pytest.fail("the stalling asset never started:\n" + batch.communicate()[1])
         os.kill(int(pid_file.read_text()) if victim == "workers" else procs[0].pid, signal.SIGKILL)
-        _, err = batch.communicate(timeout=120)
+        try:
+            _, err = batch.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            batch.kill()
+            pytest.fail("the batch did not end within 120 s of the kill:\n" + batch.communicate()[1])
     finally:
-        for p in procs:
+        for p in procs + ([batch] if batch is not None else []):
             p.kill()
     assert batch.returncode == 1, err
     errors = [ln for ln in err.splitlines() if "error" in ln.lower()]

@@ -3,6 +3,7 @@ zip headless, build a scene, run Bake Wood, and write what happened as JSON.
 
     python bpy_driver.py validate ZIP OUT.json
     python bpy_driver.py bake ZIP WOODBAKE SCENE OUT.json [--set NAME=VALUE ...] [--work DIR] [--mode MODE]
+    python bpy_driver.py import ASSET.glb OUT.json      (Blender's own glTF importer, no extension)
 
 SCENE is cube (the factory default scene), stool (examples/stool.obj) or parented (a rotated, scaled
 parent and a child with a modifier); MODE is op (the operator, EXEC_DEFAULT), poll (the operator's
@@ -244,6 +245,14 @@ def run_validate(args) -> dict:
     return {"validate_zip": cli.cli_extension_handler(["validate", args.zip])}
 
 
+def run_import(args) -> dict:
+    """Blender's glTF importer on a woodbake GLB: what it reports and the materials it made."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    result = bpy.ops.import_scene.gltf(filepath=os.path.abspath(args.asset))
+    objs = [o for o in bpy.data.objects if o.type == "MESH"]
+    return {"result": sorted(result), "meshes": len(objs), "materials": materials_of(objs, Path(args.out).parent)}
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     sub = p.add_subparsers(dest="what", required=True)
@@ -257,8 +266,11 @@ def main() -> None:
     b.add_argument("--work", default="")
     b.add_argument("--mode", choices=("op", "modal", "modal-cancel"), default="op")
     b.add_argument("--cancel-after", type=float, default=1.0)
+    i = sub.add_parser("import")
+    i.add_argument("asset")
+    i.add_argument("out")
     args = p.parse_args()
-    record = run_validate(args) if args.what == "validate" else run_bake(args)
+    record = {"validate": run_validate, "bake": run_bake, "import": run_import}[args.what](args)
     Path(args.out).write_text(json.dumps(record, indent=1))
 
 

@@ -78,6 +78,6 @@ def driver(bpy_python, tmp_path):
 
 
 def _place_out(what: str, rest: list, out: Path) -> list:
-    """The driver's positional arguments with OUT.json in its place (after ZIP, or ZIP WOODBAKE SCENE)."""
-    n = 1 if what == "validate" else 3
+    """The driver's positional arguments with OUT.json in its place (after ZIP or ASSET, or ZIP WOODBAKE SCENE)."""
+    n = 1 if what in ("validate", "import") else 3
     return [*rest[:n], str(out), *rest[n:]]
