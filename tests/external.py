@@ -27,6 +27,7 @@ import json
 import math
 import os
 import shutil
+import struct
 import subprocess
 import tempfile
 import threading
@@ -123,6 +124,25 @@ def validate_gltf(path: str | os.PathLike, *, max_issues: int = 0, timeout: floa
             },
         }
     return report
+
+
+KTX2_ID = b"\xabKTX 20\xbb\r\n\x1a\n"
+MODEL = {163: "etc1s", 166: "uastc"}       # KHR_DF_MODEL_ETC1S, KHR_DF_MODEL_UASTC
+TRANSFER = {1: "linear", 2: "srgb"}         # KHR_DF_TRANSFER_LINEAR, KHR_DF_TRANSFER_SRGB
+SCHEME = {0: "none", 1: "basislz", 2: "zstd"}
+
+
+def ktx2_header(data: bytes) -> dict:
+    """The KTX2 header, level index and basic data format descriptor, read by the specification's layout."""
+    assert data[:12] == KTX2_ID, data[:12]
+    vk, type_size, w, h, d, layers, faces, levels, scheme = struct.unpack_from("<9I", data, 12)
+    dfd_off, dfd_len, kvd_off, kvd_len = struct.unpack_from("<4I", data, 48)
+    sgd_off, sgd_len = struct.unpack_from("<2Q", data, 64)
+    index = [struct.unpack_from("<3Q", data, 80 + 24 * i) for i in range(levels)]
+    model, primaries, transfer, flags = struct.unpack_from("<4B", data, dfd_off + 4 + 8)
+    return {"vkFormat": vk, "width": w, "height": h, "depth": d, "layers": layers, "faces": faces,
+            "levels": levels, "scheme": SCHEME.get(scheme, scheme), "model": MODEL.get(model, model),
+            "transfer": TRANSFER.get(transfer, transfer), "index": index, "size": len(data)}
 
 
 def decode_ktx2(path: str | os.PathLike, workdir: str | os.PathLike, timeout: float = 300) -> tuple[dict, list]:

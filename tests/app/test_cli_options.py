@@ -776,7 +776,16 @@ OPTION_TESTS = {
     "--maps": ["test_pbr.py::test_maps_base_is_the_colour_only_bake", "test_pbr.py::test_maps_and_finish_reach_the_summary",
                "test_pbr.py::test_bad_maps_and_finish_are_one_line"],
     "--finish": ["test_pbr.py::test_pbr_glb_passes_the_validator", "test_pbr.py::test_maps_and_finish_reach_the_summary"],
-    "--texture-format": ["test_texture_format.py::test_validator_passes_jpeg_and_webp",
+    "--ktx2-quality": ["test_ktx2.py::test_ktx2_options_reach_the_encoder",
+                       "test_ktx2.py::test_quality_and_level_trade_size_for_fidelity",
+                       "test_ktx2.py::test_sizes_the_encoder_cannot_take_are_refused_in_one_line"],
+    "--ktx2-compression": ["test_ktx2.py::test_ktx2_options_reach_the_encoder",
+                           "test_ktx2.py::test_impossible_ktx2_bakes_are_one_line_before_any_work"],
+    "--ktx2-level": ["test_ktx2.py::test_ktx2_options_reach_the_encoder",
+                     "test_ktx2.py::test_quality_and_level_trade_size_for_fidelity"],
+    "--texture-format": ["test_ktx2_gltf.py::test_ktx2_bake_is_clean_but_for_what_the_validator_cannot_read",
+                         "test_browser_pbr.py::test_three_js_reads_the_ktx2_textures",
+                         "test_texture_format.py::test_validator_passes_jpeg_and_webp",
                          "test_texture_format.py::test_decoded_textures_match_the_png_bake",
                          "test_texture_format.py::test_obj_maps_in_the_format",
                          "test_texture_format.py::test_bad_texture_format_is_one_line"],
@@ -813,7 +822,7 @@ def readme_options() -> set[str]:
     for line in table.splitlines():
         if line.startswith("| `"):
             first = line.replace("\\|", "/").split("|")[1]
-            opts |= set(re.findall(r"(?<![\w-])(--?[a-z][a-z-]*)", first))
+            opts |= set(re.findall(r"(?<![\w-])(--?[a-z][a-z0-9-]*)", first))
     return opts
 
 

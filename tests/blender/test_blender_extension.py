@@ -178,3 +178,16 @@ def test_esc_ends_woodbake_and_changes_nothing(driver, extension_zip, woodbake_s
         os.kill(rec["pid"], 0)
     assert not rec["work_dir_exists"] and rec["timers_left"] == 0 and rec["status"][-1] is None
     assert_unchanged(rec)
+
+
+def test_blender_imports_a_ktx2_bake_through_its_fallbacks(driver, tmp_path):
+    """Blender's glTF importer has no KTX2: a --texture-format ktx2 GLB (KHR_texture_basisu used, not
+    required) imports with the PNG fallbacks wired to the Principled BSDF, the colour pixel for pixel."""
+    out = tmp_path / "stool_ktx2.glb"
+    cli_bake(ROOT / "examples" / "stool.obj", out, "-r", RES, "--samples", "1", "--texture-format", "ktx2")
+    rec = driver("import", str(out))
+    assert rec["result"] == ["FINISHED"] and rec["meshes"] >= 1, rec
+    (mat,) = rec["materials"].values()
+    assert {"Base Color", "Roughness", "Normal"} <= set(mat["bsdf_inputs"]), mat
+    assert all(im["size"] == [int(RES)] * 2 for im in mat["images"]), mat["images"]
+    assert np.array_equal(np.load(mat["base_npy"]), glb_base_colour(out))

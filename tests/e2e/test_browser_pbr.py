@@ -63,8 +63,8 @@ def test_three_js_loads_and_lights_the_maps(tmp_path):
 
 
 def _with_grey_fallbacks(src: Path, dst: Path, drop_webp: bool = False) -> None:
-    """A copy of a WebP GLB whose PNG fallbacks are flat grey: a viewer that shows the wood read the WebP.
-    `drop_webp`: also without EXT_texture_webp (a viewer must then show the grey)."""
+    """A copy of a WebP or KTX2 GLB whose PNG fallbacks are flat grey: a viewer that shows the wood read
+    the WebP / KTX2. `drop_webp`: also without the texture extension (a viewer must then show the grey)."""
     import io
 
     from PIL import Image
@@ -87,7 +87,7 @@ def _with_grey_fallbacks(src: Path, dst: Path, drop_webp: bool = False) -> None:
         if drop_webp:
             tex.pop("extensions")
     if drop_webp:
-        doc["extensionsUsed"].remove("EXT_texture_webp")
+        doc["extensionsUsed"] = [e for e in doc["extensionsUsed"] if e not in ("EXT_texture_webp", "KHR_texture_basisu")]
     doc["buffers"] = [{"byteLength": len(binary)}]
     dst.write_bytes(glb_bytes(doc, bytes(binary)))
 
@@ -123,3 +123,40 @@ def test_three_js_reads_the_webp_textures(tmp_path):
     got = {n: psnr(ref, results[n][0], obj, peak=255) for n in names[1:]}
     # measured: webp 46.5, jpeg 45.8, grey 46.5 (the WebP shown), fallback 9.6 dB (the grey PNGs shown)
     assert min(got["webp"], got["jpeg"], got["grey"]) >= 35.0 and got["fallback"] < 25.0, got
+
+
+def test_three_js_reads_the_ktx2_textures(tmp_path):
+    """--texture-format ktx2: three.js (KTX2Loader with the Basis transcoder of the three package, served
+    from this machine) loads the GLB without console errors as compressed GPU textures, and shows the
+    KTX2 images: with grey PNG fallbacks it still matches the PNG bake; without the extension, the grey."""
+    import trimesh
+
+    outs = {}
+    for tf in ("png", "ktx2"):
+        outs[tf] = tmp_path / f"vase_{tf}.glb"
+        bake_file(ROOT / "examples" / "vase.obj", outs[tf], BakeOptions(resolution=512, samples=4, finish="oiled",
+                                                                        texture_format=tf))
+    outs["grey"] = tmp_path / "vase_grey.glb"
+    _with_grey_fallbacks(outs["ktx2"], outs["grey"])
+    outs["fallback"] = tmp_path / "vase_fallback.glb"
+    _with_grey_fallbacks(outs["ktx2"], outs["fallback"], drop_webp=True)
+    cam = ext.Camera.framing(trimesh.load(str(outs["png"]), force="mesh").bounds, direction=(1.0, 0.5, 1.2))
+    names = ["png", "ktx2", "grey", "fallback"]
+    jobs = [ext.RenderJob(outs[n], kind="glb", size=SIZE, camera=cam, background=(0, 0, 0), lit=True, name=f"vase_{n}")
+            for n in names]
+    results = dict(zip(names, ext.render_many(jobs, return_info=True,
+                                              keep_dir=os.environ.get("WOODBAKE_KEEP_RENDERS") or None)))
+    for n, (img, info) in results.items():
+        bad = [c for c in info.get("console", []) if c.startswith(("error", "warning", "pageerror"))
+               and "GL Driver Message (OpenGL, Performance" not in c]
+        assert not bad, (n, bad)
+        assert info["meshes"] >= 1 and info["textured"] == info["meshes"] and info["normalMaps"] == info["meshes"]
+        # colour, roughness and normal of every mesh are GPU-compressed textures when read from the KTX2
+        assert info.get("compressed", 0) == (3 * info["meshes"] if n in ("ktx2", "grey") else 0), (n, info)
+    ref = results["png"][0]
+    obj = object_mask(ref)
+    assert obj.mean() > 0.05
+    got = {n: psnr(ref, results[n][0], obj, peak=255) for n in names[1:]}
+    print("KTX2 against the PNG bake, rendered (dB):", got)
+    # measured: ktx2 and grey 37.2 (the KTX2 shown; ETC1S colour), fallback 9.5 dB (the grey PNGs shown)
+    assert min(got["ktx2"], got["grey"]) >= 35.0 and got["fallback"] < 25.0, got

@@ -445,7 +445,7 @@ def test_options_table_is_bake_help():
     first_cols = {}
     for row in rows:
         first = row.replace("\\|", "/").split("|")[1]
-        for name in re.findall(r"(?<![\w-])(--?[a-z][a-z-]*)", first):
+        for name in re.findall(r"(?<![\w-])(--?[a-z][a-z0-9-]*)", first):
             first_cols[name] = row
     entries = [e for e in help_entries(woodbake_help("bake")) if "--help" not in e]
     assert len(entries) >= 40, entries

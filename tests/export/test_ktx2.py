@@ -5,7 +5,6 @@ in linear with Zstandard, GPU sizes, the quality options, and the refusals."""
 
 from __future__ import annotations
 
-import struct
 import subprocess
 import sys
 
@@ -20,25 +19,6 @@ from bake.errors import UsageError
 from bake.export import ktx2 as ktx2_mod
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
-
-KTX2_ID = b"\xabKTX 20\xbb\r\n\x1a\n"
-MODEL = {163: "etc1s", 166: "uastc"}       # KHR_DF_MODEL_ETC1S, KHR_DF_MODEL_UASTC
-TRANSFER = {1: "linear", 2: "srgb"}         # KHR_DF_TRANSFER_LINEAR, KHR_DF_TRANSFER_SRGB
-SCHEME = {0: "none", 1: "basislz", 2: "zstd"}
-
-
-def read_header(data: bytes) -> dict:
-    """The KTX2 header, level index and basic data format descriptor, read by the specification's layout."""
-    assert data[:12] == KTX2_ID, data[:12]
-    vk, type_size, w, h, d, layers, faces, levels, scheme = struct.unpack_from("<9I", data, 12)
-    dfd_off, dfd_len, kvd_off, kvd_len = struct.unpack_from("<4I", data, 48)
-    sgd_off, sgd_len = struct.unpack_from("<2Q", data, 64)
-    index = [struct.unpack_from("<3Q", data, 80 + 24 * i) for i in range(levels)]
-    model, primaries, transfer, flags = struct.unpack_from("<4B", data, dfd_off + 4 + 8)
-    return {"vkFormat": vk, "width": w, "height": h, "depth": d, "layers": layers, "faces": faces,
-            "levels": levels, "scheme": SCHEME.get(scheme, scheme), "model": MODEL.get(model, model),
-            "transfer": TRANSFER.get(transfer, transfer), "index": index, "size": len(data)}
-
 
 def _source(h: int = 128, w: int = 256) -> np.ndarray:
     """Rings on a smooth ramp (the kind of content a wood bake is), with a one-texel black / white
@@ -64,7 +44,7 @@ def encoded(tmp_path_factory):
         path = tmp / f"{kind}.ktx2"
         path.write_bytes(data)
         info, levels = ext.decode_ktx2(path, tmp)
-        out[kind] = (read_header(data), info, levels)
+        out[kind] = (ext.ktx2_header(data), info, levels)
     return src, out
 
 
@@ -118,8 +98,30 @@ def test_quality_and_level_trade_size_for_fidelity(tmp_path):
         return psnr(ext.decode_ktx2(path, tmp_path)[1][0][:, 36:, :3], src[:, 36:], peak=255)
 
     assert len(hi_q) > len(lo_q) and fidelity(hi_q, "hi") > fidelity(lo_q, "lo")
-    assert read_header(lvl0)["model"] == read_header(lvl3)["model"] == "uastc"
+    assert ext.ktx2_header(lvl0)["model"] == ext.ktx2_header(lvl3)["model"] == "uastc"
     assert fidelity(lvl3, "l3") >= fidelity(lvl0, "l0")
+    (c0,), (c4,) = (ktx2_mod.encode_ktx2([(src, "colour")], compression=c) for c in (0, 4))
+    assert c0 != c4 and min(fidelity(c0, "c0"), fidelity(c4, "c4")) >= 28.0
+
+
+def test_ktx2_options_reach_the_encoder(tmp_path):
+    """`woodbake --ktx2-quality/--ktx2-level/--ktx2-compression`: each changes the KTX2 it governs (and only it)."""
+    from bake.mesh.gltf import read_doc
+
+    def images(name, *args):
+        out = tmp_path / f"{name}.glb"
+        proc = subprocess.run([sys.executable, "-m", "bake", str(ROOT / "examples" / "box.obj"), "-o", str(out), "-r", "64",
+                               "--samples", "1", "--texture-format", "ktx2", "-q", *args], capture_output=True, text=True,
+                              timeout=300, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        doc, binary = read_doc(out)
+        views = [doc["bufferViews"][im["bufferView"]] for im in doc["images"] if im["mimeType"] == "image/ktx2"]
+        return [bytes(binary[v["byteOffset"]:v["byteOffset"] + v["byteLength"]]) for v in views]
+
+    base = images("default")
+    for args, changed in ((["--ktx2-quality", "255"], {0}), (["--ktx2-compression", "4"], {0}), (["--ktx2-level", "3"], {1, 2})):
+        got = images(args[0][2:], *args)
+        assert {i for i in range(3) if got[i] != base[i]} == changed, args
 
 
 def test_sizes_the_encoder_cannot_take_are_refused_in_one_line():
