@@ -20,25 +20,25 @@ DISC_NOTE = "looks like an end-grain disc"   # the note of bake.specimen.library
 
 
 def texel_bar(quiet: bool):
-    """(progress(done, total), close()) drawing a bar of baked texels on a terminal; (None, no-op)
-    with --quiet or without a terminal."""
+    """(progress(done, total, label), close()) drawing a bar of baked texels ("baking"), then of the KTX2
+    encodes, on a terminal; (None, no-op) with --quiet or without a terminal."""
     if quiet or not sys.stderr.isatty():
         return None, lambda: None
     state = {}
 
-    def progress(done, total):
-        if done == 0:              # the bake is about to start (bake.texture.bake.bake_texture)
-            return
-        bar = state.get("bar")
-        if bar is None:
-            bar = click.progressbar(length=total, label="baking", file=sys.stderr)
-            bar.__enter__()
-            state["bar"] = bar
-        bar.update(done - bar.pos)
-
     def close():
         if "bar" in state:
             state.pop("bar").__exit__(None, None, None)
+
+    def progress(done, total, label="baking"):
+        if done == 0 and label == "baking":   # the bake is about to start (bake.texture.bake.bake_texture)
+            return
+        if state.get("label") != label or "bar" not in state:   # a new bar: the bake's, then the encoder's
+            close()
+            state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr)
+            state["bar"].__enter__()
+            state["label"] = label
+        state["bar"].update(done - state["bar"].pos)
 
     return progress, close
 

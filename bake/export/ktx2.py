@@ -20,7 +20,7 @@ import re
 import shutil
 import subprocess
 import tempfile
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from functools import lru_cache
 from pathlib import Path
 
@@ -114,9 +114,10 @@ def _run(node: str, job: Path) -> bytes:
 
 
 def encode_ktx2(images: list[tuple[np.ndarray, str]], quality: int = 128, compression: int = 1, level: int = 0,
-                threads: int | None = None) -> list[bytes]:
+                threads: int | None = None, progress=None) -> list[bytes]:
     """The KTX2 file of each (image, kind) of `images` (kind: colour, data or normal; see the module's
-    docstring), encoded side by side on `threads` processes (default: the cores)."""
+    docstring), encoded side by side on `threads` processes (default: the cores); `progress(done, total,
+    "encoding KTX2")` after each."""
     for img, kind in images:
         if kind not in KINDS:
             raise ValueError(f"unknown texture kind {kind!r}")
@@ -129,6 +130,14 @@ def encode_ktx2(images: list[tuple[np.ndarray, str]], quality: int = 128, compre
         jobs = [_job(img, kind, Path(tmp), i, quality, compression, level) for i, (img, kind) in enumerate(images)]
         # ETC1S (the colour) takes longest: started first
         order = sorted(range(len(jobs)), key=lambda i: images[i][1] != "colour")
+        done: dict[int, bytes] = {}
+        label = "encoding KTX2"
+        if progress is not None:
+            progress(0, len(jobs), label)
         with ThreadPoolExecutor(threads) as pool:
-            done = dict(zip(order, pool.map(lambda i: _run(node, jobs[i]), order)))
+            futures = {pool.submit(_run, node, jobs[i]): i for i in order}
+            for fut in as_completed(futures):
+                done[futures[fut]] = fut.result()
+                if progress is not None:
+                    progress(len(done), len(jobs), label)
     return [done[i] for i in range(len(images))]

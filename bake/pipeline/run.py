@@ -55,7 +55,7 @@ FILE_STAGES: tuple[Stage, ...] = (
     Stage("load", stages.load_mesh, ("input", "options"), ("loaded", "load_notes")),
     *MESH_STAGES,
     Stage("encode", stages.encode, ("maps", "options", "output"), ("coded",)),
-    Stage("export", stages.export, ("atlas", "mesh", "maps", "coded", "options", "output"), ("outputs",)),
+    Stage("export", stages.export, ("atlas", "mesh", "maps", "coded", "options", "output", "progress"), ("outputs",)),
 )
 TIMINGS = tuple(f"{s.name}_s" for s in FILE_STAGES) + ("total_s",)   # the summary's `timings`, in order
 

@@ -216,11 +216,12 @@ def encode(maps: Maps, options: BakeOptions, output: Path) -> tuple[bytes | None
 
 
 def export(atlas: unwrap_mod.Atlas, mesh: mesh_mod.MeshData, maps: Maps, coded: tuple, options: BakeOptions,
-           output: Path) -> list[str]:
-    """Write the asset (GLB, glTF or OBJ + MTL + textures) atomically; returns every file written."""
+           output: Path, progress=None) -> list[str]:
+    """Write the asset (GLB, glTF or OBJ + MTL + textures) atomically; returns every file written.
+    `progress(done, total, label)` follows the KTX2 encodes (the only long part)."""
     png, other = coded
     return export_mod.export_asset(atlas, maps.colour, output, parts=mesh.parts, gltf=mesh.gltf, name=mesh.name,
                                    up=options.up, png=png, pbr=maps.pbr, texture_format=options.texture_format,
                                    coded=other, normal_convention=options.normal_convention,
                                    ktx2={"quality": options.ktx2_quality, "compression": options.ktx2_compression,
-                                         "level": options.ktx2_level})
+                                         "level": options.ktx2_level, "progress": progress})
