@@ -285,6 +285,10 @@ def test_lost_cluster_is_one_line_and_a_report(tmp_path, victim):
         if not _wait_for(lambda: pid_file.exists() and pid_file.read_text(), 240, batch):
             batch.kill()
             pytest.fail("the stalling asset never started:\n" + batch.communicate()[1])
+        # a.obj ran before stall.obj on the one worker thread: the kill comes once the client has written it
+        if not _wait_for(lambda: list((tmp_path / "out").glob("a*.glb")), 240, batch):
+            batch.kill()
+            pytest.fail("the first asset was never written:\n" + batch.communicate()[1])
         os.kill(int(pid_file.read_text()) if victim == "workers" else procs[0].pid, signal.SIGKILL)
         try:
             _, err = batch.communicate(timeout=120)

@@ -92,22 +92,23 @@ def _with_grey_fallbacks(src: Path, dst: Path, drop_webp: bool = False) -> None:
     dst.write_bytes(glb_bytes(doc, bytes(binary)))
 
 
-def test_three_js_reads_the_webp_textures(tmp_path):
-    """--texture-format webp: three.js loads the GLB without console errors and shows the WebP images
-    (EXT_texture_webp): with grey PNG fallbacks it still matches the PNG bake, and JPEG does too."""
+def _vase_in_formats(tmp_path, formats: tuple[str, ...], coded: str) -> dict:
+    """The vase baked in each of `formats` (png first) and two copies of the `coded` (webp / ktx2) bake with
+    grey PNG fallbacks ("grey": with its extension, "fallback": without), rendered lit by three.js:
+    {name: (image, info)}, every render free of console errors and warnings and showing its maps."""
     import trimesh
 
     outs = {}
-    for tf in ("png", "webp", "jpeg"):
+    for tf in formats:
         outs[tf] = tmp_path / f"vase_{tf}.glb"
         bake_file(ROOT / "examples" / "vase.obj", outs[tf], BakeOptions(resolution=512, samples=4, finish="oiled",
                                                                         texture_format=tf))
     outs["grey"] = tmp_path / "vase_grey.glb"
-    _with_grey_fallbacks(outs["webp"], outs["grey"])
+    _with_grey_fallbacks(outs[coded], outs["grey"])
     outs["fallback"] = tmp_path / "vase_fallback.glb"
-    _with_grey_fallbacks(outs["webp"], outs["fallback"], drop_webp=True)
+    _with_grey_fallbacks(outs[coded], outs["fallback"], drop_webp=True)
     cam = ext.Camera.framing(trimesh.load(str(outs["png"]), force="mesh").bounds, direction=(1.0, 0.5, 1.2))
-    names = ["png", "webp", "jpeg", "grey", "fallback"]
+    names = [*formats, "grey", "fallback"]
     jobs = [ext.RenderJob(outs[n], kind="glb", size=SIZE, camera=cam, background=(0, 0, 0), lit=True, name=f"vase_{n}")
             for n in names]
     results = dict(zip(names, ext.render_many(jobs, return_info=True,
@@ -117,10 +118,21 @@ def test_three_js_reads_the_webp_textures(tmp_path):
                and "GL Driver Message (OpenGL, Performance" not in c]
         assert not bad, (n, bad)
         assert info["meshes"] >= 1 and info["textured"] == info["meshes"] and info["normalMaps"] == info["meshes"]
+    return results
+
+
+def _against_png(results: dict) -> dict:
+    """PSNR (dB) of every render against the PNG bake's, over the object."""
     ref = results["png"][0]
     obj = object_mask(ref)
     assert obj.mean() > 0.05
-    got = {n: psnr(ref, results[n][0], obj, peak=255) for n in names[1:]}
+    return {n: psnr(ref, img, obj, peak=255) for n, (img, _) in results.items() if n != "png"}
+
+
+def test_three_js_reads_the_webp_textures(tmp_path):
+    """--texture-format webp: three.js loads the GLB without console errors and shows the WebP images
+    (EXT_texture_webp): with grey PNG fallbacks it still matches the PNG bake, and JPEG does too."""
+    got = _against_png(_vase_in_formats(tmp_path, ("png", "webp", "jpeg"), "webp"))
     # measured: webp 46.5, jpeg 45.8, grey 46.5 (the WebP shown), fallback 9.6 dB (the grey PNGs shown)
     assert min(got["webp"], got["jpeg"], got["grey"]) >= 35.0 and got["fallback"] < 25.0, got
 
@@ -129,34 +141,10 @@ def test_three_js_reads_the_ktx2_textures(tmp_path):
     """--texture-format ktx2: three.js (KTX2Loader with the Basis transcoder of the three package, served
     from this machine) loads the GLB without console errors as compressed GPU textures, and shows the
     KTX2 images: with grey PNG fallbacks it still matches the PNG bake; without the extension, the grey."""
-    import trimesh
-
-    outs = {}
-    for tf in ("png", "ktx2"):
-        outs[tf] = tmp_path / f"vase_{tf}.glb"
-        bake_file(ROOT / "examples" / "vase.obj", outs[tf], BakeOptions(resolution=512, samples=4, finish="oiled",
-                                                                        texture_format=tf))
-    outs["grey"] = tmp_path / "vase_grey.glb"
-    _with_grey_fallbacks(outs["ktx2"], outs["grey"])
-    outs["fallback"] = tmp_path / "vase_fallback.glb"
-    _with_grey_fallbacks(outs["ktx2"], outs["fallback"], drop_webp=True)
-    cam = ext.Camera.framing(trimesh.load(str(outs["png"]), force="mesh").bounds, direction=(1.0, 0.5, 1.2))
-    names = ["png", "ktx2", "grey", "fallback"]
-    jobs = [ext.RenderJob(outs[n], kind="glb", size=SIZE, camera=cam, background=(0, 0, 0), lit=True, name=f"vase_{n}")
-            for n in names]
-    results = dict(zip(names, ext.render_many(jobs, return_info=True,
-                                              keep_dir=os.environ.get("WOODBAKE_KEEP_RENDERS") or None)))
-    for n, (img, info) in results.items():
-        bad = [c for c in info.get("console", []) if c.startswith(("error", "warning", "pageerror"))
-               and "GL Driver Message (OpenGL, Performance" not in c]
-        assert not bad, (n, bad)
-        assert info["meshes"] >= 1 and info["textured"] == info["meshes"] and info["normalMaps"] == info["meshes"]
+    results = _vase_in_formats(tmp_path, ("png", "ktx2"), "ktx2")
+    for n, (_, info) in results.items():
         # colour, roughness and normal of every mesh are GPU-compressed textures when read from the KTX2
         assert info.get("compressed", 0) == (3 * info["meshes"] if n in ("ktx2", "grey") else 0), (n, info)
-    ref = results["png"][0]
-    obj = object_mask(ref)
-    assert obj.mean() > 0.05
-    got = {n: psnr(ref, results[n][0], obj, peak=255) for n in names[1:]}
-    print("KTX2 against the PNG bake, rendered (dB):", got)
+    got = _against_png(results)
     # measured: ktx2 and grey 37.2 (the KTX2 shown; ETC1S colour), fallback 9.5 dB (the grey PNGs shown)
     assert min(got["ktx2"], got["grey"]) >= 35.0 and got["fallback"] < 25.0, got

@@ -14,7 +14,7 @@ PKG = ROOT / "bake"
 
 # Layers, lowest first (README, Module map): a module may import its own subpackage and lower layers.
 LAYERS = [
-    {"bake", "bake.errors", "bake.files", "bake.colour"},
+    {"bake", "bake.errors", "bake.files", "bake.children", "bake.colour"},
     {"bake.wood", "bake.texel"},
     {"bake.mesh", "bake.texture"},
     {"bake.atlas", "bake.specimen", "bake.export", "bake.preview"},
