@@ -324,6 +324,79 @@ def _project(verts, faces, fn, area, chart, nc):
     return uv, cosn
 
 
+@njit(cache=True)
+def _box_angles(pts, starts):
+    """Per chart (its points `pts[starts[c]:starts[c + 1]]`, sorted by x then y): (cos, sin) of the turn
+    that lays its smallest-area bounding box axis-aligned, long side along u. The box's sides lie along
+    a convex hull edge (tried in turn); a rectangle or a square then fills its box, where the principal
+    axis of a two-triangle square is its diagonal (a diamond filling half its box)."""
+    nc = starts.shape[0] - 1
+    cos_a = np.ones(nc)
+    sin_a = np.zeros(nc)
+    hull = np.empty((pts.shape[0] + 1, 2))
+    for c in range(nc):
+        a, b = starts[c], starts[c + 1]
+        k = 0
+        for i in range(a, b):            # lower hull (Andrew's monotone chain)
+            while k >= 2 and ((hull[k - 1, 0] - hull[k - 2, 0]) * (pts[i, 1] - hull[k - 2, 1])
+                              - (hull[k - 1, 1] - hull[k - 2, 1]) * (pts[i, 0] - hull[k - 2, 0])) <= 0.0:
+                k -= 1
+            hull[k, 0], hull[k, 1] = pts[i, 0], pts[i, 1]
+            k += 1
+        low = k + 1
+        for i in range(b - 2, a - 1, -1):    # upper hull
+            while k >= low and ((hull[k - 1, 0] - hull[k - 2, 0]) * (pts[i, 1] - hull[k - 2, 1])
+                                - (hull[k - 1, 1] - hull[k - 2, 1]) * (pts[i, 0] - hull[k - 2, 0])) <= 0.0:
+                k -= 1
+            hull[k, 0], hull[k, 1] = pts[i, 0], pts[i, 1]
+            k += 1
+        n = k - 1                         # the last point repeats the first
+        if n < 2:
+            continue
+        step = max(1, n // 256)           # a hull of thousands of points: 256 of its edges are enough
+        best = np.inf
+        for e in range(0, n, step):
+            dx, dy = hull[e + 1, 0] - hull[e, 0], hull[e + 1, 1] - hull[e, 1]
+            ln = math.sqrt(dx * dx + dy * dy)
+            if ln == 0.0:
+                continue
+            co, si = dx / ln, dy / ln
+            u0, u1, v0, v1 = np.inf, -np.inf, np.inf, -np.inf
+            for j in range(n):
+                u = co * hull[j, 0] + si * hull[j, 1]
+                v = -si * hull[j, 0] + co * hull[j, 1]
+                u0, u1, v0, v1 = min(u0, u), max(u1, u), min(v0, v), max(v1, v)
+            if (u1 - u0) * (v1 - v0) < best * (1.0 - 1e-9):
+                best = (u1 - u0) * (v1 - v0)
+                if v1 - v0 > u1 - u0:     # long side along u
+                    co, si = -si, co
+                cos_a[c], sin_a[c] = co, si
+    return cos_a, sin_a
+
+
+def orient_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
+    """Each chart turned in its plane (no mirror) so its smallest bounding box is axis-aligned with the
+    long side along u: xatlas packs the charts unrotated, by their rasters' boxes."""
+    flat = uv.reshape(-1, 2)
+    cid = np.repeat(chart, 3)
+    order = np.lexsort((flat[:, 1], flat[:, 0], cid))
+    starts = np.searchsorted(cid[order], np.arange(nc + 1))
+    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64))
+    c, s = co[chart][:, None], si[chart][:, None]
+    x, y = uv[..., 0], uv[..., 1]
+    return np.stack([c * x + s * y, -s * x + c * y], axis=-1)
+
+
+ORIENT = True            # turn each chart to its smallest bounding box (orient_boxes)
+
+
+def _final(uv: np.ndarray, chart: np.ndarray, nc: int, area: np.ndarray) -> np.ndarray:
+    """A verified charting's planar UV as packed: oriented (ORIENT) and equalised (EQUALISE)."""
+    if ORIENT:
+        uv = orient_boxes(uv, chart, nc)
+    return _equalise(uv, chart, nc, area) if EQUALISE else uv
+
+
 def _split(chart, nc, uv, bad):
     """Split every bad chart in two at the median of its faces' centroids along its principal (u) axis."""
     chart = chart.copy()
@@ -424,12 +497,12 @@ def verified(cg: Charting, chart: np.ndarray, nc: int, max_rounds: int = 32, bad
             continue
         bad = crossing_charts(uv, faces, fc.nbr, chart, nc)
         if not bad.any():
-            return chart, (_equalise(uv, chart, nc, fc.area) if EQUALISE else uv), nc, splits
+            return chart, _final(uv, chart, nc, fc.area), nc, splits
         splits += int(bad.sum())
         chart, nc = _split(chart, nc, uv, bad) if rnd < max_rounds else _singles(chart, nc, bad)
     chart, nc = _connected_charts(chart, cg.pairs)      # only singles and injective charts are left
     uv, _ = _project(verts, faces, fc.normal, fc.area, chart, nc)
-    return chart, (_equalise(uv, chart, nc, fc.area) if EQUALISE else uv), nc, splits
+    return chart, _final(uv, chart, nc, fc.area), nc, splits
 
 
 def chart_fill(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
