@@ -325,11 +325,13 @@ def _project(verts, faces, fn, area, chart, nc):
 
 
 @njit(cache=True)
-def _box_angles(pts, starts):
+def _box_angles(pts, starts, keep):
     """Per chart (its points `pts[starts[c]:starts[c + 1]]`, sorted by x then y): (cos, sin) of the turn
     that lays its smallest-area bounding box axis-aligned, long side along u. The box's sides lie along
     a convex hull edge (tried in turn); a rectangle or a square then fills its box, where the principal
-    axis of a two-triangle square is its diagonal (a diamond filling half its box)."""
+    axis of a two-triangle square is its diagonal (a diamond filling half its box). The charts come
+    turned to their principal axes; they stay so unless the smallest box is below `keep` times theirs
+    (a curved chart packs as well or better so)."""
     nc = starts.shape[0] - 1
     cos_a = np.ones(nc)
     sin_a = np.zeros(nc)
@@ -354,7 +356,10 @@ def _box_angles(pts, starts):
         if n < 2:
             continue
         step = max(1, n // 256)           # a hull of thousands of points: 256 of its edges are enough
-        best = np.inf
+        u0, u1, v0, v1 = np.inf, -np.inf, np.inf, -np.inf
+        for j in range(n):
+            u0, u1, v0, v1 = min(u0, hull[j, 0]), max(u1, hull[j, 0]), min(v0, hull[j, 1]), max(v1, hull[j, 1])
+        best = (u1 - u0) * (v1 - v0) * keep   # the principal axes' box, kept unless clearly larger
         for e in range(0, n, step):
             dx, dy = hull[e + 1, 0] - hull[e, 0], hull[e + 1, 1] - hull[e, 1]
             ln = math.sqrt(dx * dx + dy * dy)
@@ -381,13 +386,14 @@ def orient_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
     cid = np.repeat(chart, 3)
     order = np.lexsort((flat[:, 1], flat[:, 0], cid))
     starts = np.searchsorted(cid[order], np.arange(nc + 1))
-    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64))
+    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64), ORIENT_KEEP)
     c, s = co[chart][:, None], si[chart][:, None]
     x, y = uv[..., 0], uv[..., 1]
     return np.stack([c * x + s * y, -s * x + c * y], axis=-1)
 
 
-ORIENT = True            # turn each chart to its smallest bounding box (orient_boxes)
+ORIENT = True            # turn each chart to its smallest bounding box (orient_boxes) ...
+ORIENT_KEEP = 0.8        # ... when that box is below this fraction of its principal axes' box
 
 
 def _final(uv: np.ndarray, chart: np.ndarray, nc: int, area: np.ndarray) -> np.ndarray:
@@ -530,6 +536,51 @@ def split_sparse(cg: Charting, chart: np.ndarray, uv: np.ndarray, nc: int, round
             break
         chart, uv, nc, k = verified(cg, chart, nc, bad=bad.astype(np.uint8))
         splits += k
+    return chart, uv, nc, splits
+
+
+def chart_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
+    """Per chart: the (width, height) of its points' axis-aligned bounding box."""
+    flat = uv.reshape(-1, 2)
+    cid = np.repeat(chart, 3)
+    lo = np.full((nc, 2), np.inf)
+    hi = np.full((nc, 2), -np.inf)
+    np.minimum.at(lo, cid, flat)
+    np.maximum.at(hi, cid, flat)
+    return hi - lo
+
+
+def _halve_u(chart: np.ndarray, nc: int, uv: np.ndarray, bad: np.ndarray) -> tuple[np.ndarray, int]:
+    """Every bad chart cut in two across its u axis at the middle of its box (by face centroid; at the
+    median centroid if the middle leaves one side empty)."""
+    chart = chart.copy()
+    cen = uv[:, :, 0].mean(axis=1)
+    for c in np.flatnonzero(bad):
+        sel = np.flatnonzero(chart == c)
+        x = cen[sel]
+        cut = 0.5 * (uv[sel, :, 0].min() + uv[sel, :, 0].max())
+        far = x > cut
+        if far.all() or not far.any():
+            far = x > np.median(x)
+        if far.any() and not far.all():
+            chart[sel[far]] = nc
+            nc += 1
+    return chart, nc
+
+
+def split_long(cg: Charting, chart: np.ndarray, uv: np.ndarray, nc: int, max_side: float, rounds: int = 4):
+    """Charts (oriented: long side along u) longer than `max_side` halved across their long side, and
+    again, up to `rounds` times: a chart near the atlas's side leaves the rest of its row or column
+    empty (two big squares stack into a 2:1 packing, a cylinder's wall strips into a long one).
+    Returns verified charts as `verified` does."""
+    splits = 0
+    for _ in range(rounds):
+        long = (chart_boxes(uv, chart, nc)[:, 0] > max_side) & (np.bincount(chart, minlength=nc) > 1)
+        if not long.any():
+            break
+        chart, nc = _halve_u(chart, nc, uv, long)
+        chart, uv, nc, k = verified(cg, chart, nc)
+        splits += int(long.sum()) + k
     return chart, uv, nc, splits
 
 
