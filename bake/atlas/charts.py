@@ -379,27 +379,27 @@ def _box_angles(pts, starts, keep):
     return cos_a, sin_a
 
 
-def orient_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
+def orient_boxes(uv: np.ndarray, chart: np.ndarray, nc: int, keep: float = 1.0) -> np.ndarray:
     """Each chart turned in its plane (no mirror) so its smallest bounding box is axis-aligned with the
     long side along u: xatlas packs the charts unrotated, by their rasters' boxes."""
     flat = uv.reshape(-1, 2)
     cid = np.repeat(chart, 3)
     order = np.lexsort((flat[:, 1], flat[:, 0], cid))
     starts = np.searchsorted(cid[order], np.arange(nc + 1))
-    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64), ORIENT_KEEP)
+    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64), float(keep))
     c, s = co[chart][:, None], si[chart][:, None]
     x, y = uv[..., 0], uv[..., 1]
     return np.stack([c * x + s * y, -s * x + c * y], axis=-1)
 
 
-ORIENT = True            # turn each chart to its smallest bounding box (orient_boxes) ...
+ORIENT = False           # turn each chart to its smallest bounding box here (else a packing variant does)
 ORIENT_KEEP = 0.8        # ... when that box is below this fraction of its principal axes' box
 
 
 def _final(uv: np.ndarray, chart: np.ndarray, nc: int, area: np.ndarray) -> np.ndarray:
     """A verified charting's planar UV as packed: oriented (ORIENT) and equalised (EQUALISE)."""
     if ORIENT:
-        uv = orient_boxes(uv, chart, nc)
+        uv = orient_boxes(uv, chart, nc, ORIENT_KEEP)
     return _equalise(uv, chart, nc, area) if EQUALISE else uv
 
 

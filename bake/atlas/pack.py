@@ -9,6 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
+from bake.atlas.charts import orient_boxes
 from bake.atlas.forked import run_forked
 from bake.atlas.stretch import uv_areas
 
@@ -67,13 +68,15 @@ ROTATE = True   # pack_xatlas: let xatlas choose which charts to turn (see there
 
 def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
                 padding: int, *, scale: int | None = None, fill: float = PACK_FILL, max_rounds: int = 4,
-                rotate: bool | None = None):
+                rotate: bool | None = None, orient: bool = False):
     """Pack the charts' planar coordinates with xatlas (`Atlas.add_uv_mesh`, no re-charting). xatlas
     turns a chart by swapping u and v, which mirrors it; with `rotate`, it packs once so, the charts it
     swapped are turned a quarter (a true rotation, whose box is the swapped one) and all is packed again
     without xatlas's turning: its packer stacks equal long charts into one column when none may turn.
     Returns (per-corner UV (F, 3, 2) stretched onto [0,1]^2, gap in final texels, xatlas's utilisation,
     rounds)."""
+    if orient:
+        uv = orient_boxes(uv, chart, nc)
     flat = np.ascontiguousarray(uv.reshape(-1, 2))
     cid = np.repeat(chart, 3)
     total = float(uv_areas(uv).sum())
@@ -193,13 +196,17 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
     raise RuntimeError(value)
 
 
-PACK_FILLS = ((0.45, True), (0.5, True))   # pack_xatlas_best: one packing per (fill, rotate), side by side;
+PACK_FILLS = ((0.45, True, True), (0.45, False), (0.5, False))   # pack_xatlas_best: one packing per (fill, rotate), side by side;
                                             # the largest UV area wins
 
 
 def _variants(fills) -> list:
-    """Packing variants as (fill, rotate) pairs: a bare fill rotates as ROTATE says."""
-    return [(float(f), ROTATE) if np.isscalar(f) else (float(f[0]), bool(f[1])) for f in fills]
+    """Packing variants as (fill, rotate, orient): a bare fill rotates as ROTATE says, orients not."""
+    out = []
+    for f in fills:
+        f = (f,) if np.isscalar(f) else tuple(f)
+        out.append((float(f[0]), bool(f[1]) if len(f) > 1 else ROTATE, bool(f[2]) if len(f) > 2 else False))
+    return out
 
 
 def _uv_area(packed: np.ndarray) -> float:
@@ -214,9 +221,9 @@ def _pack_each(args, fills) -> list:
     """[("ok", pack_xatlas(*args, fill=f, rotate=r)) | ("error", text) for f, r in fills], one after the other (in one
     child: for a small mesh a second fork costs about what a packing does, 20-30 ms)."""
     out = []
-    for f, rot in fills:
+    for f, rot, ori in fills:
         try:
-            out.append(("ok", pack_xatlas(*args, fill=float(f), rotate=bool(rot))))
+            out.append(("ok", pack_xatlas(*args, fill=f, rotate=rot, orient=ori)))
         except Exception as exc:  # noqa: BLE001 - reported as run_forked reports a child's error
             out.append(("error", f"{type(exc).__name__}: {exc}"))
     return out
@@ -237,7 +244,7 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
         kind, value = run_forked([(_pack_each, (args, tuple(fills)), {})], timeout)[0]
         results = value if kind == "ok" else None    # a child that died or hung: one child per fill below
     if results is None:
-        results = run_forked([(pack_xatlas, args, {"fill": float(f), "rotate": bool(r)}) for f, r in fills], timeout)
+        results = run_forked([(pack_xatlas, args, {"fill": f, "rotate": r, "orient": o}) for f, r, o in fills], timeout)
     best = None
     for kind, value in results:
         if kind == "ok" and (best is None or _uv_area(value[0]) > _uv_area(best[0])):
@@ -245,5 +252,5 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     if best is None:
         if all(kind == "error" and value.startswith("no answer") for kind, value in results):
             raise RuntimeError(f"xatlas packing did not answer within {timeout:g} s")
-        return pack_xatlas_isolated(*args, fill=float(fills[0][0]), rotate=bool(fills[0][1]), timeout=timeout)
+        return pack_xatlas_isolated(*args, fill=fills[0][0], rotate=fills[0][1], orient=fills[0][2], timeout=timeout)
     return best

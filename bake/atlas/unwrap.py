@@ -160,7 +160,8 @@ def _pack_charts(mesh: MeshData, cg, chart, planar, nc, resolution, padding, tim
     raise AssertionError("unreachable")
 
 
-SPLIT_SIDES = (0.5, 0.3)   # unwrap_fast also packs the charts split to at most these fractions of the atlas side
+SPLIT_SIDES = (0.5, 0.3)   # unwrap_fast also packs the charts split to at most these fractions of the atlas side ...
+SPLIT_BELOW = 0.55         # ... while its best packing covers less of the square than this
 
 
 def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
@@ -178,6 +179,8 @@ def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = 
     side = math.sqrt(float(uv_areas(planar).sum()) / PACK_FILL)
     best, best_area, seen = None, -1.0, set()
     for frac in (None, *SPLIT_SIDES):
+        if frac is not None and best_area >= SPLIT_BELOW:
+            break
         if frac is not None:
             c2, p2, n2, _ = split_long(cg, chart, planar, nc, frac * side)
             if n2 in seen:
