@@ -104,6 +104,8 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
             raise RuntimeError("xatlas reordered the charts' vertices")
         if turn:
             quarter = _swapped(packed, local.reshape(-1, 3, 2), chart, nc)[cid]
+            if not quarter.any():
+                break                   # xatlas turned nothing: this packing is the one
             flat = np.where(quarter[:, None], np.column_stack([-flat[:, 1], flat[:, 0]]), flat)
     packed = _rigid(packed, local.reshape(-1, 3, 2) * tpu, chart, nc, w, h)
     gap = (2 if HALF_PAD else 1) * pad * resolution / max(w, h, 1)
