@@ -27,6 +27,33 @@ def chart_vertices(chart: np.ndarray, faces: np.ndarray, nverts: int):
     return uniq, inv.reshape(-1, 3)
 
 
+SQUARE_BELOW = 0.95   # pack_xatlas: a packing whose short side is under this fraction of its long one ...
+SQUARE_TRIES = 3      # ... is packed again into a fixed square, scaled to fill it, smaller until it fits
+
+
+def _generate_square(vert_uv, idx, tpu, pad, target, keep):
+    """The charts packed into a fixed `target` square (xatlas `resolution`: a chart that would cross
+    its side wraps to the next row or column, so the packing fills the square), at `tpu`, 4 % smaller
+    per try until one atlas holds them all: (atlas, width, height, tpu), or None."""
+    for _ in range(SQUARE_TRIES):
+        atlas = xatlas_module().Atlas()
+        keep.append(atlas)
+        atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
+        po = xatlas_module().PackOptions()
+        po.resolution = int(target)
+        po.padding = pad
+        po.bilinear = False
+        po.texels_per_unit = 1.0
+        po.rotate_charts = False
+        po.rotate_charts_to_axis = False
+        po.bruteForce = BRUTE_FORCE
+        atlas.generate(xatlas_module().ChartOptions(), po)
+        if int(atlas.atlas_count) == 1:
+            return atlas, int(atlas.width), int(atlas.height), tpu
+        tpu *= 0.96
+    return None
+
+
 def _generate(vert_uv, idx, tpu, pad, target, rotate, max_rounds, keep):
     """xatlas packings of the charts at `tpu` texels per unit, made smaller until the atlas fits
     `target` (up to `max_rounds`): (atlas, width, height, tpu, rounds). Every Atlas goes to `keep`."""
@@ -109,7 +136,21 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
             flat = np.where(quarter[:, None], np.column_stack([-flat[:, 1], flat[:, 0]]), flat)
     packed = _rigid(packed, local.reshape(-1, 3, 2) * tpu, chart, nc, w, h)
     gap = (2 if HALF_PAD else 1) * pad * resolution / max(w, h, 1)
-    return packed, float(gap), float(np.mean(atlas.utilization)), rounds_all
+    util = float(np.mean(atlas.utilization))
+    if min(w, h) < SQUARE_BELOW * max(w, h):
+        sq = _generate_square(vert_uv, idx, tpu * math.sqrt(target * target / max(w * h, 1)) * 0.98, pad, target,
+                              keep)
+        if sq is not None:
+            atlas, w2, h2, tpu2 = sq
+            vmap, ix, out = atlas[0]
+            if np.array_equal(np.asarray(vmap, np.int64)[np.asarray(ix, np.int64)], corner_vertex):
+                p2 = _rigid(np.asarray(out, np.float64)[np.asarray(ix, np.int64)], local.reshape(-1, 3, 2) * tpu2,
+                            chart, nc, w2, h2)
+                rounds_all += 1
+                if _uv_area(p2) > _uv_area(packed):
+                    packed, util = p2, float(np.mean(atlas.utilization))
+                    gap = (2 if HALF_PAD else 1) * pad * resolution / max(w2, h2, 1)
+    return packed, float(gap), util, rounds_all
 
 
 @njit(cache=True)
