@@ -571,15 +571,11 @@ def _halve_u(chart: np.ndarray, nc: int, uv: np.ndarray, bad: np.ndarray) -> tup
 def split_long(cg: Charting, chart: np.ndarray, uv: np.ndarray, nc: int, max_side: float, rounds: int = 4):
     """Charts (oriented: long side along u) longer than `max_side` halved across their long side, and
     again, up to `rounds` times: a chart near the atlas's side leaves the rest of its row or column
-    empty (two big squares stack into a 2:1 packing, a cylinder's wall strips into a long one). A chart
-    whose faces span half its length or more is left as it is (its halves would be as long).
+    empty (two big squares stack into a 2:1 packing, a cylinder's wall strips into a long one).
     Returns verified charts as `verified` does."""
     splits = 0
     for _ in range(rounds):
-        length = chart_boxes(uv, chart, nc)[:, 0]
-        widest = np.zeros(nc)                       # the longest face along u: halving cannot go below it
-        np.maximum.at(widest, chart, np.ptp(uv[:, :, 0], axis=1))
-        long = (length > max_side) & (widest < 0.5 * length)
+        long = (chart_boxes(uv, chart, nc)[:, 0] > max_side) & (np.bincount(chart, minlength=nc) > 1)
         if not long.any():
             break
         chart, nc = _halve_u(chart, nc, uv, long)

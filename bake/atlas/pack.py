@@ -54,6 +54,16 @@ def _generate_square(vert_uv, idx, tpu, pad, target, keep):
     return None
 
 
+def _placed_as_is(raw: np.ndarray, rigid: np.ndarray, w: int, h: int) -> bool:
+    """Whether a fixed-square packing holds every chart as given: the rigid placement inside the square
+    and within a texel of xatlas's own UVs, as in its growing packings (a chart too large for the
+    square is shrunk or left outside it by xatlas, and its raster is then not where the chart goes)."""
+    side = max(w, h, 1)
+    if rigid.min() < 0.0 or rigid.max() > 1.0:
+        return False
+    return bool(np.abs(raw * np.array([w, h], float) - rigid * side).max() <= 1.0)
+
+
 def _generate(vert_uv, idx, tpu, pad, target, rotate, max_rounds, keep):
     """xatlas packings of the charts at `tpu` texels per unit, made smaller until the atlas fits
     `target` (up to `max_rounds`): (atlas, width, height, tpu, rounds). Every Atlas goes to `keep`."""
@@ -144,10 +154,10 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
             atlas, w2, h2, tpu2 = sq
             vmap, ix, out = atlas[0]
             if np.array_equal(np.asarray(vmap, np.int64)[np.asarray(ix, np.int64)], corner_vertex):
-                p2 = _rigid(np.asarray(out, np.float64)[np.asarray(ix, np.int64)], local.reshape(-1, 3, 2) * tpu2,
-                            chart, nc, w2, h2)
+                raw = np.asarray(out, np.float64)[np.asarray(ix, np.int64)]
+                p2 = _rigid(raw, local.reshape(-1, 3, 2) * tpu2, chart, nc, w2, h2)
                 rounds_all += 1
-                if _uv_area(p2) > _uv_area(packed):
+                if _placed_as_is(raw, p2, w2, h2) and _uv_area(p2) > _uv_area(packed):
                     packed, util = p2, float(np.mean(atlas.utilization))
                     gap = (2 if HALF_PAD else 1) * pad * resolution / max(w2, h2, 1)
     return packed, float(gap), util, rounds_all
