@@ -11,6 +11,8 @@ principal axis, repeatedly). Small charts are merged into a neighbour when the u
 cone, and boundary "teeth" (a face with two or three neighbours in another chart that fits its cone)
 move over, which shortens the boundaries (less padding in the atlas). Each chart is then scaled to
 the same texel density (UV area = 3D area), so only the spread within a chart shows as stretch.
+For packing, `orient_boxes` turns a chart to its smallest bounding box and `split_long` halves charts
+longer than a given side (bake.atlas.pack, bake.atlas.unwrap try both).
 Everything is deterministic (no randomness, fixed orders).
 """
 
@@ -325,13 +327,12 @@ def _project(verts, faces, fn, area, chart, nc):
 
 
 @njit(cache=True)
-def _box_angles(pts, starts, keep):
+def _box_angles(pts, starts):
     """Per chart (its points `pts[starts[c]:starts[c + 1]]`, sorted by x then y): (cos, sin) of the turn
     that lays its smallest-area bounding box axis-aligned, long side along u. The box's sides lie along
     a convex hull edge (tried in turn); a rectangle or a square then fills its box, where the principal
-    axis of a two-triangle square is its diagonal (a diamond filling half its box). The charts come
-    turned to their principal axes; they stay so unless the smallest box is below `keep` times theirs
-    (a curved chart packs as well or better so)."""
+    axis of a two-triangle square is its diagonal (a diamond filling half its box). A chart whose
+    principal axes' box is as small stays as it is."""
     nc = starts.shape[0] - 1
     cos_a = np.ones(nc)
     sin_a = np.zeros(nc)
@@ -359,7 +360,7 @@ def _box_angles(pts, starts, keep):
         u0, u1, v0, v1 = np.inf, -np.inf, np.inf, -np.inf
         for j in range(n):
             u0, u1, v0, v1 = min(u0, hull[j, 0]), max(u1, hull[j, 0]), min(v0, hull[j, 1]), max(v1, hull[j, 1])
-        best = (u1 - u0) * (v1 - v0) * keep   # the principal axes' box, kept unless clearly larger
+        best = (u1 - u0) * (v1 - v0)      # the principal axes' box, kept unless larger
         for e in range(0, n, step):
             dx, dy = hull[e + 1, 0] - hull[e, 0], hull[e + 1, 1] - hull[e, 1]
             ln = math.sqrt(dx * dx + dy * dy)
@@ -379,28 +380,17 @@ def _box_angles(pts, starts, keep):
     return cos_a, sin_a
 
 
-def orient_boxes(uv: np.ndarray, chart: np.ndarray, nc: int, keep: float = 1.0) -> np.ndarray:
+def orient_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
     """Each chart turned in its plane (no mirror) so its smallest bounding box is axis-aligned with the
     long side along u: xatlas packs the charts unrotated, by their rasters' boxes."""
     flat = uv.reshape(-1, 2)
     cid = np.repeat(chart, 3)
     order = np.lexsort((flat[:, 1], flat[:, 0], cid))
     starts = np.searchsorted(cid[order], np.arange(nc + 1))
-    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64), float(keep))
+    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64))
     c, s = co[chart][:, None], si[chart][:, None]
     x, y = uv[..., 0], uv[..., 1]
     return np.stack([c * x + s * y, -s * x + c * y], axis=-1)
-
-
-ORIENT = False           # turn each chart to its smallest bounding box here (else a packing variant does)
-ORIENT_KEEP = 0.8        # ... when that box is below this fraction of its principal axes' box
-
-
-def _final(uv: np.ndarray, chart: np.ndarray, nc: int, area: np.ndarray) -> np.ndarray:
-    """A verified charting's planar UV as packed: oriented (ORIENT) and equalised (EQUALISE)."""
-    if ORIENT:
-        uv = orient_boxes(uv, chart, nc, ORIENT_KEEP)
-    return _equalise(uv, chart, nc, area) if EQUALISE else uv
 
 
 def _split(chart, nc, uv, bad):
@@ -503,12 +493,12 @@ def verified(cg: Charting, chart: np.ndarray, nc: int, max_rounds: int = 32, bad
             continue
         bad = crossing_charts(uv, faces, fc.nbr, chart, nc)
         if not bad.any():
-            return chart, _final(uv, chart, nc, fc.area), nc, splits
+            return chart, (_equalise(uv, chart, nc, fc.area) if EQUALISE else uv), nc, splits
         splits += int(bad.sum())
         chart, nc = _split(chart, nc, uv, bad) if rnd < max_rounds else _singles(chart, nc, bad)
     chart, nc = _connected_charts(chart, cg.pairs)      # only singles and injective charts are left
     uv, _ = _project(verts, faces, fc.normal, fc.area, chart, nc)
-    return chart, _final(uv, chart, nc, fc.area), nc, splits
+    return chart, (_equalise(uv, chart, nc, fc.area) if EQUALISE else uv), nc, splits
 
 
 def chart_fill(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
@@ -569,7 +559,7 @@ def _halve_u(chart: np.ndarray, nc: int, uv: np.ndarray, bad: np.ndarray) -> tup
 
 
 def split_long(cg: Charting, chart: np.ndarray, uv: np.ndarray, nc: int, max_side: float, rounds: int = 4):
-    """Charts (oriented: long side along u) longer than `max_side` halved across their long side, and
+    """Charts (as projected: principal axis along u) longer than `max_side` halved across u, and
     again, up to `rounds` times: a chart near the atlas's side leaves the rest of its row or column
     empty (two big squares stack into a 2:1 packing, a cylinder's wall strips into a long one).
     Returns verified charts as `verified` does."""

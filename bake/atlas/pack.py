@@ -1,6 +1,8 @@
 """Packing of the fast charts with xatlas (`Atlas.add_uv_mesh`: packing only, no re-charting, no
-rotation): brute force at a capped resolution, two scale guesses side by side in forked children and
-the larger UV area kept; a child never destroys its Atlas (xatlas's destructor was seen to deadlock)."""
+mirroring): brute force at a capped resolution, a few variants (scale guess, quarter turns chosen by
+xatlas, charts turned to their smallest box) side by side in forked children and the largest UV area
+kept; a packing that is not square is packed again into a fixed square. A child never destroys its
+Atlas (xatlas's destructor was seen to deadlock)."""
 
 from __future__ import annotations
 
@@ -110,8 +112,10 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     turns a chart by swapping u and v, which mirrors it; with `rotate`, it packs once so, the charts it
     swapped are turned a quarter (a true rotation, whose box is the swapped one) and all is packed again
     without xatlas's turning: its packer stacks equal long charts into one column when none may turn.
-    Returns (per-corner UV (F, 3, 2) stretched onto [0,1]^2, gap in final texels, xatlas's utilisation,
-    rounds)."""
+    `orient`: each chart first turned to its smallest box (bake.atlas.charts.orient_boxes). A packing
+    whose sides differ by more than SQUARE_BELOW is packed again into the fixed square
+    (`_generate_square`) and kept if it covers more of it. Returns (per-corner UV (F, 3, 2) stretched
+    onto [0,1]^2, gap in final texels, xatlas's utilisation, rounds)."""
     if orient:
         uv = orient_boxes(uv, chart, nc)
     flat = np.ascontiguousarray(uv.reshape(-1, 2))
@@ -249,8 +253,9 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
     raise RuntimeError(value)
 
 
-PACK_FILLS = ((0.45, True, True), (0.45, False), (0.5, False))   # pack_xatlas_best: one packing per (fill, rotate), side by side;
-                                            # the largest UV area wins
+# pack_xatlas_best: one packing per (fill, rotate, orient), side by side, the largest UV area wins: turned
+# and oriented at 0.45, and as before this (principal axes, unturned) at 0.45 and 0.5
+PACK_FILLS = ((0.45, True, True), (0.45, False), (0.5, False))
 
 
 def _variants(fills) -> list:
@@ -284,16 +289,16 @@ def _pack_each(args, fills) -> list:
 
 def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
                      padding: int, *, fills=None, timeout: float = PACK_TIMEOUT_S):
-    """`pack_xatlas` once per packing scale guess in `fills`, in forked children at the same time (one
-    per core; bake.atlas.forked), and the packing that covers the most of the square kept (ties: the
-    first). xatlas's layout is sensitive to the scale (its chart rasters change), so two tries lift
-    the UV area by ~0.01-0.03 for the wall time of one. If no child answers, `pack_xatlas_isolated`
-    (which tries once more) with the first fill."""
+    """`pack_xatlas` once per variant in `fills` (PACK_FILLS: (fill, rotate, orient), or bare fills), in
+    forked children at the same time (one per variant; bake.atlas.forked), and the packing that covers
+    the most of the square kept (ties: the first). xatlas's layout is sensitive to the scale and the
+    charts' turns, so a few tries lift the UV area for about the wall time of the slowest. If no child
+    answers, `pack_xatlas_isolated` (which tries once more) with the first variant."""
 
     args = (uv, chart, nc, corner_vertex, resolution, padding)
     fills = _variants(PACK_FILLS if fills is None else fills)
     results = None
-    if len(chart) <= ONE_CHILD_FACES:   # a few faces: both packings in one child, one after the other
+    if len(chart) <= ONE_CHILD_FACES:   # a few faces: all packings in one child, one after the other
         kind, value = run_forked([(_pack_each, (args, tuple(fills)), {})], timeout)[0]
         results = value if kind == "ok" else None    # a child that died or hung: one child per fill below
     if results is None:

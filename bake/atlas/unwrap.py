@@ -166,8 +166,9 @@ SPLIT_BELOW = 0.55         # ... while its best packing covers less of the squar
 
 def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
     """Fast charts (bake.atlas.charts) packed by xatlas (bake.atlas.pack); checked overlap-free at `resolution`.
-    Charts longer than a fraction of the atlas's side (SPLIT_SIDES, of the side at PACK_FILL) are also
-    split and packed; the packing that covers the most of the square is kept.
+    While the best packing covers less than SPLIT_BELOW of the square, the charts split to at most a
+    fraction of the atlas's side (SPLIT_SIDES, of the side at PACK_FILL) are packed too; the packing
+    that covers the most of the square is kept.
     The timeout is checked after charting and after packing (neither is interrupted)."""
 
     t0 = time.perf_counter()
