@@ -91,7 +91,7 @@ def _generate(vert_uv, idx, tpu, pad, target, rotate, max_rounds, keep):
 
 def xatlas_module():
     """xatlas, imported where it packs (a packing child): the parent never loads it."""
-    import xatlas  # lazy: in the packing child only
+    import xatlas
     return xatlas
 
 
