@@ -108,6 +108,13 @@ def _obj_name(name: str) -> str:
 KTX2_KIND = {"normal": "normal"}   # map name -> bake.export.ktx2 kind; the other maps are "data"
 
 
+def check_texture_format(texture_format: str, fmt: str) -> None:
+    """UsageError for a texture format the output format cannot carry (KTX2 needs glTF's KHR_texture_basisu)."""
+    if fmt == "obj" and texture_format == "ktx2":
+        raise UsageError("--texture-format ktx2 is for glTF / GLB output (KHR_texture_basisu): write a .glb, "
+                         "or use png, jpeg or webp for OBJ")
+
+
 def _png_fallback(texture_format: str, fmt: str) -> bool:
     """Whether the colour is (also) a PNG: png, and a glTF's fallback under WebP or KTX2."""
     return texture_format == "png" or (texture_format in ("webp", "ktx2") and fmt != "obj")
@@ -140,9 +147,7 @@ def export_asset(geom, texture: np.ndarray, path: str | os.PathLike, *, parts=No
     path = Path(path)
     fmt = format_of(path)
     tf = texture_format
-    if fmt == "obj" and tf == "ktx2":
-        raise UsageError("--texture-format ktx2 is for glTF / GLB output (KHR_texture_basisu): write a .glb, "
-                         "or use png, jpeg or webp for OBJ")
+    check_texture_format(tf, fmt)
     if tf in ("jpeg", "webp") and coded is None:
         coded = encode(texture, tf, "colour")
     if _png_fallback(tf, fmt):

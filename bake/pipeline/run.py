@@ -175,10 +175,8 @@ def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = 
     if options.normal_convention != "gl" and export_mod.format_of(output) != "obj":
         raise UsageError(f"--normal-convention {options.normal_convention} is for OBJ output: glTF's normal maps are "
                          "always gl (green up); drop the option or write an .obj")
+    export_mod.check_texture_format(options.texture_format, export_mod.format_of(output))
     if options.texture_format == "ktx2":
-        if export_mod.format_of(output) == "obj":
-            raise UsageError("--texture-format ktx2 is for glTF / GLB output (KHR_texture_basisu): write a .glb, "
-                             "or use png, jpeg or webp for OBJ")
         ktx2_mod.node_executable()   # the encoder's Node.js, found before any work
     check_output(input_path, output, options.texture_format, parse_maps(options.maps, options.finish))
     t0 = time.perf_counter()
