@@ -11,6 +11,8 @@ principal axis, repeatedly). Small charts are merged into a neighbour when the u
 cone, and boundary "teeth" (a face with two or three neighbours in another chart that fits its cone)
 move over, which shortens the boundaries (less padding in the atlas). Each chart is then scaled to
 the same texel density (UV area = 3D area), so only the spread within a chart shows as stretch.
+For packing, `orient_boxes` turns a chart to its smallest bounding box and `split_long` halves charts
+longer than a given side (bake.atlas.pack, bake.atlas.unwrap try both).
 Everything is deterministic (no randomness, fixed orders).
 """
 
@@ -324,6 +326,73 @@ def _project(verts, faces, fn, area, chart, nc):
     return uv, cosn
 
 
+@njit(cache=True)
+def _box_angles(pts, starts):
+    """Per chart (its points `pts[starts[c]:starts[c + 1]]`, sorted by x then y): (cos, sin) of the turn
+    that lays its smallest-area bounding box axis-aligned, long side along u. The box's sides lie along
+    a convex hull edge (tried in turn); a rectangle or a square then fills its box, where the principal
+    axis of a two-triangle square is its diagonal (a diamond filling half its box). A chart whose
+    principal axes' box is as small stays as it is."""
+    nc = starts.shape[0] - 1
+    cos_a = np.ones(nc)
+    sin_a = np.zeros(nc)
+    hull = np.empty((pts.shape[0] + 1, 2))
+    for c in range(nc):
+        a, b = starts[c], starts[c + 1]
+        k = 0
+        for i in range(a, b):            # lower hull (Andrew's monotone chain)
+            while k >= 2 and ((hull[k - 1, 0] - hull[k - 2, 0]) * (pts[i, 1] - hull[k - 2, 1])
+                              - (hull[k - 1, 1] - hull[k - 2, 1]) * (pts[i, 0] - hull[k - 2, 0])) <= 0.0:
+                k -= 1
+            hull[k, 0], hull[k, 1] = pts[i, 0], pts[i, 1]
+            k += 1
+        low = k + 1
+        for i in range(b - 2, a - 1, -1):    # upper hull
+            while k >= low and ((hull[k - 1, 0] - hull[k - 2, 0]) * (pts[i, 1] - hull[k - 2, 1])
+                                - (hull[k - 1, 1] - hull[k - 2, 1]) * (pts[i, 0] - hull[k - 2, 0])) <= 0.0:
+                k -= 1
+            hull[k, 0], hull[k, 1] = pts[i, 0], pts[i, 1]
+            k += 1
+        n = k - 1                         # the last point repeats the first
+        if n < 2:
+            continue
+        step = max(1, n // 256)           # a hull of thousands of points: 256 of its edges are enough
+        u0, u1, v0, v1 = np.inf, -np.inf, np.inf, -np.inf
+        for j in range(n):
+            u0, u1, v0, v1 = min(u0, hull[j, 0]), max(u1, hull[j, 0]), min(v0, hull[j, 1]), max(v1, hull[j, 1])
+        best = (u1 - u0) * (v1 - v0)      # the principal axes' box, kept unless larger
+        for e in range(0, n, step):
+            dx, dy = hull[e + 1, 0] - hull[e, 0], hull[e + 1, 1] - hull[e, 1]
+            ln = math.sqrt(dx * dx + dy * dy)
+            if ln == 0.0:
+                continue
+            co, si = dx / ln, dy / ln
+            u0, u1, v0, v1 = np.inf, -np.inf, np.inf, -np.inf
+            for j in range(n):
+                u = co * hull[j, 0] + si * hull[j, 1]
+                v = -si * hull[j, 0] + co * hull[j, 1]
+                u0, u1, v0, v1 = min(u0, u), max(u1, u), min(v0, v), max(v1, v)
+            if (u1 - u0) * (v1 - v0) < best * (1.0 - 1e-9):
+                best = (u1 - u0) * (v1 - v0)
+                if v1 - v0 > u1 - u0:     # long side along u
+                    co, si = -si, co
+                cos_a[c], sin_a[c] = co, si
+    return cos_a, sin_a
+
+
+def orient_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
+    """Each chart turned in its plane (no mirror) so its smallest bounding box is axis-aligned with the
+    long side along u: xatlas packs the charts unrotated, by their rasters' boxes."""
+    flat = uv.reshape(-1, 2)
+    cid = np.repeat(chart, 3)
+    order = np.lexsort((flat[:, 1], flat[:, 0], cid))
+    starts = np.searchsorted(cid[order], np.arange(nc + 1))
+    co, si = _box_angles(np.ascontiguousarray(flat[order]), starts.astype(np.int64))
+    c, s = co[chart][:, None], si[chart][:, None]
+    x, y = uv[..., 0], uv[..., 1]
+    return np.stack([c * x + s * y, -s * x + c * y], axis=-1)
+
+
 def _split(chart, nc, uv, bad):
     """Split every bad chart in two at the median of its faces' centroids along its principal (u) axis."""
     chart = chart.copy()
@@ -457,6 +526,51 @@ def split_sparse(cg: Charting, chart: np.ndarray, uv: np.ndarray, nc: int, round
             break
         chart, uv, nc, k = verified(cg, chart, nc, bad=bad.astype(np.uint8))
         splits += k
+    return chart, uv, nc, splits
+
+
+def chart_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
+    """Per chart: the (width, height) of its points' axis-aligned bounding box."""
+    flat = uv.reshape(-1, 2)
+    cid = np.repeat(chart, 3)
+    lo = np.full((nc, 2), np.inf)
+    hi = np.full((nc, 2), -np.inf)
+    np.minimum.at(lo, cid, flat)
+    np.maximum.at(hi, cid, flat)
+    return hi - lo
+
+
+def _halve_u(chart: np.ndarray, nc: int, uv: np.ndarray, bad: np.ndarray) -> tuple[np.ndarray, int]:
+    """Every bad chart cut in two across its u axis at the middle of its box (by face centroid; at the
+    median centroid if the middle leaves one side empty)."""
+    chart = chart.copy()
+    cen = uv[:, :, 0].mean(axis=1)
+    for c in np.flatnonzero(bad):
+        sel = np.flatnonzero(chart == c)
+        x = cen[sel]
+        cut = 0.5 * (uv[sel, :, 0].min() + uv[sel, :, 0].max())
+        far = x > cut
+        if far.all() or not far.any():
+            far = x > np.median(x)
+        if far.any() and not far.all():
+            chart[sel[far]] = nc
+            nc += 1
+    return chart, nc
+
+
+def split_long(cg: Charting, chart: np.ndarray, uv: np.ndarray, nc: int, max_side: float, rounds: int = 4):
+    """Charts (as projected: principal axis along u) longer than `max_side` halved across u, and
+    again, up to `rounds` times: a chart near the atlas's side leaves the rest of its row or column
+    empty (two big squares stack into a 2:1 packing, a cylinder's wall strips into a long one).
+    Returns verified charts as `verified` does."""
+    splits = 0
+    for _ in range(rounds):
+        long = (chart_boxes(uv, chart, nc)[:, 0] > max_side) & (np.bincount(chart, minlength=nc) > 1)
+        if not long.any():
+            break
+        chart, nc = _halve_u(chart, nc, uv, long)
+        chart, uv, nc, k = verified(cg, chart, nc)
+        splits += int(long.sum()) + k
     return chart, uv, nc, splits
 
 

@@ -1,6 +1,8 @@
 """Packing of the fast charts with xatlas (`Atlas.add_uv_mesh`: packing only, no re-charting, no
-rotation): brute force at a capped resolution, two scale guesses side by side in forked children and
-the larger UV area kept; a child never destroys its Atlas (xatlas's destructor was seen to deadlock)."""
+mirroring): brute force at a capped resolution, a few variants (scale guess, quarter turns chosen by
+xatlas, charts turned to their smallest box) side by side in forked children and the largest UV area
+kept; a packing that is not square is packed again into a fixed square. A child never destroys its
+Atlas (xatlas's destructor was seen to deadlock)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
+from bake.atlas.charts import orient_boxes
 from bake.atlas.forked import run_forked
 from bake.atlas.stretch import uv_areas
 
@@ -26,53 +29,142 @@ def chart_vertices(chart: np.ndarray, faces: np.ndarray, nverts: int):
     return uniq, inv.reshape(-1, 3)
 
 
-def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
-                padding: int, *, scale: int | None = None, fill: float = PACK_FILL, max_rounds: int = 4):
-    """Pack the charts' planar coordinates with xatlas (`Atlas.add_uv_mesh`, no re-charting, no rotation,
-    so no chart is mirrored). Returns (per-corner UV (F, 3, 2) stretched onto [0,1]^2, gap in final
-    texels, xatlas's utilisation, rounds)."""
-    import xatlas  # in the packing child only: the parent never loads xatlas
+SQUARE_BELOW = 0.95   # pack_xatlas: a packing whose short side is under this fraction of its long one ...
+SQUARE_TRIES = 3      # ... is packed again into a fixed square, scaled to fill it, smaller until it fits
 
-    flat = uv.reshape(-1, 2)
+
+def _generate_square(vert_uv, idx, tpu, pad, target, keep):
+    """The charts packed into a fixed `target` square (xatlas `resolution`: a chart that would cross
+    its side wraps to the next row or column, so the packing fills the square), at `tpu`, 4 % smaller
+    per try until one atlas holds them all: (atlas, width, height, tpu), or None."""
+    for _ in range(SQUARE_TRIES):
+        atlas = xatlas_module().Atlas()
+        keep.append(atlas)
+        atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
+        po = xatlas_module().PackOptions()
+        po.resolution = int(target)
+        po.padding = pad
+        po.bilinear = False
+        po.texels_per_unit = 1.0
+        po.rotate_charts = False
+        po.rotate_charts_to_axis = False
+        po.bruteForce = BRUTE_FORCE
+        atlas.generate(xatlas_module().ChartOptions(), po)
+        if int(atlas.atlas_count) == 1:
+            return atlas, int(atlas.width), int(atlas.height), tpu
+        tpu *= 0.96
+    return None
+
+
+def _placed_as_is(raw: np.ndarray, rigid: np.ndarray, w: int, h: int) -> bool:
+    """Whether a fixed-square packing holds every chart as given: the rigid placement inside the square
+    and within a texel of xatlas's own UVs, as in its growing packings (a chart too large for the
+    square is shrunk or left outside it by xatlas, and its raster is then not where the chart goes)."""
+    side = max(w, h, 1)
+    if rigid.min() < 0.0 or rigid.max() > 1.0:
+        return False
+    return bool(np.abs(raw * np.array([w, h], float) - rigid * side).max() <= 1.0)
+
+
+def _generate(vert_uv, idx, tpu, pad, target, rotate, max_rounds, keep):
+    """xatlas packings of the charts at `tpu` texels per unit, made smaller until the atlas fits
+    `target` (up to `max_rounds`): (atlas, width, height, tpu, rounds). Every Atlas goes to `keep`."""
+    for rounds in range(1, max_rounds + 1):
+        atlas = xatlas_module().Atlas()
+        keep.append(atlas)
+        atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
+        po = xatlas_module().PackOptions()
+        po.resolution = 0           # one atlas, grown as needed; its size tells whether the gap holds
+        po.padding = pad
+        po.bilinear = False          # the gap is `pad` texels between conservative chart rasters
+        po.texels_per_unit = 1.0
+        po.rotate_charts = rotate    # xatlas "rotates" by swapping u and v: a mirror (see pack_xatlas)
+        po.rotate_charts_to_axis = False
+        po.bruteForce = BRUTE_FORCE
+        atlas.generate(xatlas_module().ChartOptions(), po)
+        w, h = int(atlas.width), int(atlas.height)
+        if max(w, h) <= target or rounds == max_rounds:
+            return atlas, w, h, tpu, rounds
+        tpu *= target / max(w, h) * 0.98
+    raise AssertionError("unreachable")
+
+
+def xatlas_module():
+    """xatlas, imported where it packs (a packing child): the parent never loads it."""
+    import xatlas  # lazy: in the packing child only
+    return xatlas
+
+
+def _swapped(out: np.ndarray, local: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
+    """Per chart: whether xatlas swapped its u and v (its packed faces' signed area has the other sign)."""
+    def signed(q):
+        return (q[:, 1, 0] - q[:, 0, 0]) * (q[:, 2, 1] - q[:, 0, 1]) - (q[:, 2, 0] - q[:, 0, 0]) * (q[:, 1, 1] - q[:, 0, 1])
+    return np.bincount(chart, weights=signed(out) * signed(local), minlength=nc) < 0
+
+
+ROTATE = True   # pack_xatlas: let xatlas choose which charts to turn (see there)
+
+
+def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
+                padding: int, *, scale: int | None = None, fill: float = PACK_FILL, max_rounds: int = 4,
+                rotate: bool | None = None, orient: bool = False):
+    """Pack the charts' planar coordinates with xatlas (`Atlas.add_uv_mesh`, no re-charting). xatlas
+    turns a chart by swapping u and v, which mirrors it; with `rotate`, it packs once so, the charts it
+    swapped are turned a quarter (a true rotation, whose box is the swapped one) and all is packed again
+    without xatlas's turning: its packer stacks equal long charts into one column when none may turn.
+    `orient`: each chart first turned to its smallest box (bake.atlas.charts.orient_boxes). A packing
+    whose sides differ by more than SQUARE_BELOW is packed again into the fixed square
+    (`_generate_square`) and kept if it covers more of it. Returns (per-corner UV (F, 3, 2) stretched
+    onto [0,1]^2, gap in final texels, xatlas's utilisation, rounds)."""
+    if orient:
+        uv = orient_boxes(uv, chart, nc)
+    flat = np.ascontiguousarray(uv.reshape(-1, 2))
     cid = np.repeat(chart, 3)
-    lo, hi = _chart_boxes(np.ascontiguousarray(flat), cid, nc)
-    step = float((hi - lo).max()) * 1.25 + 1e-12
-    local = flat - lo[cid]
-    local[:, 0] += cid * step       # charts apart in the input: xatlas must not see two charts as one
     total = float(uv_areas(uv).sum())
     scale = int(scale) if scale else max(1, -(-int(resolution) // PACK_RES))
     target = max(16, int(resolution) // scale)
     pad = -(-int(padding) // (2 * scale)) if HALF_PAD else -(-int(padding) // scale)
     nv = int(corner_vertex.max()) + 1
-    vert_uv = np.zeros((nv, 2))
-    vert_uv[corner_vertex.reshape(-1)] = local
     idx = np.ascontiguousarray(corner_vertex, np.uint32)
     tpu = math.sqrt(fill * target * target / max(total, 1e-300))
     keep = []      # every Atlas stays alive: xatlas::Destroy can deadlock joining its task threads
-    for rounds in range(1, max_rounds + 1):
-        atlas = xatlas.Atlas()
-        keep.append(atlas)
-        atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
-        po = xatlas.PackOptions()
-        po.resolution = 0           # one atlas, grown as needed; its size tells whether the gap holds
-        po.padding = pad
-        po.bilinear = False          # the gap is `pad` texels between conservative chart rasters
-        po.texels_per_unit = 1.0
-        po.rotate_charts = False
-        po.rotate_charts_to_axis = False
-        po.bruteForce = BRUTE_FORCE
-        atlas.generate(xatlas.ChartOptions(), po)
-        w, h = int(atlas.width), int(atlas.height)
-        if max(w, h) <= target or rounds == max_rounds:
-            break
-        tpu *= target / max(w, h) * 0.98
-    vmap, ix, out = atlas[0]
-    packed = np.asarray(out, np.float64)[np.asarray(ix, np.int64)]      # (F, 3, 2), normalised by w, h
-    if not np.array_equal(np.asarray(vmap, np.int64)[np.asarray(ix, np.int64)], corner_vertex):
-        raise RuntimeError("xatlas reordered the charts' vertices")
+    passes = (True, False) if (ROTATE if rotate is None else rotate) else (False,)
+    rounds_all = 0
+    for turn in passes:
+        lo, hi = _chart_boxes(flat, cid, nc)
+        step = float((hi - lo).max()) * 1.25 + 1e-12
+        local = flat - lo[cid]
+        local[:, 0] += cid * step       # charts apart in the input: xatlas must not see two charts as one
+        vert_uv = np.zeros((nv, 2))
+        vert_uv[corner_vertex.reshape(-1)] = local
+        atlas, w, h, tpu, rounds = _generate(vert_uv, idx, tpu, pad, target, turn, max_rounds, keep)
+        rounds_all += rounds
+        vmap, ix, out = atlas[0]
+        packed = np.asarray(out, np.float64)[np.asarray(ix, np.int64)]      # (F, 3, 2), normalised by w, h
+        if not np.array_equal(np.asarray(vmap, np.int64)[np.asarray(ix, np.int64)], corner_vertex):
+            raise RuntimeError("xatlas reordered the charts' vertices")
+        if turn:
+            quarter = _swapped(packed, local.reshape(-1, 3, 2), chart, nc)[cid]
+            if not quarter.any():
+                break                   # xatlas turned nothing: this packing is the one
+            flat = np.where(quarter[:, None], np.column_stack([-flat[:, 1], flat[:, 0]]), flat)
     packed = _rigid(packed, local.reshape(-1, 3, 2) * tpu, chart, nc, w, h)
     gap = (2 if HALF_PAD else 1) * pad * resolution / max(w, h, 1)
-    return packed, float(gap), float(np.mean(atlas.utilization)), rounds
+    util = float(np.mean(atlas.utilization))
+    if min(w, h) < SQUARE_BELOW * max(w, h):
+        sq = _generate_square(vert_uv, idx, tpu * math.sqrt(target * target / max(w * h, 1)) * 0.98, pad, target,
+                              keep)
+        if sq is not None:
+            atlas, w2, h2, tpu2 = sq
+            vmap, ix, out = atlas[0]
+            if np.array_equal(np.asarray(vmap, np.int64)[np.asarray(ix, np.int64)], corner_vertex):
+                raw = np.asarray(out, np.float64)[np.asarray(ix, np.int64)]
+                p2 = _rigid(raw, local.reshape(-1, 3, 2) * tpu2, chart, nc, w2, h2)
+                rounds_all += 1
+                if _placed_as_is(raw, p2, w2, h2) and _uv_area(p2) > _uv_area(packed):
+                    packed, util = p2, float(np.mean(atlas.utilization))
+                    gap = (2 if HALF_PAD else 1) * pad * resolution / max(w2, h2, 1)
+    return packed, float(gap), util, rounds_all
 
 
 @njit(cache=True)
@@ -161,7 +253,18 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
     raise RuntimeError(value)
 
 
-PACK_FILLS = (0.45, 0.5)   # pack_xatlas_best: one packing per fill, side by side; the largest UV area wins
+# pack_xatlas_best: one packing per (fill, rotate, orient), side by side, the largest UV area wins: turned
+# and oriented at 0.45, and as before this (principal axes, unturned) at 0.45 and 0.5
+PACK_FILLS = ((0.45, True, True), (0.45, False), (0.5, False))
+
+
+def _variants(fills) -> list:
+    """Packing variants as (fill, rotate, orient): a bare fill rotates as ROTATE says, orients not."""
+    out = []
+    for f in fills:
+        f = (f,) if np.isscalar(f) else tuple(f)
+        out.append((float(f[0]), bool(f[1]) if len(f) > 1 else ROTATE, bool(f[2]) if len(f) > 2 else False))
+    return out
 
 
 def _uv_area(packed: np.ndarray) -> float:
@@ -173,32 +276,33 @@ ONE_CHILD_FACES = 4096   # pack_xatlas_best: up to this many faces, the packings
 
 
 def _pack_each(args, fills) -> list:
-    """[("ok", pack_xatlas(*args, fill=f)) | ("error", text) for f in fills], one after the other (in one
+    """[("ok", pack_xatlas(*args, fill=f, rotate=r)) | ("error", text) for f, r in fills], one after the other (in one
     child: for a small mesh a second fork costs about what a packing does, 20-30 ms)."""
     out = []
-    for f in fills:
+    for f, rot, ori in fills:
         try:
-            out.append(("ok", pack_xatlas(*args, fill=float(f))))
+            out.append(("ok", pack_xatlas(*args, fill=f, rotate=rot, orient=ori)))
         except Exception as exc:  # noqa: BLE001 - reported as run_forked reports a child's error
             out.append(("error", f"{type(exc).__name__}: {exc}"))
     return out
 
 
 def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
-                     padding: int, *, fills=PACK_FILLS, timeout: float = PACK_TIMEOUT_S):
-    """`pack_xatlas` once per packing scale guess in `fills`, in forked children at the same time (one
-    per core; bake.atlas.forked), and the packing that covers the most of the square kept (ties: the
-    first). xatlas's layout is sensitive to the scale (its chart rasters change), so two tries lift
-    the UV area by ~0.01-0.03 for the wall time of one. If no child answers, `pack_xatlas_isolated`
-    (which tries once more) with the first fill."""
+                     padding: int, *, fills=None, timeout: float = PACK_TIMEOUT_S):
+    """`pack_xatlas` once per variant in `fills` (PACK_FILLS: (fill, rotate, orient), or bare fills), in
+    forked children at the same time (one per variant; bake.atlas.forked), and the packing that covers
+    the most of the square kept (ties: the first). xatlas's layout is sensitive to the scale and the
+    charts' turns, so a few tries lift the UV area for about the wall time of the slowest. If no child
+    answers, `pack_xatlas_isolated` (which tries once more) with the first variant."""
 
     args = (uv, chart, nc, corner_vertex, resolution, padding)
+    fills = _variants(PACK_FILLS if fills is None else fills)
     results = None
-    if len(chart) <= ONE_CHILD_FACES:   # a few faces: both packings in one child, one after the other
+    if len(chart) <= ONE_CHILD_FACES:   # a few faces: all packings in one child, one after the other
         kind, value = run_forked([(_pack_each, (args, tuple(fills)), {})], timeout)[0]
         results = value if kind == "ok" else None    # a child that died or hung: one child per fill below
     if results is None:
-        results = run_forked([(pack_xatlas, args, {"fill": float(f)}) for f in fills], timeout)
+        results = run_forked([(pack_xatlas, args, {"fill": f, "rotate": r, "orient": o}) for f, r, o in fills], timeout)
     best = None
     for kind, value in results:
         if kind == "ok" and (best is None or _uv_area(value[0]) > _uv_area(best[0])):
@@ -206,5 +310,5 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     if best is None:
         if all(kind == "error" and value.startswith("no answer") for kind, value in results):
             raise RuntimeError(f"xatlas packing did not answer within {timeout:g} s")
-        return pack_xatlas_isolated(*args, fill=float(fills[0]), timeout=timeout)
+        return pack_xatlas_isolated(*args, fill=fills[0][0], rotate=fills[0][1], orient=fills[0][2], timeout=timeout)
     return best

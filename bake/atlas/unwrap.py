@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bake.atlas.charts import charting_of, make_charts, verified
+from bake.atlas.charts import charting_of, make_charts, split_long, verified
 from bake.atlas.overlaps import overlapping_faces
-from bake.atlas.pack import PACK_TIMEOUT_S, chart_vertices, pack_xatlas_best
+from bake.atlas.pack import PACK_FILL, PACK_TIMEOUT_S, chart_vertices, pack_xatlas_best
 from bake.atlas.stretch import uv_areas, uv_stats
 from bake.errors import UsageError, WoodbakeError
 from bake.mesh.load import MeshData
@@ -137,8 +137,38 @@ def _timed_out(mesh: MeshData, timeout: float, t0: float) -> None:
                             "raise --unwrap-timeout, simplify the mesh, or bake its own UVs with --uv keep")
 
 
+def _pack_charts(mesh: MeshData, cg, chart, planar, nc, resolution, padding, timeout, t0):
+    """The charts packed, overlaps split off and packed again (OVERLAP_ROUNDS): (atlas vertices' source
+    vertex, faces, UV, chart count, xatlas utilisation, gap)."""
+    wfaces = cg.faces
+    for rnd in range(OVERLAP_ROUNDS + 1):
+        if not np.all(uv_areas(planar) > 0):
+            raise RuntimeError("a chart's projection has a triangle of no area")
+        _keys, cv = chart_vertices(chart, wfaces, len(cg.verts))
+        left = max(1.0, timeout - (time.perf_counter() - t0))    # the packing children are killed when time is up
+        packed, gap, util, _rounds = pack_xatlas_best(planar, chart, nc, cv, resolution, padding,
+                                                      timeout=min(PACK_TIMEOUT_S, left))
+        _timed_out(mesh, timeout, t0)
+        sv, faces, uv = _split_atlas(mesh, cv, packed)
+        if not uv_overlaps(uv, faces, resolution):
+            return sv, faces, uv, nc, util, gap
+        # a chart folds over itself without a boundary crossing (a scan's wrinkle: a one-ring wrapping
+        # twice round its vertex): the faces that overlap become charts of their own, and all is packed again
+        if rnd == OVERLAP_ROUNDS:
+            raise RuntimeError("fast charts overlap")
+        chart, planar, nc, _ = verified(cg, chart, nc, alone=overlapping_faces(packed, resolution))
+    raise AssertionError("unreachable")
+
+
+SPLIT_SIDES = (0.5, 0.3)   # unwrap_fast also packs the charts split to at most these fractions of the atlas side ...
+SPLIT_BELOW = 0.55         # ... while its best packing covers less of the square than this
+
+
 def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
     """Fast charts (bake.atlas.charts) packed by xatlas (bake.atlas.pack); checked overlap-free at `resolution`.
+    While the best packing covers less than SPLIT_BELOW of the square, the charts split to at most a
+    fraction of the atlas's side (SPLIT_SIDES, of the side at PACK_FILL) are packed too; the packing
+    that covers the most of the square is kept.
     The timeout is checked after charting and after packing (neither is interrupted)."""
 
     t0 = time.perf_counter()
@@ -147,22 +177,24 @@ def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = 
     chart, planar, nc, _splits = make_charts(welded, wfaces, cg=cg)
     _timed_out(mesh, timeout, t0)
     t1 = time.perf_counter()
-    for rnd in range(OVERLAP_ROUNDS + 1):
-        if not np.all(uv_areas(planar) > 0):
-            raise RuntimeError("a chart's projection has a triangle of no area")
-        _keys, cv = chart_vertices(chart, wfaces, len(welded))
-        left = max(1.0, timeout - (time.perf_counter() - t0))    # the packing children are killed when time is up
-        packed, gap, util, _rounds = pack_xatlas_best(planar, chart, nc, cv, resolution, padding,
-                                                      timeout=min(PACK_TIMEOUT_S, left))
-        _timed_out(mesh, timeout, t0)
-        sv, faces, uv = _split_atlas(mesh, cv, packed)
-        if not uv_overlaps(uv, faces, resolution):
+    side = math.sqrt(float(uv_areas(planar).sum()) / PACK_FILL)
+    best, best_area, seen = None, -1.0, set()
+    for frac in (None, *SPLIT_SIDES):
+        if frac is not None and best_area >= SPLIT_BELOW:
             break
-        # a chart folds over itself without a boundary crossing (a scan's wrinkle: a one-ring wrapping
-        # twice round its vertex): the faces that overlap become charts of their own, and all is packed again
-        if rnd == OVERLAP_ROUNDS:
-            raise RuntimeError("fast charts overlap")
-        chart, planar, nc, _ = verified(cg, chart, nc, alone=overlapping_faces(packed, resolution))
+        if frac is not None:
+            c2, p2, n2, _ = split_long(cg, chart, planar, nc, frac * side)
+            if n2 in seen:
+                continue                 # nothing (more) to split
+            cand = (c2, p2, n2)
+        else:
+            cand = (chart, planar, nc)
+        seen.add(cand[2])
+        out = _pack_charts(mesh, cg, *cand, resolution, padding, timeout, t0)
+        area = float(uv_areas(out[2][out[1]]).sum())
+        if area > best_area:
+            best, best_area = out, area
+    sv, faces, uv, nc, util, gap = best
     return _with_stats(Atlas(vertices=mesh.vertices[sv], faces=faces, normals=mesh.normals[sv], uv=uv,
                              source_vertex=sv, charts=int(nc), utilization=util, gap_px=gap, method="xatlas",
                              charting="fast", charting_s=t1 - t0, packing_s=time.perf_counter() - t1))

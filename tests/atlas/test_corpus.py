@@ -2,8 +2,9 @@
 charted by the fast charts (no fallback, no note), overlap-free, stretch p95 <= 1.35, UV area >= 0.45
 (at 512^2 with padding 2: the gap-to-square ratio of 2048^2 with the default padding 8). Meshes that
 are known to miss the UV-area bar are xfails naming why (they pass once they meet it). Skips without
-../shared. The subset keeps the test to about half a minute: CAD (STL), scans, soups, glTF scenes,
-low-poly; the whole corpus is benchmarks/corpus.py's."""
+../shared. The subset keeps the test to under a minute: CAD (STL), scans, soups, glTF scenes,
+low-poly, a plate of two big faces, a cube of many small ones, a round part of long wall strips; the
+whole corpus is benchmarks/corpus.py's."""
 
 from __future__ import annotations
 
@@ -19,9 +20,10 @@ from bake.texel.raster import uv_overlaps
 CORPUS = SHARED / "corpus"
 SUBSET = ["box.STL", "cylinder.stl", "bunny.ply", "boolean.glb", "fandisk.obj", "featuretype.STL", "Duck.glb",
           "target.obj", "monkey.glb", "7_8ths_cube.stl", "plate_holes.STL", "angle_block.STL", "cube.glb",
-          "pins.glb", "negative_indices.obj", "soup.stl", "idler_riser.STL", "quadknot.obj"]
-LOW_AREA = {"chair_model.obj": "thin rails cut by hard edges into hundreds of sparse charts",
-            "fixed_top.ply": "many small CAD facets between hard edges"}
+          "pins.glb", "negative_indices.obj", "soup.stl", "idler_riser.STL", "quadknot.obj", "fixed_top.ply",
+          "testplate.glb", "20mm-xyz-cube.stl", "round.stl"]
+LOW_AREA = {"chair_model.obj": "hundreds of curved rail strips under a texel wide at the packing's scale, cut by "
+                               "hard edges: gutters take most of the square"}
 RES, PAD = 512, 2
 
 
