@@ -260,16 +260,20 @@ def uv_seams(mesh) -> list[tuple]:
     return out
 
 
-def seam_rms(out) -> float:
-    """RMS (8-bit sRGB in [0, 1]) of the difference of the two sides' lookups along every UV seam of a bake."""
+def seam_rms(out, trim: float = 0.0) -> float:
+    """RMS (8-bit sRGB in [0, 1]) of the difference of the two sides' lookups along every UV seam of a bake,
+    without its largest `trim` share of seam points (a point on a ring edge sharper than a texel differs by
+    half the edge's contrast under any filter: one such point of hundreds would decide the RMS)."""
     mesh, texture = load_baked(out)
     uv = mesh.visual.uv
     pairs = [(uv[[a0, a1]], uv[[b0, b1]]) for a0, a1, _, _, b0, b1, _, _ in uv_seams(mesh)]
     assert len(pairs) > 10
     t = np.linspace(0.02, 0.98, 25)[:, None]
-    diffs = [srgb_encode(texture_lookup(texture, a[0] + t * (a[1] - a[0])))
-             - srgb_encode(texture_lookup(texture, b[0] + t * (b[1] - b[0]))) for a, b in pairs]
-    return float(np.sqrt(np.mean(np.concatenate(diffs) ** 2)))
+    diffs = np.concatenate([srgb_encode(texture_lookup(texture, a[0] + t * (a[1] - a[0])))
+                            - srgb_encode(texture_lookup(texture, b[0] + t * (b[1] - b[0]))) for a, b in pairs])
+    sq = np.sort(np.sum(diffs ** 2, axis=1))
+    sq = sq[:len(sq) - int(trim * len(sq))]
+    return float(np.sqrt(np.mean(sq) / diffs.shape[1]))
 
 
 def bake_small(folder: Path, src, name: str = "a.glb", **options) -> tuple[Path, dict]:

@@ -7,6 +7,8 @@ Atlas (xatlas's destructor was seen to deadlock)."""
 from __future__ import annotations
 
 import math
+import os
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -107,14 +109,14 @@ ROTATE = True   # pack_xatlas: let xatlas choose which charts to turn (see there
 
 def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
                 padding: int, *, scale: int | None = None, fill: float = PACK_FILL, max_rounds: int = 4,
-                rotate: bool | None = None, orient: bool = False):
+                rotate: bool | None = None, orient: bool = False, square: bool = False):
     """Pack the charts' planar coordinates with xatlas (`Atlas.add_uv_mesh`, no re-charting). xatlas
     turns a chart by swapping u and v, which mirrors it; with `rotate`, it packs once so, the charts it
     swapped are turned a quarter (a true rotation, whose box is the swapped one) and all is packed again
     without xatlas's turning: its packer stacks equal long charts into one column when none may turn.
-    `orient`: each chart first turned to its smallest box (bake.atlas.charts.orient_boxes). A packing
-    whose sides differ by more than SQUARE_BELOW is packed again into the fixed square
-    (`_generate_square`) and kept if it covers more of it. Returns (per-corner UV (F, 3, 2) stretched
+    `orient`: each chart first turned to its smallest box (bake.atlas.charts.orient_boxes). With
+    `square`, a packing whose sides differ by more than SQUARE_BELOW is packed again into the fixed
+    square (`_generate_square`) and kept if it covers more of it. Returns (per-corner UV (F, 3, 2) stretched
     onto [0,1]^2, gap in final texels, xatlas's utilisation, rounds)."""
     if orient:
         uv = orient_boxes(uv, chart, nc)
@@ -151,7 +153,7 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     packed = _rigid(packed, local.reshape(-1, 3, 2) * tpu, chart, nc, w, h)
     gap = (2 if HALF_PAD else 1) * pad * resolution / max(w, h, 1)
     util = float(np.mean(atlas.utilization))
-    if min(w, h) < SQUARE_BELOW * max(w, h):
+    if square and min(w, h) < SQUARE_BELOW * max(w, h):
         sq = _generate_square(vert_uv, idx, tpu * math.sqrt(target * target / max(w * h, 1)) * 0.98, pad, target,
                               keep)
         if sq is not None:
@@ -253,18 +255,25 @@ def pack_xatlas_isolated(*args, timeout: float = PACK_TIMEOUT_S, **kw):
     raise RuntimeError(value)
 
 
-# pack_xatlas_best: one packing per (fill, rotate, orient), side by side, the largest UV area wins: turned
-# and oriented at 0.45, and as before this (principal axes, unturned) at 0.45 and 0.5
-PACK_FILLS = ((0.45, True, True), (0.45, False), (0.5, False))
+class Variant(NamedTuple):
+    """One way pack_xatlas_best packs: the scale guess, xatlas's turns, the smallest boxes, the square repacking."""
+    fill: float
+    rotate: bool = ROTATE
+    orient: bool = False
+    square: bool = False
+
+
+# pack_xatlas_best: one packing per variant, side by side (one per core), the largest UV area wins: turned,
+# oriented and squared at 0.45, and as before this (principal axes, unturned, as xatlas grew it) at 0.5. Over
+# the corpus at 2048² the first wins 60 % of the packings; a third variant (unturned at 0.45) lifted the
+# median UV area by 0.002 at a third more time. The square repacking brute-forces a full square (0.3 s
+# for a cube's 6 charts): the first variant only.
+PACK_FILLS = (Variant(0.45, True, True, True), Variant(0.5, False))
 
 
 def _variants(fills) -> list:
-    """Packing variants as (fill, rotate, orient): a bare fill rotates as ROTATE says, orients not."""
-    out = []
-    for f in fills:
-        f = (f,) if np.isscalar(f) else tuple(f)
-        out.append((float(f[0]), bool(f[1]) if len(f) > 1 else ROTATE, bool(f[2]) if len(f) > 2 else False))
-    return out
+    """Packing variants: a Variant, a tuple of its fields, or a bare fill."""
+    return [Variant(*((f,) if np.isscalar(f) else tuple(f))) for f in fills]
 
 
 def _uv_area(packed: np.ndarray) -> float:
@@ -272,16 +281,24 @@ def _uv_area(packed: np.ndarray) -> float:
     return float(uv_areas(packed).sum())
 
 
-ONE_CHILD_FACES = 4096   # pack_xatlas_best: up to this many faces, the packings share one child
+ONE_CHILD_FACES = 4096   # pack_xatlas_best: up to this many faces, the packings share one child per core
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:   # not on Linux
+        return os.cpu_count() or 1
 
 
 def _pack_each(args, fills) -> list:
-    """[("ok", pack_xatlas(*args, fill=f, rotate=r)) | ("error", text) for f, r in fills], one after the other (in one
+    """[("ok", pack_xatlas(*args, **variant)) | ("error", text) for each variant of fills], one after the other (in one
     child: for a small mesh a second fork costs about what a packing does, 20-30 ms)."""
     out = []
-    for f, rot, ori in fills:
+    for v in fills:
         try:
-            out.append(("ok", pack_xatlas(*args, fill=f, rotate=rot, orient=ori)))
+            out.append(("ok", pack_xatlas(*args, **v._asdict())))
         except Exception as exc:  # noqa: BLE001 - reported as run_forked reports a child's error
             out.append(("error", f"{type(exc).__name__}: {exc}"))
     return out
@@ -289,7 +306,7 @@ def _pack_each(args, fills) -> list:
 
 def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, resolution: int,
                      padding: int, *, fills=None, timeout: float = PACK_TIMEOUT_S):
-    """`pack_xatlas` once per variant in `fills` (PACK_FILLS: (fill, rotate, orient), or bare fills), in
+    """`pack_xatlas` once per variant in `fills` (PACK_FILLS; Variants, their tuples or bare fills), in
     forked children at the same time (one per variant; bake.atlas.forked), and the packing that covers
     the most of the square kept (ties: the first). xatlas's layout is sensitive to the scale and the
     charts' turns, so a few tries lift the UV area for about the wall time of the slowest. If no child
@@ -298,11 +315,16 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     args = (uv, chart, nc, corner_vertex, resolution, padding)
     fills = _variants(PACK_FILLS if fills is None else fills)
     results = None
-    if len(chart) <= ONE_CHILD_FACES:   # a few faces: all packings in one child, one after the other
-        kind, value = run_forked([(_pack_each, (args, tuple(fills)), {})], timeout)[0]
-        results = value if kind == "ok" else None    # a child that died or hung: one child per fill below
+    if len(chart) <= ONE_CHILD_FACES:   # a few faces: the packings shared by one child per core, each in turn
+        k = max(1, min(len(fills), _cores()))
+        answers = run_forked([(_pack_each, (args, tuple(fills[i::k])), {}) for i in range(k)], timeout)
+        if all(kind == "ok" for kind, _ in answers):
+            results = [None] * len(fills)
+            for i, (_, value) in enumerate(answers):
+                results[i::k] = value
+        # else a child that died or hung: one child per variant below
     if results is None:
-        results = run_forked([(pack_xatlas, args, {"fill": f, "rotate": r, "orient": o}) for f, r, o in fills], timeout)
+        results = run_forked([(pack_xatlas, args, v._asdict()) for v in fills], timeout)
     best = None
     for kind, value in results:
         if kind == "ok" and (best is None or _uv_area(value[0]) > _uv_area(best[0])):
@@ -310,5 +332,5 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     if best is None:
         if all(kind == "error" and value.startswith("no answer") for kind, value in results):
             raise RuntimeError(f"xatlas packing did not answer within {timeout:g} s")
-        return pack_xatlas_isolated(*args, fill=fills[0][0], rotate=fills[0][1], orient=fills[0][2], timeout=timeout)
+        return pack_xatlas_isolated(*args, **fills[0]._asdict(), timeout=timeout)
     return best

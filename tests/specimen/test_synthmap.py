@@ -506,7 +506,7 @@ def filter_bakes(tmp_path_factory):
                                                          grain="whole", resolution=1024, samples=4, filter=f, enlarge="synthesize",
                                                          uv="unwrap", padding=pad, seed=2))
         assert s["specimen"]["enlarge_method"] == "synthesize" and s["specimen"]["enlarge"] > 2
-        out[(f, pad)] = (load_baked(path)[1].astype(np.float64) / 255.0, seam_rms(path))
+        out[(f, pad)] = (load_baked(path)[1].astype(np.float64) / 255.0, seam_rms(path, trim=0.01))
     return out
 
 
@@ -515,8 +515,9 @@ def test_synthesize_bake_with_filter_agrees_and_has_no_steps(filter_bakes, name)
     """A synthesize bake with --filter agrees with the point-sampled bake where footprints are small
     (>= 50 dB, box >= 45 dB: its 2 x 2 cells merged; measured 47.7 box, 61.7 sat, 67.1 aniso, 61.2
     trilinear with square texels) and has no steps between charts: the two sides of every UV seam
-    differ no more than in the point bake (RMS within 1.2 x + 0.0005; measured 0.0029 point, 0.0037
-    box); the bound decides: the point bake without gutters measures above it (0.0154)."""
+    differ no more than in the point bake (RMS of all but the worst 1 % of seam points, within 1.2 x +
+    0.0005; measured 0.0020 point, 0.0020 box, 0.0021 sat); the bound decides: the point bake without
+    gutters measures above it (0.034)."""
     tex, seam = filter_bakes[(name, 4)]
     ref, ref_seam = filter_bakes[("none", 4)]
     _, bare_seam = filter_bakes[("none", 0)]

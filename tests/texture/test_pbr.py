@@ -263,7 +263,7 @@ def test_normal_map_tilts_and_agrees_across_seams(tmp_path):
 
 def test_anisotropy_follows_the_trunk_axis(tmp_path):
     """The anisotropy map's direction, decoded against TANGENT, is the trunk axis on the tangent plane."""
-    out, s = bake_small(tmp_path, VASE, "o.glb", finish="oiled", resolution=128)
+    out, s = bake_small(tmp_path, VASE, "o.glb", finish="oiled", resolution=256)
     g = Glb(out)
     p = g.primitive()
     a = g.texture(g.material["extensions"]["KHR_materials_anisotropy"]["anisotropyTexture"]) / 255.0
@@ -285,9 +285,10 @@ def test_anisotropy_follows_the_trunk_axis(tmp_path):
     cosang = np.abs(np.sum(d * _unit(proj), axis=1))[strong]
     assert strong.sum() > 100 and np.median(cosang) > 0.99, np.median(cosang)
     # within half a texel of a face's edge the strength is the edge's (a gutter texel takes the frame the
-    # viewer interpolates there, pbr.store_maps): measured max 0.058, p99 0.023 at 128^2
+    # viewer interpolates there, pbr.store_maps): measured max 0.020, p99 0.007 at 256^2 (at 128^2 the p99
+    # of 400 points, their 4th worst, went with how many fell in that band: 0.026 to 0.040 by the packing)
     dev = np.abs(v[strong, 2] - np.linalg.norm(proj, axis=1)[strong])
-    assert dev.max() <= 0.075 and np.percentile(dev, 99) <= 0.04, (dev.max(), np.percentile(dev, 99))
+    assert dev.max() <= 0.035 and np.percentile(dev, 99) <= 0.015, (dev.max(), np.percentile(dev, 99))
 
 
 def test_obj_gets_the_pbr_mtl_lines(tmp_path):
