@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bake.atlas.charts import charting_of, make_charts, split_long, verified
+from bake.atlas.charts import chart_boxes, charting_of, make_charts, split_long, verified
 from bake.atlas.overlaps import overlapping_faces
 from bake.atlas.pack import PACK_FILL, PACK_TIMEOUT_S, chart_vertices, pack_xatlas_best
 from bake.atlas.stretch import uv_areas, uv_stats
@@ -161,14 +161,25 @@ def _pack_charts(mesh: MeshData, cg, chart, planar, nc, resolution, padding, tim
 
 
 SPLIT_SIDES = (0.5, 0.3)   # unwrap_fast also packs the charts split to at most these fractions of the atlas side ...
-SPLIT_BELOW = 0.55         # ... while its best packing covers less of the square than this
+SPLIT_BELOW = 0.55         # ... while its best packing covers less of the square than this ...
+SPLIT_SHARE = 0.5          # ... and the charts longer than that hold at least this share of the charts' area
+
+
+def long_share(chart: np.ndarray, planar: np.ndarray, nc: int, max_side: float) -> float:
+    """The share of the charts' area in charts longer (along u, as projected) than `max_side`: splitting
+    them pays where they are most of it (testplate 0.98, round 0.99; on meshes where splits gained
+    nothing, the ogre and beast scans, 0.38 and 0.26, it only cost a packing)."""
+    area = np.bincount(chart, weights=uv_areas(planar), minlength=nc)
+    long = chart_boxes(planar, chart, nc)[:, 0] > max_side
+    return float(area[long].sum() / max(area.sum(), 1e-300))
 
 
 def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = DEFAULT_TIMEOUT_S) -> Atlas:
     """Fast charts (bake.atlas.charts) packed by xatlas (bake.atlas.pack); checked overlap-free at `resolution`.
     While the best packing covers less than SPLIT_BELOW of the square, the charts split to at most a
-    fraction of the atlas's side (SPLIT_SIDES, of the side at PACK_FILL) are packed too; the packing
-    that covers the most of the square is kept.
+    fraction of the atlas's side (SPLIT_SIDES, of the side at PACK_FILL) are packed too, where the
+    charts longer than that hold SPLIT_SHARE of the area; the packing that covers the most of the
+    square is kept.
     The timeout is checked after charting and after packing (neither is interrupted)."""
 
     t0 = time.perf_counter()
@@ -183,6 +194,8 @@ def unwrap_fast(mesh: MeshData, resolution: int, padding: int, timeout: float = 
         if frac is not None and best_area >= SPLIT_BELOW:
             break
         if frac is not None:
+            if long_share(chart, planar, nc, frac * side) < SPLIT_SHARE:
+                continue                 # the long charts are not what leaves the square empty
             c2, p2, n2, _ = split_long(cg, chart, planar, nc, frac * side)
             if n2 in seen:
                 continue                 # nothing (more) to split

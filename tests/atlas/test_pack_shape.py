@@ -107,3 +107,16 @@ def test_long_pole_covers_the_square():
     assert a.charting == "fast" and a.notes == ()
     assert a.uv_area >= 0.45, a.uv_area
     assert a.stretch_p95 <= 1.35, a.stretch_p95
+
+
+def test_long_share_is_the_long_charts_share_of_the_area():
+    """long_share: a 10 x 1 strip (area 10) beside a 5 x 5 square (area 25): longer than 6 is the
+    strip alone, 10 / 35 of the area; longer than 4 both; longer than 11 neither."""
+    def rect(x0, y0, w, h):
+        a, b, c, d = (x0, y0), (x0 + w, y0), (x0 + w, y0 + h), (x0, y0 + h)
+        return [(a, b, c), (a, c, d)]
+    planar = np.array(rect(0, 0, 10, 1) + rect(0, 3, 5, 5), float)
+    chart = np.array([0, 0, 1, 1])
+    assert unwrap_mod.long_share(chart, planar, 2, 6.0) == pytest.approx(10 / 35)
+    assert unwrap_mod.long_share(chart, planar, 2, 4.0) == pytest.approx(1.0)
+    assert unwrap_mod.long_share(chart, planar, 2, 11.0) == 0.0
