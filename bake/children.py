@@ -1,4 +1,5 @@
-"""Child processes that die with their parent: a bake's workers, forked packers and encoders."""
+"""Child processes that die with their parent (a bake's workers, forked packers and encoders), and how many
+cores they may share."""
 
 from __future__ import annotations
 
@@ -9,6 +10,14 @@ import signal
 import sys
 
 PR_SET_PDEATHSIG = 1   # linux/prctl.h
+
+
+def cpu_count() -> int:
+    """The CPUs this process may run on (its affinity), else the machine's count."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def die_with_parent() -> None:

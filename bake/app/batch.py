@@ -21,8 +21,8 @@ from collections import Counter, deque
 from pathlib import Path
 
 from bake import __version__
-from bake.app.jobs import cpu_count, run_asset, worker_terminated
-from bake.children import die_with_parent
+from bake.app.jobs import run_asset, worker_terminated
+from bake.children import cpu_count, die_with_parent
 from bake.errors import UsageError, WoodbakeError
 from bake.export.asset import OUTPUT_FORMATS, check_side_files, side_files
 from bake.files import clean_stale_parts, dumps_json, finite_or_none, probe_writable, write_json_atomic

@@ -38,7 +38,8 @@ import warnings
 from pathlib import Path
 
 from bake import __version__
-from bake.app.jobs import cpu_count, run_asset
+from bake.app.jobs import run_asset
+from bake.children import cpu_count
 from bake.errors import UsageError, WoodbakeError
 from bake.files import write_bytes_atomic
 from bake.mesh import refs as refs_mod

@@ -1,5 +1,5 @@
 """One asset as a batch runs it, on this machine or a Dask worker: a bake whose every failure is a
-record (a one-line error and its exit code), and the CPU count the engines size their pools by."""
+record (a one-line error and its exit code)."""
 
 from __future__ import annotations
 
@@ -7,14 +7,6 @@ import os
 import time
 
 from bake.errors import WoodbakeError
-
-
-def cpu_count() -> int:
-    """The CPUs this process may run on (its affinity), else the machine's count."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
 
 
 def worker_terminated(signum, frame):

@@ -7,7 +7,6 @@ Atlas (xatlas's destructor was seen to deadlock)."""
 from __future__ import annotations
 
 import math
-import os
 from typing import NamedTuple
 
 import numpy as np
@@ -16,6 +15,7 @@ from numba import njit
 from bake.atlas.charts import orient_boxes
 from bake.atlas.forked import run_forked
 from bake.atlas.stretch import uv_areas
+from bake.children import cpu_count
 
 PACK_RES = 512      # xatlas packs the charts at resolution / scale, scale = ceil(resolution / PACK_RES) (padding
                     # scaled alike, rounded up): brute-force packing costs the same at every resolution
@@ -264,10 +264,8 @@ class Variant(NamedTuple):
 
 
 # pack_xatlas_best: one packing per variant, side by side (one per core), the largest UV area wins: turned,
-# oriented and squared at 0.45, and as before this (principal axes, unturned, as xatlas grew it) at 0.5. Over
-# the corpus at 2048² the first wins 60 % of the packings; a third variant (unturned at 0.45) lifted the
-# median UV area by 0.002 at a third more time. The square repacking brute-forces a full square (0.3 s
-# for a cube's 6 charts): the first variant only.
+# oriented and squared at 0.45, and as before this (principal axes, unturned, as xatlas grew it) at 0.5
+# (docs/unwrap.md). The square repacking brute-forces a whole square: in the first variant only.
 PACK_FILLS = (Variant(0.45, True, True, True), Variant(0.5, False))
 
 
@@ -282,14 +280,6 @@ def _uv_area(packed: np.ndarray) -> float:
 
 
 ONE_CHILD_FACES = 4096   # pack_xatlas_best: up to this many faces, the packings share one child per core
-
-
-def _cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:   # not on Linux
-        return os.cpu_count() or 1
 
 
 def _pack_each(args, fills) -> list:
@@ -316,7 +306,7 @@ def pack_xatlas_best(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: 
     fills = _variants(PACK_FILLS if fills is None else fills)
     results = None
     if len(chart) <= ONE_CHILD_FACES:   # a few faces: the packings shared by one child per core, each in turn
-        k = max(1, min(len(fills), _cores()))
+        k = max(1, min(len(fills), cpu_count()))
         answers = run_forked([(_pack_each, (args, tuple(fills[i::k])), {}) for i in range(k)], timeout)
         if all(kind == "ok" for kind, _ in answers):
             results = [None] * len(fills)

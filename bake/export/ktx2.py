@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bake.children import die_with_parent
+from bake.children import cpu_count, die_with_parent
 from bake.errors import UsageError, WoodbakeError
 
 ENCODER = Path(__file__).with_name("basisu") / "encode.mjs"
@@ -125,7 +125,7 @@ def encode_ktx2(images: list[tuple[np.ndarray, str]], quality: int = 128, compre
     if not images:
         return []
     node = node_executable()
-    threads = max(1, min(threads or (os.cpu_count() or 1), len(images)))
+    threads = max(1, min(threads or cpu_count(), len(images)))
     with tempfile.TemporaryDirectory(prefix="woodbake-ktx2-") as tmp:
         jobs = [_job(img, kind, Path(tmp), i, quality, compression, level) for i, (img, kind) in enumerate(images)]
         # ETC1S (the colour) takes longest: started first
