@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 
-def texture(mask: np.ndarray, resolution: int) -> dict:
-    """Size and texel counts: covered (mask 1) and exact gutter (mask 2) texels."""
-    return {"width": resolution, "height": resolution,
+def texture(mask: np.ndarray, resolution: int, grid: int = 1, pages: int = 1) -> dict:
+    """Size of each texture, how many texture sets (pages: several atlases, the bake's square cut into
+    `grid` x `grid`), and texel counts: covered (mask 1) and exact gutter (mask 2) texels."""
+    return {"width": resolution // grid, "height": resolution // grid, "pages": pages,
             "covered_texels": int((mask == 1).sum()), "gutter_texels": int((mask == 2).sum())}
 
 
@@ -40,7 +41,9 @@ def atlas(a, uv_note: str) -> dict:
     """How the atlas was made and what it is: method, charts, utilisation, UV area, stretch, size."""
     # utilization: the share of the square under UV triangles (what the wood gets); xatlas's own texel
     # measure of its packing (of conservative chart rasters, so far above it for many small charts) apart
-    return {"attempts": a.attempts, "method": a.method, "utilization": a.uv_area,
+    # several atlases (bake.atlas.pages): the share of the pages' texels, empty cells of the square left out
+    used = a.uv_area * a.grid ** 2 / a.pages
+    return {"attempts": a.attempts, "method": a.method, "utilization": used,
             "xatlas_utilization": a.utilization if a.method != "kept" else None, "charts": a.charts,
             "gap_px": a.gap_px, "uv": uv_note, "charting": a.charting,
             "charting_s": a.charting_s, "packing_s": a.packing_s, "uv_area": a.uv_area,

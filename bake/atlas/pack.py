@@ -233,6 +233,55 @@ def _rigid(packed: np.ndarray, local: np.ndarray, chart: np.ndarray, nc: int, w:
                          np.ascontiguousarray(chart, np.int64), int(nc), float(w), float(h))
 
 
+def pack_pages(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.ndarray, page: int, padding: int,
+               px_per_unit: float):
+    """The charts at `px_per_unit` texels per unit of their planar coordinates, packed into as many
+    `page` x `page` squares as they need (xatlas at a fixed resolution and scale opens another atlas
+    for what does not fit), unturned, each page with a border of half the chart gap so that pages laid
+    side by side keep the gap. Every chart must fit a page. Returns (per-corner UV (F, 3, 2) in its
+    page's [0, 1]^2, page of each face (F,), gap in texels, page count)."""
+    flat = np.ascontiguousarray(uv.reshape(-1, 2))
+    cid = np.repeat(chart, 3)
+    scale = max(1, -(-int(page) // PACK_RES))
+    target = max(16, int(page) // scale)
+    pad = -(-int(padding) // (2 * scale)) if HALF_PAD else -(-int(padding) // scale)
+    inner = target - 2 * pad
+    tpu = float(px_per_unit) / scale
+    lo, hi = _chart_boxes(flat, cid, nc)
+    if float((hi - lo).max()) * tpu > inner - 2:
+        raise ValueError("a chart is larger than a page")
+    step = float((hi - lo).max()) * 1.25 + 1e-12
+    local = flat - lo[cid]
+    local[:, 0] += cid * step       # charts apart in the input: xatlas must not see two charts as one
+    nv = int(corner_vertex.max()) + 1
+    vert_uv = np.zeros((nv, 2))
+    vert_uv[corner_vertex.reshape(-1)] = local
+    idx = np.ascontiguousarray(corner_vertex, np.uint32)
+    xa = xatlas_module()
+    atlas = xa.Atlas()
+    atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
+    po = xa.PackOptions()
+    po.resolution = int(inner)
+    po.padding = pad
+    po.bilinear = False
+    po.texels_per_unit = 1.0
+    po.rotate_charts = False
+    po.rotate_charts_to_axis = False
+    po.bruteForce = BRUTE_FORCE
+    atlas.generate(xa.ChartOptions(), po)
+    vmap, ix, out = atlas[0]
+    ix = np.asarray(ix, np.int64)
+    if not np.array_equal(np.asarray(vmap, np.int64)[ix], corner_vertex):
+        raise RuntimeError("xatlas reordered the charts' vertices")
+    vpage = np.asarray(atlas.get_mesh_vertex_assignment(0)[0], np.int64)
+    face_page = vpage[ix[:, 0]]
+    w, h = int(atlas.width), int(atlas.height)
+    packed = _rigid(np.asarray(out, np.float64)[ix], local.reshape(-1, 3, 2) * tpu, chart, nc, w, h)
+    packed = (packed * max(w, h, 1) + pad) * scale / float(page)
+    gap = (2 if HALF_PAD else 1) * pad * scale
+    return packed, face_page, float(gap), int(atlas.atlas_count)
+
+
 PACK_TIMEOUT_S = 60.0   # a packing child that has not answered by then is killed (and tried once more)
 
 

@@ -53,6 +53,8 @@ class Atlas:
     charting_s: float | None = None      # seconds making the charts / packing them (--charts fast; xatlas
     packing_s: float | None = None       # does both in one call, reported as charting_s)
     notes: tuple[str, ...] = ()          # what the user must know (a fallback and why), for `notes` and stderr
+    grid: int = 1                        # several atlases (bake.atlas.pages): the square is grid x grid pages,
+    pages: int = 1                       # `pages` of them used, one texture set each at export
 
 
 DEFAULT_TIMEOUT_S = 300.0

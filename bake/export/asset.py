@@ -11,10 +11,12 @@ the OBJ of one bake show the same texel at the same surface point.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from bake.texture import grid as grid_mod
 from bake.errors import UsageError
 from bake.export import gltf as gltf_mod
 from bake.export.encode import MIME, SUFFIX, encode
@@ -22,6 +24,7 @@ from bake.export.png import encode_png
 from bake.files import signals_deferred, write_bytes_atomic, write_set_atomic
 from bake.export.ktx2 import encode_ktx2
 from bake.export.pbr import gltf_extra, map_entries, obj_map_files
+from bake.texture.pbr import needs_tangents
 
 FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj"}   # output suffix -> format: the one table
 OUTPUT_FORMATS = tuple(FORMATS.values())
@@ -75,11 +78,13 @@ def side_files(path: str | os.PathLike, texture_format: str = "png", maps=("base
     return [path.with_suffix(".mtl")] + [path.parent / f"{path.stem}{t}{sfx}" for t in tails]
 
 
-def foreign_side_files(path: str | os.PathLike, texture_format: str = "png", maps=("base", "roughness", "normal")) -> list[Path]:
-    """The side files of the OBJ output `path` that exist and are not woodbake's: the set is woodbake's when
-    its MTL is (written by `export`, first line `# woodbake`), so a re-bake replaces it; any other file of
-    those names (a user's photo.png beside `-o photo.obj`) would be overwritten."""
-    files = [p for p in side_files(path, texture_format, maps) if os.path.lexists(p)]
+def foreign_side_files(path: str | os.PathLike, texture_format: str = "png", maps=("base", "roughness", "normal"),
+                       files=None) -> list[Path]:
+    """The side files of the OBJ output `path` (`files`, else `side_files`) that exist and are not
+    woodbake's: the set is woodbake's when its MTL is (written by `export`, first line `# woodbake`), so a
+    re-bake replaces it; any other file of those names (a user's photo.png beside `-o photo.obj`) would be
+    overwritten."""
+    files = [p for p in (files if files is not None else side_files(path, texture_format, maps)) if os.path.lexists(p)]
     if not files:
         return []
     mtl = Path(path).with_suffix(".mtl")
@@ -148,36 +153,90 @@ def export_asset(geom, texture: np.ndarray, path: str | os.PathLike, *, parts=No
     fmt = format_of(path)
     tf = texture_format
     check_texture_format(tf, fmt)
-    if tf in ("jpeg", "webp") and coded is None:
+    grid = int(getattr(geom, "grid", 1))
+    face_page = grid_mod.face_pages(geom.uv, geom.faces, grid) if grid > 1 else None
+    if grid == 1 and tf in ("jpeg", "webp") and coded is None:
         coded = encode(texture, tf, "colour")
-    if _png_fallback(tf, fmt):
+    if grid == 1 and _png_fallback(tf, fmt):
         png = png if png is not None else png_bytes(texture)
     if fmt == "obj":   # the OBJ, MTL, colour and maps in memory, then written as one set (bake.files)
-        mesh = textured_mesh(geom.vertices, geom.faces, geom.normals, geom.uv, texture)
-        files = obj_files(mesh, path, parts=parts, png=png if tf == "png" else coded, suffix=SUFFIX[tf])
-        names = [str(p) for p in files]
-        if pbr is not None:
-            maps, lines = obj_map_files(path, pbr, tf, normal_convention)
-            mtl = path.with_suffix(".mtl")
-            files[mtl] = files[mtl] + ("\n".join(lines) + "\n").encode()
-            files.update(maps)
-            names += [str(p) for p in maps]
-        write_set_atomic(files, last=path)
-        return names
-    extra, alternates = None, None
-    if pbr is not None:
-        extra = gltf_extra(pbr, "jpeg" if tf == "jpeg" else "png")
-    entries = map_entries(pbr) if pbr is not None else []
-    if tf == "webp":
-        alternates = (MIME["webp"], [coded] + [encode(img, "webp", "data") for _, img in entries])
-    if tf == "ktx2":   # every texture's KTX2 at once, one encoder per core
-        alternates = (MIME["ktx2"], encode_ktx2([(texture, "colour")] + [(img, KTX2_KIND.get(m, "data"))
-                                                                        for m, img in entries], **(ktx2 or {})))
-    doc, binary = gltf_mod.scene_doc(geom, parts or [], gltf, coded if tf == "jpeg" else png, name=name, up=up,
-                                     extra=extra, mime=MIME["jpeg" if tf == "jpeg" else "png"], alternates=alternates)
+        return _export_obj(geom, texture, path, parts, pbr, tf, png if tf == "png" else coded, normal_convention,
+                           face_page, grid)
+    used = [int(k) for k in np.unique(face_page)] if face_page is not None else [0]
+    sets, ktx2_jobs = [], []
+    for k in used:   # one texture set per page (several atlases, bake.atlas.pages); usually one
+        tex_k, pbr_k, png_k, coded_k = _page(texture, pbr, grid, k, tf, fmt, png, coded)
+        entries = map_entries(pbr_k) if pbr_k is not None else []
+        alternates = None
+        if tf == "webp":
+            alternates = (MIME["webp"], [coded_k] + [encode(img, "webp", "data") for _, img in entries])
+        if tf == "ktx2":   # encoded below, every page's at once
+            ktx2_jobs.append([(tex_k, "colour")] + [(img, KTX2_KIND.get(m, "data")) for m, img in entries])
+        sets.append({"image": coded_k if tf == "jpeg" else png_k, "mime": MIME["jpeg" if tf == "jpeg" else "png"],
+                     "extra": gltf_extra(pbr_k, "jpeg" if tf == "jpeg" else "png") if pbr_k is not None else None,
+                     "alternates": alternates})
+    if ktx2_jobs:   # every texture's KTX2 at once, one encoder per core
+        coded_all = encode_ktx2([job for page in ktx2_jobs for job in page], **(ktx2 or {}))
+        for page, jobs in zip(sets, ktx2_jobs):
+            page["alternates"], coded_all = (MIME["ktx2"], coded_all[:len(jobs)]), coded_all[len(jobs):]
+    if face_page is not None:   # each page's UVs in its own square, materials numbered from 0
+        geom, face_page = _paged_geom(geom, face_page, grid, used)
+    tangents = pbr["tangents"] if pbr is not None and needs_tangents(pbr["maps"]) else None
+    doc, binary = gltf_mod.scene_doc(geom, parts or [], gltf, sets, name=name, up=up, face_page=face_page,
+                                     tangents=tangents)
     data = gltf_mod.glb_bytes(doc, binary) if fmt == "glb" else gltf_mod.gltf_bytes(doc, binary)
     write_bytes_atomic(path, data)
     return [str(path)]
+
+
+def _export_obj(geom, texture, path: Path, parts, pbr, tf: str, image, convention: str, face_page, grid: int):
+    """The OBJ, its MTL and every page's colour and maps, written as one set; returns the files."""
+    used = [int(k) for k in np.unique(face_page)] if face_page is not None else [0]
+    materials, maps, first = [], {}, texture
+    for i, k in enumerate(used):
+        tex_k, pbr_k, png_k, coded_k = _page(texture, pbr, grid, k, tf, "obj", image if tf == "png" else None,
+                                             None if tf == "png" else image)
+        tag = f"_{i + 1}" if i else ""          # page 1 keeps the names of a one-atlas bake
+        lines = []
+        if pbr_k is not None:
+            files_k, lines = obj_map_files(path, pbr_k, tf, convention, tag=tag)
+            maps.update(files_k)
+        materials.append((tag, png_k if tf == "png" else coded_k, lines))
+        first = tex_k if i == 0 else first
+    if face_page is not None:
+        geom, face_page = _paged_geom(geom, face_page, grid, used)
+    mesh = textured_mesh(geom.vertices, geom.faces, geom.normals, geom.uv, first)
+    files = obj_files(mesh, path, parts=parts, materials=materials, suffix=SUFFIX[tf], face_page=face_page)
+    names = [str(p) for p in files] + [str(p) for p in maps]
+    files.update(maps)
+    foreign = foreign_side_files(path, files=[p for p in files if p != path]) if grid > 1 else []
+    if foreign:   # a page's file names are known only now: checked before anything is written
+        raise UsageError(f"output {path} would overwrite {foreign[0]}, which woodbake did not write: choose "
+                         "another -o, or move that file")
+    write_set_atomic(files, last=path)
+    return names
+
+
+def _page(texture, pbr, grid: int, k: int, tf: str, fmt: str, png, coded):
+    """(colour, PBR maps, PNG bytes, other-format bytes) of page `k` of a bake of `grid` x `grid` pages;
+    the whole bake's own when there is one page (`png`, `coded`: already encoded)."""
+    if grid == 1:
+        return texture, pbr, png, coded
+    tex = grid_mod.crop(texture, grid, k)
+    if pbr is not None:
+        pbr = {**pbr, "images": {n: (grid_mod.crop(v, grid, k) if v is not None else None)
+                                 for n, v in pbr["images"].items()}}
+    return (tex, pbr, png_bytes(tex) if _png_fallback(tf, fmt) else None,
+            encode(tex, tf, "colour") if tf in ("jpeg", "webp") else None)
+
+
+def _paged_geom(geom, face_page: np.ndarray, grid: int, used: list[int]):
+    """`geom` with every vertex's UV in its page's own square (a vertex lies on one page: charts never
+    cross pages), and the faces' pages numbered 0.. in the order of `used`."""
+    vpage = np.zeros(len(geom.uv), np.int64)
+    vpage[np.asarray(geom.faces).reshape(-1)] = np.repeat(face_page, 3)
+    local = np.asarray(geom.uv, np.float64) * grid - np.column_stack([vpage % grid, vpage // grid])
+    return replace(geom, uv=local), np.searchsorted(used, face_page)
 
 
 def export(mesh, texture: np.ndarray, path: str | os.PathLike, parts=None, png: bytes | None = None,
@@ -204,14 +263,19 @@ def export(mesh, texture: np.ndarray, path: str | os.PathLike, parts=None, png: 
     return [str(p) for p in files]
 
 
-def obj_files(mesh, path: Path, parts=None, png: bytes | None = None, suffix: str = ".png") -> dict:
-    """{path: bytes} of an OBJ output: the OBJ, its MTL and its colour texture (`png`: the bytes), in the
-    order `export` lists them. trimesh's OBJ writer runs with SIGINT / SIGTERM held: it catches every
+def obj_files(mesh, path: Path, parts=None, png: bytes | None = None, suffix: str = ".png", materials=None,
+              face_page=None) -> dict:
+    """{path: bytes} of an OBJ output: the OBJ, its MTL and its colour textures, in the order `export`
+    lists them. `png`: the colour file's bytes (one material, "wood"); or `materials`, one per page of
+    several atlases: (file tag, colour bytes, extra MTL lines (the PBR maps)), named wood_1.., used by
+    the faces of `face_page`. trimesh's OBJ writer runs with SIGINT / SIGTERM held: it catches every
     exception around its UV block, a KeyboardInterrupt too, and would write an OBJ without UVs."""
     import trimesh  # lazy: as in textured_mesh
     path = Path(path)
     stem = path.stem
-    mtl_name, png_name = f"{stem}.mtl", f"{stem}{suffix}"
+    mtl_name = f"{stem}.mtl"
+    materials = materials if materials is not None else [("", png, [])]
+    several = len(materials) > 1
     geom = mesh if isinstance(mesh, trimesh.Trimesh) else mesh.to_geometry()
     with signals_deferred():
         text, _ = trimesh.exchange.obj.export_obj(geom, include_normals=True, include_color=False,
@@ -219,19 +283,27 @@ def obj_files(mesh, path: Path, parts=None, png: bytes | None = None, suffix: st
                                                   mtl_name=mtl_name, write_texture=False)
     if "\nvt " not in text or f"mtllib {mtl_name}" not in text:   # a failure trimesh caught and went on from
         raise RuntimeError("trimesh's OBJ writer left out the texture coordinates or the material")
-    mtl = (f"{MTL_HEADER.decode()}, sRGB baseColor\nnewmtl wood\nKa 1.000 1.000 1.000\nKd 1.000 1.000 1.000\n"
-           f"Ks 0.040 0.040 0.040\nNs 20\nillum 2\nmap_Kd {png_name}\n")
-    lines = [("usemtl wood" if ln.startswith("usemtl ") else ln) for ln in text.splitlines()
-             if not (parts and ln.startswith(("o ", "g ")))]
-    if parts and len(parts) > 1:
-        starts = {p.face_start: p.name for p in parts}
-        out, nface = [], 0
-        for ln in lines:
-            if ln.startswith("f ") and nface in starts:
+    mtl = [f"{MTL_HEADER.decode()}, sRGB baseColor"]
+    out_files = {path: b""}
+    for i, (tag, data, extra) in enumerate(materials):
+        image_name = f"{stem}{tag}{suffix}"
+        mtl += [f"newmtl wood_{i + 1}" if several else "newmtl wood", "Ka 1.000 1.000 1.000", "Kd 1.000 1.000 1.000",
+                "Ks 0.040 0.040 0.040", "Ns 20", "illum 2", f"map_Kd {image_name}", *extra]
+        out_files[path.parent / image_name] = data
+    lines = [ln for ln in text.splitlines() if not ln.startswith("usemtl ")
+             and not (parts and ln.startswith(("o ", "g ")))]
+    starts = {p.face_start: p.name for p in parts} if parts and len(parts) > 1 else {}
+    out, nface, page = [], 0, None
+    for ln in lines:
+        if ln.startswith("f "):
+            if nface in starts:
                 out.append(f"o {_obj_name(starts[nface])}")
-            if ln.startswith("f "):
-                nface += 1
-            out.append(ln)
-        lines = out
-    text = "\n".join(lines) + "\n"
-    return {path: text.encode(), path.parent / mtl_name: mtl.encode(), path.parent / png_name: png}
+            now = int(face_page[nface]) if several else 0
+            if now != page or nface in starts:       # a material line at each part and each change of page
+                out.append(f"usemtl wood_{now + 1}" if several else "usemtl wood")
+                page = now
+            nface += 1
+        out.append(ln)
+    out_files[path] = ("\n".join(out) + "\n").encode()
+    out_files[path.parent / mtl_name] = ("\n".join(mtl) + "\n").encode()
+    return {k: out_files[k] for k in [path, path.parent / mtl_name] + [p for p in out_files if p.suffix != ".mtl" and p != path]}

@@ -99,10 +99,11 @@ class _Buffer:
         return len(self.accessors) - 1
 
 
-def _primitive(buf: _Buffer, geom, faces, to_local: np.ndarray, rot: np.ndarray | None, tangents=None) -> dict:
+def _primitive(buf: _Buffer, geom, faces, to_local: np.ndarray, rot: np.ndarray | None, tangents=None,
+               material: int = 0) -> dict:
     """One triangle primitive of `faces` of `geom` (world-space vertices, normals, uv), in the frame
-    `to_local` (4x4 world -> node). `tangents` (V, 4): also a TANGENT attribute, turned like
-    directions (w flips with a mirroring frame)."""
+    `to_local` (4x4 world -> node), with `material`. `tangents` (V, 4): also a TANGENT attribute, turned
+    like directions (w flips with a mirroring frame)."""
     used, inverse = np.unique(faces.reshape(-1), return_inverse=True)
     v = np.asarray(geom.vertices, np.float64)[used]
     n = np.asarray(geom.normals, np.float64)[used]
@@ -126,10 +127,19 @@ def _primitive(buf: _Buffer, geom, faces, to_local: np.ndarray, rot: np.ndarray 
     attributes["TEXCOORD_0"] = buf.accessor(t, "VEC2", 5126, 34962)
     return {"attributes": attributes,
             "indices": buf.accessor(idx, "SCALAR", 5125, 34963),
-            "material": 0, "mode": 4}
+            "material": int(material), "mode": 4}
 
 
-def _input_scene(buf: _Buffer, geom, parts, info: GltfInfo, rot, tangents):
+def _primitives(buf: _Buffer, geom, start: int, stop: int, to_local, rot, tangents, face_page) -> list[dict]:
+    """The primitives of faces [start, stop) of `geom`: one per page (material) they lie on."""
+    faces = np.asarray(geom.faces)[start:stop]
+    if face_page is None:
+        return [_primitive(buf, geom, faces, to_local, rot, tangents)]
+    page = np.asarray(face_page)[start:stop]
+    return [_primitive(buf, geom, faces[page == k], to_local, rot, tangents, material=k) for k in np.unique(page)]
+
+
+def _input_scene(buf: _Buffer, geom, parts, info: GltfInfo, rot, tangents, face_page=None):
     """The input's own scene: its nodes (names, TRS or matrix, children, cameras, extras) and one mesh per
     input mesh with one primitive per input primitive, in each node's local frame.
     Returns (nodes, meshes, cameras, scenes, scene index)."""
@@ -160,7 +170,7 @@ def _input_scene(buf: _Buffer, geom, parts, info: GltfInfo, rot, tangents):
             mesh["extras"] = finite_or_none(src["extras"])
         to_local = np.linalg.inv(got[0].transform)
         for p in got:
-            mesh["primitives"].append(_primitive(buf, geom, faces[p.face_start:p.face_stop], to_local, rot, tangents))
+            mesh["primitives"] += _primitives(buf, geom, p.face_start, p.face_stop, to_local, rot, tangents, face_page)
         meshes.append(mesh)
         node["mesh"] = len(meshes) - 1
     if rot is not None:
@@ -173,16 +183,17 @@ def _input_scene(buf: _Buffer, geom, parts, info: GltfInfo, rot, tangents):
     return nodes, meshes, doc.get("cameras"), scenes, scene_index
 
 
-def _part_scene(buf: _Buffer, geom, parts, name: str, rot, tangents):
+def _part_scene(buf: _Buffer, geom, parts, name: str, rot, tangents, face_page=None):
     """A node and a mesh per part (or one for the whole asset), each in its part's frame.
     Returns (nodes, meshes, cameras, scenes, scene index) like `_input_scene`."""
     faces = np.asarray(geom.faces)
     nodes, meshes = [], []
     for p in parts or [None]:
-        sel = faces if p is None else faces[p.face_start:p.face_stop]
+        start, stop = (0, len(faces)) if p is None else (p.face_start, p.face_stop)
         label = name if p is None else p.name
         tf = np.eye(4) if p is None else np.asarray(p.transform, np.float64)
-        meshes.append({"name": label, "primitives": [_primitive(buf, geom, sel, np.linalg.inv(tf), rot, tangents)]})
+        meshes.append({"name": label, "primitives": _primitives(buf, geom, start, stop, np.linalg.inv(tf), rot, tangents,
+                                                                face_page)})
         node = {"name": label, "mesh": len(meshes) - 1}
         if not np.allclose(tf, np.eye(4)):
             node["matrix"] = [float(c) for c in tf.T.reshape(-1)]
@@ -192,38 +203,32 @@ def _part_scene(buf: _Buffer, geom, parts, name: str, rot, tangents):
     return nodes, meshes, None, [{"nodes": list(range(len(nodes)))}], 0
 
 
-def scene_doc(geom, parts, info: GltfInfo | None, image: bytes, *, name: str, up: str = "y",
-              extra: dict | None = None, mime: str = "image/png",
-              alternates: tuple[str, list[bytes]] | None = None) -> tuple[dict, bytes]:
+def scene_doc(geom, parts, info: GltfInfo | None, textures: list[dict], *, name: str, up: str = "y",
+              face_page: np.ndarray | None = None, tangents: np.ndarray | None = None) -> tuple[dict, bytes]:
     """The glTF JSON and binary buffer of the baked asset: `geom` (world-space vertices, faces, normals,
     uv: an atlas) in the input's scene when `info` is known, else a node per part of `parts`.
-    `extra` (bake.export.pbr.gltf_extra): the PBR maps' tangents, material and images.
-    `image`: the colour image's bytes, of type `mime` (PNG or JPEG: every image of a bake has one type).
-    `alternates`: (MIME type, the image of every texture in it: colour first, then the maps in order), WebP
-    or KTX2: each texture's `source` stays the PNG (the fallback), its extension names the other
-    (`bake.export.pbr.add_alternates`)."""
+    `textures`: one texture set per page (several atlases, bake.atlas.pages; usually one), each
+    {"image": the colour's bytes, "mime": their type (PNG or JPEG), "extra": bake.export.pbr.gltf_extra
+    of the PBR maps or None, "alternates": (MIME type, the image of every texture of the set in it) or
+    None}: WebP or KTX2 over the PNG fallbacks (`bake.export.pbr.add_alternates`). `face_page` (F,): the
+    page of each face, its primitive's material (None: all 0). `tangents` (V, 4): the TANGENT attribute."""
     rot = UP_Z_TO_Y if up == "z" else None
-    tangents = extra["tangents"] if extra else None
     buf = _Buffer()
     if info is not None:
-        nodes, meshes, cameras, scenes, scene_index = _input_scene(buf, geom, parts or [], info, rot, tangents)
+        nodes, meshes, cameras, scenes, scene_index = _input_scene(buf, geom, parts or [], info, rot, tangents, face_page)
     else:
-        nodes, meshes, cameras, scenes, scene_index = _part_scene(buf, geom, parts or [], name, rot, tangents)
-    image_view = buf.view(image)
+        nodes, meshes, cameras, scenes, scene_index = _part_scene(buf, geom, parts or [], name, rot, tangents, face_page)
     out = {"asset": {"version": "2.0", "generator": "woodbake"},
            "scene": scene_index, "scenes": scenes, "nodes": nodes, "meshes": meshes,
-           "materials": [{"name": "wood", "pbrMetallicRoughness": {
-               "baseColorTexture": {"index": 0}, "baseColorFactor": [1.0, 1.0, 1.0, 1.0],
-               "metallicFactor": 0.0, "roughnessFactor": 0.6}}],
-           "textures": [{"sampler": 0, "source": 0}],
+           "materials": [], "textures": [],
            "samplers": [{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}],
-           "images": [{"bufferView": image_view, "mimeType": mime}],
-           "accessors": buf.accessors, "bufferViews": buf.views,
-           "buffers": [{"byteLength": len(buf.data)}]}
-    if extra:
-        add_material(out, buf, extra, mime)
-    if alternates:
-        add_alternates(out, buf, alternates[1], alternates[0])
+           "images": [], "accessors": buf.accessors, "bufferViews": buf.views}
+    for k, page in enumerate(textures):
+        add_material(out, buf, page["image"], page["extra"], page["mime"],
+                     name="wood" if len(textures) == 1 else f"wood_{k + 1}")
+        if page.get("alternates"):
+            add_alternates(out, buf, page["alternates"][1], page["alternates"][0])
+    out["buffers"] = [{"byteLength": len(buf.data)}]
     if cameras:
         out["cameras"] = finite_or_none(cameras)
     else:

@@ -70,42 +70,57 @@ def gltf_extra(pbr: dict, fmt: str = "png") -> dict:
             "images": images, "extensions": used}
 
 
-def add_material(doc: dict, buf, extra: dict, mime: str = "image/png") -> None:
-    """Put the PBR material, its textures and images into a scene_doc document (image 0 is the colour)."""
-    doc["materials"] = [extra["material"]]
-    for png in extra["images"]:
-        view = buf.view(png)
-        doc["images"].append({"bufferView": view, "mimeType": mime})
+def _offset(obj, by: int):
+    """A copy of a material with every texture reference (`{"index": i, ...}`) moved on by `by`."""
+    if isinstance(obj, dict):
+        return {k: (v + by if k == "index" and isinstance(v, int) else _offset(v, by)) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_offset(v, by) for v in obj]
+    return obj
+
+
+def add_material(doc: dict, buf, colour: bytes, extra: dict | None, mime: str = "image/png", name: str = "wood") -> None:
+    """Append one material with its textures and images to a scene_doc document: the colour (`colour`,
+    of type `mime`) and, with `extra` (gltf_extra), the PBR maps; texture references are the document's."""
+    first = len(doc["textures"])
+    images = [colour] + (list(extra["images"]) if extra else [])
+    for data in images:
+        doc["images"].append({"bufferView": buf.view(data), "mimeType": mime})
         doc["textures"].append({"sampler": 0, "source": len(doc["images"]) - 1})
-    if extra["extensions"]:
-        doc["extensionsUsed"] = list(extra["extensions"])
-    doc["buffers"] = [{"byteLength": len(buf.data)}]
+    if extra:
+        mat = _offset(extra["material"], first)
+        if extra["extensions"]:
+            doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | set(extra["extensions"]))
+    else:
+        mat = {"pbrMetallicRoughness": {"baseColorTexture": {"index": first}, "baseColorFactor": [1.0, 1.0, 1.0, 1.0],
+                                        "metallicFactor": 0.0, "roughnessFactor": 0.6}}
+    doc["materials"].append({"name": name, **{k: v for k, v in mat.items() if k != "name"}})
 
 
 ALTERNATES = {"image/webp": "EXT_texture_webp", "image/ktx2": "KHR_texture_basisu"}   # MIME -> texture extension
 
 
 def add_alternates(doc: dict, buf, images: list[bytes], mime: str) -> None:
-    """Every texture in a second format over its PNG (or JPEG) fallback: texture i keeps its `source`
-    and gets `extensions.<EXT_texture_webp | KHR_texture_basisu>.source` = `images[i]` (of type `mime`),
-    appended after the fallbacks; the extension is used, not required, so a viewer without it (Blender's
-    importer for KTX2) loads the fallbacks."""
+    """The last `len(images)` textures of a scene_doc document in a second format over their PNG (or JPEG)
+    fallbacks: each keeps its `source` and gets `extensions.<EXT_texture_webp | KHR_texture_basisu>.source`
+    = its image of `images` (of type `mime`), appended after; the extension is used, not required, so a
+    viewer without it (Blender's importer for KTX2) loads the fallbacks."""
     ext = ALTERNATES[mime]
-    if len(images) != len(doc["textures"]):
+    if len(images) > len(doc["textures"]):
         raise ValueError(f"{len(images)} {mime} images for {len(doc['textures'])} textures")
-    for tex, data in zip(doc["textures"], images):
+    for tex, data in zip(doc["textures"][len(doc["textures"]) - len(images):], images):
         doc["images"].append({"bufferView": buf.view(data), "mimeType": mime})
         tex["extensions"] = {ext: {"source": len(doc["images"]) - 1}}
     doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | {ext})
-    doc["buffers"] = [{"byteLength": len(buf.data)}]
 
 
-def obj_map_files(path, pbr: dict, fmt: str = "png", convention: str = "gl") -> tuple[dict, list[str]]:
+def obj_map_files(path, pbr: dict, fmt: str = "png", convention: str = "gl", tag: str = "") -> tuple[dict, list[str]]:
     """The OBJ's roughness and normal maps ({path: `fmt` bytes}) and their MTL lines (for the caller to
     append to the MTL and write with the rest of the set, bake.files.write_set_atomic). `convention` dx:
-    the normal map's green inverted (255 - g: the bitangent's sign flipped, DirectX / Unreal)."""
+    the normal map's green inverted (255 - g: the bitangent's sign flipped, DirectX / Unreal). `tag`:
+    after the stem in the file names (a page of several atlases)."""
     path = Path(path)
-    stem = path.stem
+    stem = path.stem + tag
     lines = ["Pm 0.000"]
     files = {}
     if "roughness" in pbr["maps"]:

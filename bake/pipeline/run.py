@@ -44,7 +44,7 @@ MESH_STAGES: tuple[Stage, ...] = (
     Stage("specimen", stages.load_specimen, ("options",), ("specimen",)),
     Stage("boards", stages.find_boards, ("loaded", "options"), ("loaded", "boards")),
     Stage("repair", stages.repair_mesh, ("loaded", "options"), ("mesh", "repair")),
-    Stage("unwrap", stages.unwrap_mesh, ("mesh", "loaded", "options", "suffix"), ("atlas", "uv_note", "options")),
+    Stage("unwrap", stages.unwrap_mesh, ("mesh", "loaded", "options", "suffix"), ("atlas", "uv_note", "options", "mesh")),
     Stage("place", grain.place, ("mesh", "atlas", "specimen", "boards", "options", "key", "suffix"), ("cut",)),
     Stage("enlarge", stages.enlarge, ("cut", "specimen", "options"), ("log",)),
     Stage("raster", stages.rasterise, ("atlas", "cut", "options"), ("plan",)),
@@ -54,7 +54,7 @@ MESH_STAGES: tuple[Stage, ...] = (
 FILE_STAGES: tuple[Stage, ...] = (
     Stage("load", stages.load_mesh, ("input", "options"), ("loaded", "load_notes")),
     *MESH_STAGES,
-    Stage("encode", stages.encode, ("maps", "options", "output"), ("coded",)),
+    Stage("encode", stages.encode, ("maps", "atlas", "options", "output"), ("coded",)),
     Stage("export", stages.export, ("atlas", "mesh", "maps", "coded", "options", "output", "progress"), ("outputs",)),
 )
 TIMINGS = tuple(f"{s.name}_s" for s in FILE_STAGES) + ("total_s",)   # the summary's `timings`, in order
@@ -116,7 +116,7 @@ def _result(values: dict) -> BakeResult:
     maps, cut, log, options = values["maps"], values["cut"], values["log"], values["options"]
     mesh, spec = values["mesh"], values["specimen"]
     summary = {
-        "texture": summary_mod.texture(maps.mask, options.resolution),
+        "texture": summary_mod.texture(maps.mask, options.resolution, values["atlas"].grid, values["atlas"].pages),
         "specimen": summary_mod.specimen(spec, log.specimen, cut.scale, cut.scale_source, cut.enlarge, options.mode),
         "placement": summary_mod.placement(cut.placement, cut.drawn, options.mode, log.perturb, cut.radius,
                                            cut.half_height),

@@ -14,18 +14,20 @@ from pathlib import Path
 import numpy as np
 
 from bake.atlas import density
+from bake.texture import grid as grid_mod
+from bake.atlas import pages as pages_mod
 from bake.atlas import unwrap as unwrap_mod
 from bake.atlas.uvcheck import uv_decision
 from bake.errors import UsageError
 from bake.export import asset as export_mod
 from bake.export import ktx2 as ktx2_mod
-from bake.files import check_input_file
+from bake.files import available_memory, check_input_file
 from bake.mesh import boards as boards_mod
 from bake.mesh import load as mesh_mod
 from bake.mesh import refs as refs_mod
 from bake.mesh import sanity as sanity_mod
 from bake.mesh import repair as repair_mod
-from bake.options import BakeOptions
+from bake.options import BYTES_PER_TEXEL, MAX_RESOLUTION, BakeOptions
 from bake.pipeline.records import Cut, Log, Maps
 from bake.specimen import library as specimen_mod
 from bake.specimen.library import Specimen
@@ -91,12 +93,13 @@ def repair_mesh(loaded: mesh_mod.MeshData, options: BakeOptions) -> tuple[mesh_m
 
 
 def unwrap_mesh(mesh: mesh_mod.MeshData, loaded: mesh_mod.MeshData, options: BakeOptions,
-                suffix: str) -> tuple[unwrap_mod.Atlas, str, BakeOptions]:
+                suffix: str) -> tuple[unwrap_mod.Atlas, str, BakeOptions, mesh_mod.MeshData]:
     """The atlas: the asset's own UVs when usable (`--uv`), else charts packed into one square;
-    returns (atlas, why: one line for the summary, the options with the resolution baked). With
-    `--texel-density` the resolution is chosen here (`_at_density`)."""
+    returns (atlas, why: one line for the summary, the options with the resolution baked, the mesh the
+    atlas is of). With `--texel-density` the resolution is chosen here (`_at_density`), and an asset
+    over the cap gets several atlases, of a mesh whose faces longer than a page are cut."""
     if options.texel_density is None:
-        return (*_unwrap_at(mesh, loaded, options), options)
+        return (*_unwrap_at(mesh, loaded, options), options, mesh)
     return _at_density(mesh, loaded, options, suffix)
 
 
@@ -110,28 +113,64 @@ def _unwrap_at(mesh, loaded, options: BakeOptions) -> tuple[unwrap_mod.Atlas, st
 
 
 DENSITY_ROUNDS = 4   # packings tried for --texel-density: gutters take a larger share of smaller squares
+PAGE_FILL = 0.5      # several atlases: the share of a page its charts are guessed to cover, for the memory check
 
 
-def _at_density(mesh, loaded, options: BakeOptions, suffix: str) -> tuple[unwrap_mod.Atlas, str, BakeOptions]:
+def _cap(options: BakeOptions) -> tuple[int, str, str]:
+    """(largest texture, what sets it, the fix) of a --texel-density bake."""
+    if options.texture_format == "ktx2" and options.max_resolution ** 2 > ktx2_mod.MAX_PIXELS:   # the encoder's own
+        return ktx2_mod.MAX_SIDE, "the KTX2 encoder's largest texture,", "png or webp textures go larger"
+    return options.max_resolution, "--max-resolution", "raise --max-resolution"
+
+
+def _square_fits(side: int) -> bool:
+    """Whether a bake of a `side`-texel square stays within the resolution limit and the free memory."""
+    avail = available_memory()
+    return side <= MAX_RESOLUTION and not (avail and side * side * BYTES_PER_TEXEL > avail)
+
+
+def _at_density(mesh, loaded, options: BakeOptions,
+                suffix: str) -> tuple[unwrap_mod.Atlas, str, BakeOptions, mesh_mod.MeshData]:
     """`--texel-density`: the layout measured at a first resolution gives the square that holds the
     asset at that density (px sqrt(area / UV share)); the charts are packed again for that square
     (gutters in its pixels) and placed, unscaled in pixels, in the power of two at or above it: every
-    asset gets the density asked for, the rest of its texture stays empty. Over `--max-resolution`
-    the density falls short, with a note (several atlases per asset are not made)."""
+    asset gets the density asked for, the rest of its texture stays empty. An asset that needs more
+    than the cap (`_cap`) gets several atlases of the cap's size (bake.atlas.pages); where it cannot
+    (its own UVs kept, `--charts xatlas`, more pages than the texel budget holds) the density falls
+    short, with a note."""
     unit_m = mesh_units_m(options.units, suffix)
     if unit_m is None:
         raise UsageError(f"--texel-density is pixels per metre, but a {suffix or 'mesh'} file has no units: "
                          "give --units (e.g. --units m or cm)")
-    rho, cap = float(options.texel_density), options.max_resolution
-    limit, fix = "--max-resolution", "raise --max-resolution"
-    if options.texture_format == "ktx2" and cap * cap > ktx2_mod.MAX_PIXELS:   # the encoder's own cap
-        cap, limit, fix = ktx2_mod.MAX_SIDE, "the KTX2 encoder's largest texture,", "png or webp textures go larger"
+    rho = float(options.texel_density)
+    cap, limit, fix = _cap(options)
     atlas, note = _unwrap_at(mesh, loaded, replace(options, resolution=min(cap, 1024)))
     exact = density.exact_resolution(atlas, rho, unit_m)
+    why = ""
+    if exact > cap * 1.02 and atlas.method != "kept":
+        guess = grid_mod.grid_for(math.ceil((exact / cap) ** 2 * atlas.uv_area / PAGE_FILL))   # texels needed / a page's
+        if options.charts != "fast":
+            why = "; several atlases need --charts fast"
+        elif not _square_fits(guess * cap):
+            why = f"; the {guess * guess} atlases it would need pass the texel budget"
+        else:
+            paged, mesh, added = pages_mod.unwrap_pages(mesh, rho * unit_m, cap, options.padding,
+                                                        timeout=options.unwrap_timeout)
+            side = paged.grid * cap
+            if _square_fits(side):
+                cut = f"{added} faces added where faces were longer than a texture" if added else ""
+                if paged.pages > 1:
+                    notes = (f"--texel-density {rho:g} px/m needs more than one {cap} px texture: {paged.pages} "
+                             f"atlases of {cap} px, one material each" + (f" ({cut})" if cut else ""),)
+                else:   # what did not fit were charts longer than the texture: cut, they fit one
+                    notes = (f"--texel-density {rho:g} px/m: charts longer than a {cap} px texture were cut"
+                             + (f" ({cut})" if cut else ""),)
+                return replace(paged, notes=tuple(paged.notes) + notes), note, replace(options, resolution=side), mesh
+            why = f"; the {paged.pages} atlases it needs pass the texel budget"
     notes = ()
     if exact > cap:
         notes = (f"--texel-density {rho:g} px/m needs a {exact:.0f} px texture, over {limit} {cap}: "
-                 f"baked at {cap} px, {rho * cap / exact:.0f} px/m ({fix}; several atlases per asset are not made)",)
+                 f"baked at {cap} px, {rho * cap / exact:.0f} px/m ({fix}{why})",)
         exact = float(cap)
     size = density.texture_size(exact, cap)
     for _ in range(DENSITY_ROUNDS if atlas.method != "kept" else 0):
@@ -147,7 +186,7 @@ def _at_density(mesh, loaded, options: BakeOptions, suffix: str) -> tuple[unwrap
                      f"baked at {size} px, {rho * size / exact:.0f} px/m ({fix})",)
         atlas = density.shrunk(atlas, min(exact, float(packed_for)) / size)
     atlas = replace(atlas, notes=tuple(atlas.notes) + notes)
-    return atlas, note, replace(options, resolution=size)
+    return atlas, note, replace(options, resolution=size), mesh
 
 
 def enlarge(cut: Cut, specimen: Specimen, options: BakeOptions) -> Log:
@@ -210,8 +249,11 @@ def pad_maps(maps: Maps) -> Maps:
     return replace(maps, colour=fill_empty(maps.colour, maps.mask), pbr=pbr)
 
 
-def encode(maps: Maps, options: BakeOptions, output: Path) -> tuple[bytes | None, bytes | None]:
-    """The colour texture's file bytes: (PNG, the JPEG or WebP of `--texture-format`)."""
+def encode(maps: Maps, atlas: unwrap_mod.Atlas, options: BakeOptions, output: Path) -> tuple[bytes | None, bytes | None]:
+    """The colour texture's file bytes: (PNG, the JPEG or WebP of `--texture-format`); none for several
+    atlases (the export encodes each page's)."""
+    if atlas.grid > 1:
+        return None, None
     return export_mod.colour_bytes(maps.colour, options.texture_format, export_mod.format_of(output))
 
 

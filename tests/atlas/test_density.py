@@ -60,14 +60,16 @@ def test_one_density_across_a_cup_a_chair_and_a_beam(tmp_path):
     assert sizes["cup"] < sizes["chair"] < sizes["beam"]
 
 
-def test_over_the_cap_is_a_note_and_units_are_needed(tmp_path):
+def test_over_the_cap_without_pages_is_a_note_and_units_are_needed(tmp_path):
+    """Past the cap the fast charts get several atlases (tests/atlas/test_pages.py); xatlas's charts
+    cannot: one atlas at the cap, a lower density and a note that says so and why."""
     beam = _assets(tmp_path)["beam"]
     r = woodbake_subprocess(beam, "-o", tmp_path / "b.glb", "--texel-density", RHO, "--max-resolution", "256",
-                            "--samples", "1", "--json", "-q")
+                            "--charts", "xatlas", "--samples", "1", "--json", "-q")
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    assert s["texture"]["width"] == 256 and s["texel_density"]["mean"] < 0.9 * RHO
-    assert any("--max-resolution" in n for n in s["notes"]), s["notes"]
+    assert s["texture"]["width"] == 256 and s["texture"]["pages"] == 1 and s["texel_density"]["mean"] < 0.9 * RHO
+    assert any("--max-resolution" in n and "--charts fast" in n for n in s["notes"]), s["notes"]
     obj = tmp_path / "cup.obj"
     trimesh.creation.cylinder(radius=0.04, height=0.1).export(obj)
     r = woodbake_subprocess(obj, "-o", tmp_path / "c.glb", "--texel-density", RHO)
