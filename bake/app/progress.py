@@ -17,6 +17,7 @@ COMPILE_NOTICE = "woodbake: compiling the bake kernels for this machine (first r
 PREVIEW_NOTICE = "woodbake: compiling the preview renderer for this machine (first run only, about 10 s)"
 
 DISC_NOTE = "looks like an end-grain disc"   # the note of bake.specimen.library.load that the user sees
+DENSITY_NOTE = "--texel-density "             # bake.pipeline.stages: the density short of the target, several atlases
 
 
 def texel_bar(quiet: bool):
@@ -45,10 +46,10 @@ def texel_bar(quiet: bool):
 
 def shown_notes(rec) -> list[str]:
     """The notes the user sees: file references not read (bake.mesh.refs), a file that looks cut off
-    (bake.mesh.sanity), a specimen recognised as an
-    end-grain disc (bake.specimen.library.load)."""
+    (bake.mesh.sanity), a specimen recognised as an end-grain disc (bake.specimen.library.load), what
+    `--texel-density` made (bake.pipeline.stages: several atlases, or a density short of the target)."""
     notes = (rec.get("summary") or {}).get("notes") or []
-    return [n for n in notes if REFS_NOTE in n or DISC_NOTE in n or SANITY_NOTE in n]
+    return [n for n in notes if REFS_NOTE in n or DISC_NOTE in n or SANITY_NOTE in n or n.startswith(DENSITY_NOTE)]
 
 
 class BakeDisplay:
@@ -100,7 +101,8 @@ class BakeDisplay:
             self.say(f"{where}skipped {rec['input']}: {rec['outputs'][0]} is up to date")
         elif self.show:
             tex = rec["summary"]["texture"]
-            self.say(f"{where}wrote {', '.join(rec['outputs'])} ({tex['width']}x{tex['height']}, "
+            sets = f"{tex['pages']} x " if tex.get("pages", 1) > 1 else ""
+            self.say(f"{where}wrote {', '.join(rec['outputs'])} ({sets}{tex['width']}x{tex['height']}, "
                      f"{rec['summary']['samples_per_texel']} samples/texel, {rec['seconds']:.2f} s)")
         for note in shown_notes(rec) if not self.quiet else ():
             self.say(f"woodbake: note: {rec['input']}: {note}" if self.is_batch else f"woodbake: note: {note}")

@@ -10,6 +10,7 @@ the OBJ of one bake show the same texel at the same surface point.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from dataclasses import replace
 from pathlib import Path
@@ -213,8 +214,31 @@ def _export_obj(geom, texture, path: Path, parts, pbr, tf: str, image, conventio
     if foreign:   # a page's file names are known only now: checked before anything is written
         raise UsageError(f"output {path} would overwrite {foreign[0]}, which woodbake did not write: choose "
                          "another -o, or move that file")
+    stale = [p for p in _previous_textures(path) if p not in files]
     write_set_atomic(files, last=path)
+    for p in stale:   # the pages of an earlier bake of this set that this one has not
+        with contextlib.suppress(OSError):
+            p.unlink()
     return names
+
+
+def _previous_textures(path: Path) -> list[Path]:
+    """The textures the OBJ set at `path` now names, when its MTL is woodbake's: plain file names beside it."""
+    mtl = path.with_suffix(".mtl")
+    try:
+        with mtl.open("rb") as fh:
+            text = fh.read(1 << 20)
+    except OSError:
+        return []
+    if not text.startswith(MTL_HEADER):
+        return []
+    out = []
+    for line in text.decode("utf-8", "replace").splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[0] in ("map_Kd", "map_Pr", "norm") and Path(parts[1]).name == parts[1] \
+                and parts[1].startswith(path.stem) and parts[1] not in ("..", "."):
+            out.append(path.parent / parts[1])
+    return out
 
 
 def _page(texture, pbr, grid: int, k: int, tf: str, fmt: str, png, coded):

@@ -140,3 +140,6 @@ def test_the_pages_validate_and_the_obj_names_a_material_per_page(tmp_path):
     used = {ln.split()[1] for ln in (tmp_path / "paged.obj").read_text().splitlines() if ln.startswith("usemtl ")}
     assert used == {f"wood_{k + 1}" for k in range(n)}
     assert sorted(o["outputs"]) == sorted(str(p) for p in tmp_path.glob("paged*") if p.suffix != ".glb")
+    again = _bake(src, tmp_path / "paged.obj", 2048)               # one atlas now: the pages' files go
+    assert again["texture"]["pages"] == 1
+    assert sorted(again["outputs"]) == sorted(str(p) for p in tmp_path.glob("paged*") if p.suffix != ".glb")
