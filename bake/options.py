@@ -66,6 +66,7 @@ class BakeOptions:
     max_resolution: int = 4096           # the cap of --texel-density's resolution
     normal_convention: str = "gl"        # OBJ normal maps: gl (green up, glTF's) | dx (green down: DirectX, Unreal)
     allow_outside_refs: bool = False     # read files the mesh names outside its folder (bake.mesh.refs); never URLs or devices
+    instances: str = "unique"            # glTF meshes placed by several nodes: unique (each its own wood) | shared (baked once)
 
     def validate(self) -> "BakeOptions":
         """Raise UsageError for an impossible option, before any work starts."""
@@ -145,6 +146,8 @@ class BakeOptions:
         if self.texture_format == "ktx2" and self.texel_density is None:
             from bake.export.ktx2 import check_size  # lazy: the KTX2 encoder's limits, for ktx2 only
             check_size(self.resolution, self.resolution)
+        if self.instances not in INSTANCES:
+            raise UsageError(f"--instances {self.instances!r} is unknown: use unique or shared")
         if self.normal_convention not in NORMAL_CONVENTIONS:
             raise UsageError(f"--normal-convention {self.normal_convention!r} is unknown: use gl or dx")
         return self
@@ -197,6 +200,7 @@ def parse_perturb(text: str) -> tuple[tuple[float, float], ...]:
 AXES = ("auto", "x", "y", "z")
 UV_MODES = ("auto", "keep", "unwrap")
 UPS = ("y", "z")
+INSTANCES = ("unique", "shared")   # a glTF mesh placed by several nodes: baked per placement, or once for all
 NORMAL_CONVENTIONS = ("gl", "dx")   # tangent-space green along +bitangent (OpenGL, glTF) or -bitangent (DirectX)
 ENLARGE = ("bspline", "synthesize")
 KINDS = ("radial", "disc")
@@ -249,6 +253,8 @@ HELP = {
     "texel_density": "Pixels per metre on the surface: each asset's resolution chosen for it (a power of two, "
                      "at most --max-resolution); overrides -r. Needs known units (glTF, or --units).",
     "max_resolution": "The largest texture --texel-density may choose.",
+    "instances": "A glTF mesh placed by several nodes: unique (each placement its own wood, default) or shared "
+                 "(baked once, every node keeps pointing at it: glTF output only).",
     "normal_convention": "Normal map convention of OBJ output: gl (green up, default) or dx (green down: DirectX, "
                          "Unreal). glTF is always gl.",
     "texture_format": "Image type of every texture: png (lossless, default), jpeg (colour q92, maps q98 4:4:4), "

@@ -15,7 +15,7 @@ from bake.app.previews import preview_targets, write_previews
 from bake.app.progress import BakeDisplay
 from bake.export.asset import OUTPUT_FORMATS
 from bake.files import dumps_json, work_done
-from bake.options import (ENLARGE, FINISHES, GRAINS, HELP, KINDS, NORMAL_CONVENTIONS, TEXTURE_FORMATS, UPS,
+from bake.options import (ENLARGE, FINISHES, GRAINS, HELP, INSTANCES, KINDS, NORMAL_CONVENTIONS, TEXTURE_FORMATS, UPS,
                           BakeOptions, format_pair, parse_pair, parse_perturb)
 from bake.wood.sawing import SAWINGS
 
@@ -25,11 +25,12 @@ _D = BakeOptions()   # the product's defaults: the CLI never retypes them
 ORDER = ("specimen", "specimen_width", "centre_u", "flatten", "specimen_kind", "pith", "enlarge", "units",
          "resolution", "texel_density", "max_resolution", "samples", "filter", "maps", "finish", "texture_format", "ktx2_quality",
          "ktx2_compression", "ktx2_level", "normal_convention", "mode", "perturb", "axis", "offset",
-         "tilt", "spin", "grain", "sawing", "padding", "uv", "unwrap_timeout", "charts", "repair", "allow_outside_refs", "up", "per_part",
+         "tilt", "spin", "grain", "sawing", "padding", "uv", "unwrap_timeout", "charts", "repair", "allow_outside_refs", "instances", "up", "per_part",
          "random_placement", "max_offset", "max_tilt", "seed")
 SHORT = {"specimen": "-s", "resolution": "-r"}
 CHOICES = {"specimen_kind": KINDS, "enlarge": ENLARGE, "finish": FINISHES, "texture_format": TEXTURE_FORMATS,
-           "up": UPS, "grain": GRAINS, "sawing": SAWINGS, "normal_convention": NORMAL_CONVENTIONS}
+           "up": UPS, "grain": GRAINS, "sawing": SAWINGS, "normal_convention": NORMAL_CONVENTIONS,
+           "instances": INSTANCES}
 # Fields given as text: (the default's text, its parser); no text is the field's default (perturb: the paper's terms).
 TEXT = {"offset": (format_pair(_D.offset), lambda t: parse_pair(t, "--offset")),
         "pith": (None, lambda t: parse_pair(t, "--pith")),

@@ -158,9 +158,12 @@ def _input_scene(buf: _Buffer, geom, parts, info: GltfInfo, rot, tangents, face_
     for p in parts:
         if p.gltf is not None:
             by_node.setdefault(p.gltf[0], []).append(p)
+    baked: dict = {}   # input mesh -> output mesh, for the nodes that share it (`GltfInfo.shared`)
     for i, node in enumerate(nodes):
         got = sorted(by_node.get(i, []), key=lambda p: p.gltf[1])
         if not got:
+            if info.shared and repr(doc["nodes"][i].get("mesh")) in baked:
+                node["mesh"] = baked[repr(doc["nodes"][i]["mesh"])]
             continue
         src = doc["meshes"][doc["nodes"][i]["mesh"]]
         mesh = {"primitives": []}
@@ -173,6 +176,7 @@ def _input_scene(buf: _Buffer, geom, parts, info: GltfInfo, rot, tangents, face_
             mesh["primitives"] += _primitives(buf, geom, p.face_start, p.face_stop, to_local, rot, tangents, face_page)
         meshes.append(mesh)
         node["mesh"] = len(meshes) - 1
+        baked[repr(doc["nodes"][i]["mesh"])] = node["mesh"]
     if rot is not None:
         for node in nodes:
             _conjugate_node(node, rot, "camera" in node)

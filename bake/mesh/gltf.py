@@ -24,9 +24,11 @@ _PART = re.compile(r"^wbp:(\d+):(\d+)$")
 
 @dataclass
 class GltfInfo:
-    """The input file's JSON (nodes, meshes, scenes, cameras) as read, for the writer."""
+    """The input file's JSON (nodes, meshes, scenes, cameras) as read, for the writer; `shared`: each
+    mesh was read once, at its first node (`--instances shared`), and every node placing it shares it."""
 
     doc: dict
+    shared: bool = False
 
     def node_label(self, i: int) -> str:
         node = self.doc["nodes"][i]
@@ -75,15 +77,65 @@ def read_doc(path: Path) -> tuple[dict, bytes | None]:
     return json.loads(data.decode("utf-8-sig")), None
 
 
-def renamed_doc(doc: dict) -> dict:
-    """The document trimesh loads: nodes renamed `wbn:<i>`, each primitive under its own child node."""
+def _first_placements(doc: dict) -> set[int]:
+    """The nodes a scene reaches that place a mesh no lower-numbered reached node places, and their ancestors."""
+    nodes = doc.get("nodes", [])
+    scenes = doc.get("scenes") or []
+    roots = [n for sc in scenes for n in sc.get("nodes", [])] if scenes else \
+        [i for i in range(len(nodes)) if not any(i in n.get("children", []) for n in nodes)]
+    parent, reached, stack = {}, set(), list(roots)
+    while stack:   # a tree: check_gltf refused cycles and second parents
+        i = stack.pop()
+        if i in reached or not 0 <= i < len(nodes):
+            continue
+        reached.add(i)
+        for c in nodes[i].get("children", []):
+            parent.setdefault(c, i)
+            stack.append(c)
+    first: dict = {}
+    for i in sorted(reached):
+        if "mesh" in nodes[i]:
+            first.setdefault(repr(nodes[i]["mesh"]), i)
+    keep = set()
+    for i in first.values():
+        while i is not None and i not in keep:
+            keep.add(i)
+            i = parent.get(i)
+    return keep
+
+
+def renamed_doc(doc: dict, shared: bool = False) -> dict:
+    """The document trimesh loads: nodes renamed `wbn:<i>`, each primitive under its own child node.
+    `shared`: only the first placement of each mesh and the nodes above it (`--instances shared`: a
+    building's 20,000 plank nodes cost trimesh about 11 s to read, their one plank nothing)."""
     out = copy.deepcopy(doc)
+    if shared and out.get("nodes"):
+        keep = _first_placements(out)
+        index = {old: new for new, old in enumerate(sorted(keep))}
+        nodes = []
+        for old in sorted(keep):
+            node = out["nodes"][old]
+            node["name"] = f"wbn:{old}"
+            if "children" in node:
+                node["children"] = [index[c] for c in node["children"] if c in index]
+            nodes.append(node)
+        for sc in out.get("scenes") or []:
+            sc["nodes"] = [index[n] for n in sc.get("nodes", []) if n in index]
+        out["nodes"] = nodes
+        return _primitives_apart(out, doc.get("meshes", []))
+    for i, node in enumerate(out.get("nodes", [])):
+        node["name"] = f"wbn:{i}"
+    return _primitives_apart(out, doc.get("meshes", []))
+
+
+def _primitives_apart(out: dict, meshes: list) -> dict:
+    """Each primitive of a node's mesh under a child node of its own, `wbp:<node>:<primitive>` (the
+    node's number from its `wbn:` name)."""
     nodes = out.get("nodes", [])
-    meshes = doc.get("meshes", [])
     new_meshes = []
     extra = []
-    for i, node in enumerate(nodes):
-        node["name"] = f"wbn:{i}"
+    for node in nodes:
+        i = int(node["name"][4:])
         node.pop("skin", None)
         if "mesh" in node:
             mi = node.pop("mesh")
@@ -102,13 +154,14 @@ def renamed_doc(doc: dict) -> dict:
     return out
 
 
-def load_trimesh(path: Path, allow_anywhere: bool = False):
+def load_trimesh(path: Path, allow_anywhere: bool = False, shared: bool = False):
     """trimesh's scene of a glTF/GLB with the renamed structure, and the original document (its uris
-    resolved inside the file's folder only, unless `allow_anywhere`: bake.mesh.refs)."""
+    resolved inside the file's folder only, unless `allow_anywhere`: bake.mesh.refs). `shared`: each
+    mesh at its first placement only (`renamed_doc`)."""
     import trimesh  # lazy: trimesh's imports cost ~0.6 s, and writing a GLB (bake.export.gltf) needs none
 
     doc, binary = read_doc(path)
-    work = renamed_doc(doc)
+    work = renamed_doc(doc, shared)
     text = json.dumps(work).encode("utf-8")
     if binary is not None or path.suffix.lower() == ".glb":
         text += b" " * (-len(text) % 4)
@@ -122,7 +175,7 @@ def load_trimesh(path: Path, allow_anywhere: bool = False):
         resolver = trimesh.resolvers.FilePathResolver(str(path), allow_anywhere=allow_anywhere)
         loaded = trimesh.load(io.BytesIO(text), file_type="gltf", resolver=resolver, process=False,
                               maintain_order=True)
-    return loaded, GltfInfo(doc)
+    return loaded, GltfInfo(doc, shared)
 
 
 # ----------------------------------------------------------------------------- writing

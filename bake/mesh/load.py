@@ -113,11 +113,12 @@ def deterministic_names(key: str):
         random.setstate(state)
 
 
-def load(path: str | os.PathLike, allow_outside_refs: bool = False) -> MeshData:
+def load(path: str | os.PathLike, allow_outside_refs: bool = False, instances: str = "unique") -> MeshData:
     """Read a mesh file (OBJ, PLY, STL, OFF, GLB/glTF) into one world-space `MeshData`, exact duplicate
     faces dropped (bake.mesh.dedupe); the files it refers to are read only inside its folder unless
-    `allow_outside_refs` (bake.mesh.refs)."""
-    return without_duplicates(_load(path, allow_outside_refs))
+    `allow_outside_refs` (bake.mesh.refs). `instances="shared"`: a glTF mesh placed by several nodes is
+    read once, at its first node (the export points every node at the one baked mesh)."""
+    return without_duplicates(_load(path, allow_outside_refs, instances == "shared"))
 
 
 def without_duplicates(mesh: MeshData) -> MeshData:
@@ -130,7 +131,7 @@ def without_duplicates(mesh: MeshData) -> MeshData:
     return out
 
 
-def _load(path: str | os.PathLike, allow_outside_refs: bool = False) -> MeshData:
+def _load(path: str | os.PathLike, allow_outside_refs: bool = False, shared: bool = False) -> MeshData:
     path = Path(path)
     if not path.exists():
         raise WoodbakeError(f"mesh {path} not found: check the path")
@@ -152,7 +153,7 @@ def _load(path: str | os.PathLike, allow_outside_refs: bool = False) -> MeshData
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if path.suffix.lower() in GLTF_SUFFIXES:
-                loaded, info = load_trimesh(path, allow_anywhere=allow_outside_refs)
+                loaded, info = load_trimesh(path, allow_anywhere=allow_outside_refs, shared=shared)
             elif path.suffix.lower() == ".obj" and (text := absolute_indices(path.read_bytes())) is not None:
                 resolver = trimesh.resolvers.FilePathResolver(str(path), allow_anywhere=allow_outside_refs)
                 loaded = trimesh.load(io.BytesIO(text), file_type="obj", process=False, maintain_order=True,
@@ -167,6 +168,21 @@ def _load(path: str | os.PathLike, allow_outside_refs: bool = False) -> MeshData
     if path.suffix.lower() == ".ply":
         _check_ply_counts(path, loaded)
     return from_trimesh(loaded, name=path.stem, gltf=info)
+
+
+def _first_placements(items: list, gltf) -> list:
+    """The items (frame, geometry, transform) of the first node that places each glTF mesh."""
+    first: dict = {}
+    out = []
+    for item in items:
+        key = gltf.part_key(item[0])
+        if key is None:
+            out.append(item)
+            continue
+        mesh = gltf.doc["nodes"][key[0]].get("mesh")
+        if first.setdefault(mesh, key[0]) == key[0]:
+            out.append(item)
+    return out
 
 
 def _check_ply_counts(path: Path, loaded) -> None:
@@ -207,7 +223,7 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
 
     `gltf` (a `bake.mesh.gltf.GltfInfo`, with `loaded` read by `bake.mesh.gltf.load_trimesh`): each part
     learns its (node, primitive) and is named after the node (or its mesh), `.<k>` per primitive
-    of a multi-primitive mesh.
+    of a multi-primitive mesh; with `gltf.shared` each glTF mesh once, at the first node placing it.
     """
     graph = None
     kind = _kind(loaded)
@@ -229,6 +245,8 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
     items = [(n, g, t) for n, g, t in items if len(g.faces) > 0]
     if gltf is not None:   # the file's order: node, then primitive
         items.sort(key=lambda it: gltf.part_key(it[0]) or (1 << 62, 0))
+        if gltf.shared:
+            items = _first_placements(items, gltf)
     if not items:
         raise WoodbakeError(f"mesh {name} has no triangles (a point cloud, lines or an empty file): "
                             "export it with faces")

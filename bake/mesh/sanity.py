@@ -119,9 +119,10 @@ MAX_INSTANCED_FACES = 4_000_000   # faces after instancing: at ~500 B a face, 2 
 BYTES_PER_FACE = 500
 
 
-def _instances(doc: dict) -> tuple[int, int, int]:
+def _instances(doc: dict, shared: bool = False) -> tuple[int, int, int]:
     """(placements of meshes, parts = placements x primitives, faces after instancing) of a glTF's scene,
-    from its JSON alone (node tree and accessor counts), before any geometry is read."""
+    from its JSON alone (node tree and accessor counts), before any geometry is read. `shared`
+    (`--instances shared`): parts and faces of each mesh once, however many nodes place it."""
     nodes = doc.get("nodes") if isinstance(doc.get("nodes"), list) else []
     meshes = doc.get("meshes") if isinstance(doc.get("meshes"), list) else []
     accessors = doc.get("accessors") if isinstance(doc.get("accessors"), list) else []
@@ -148,34 +149,40 @@ def _instances(doc: dict) -> tuple[int, int, int]:
         roots = [i for i in range(len(nodes)) if i not in children]
     placements = parts = faces = 0
     stack = list(roots)
+    seen = set()
     while stack:   # a tree (check_gltf refused cycles and second parents): each node once per root path
         i = stack.pop()
         node = nodes[i] if 0 <= i < len(nodes) and isinstance(nodes[i], dict) else {}
         if "mesh" in node:
-            n_prims, n_faces = faces_of(node["mesh"])
             placements += 1
-            parts += n_prims
-            faces += n_faces
+            if not (shared and repr(node["mesh"]) in seen):
+                seen.add(repr(node["mesh"]))
+                n_prims, n_faces = faces_of(node["mesh"])
+                parts += n_prims
+                faces += n_faces
         stack += [c for c in node.get("children", []) if isinstance(c, int)]
     return placements, parts, faces
 
 
-def check_instances(path: Path, doc: dict) -> None:
+def check_instances(path: Path, doc: dict, shared: bool = False) -> None:
     """Refuse, before any geometry is read, a glTF whose instances would make more parts or faces than a
-    bake can give each its own wood within the memory and time budgets: one line with the figures."""
-    placements, parts, faces = _instances(doc)
+    bake can give each its own wood within the memory and time budgets: one line with the figures.
+    `shared` (`--instances shared`): each mesh counts once."""
+    placements, parts, faces = _instances(doc, shared)
     need = faces * BYTES_PER_FACE
     if parts > MAX_PARTS or faces > MAX_INSTANCED_FACES:
         why = (f"more than the {MAX_PARTS} parts a bake gives each its own wood" if parts > MAX_PARTS else
                f"about {need / 2**30:.1f} GiB to bake, more than the {MAX_INSTANCED_FACES // 1_000_000}M faces "
                "a bake takes")
         raise WoodbakeError(f"mesh {path} places {placements} mesh instances ({parts} parts, {faces} faces in "
-                            f"all): {why}: join the instances into fewer meshes in your 3D tool, or bake one "
-                            "instance and copy its material")
+                            f"all): {why}: " + ("join meshes in your 3D tool" if shared else
+                                               "bake them with --instances shared (one wood for all), or join "
+                                               "the instances into fewer meshes in your 3D tool"))
 
 
-def check_file(path: str | Path) -> list[str]:
-    """Check the file at `path` before loading (OBJ, glTF, GLB); the notes it makes."""
+def check_file(path: str | Path, shared_instances: bool = False) -> list[str]:
+    """Check the file at `path` before loading (OBJ, glTF, GLB); the notes it makes.
+    `shared_instances`: a glTF's instances are baked once (`--instances shared`)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".obj":
@@ -187,7 +194,7 @@ def check_file(path: str | Path) -> list[str]:
         except Exception:   # noqa: BLE001 - not parseable: the loader's own line says so
             return []
         check_gltf(path, doc)
-        check_instances(path, doc)
+        check_instances(path, doc, shared_instances)
     return []
 
 

@@ -175,6 +175,9 @@ def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = 
     if options.normal_convention != "gl" and export_mod.format_of(output) != "obj":
         raise UsageError(f"--normal-convention {options.normal_convention} is for OBJ output: glTF's normal maps are "
                          "always gl (green up); drop the option or write an .obj")
+    if options.instances == "shared" and export_mod.format_of(output) == "obj":
+        raise UsageError("--instances shared keeps one baked mesh that several glTF nodes place; OBJ has no "
+                         "instances: write a .glb or .gltf, or use --instances unique")
     export_mod.check_texture_format(options.texture_format, export_mod.format_of(output))
     if options.texture_format == "ktx2":
         ktx2_mod.node_executable()   # the encoder's Node.js, found before any work

@@ -54,8 +54,8 @@ def load_mesh(input_path: Path, options: BakeOptions) -> tuple[mesh_mod.MeshData
     check_input_file(input_path, "mesh")   # /dev/zero, a FIFO: one line, never read
     if Path(input_path).is_file():   # else bake.mesh.load's own line (missing, a folder)
         _refs, note = refs_mod.check(input_path, options.allow_outside_refs)
-        notes = ([note] if note else []) + sanity_mod.check_file(input_path)
-    mesh = mesh_mod.load(input_path, allow_outside_refs=options.allow_outside_refs)
+        notes = ([note] if note else []) + sanity_mod.check_file(input_path, options.instances == "shared")
+    mesh = mesh_mod.load(input_path, allow_outside_refs=options.allow_outside_refs, instances=options.instances)
     sanity_mod.check_loaded(mesh)
     return mesh, tuple(notes)
 

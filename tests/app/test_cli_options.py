@@ -768,6 +768,7 @@ OPTION_TESTS = {
     "--flatten": ["test_flatten_removes_the_lighting_from_the_bake"],
     "--texel-density": ["test_density.py::test_one_density_across_a_cup_a_chair_and_a_beam",
                         "test_density.py::test_over_the_cap_without_pages_is_a_note_and_units_are_needed"],
+    "--instances": ["test_sanity.py::test_shared_instances_bake_one_plank_that_every_node_places"],
     "--max-resolution": ["test_density.py::test_over_the_cap_without_pages_is_a_note_and_units_are_needed",
                          "test_pages.py::test_a_beam_past_the_cap_gets_pages_at_the_density_with_the_same_wood"],
     "--normal-convention": ["test_normal_convention.py::test_dx_flips_the_green_only_and_decodes_to_the_same_normals",

@@ -123,14 +123,15 @@ def test_nan_extras_give_strict_json_outputs(tmp_path):
         assert np.isfinite(doc["accessors"][0]["max"]).all()
 
 
-def _instanced_glb(path, n: int):
-    """A GLB of one 12-face plank placed by `n` nodes (instances, as buildings hold them)."""
+def _instanced_glb(path, n: int, shift: float = 0.0):
+    """A GLB of one 12-face plank placed by `n` nodes (instances, as buildings hold them), node i at
+    (shift, 0.06 i, 0)."""
     v = np.array([[x, y, z] for x in (0, 2) for y in (0, 0.05) for z in (0, 0.2)], np.float32)
     f = np.array([0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1, 2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4,
                   1, 5, 7, 1, 7, 3], np.uint32)
     buf = v.tobytes() + f.tobytes()
     doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": list(range(n))}],
-           "nodes": [{"mesh": 0, "translation": [0.0, 0.06 * i, 0.0]} for i in range(n)],
+           "nodes": [{"mesh": 0, "translation": [shift, 0.06 * i, 0.0]} for i in range(n)],
            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
            "buffers": [{"byteLength": len(buf)}],
            "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 96}, {"buffer": 0, "byteOffset": 96,
@@ -158,3 +159,34 @@ def test_twenty_thousand_instances_are_one_line_before_loading(tmp_path):
     doc["nodes"] = [{"children": list(range(1, 4))}] + [{"mesh": 0}] * 3   # a tree: each placement once
     doc["scenes"] = [{"nodes": [0]}]
     assert sanity._instances(doc) == (3, 3, 36)
+
+
+def test_shared_instances_bake_one_plank_that_every_node_places(tmp_path):
+    """`--instances shared`: 20,000 placements of a plank bake as one (the same UVs and material for all),
+    every node of the output keeps its transform and points at the one baked mesh, and placed by those
+    transforms the baked mesh lies where each input instance lies; OBJ output, which has no instances,
+    is refused before any work."""
+    src = _instanced_glb(tmp_path / "planks.glb", 20000, shift=5.0)
+    out = tmp_path / "out.glb"
+    proc = woodbake_subprocess(src, "-o", out, *TINY, "--instances", "shared", "--json", "-q")
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert len(s["parts"]) == 1 and s["atlas"]["faces"] == 12
+    assert sanity_instances(src, shared=True) == (20000, 1, 12)
+    text = out.read_bytes()
+    doc = json.loads(text[20:20 + struct.unpack("<I", text[12:16])[0]])
+    assert len(doc["meshes"]) == 1 and len(doc["nodes"]) == 20000
+    assert all(n["mesh"] == 0 for n in doc["nodes"])
+    assert [n["translation"] for n in doc["nodes"][:3]] == [[5.0, 0.06 * i, 0.0] for i in range(3)]
+    pos_acc = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]
+    lo, hi = np.array(pos_acc["min"]), np.array(pos_acc["max"])
+    assert np.allclose(lo, [0, 0, 0], atol=1e-6) and np.allclose(hi, [2, 0.05, 0.2], atol=1e-6)   # the plank's own frame
+    r = woodbake_subprocess(src, "-o", tmp_path / "out.obj", *TINY, "--instances", "shared")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "OBJ has no instances" in r.stderr
+    assert not (tmp_path / "out.obj").exists()
+
+
+def sanity_instances(src, shared=False):
+    from bake.mesh import sanity
+    data = src.read_bytes()
+    return sanity._instances(json.loads(data[20:20 + struct.unpack("<I", data[12:16])[0]]), shared)
