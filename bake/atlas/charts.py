@@ -540,15 +540,16 @@ def chart_boxes(uv: np.ndarray, chart: np.ndarray, nc: int) -> np.ndarray:
     return hi - lo
 
 
-def _halve_u(chart: np.ndarray, nc: int, uv: np.ndarray, bad: np.ndarray) -> tuple[np.ndarray, int]:
-    """Every bad chart cut in two across its u axis at the middle of its box (by face centroid; at the
-    median centroid if the middle leaves one side empty)."""
+def halve(chart: np.ndarray, nc: int, uv: np.ndarray, bad: np.ndarray, axis: int | None = 0) -> tuple[np.ndarray, int]:
+    """Every bad chart cut in two across `axis` of its box (None: its longer side) at the middle (by face
+    centroid; at the median centroid if the middle leaves one side empty)."""
     chart = chart.copy()
-    cen = uv[:, :, 0].mean(axis=1)
     for c in np.flatnonzero(bad):
         sel = np.flatnonzero(chart == c)
-        x = cen[sel]
-        cut = 0.5 * (uv[sel, :, 0].min() + uv[sel, :, 0].max())
+        pts = uv[sel].reshape(-1, 2)
+        a = int(np.argmax(np.ptp(pts, axis=0))) if axis is None else axis
+        x = uv[sel, :, a].mean(axis=1)
+        cut = 0.5 * (pts[:, a].min() + pts[:, a].max())
         far = x > cut
         if far.all() or not far.any():
             far = x > np.median(x)
@@ -568,7 +569,7 @@ def split_long(cg: Charting, chart: np.ndarray, uv: np.ndarray, nc: int, max_sid
         long = (chart_boxes(uv, chart, nc)[:, 0] > max_side) & (np.bincount(chart, minlength=nc) > 1)
         if not long.any():
             break
-        chart, nc = _halve_u(chart, nc, uv, long)
+        chart, nc = halve(chart, nc, uv, long)
         chart, uv, nc, k = verified(cg, chart, nc)
         splits += int(long.sum()) + k
     return chart, uv, nc, splits

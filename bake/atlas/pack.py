@@ -35,23 +35,42 @@ SQUARE_BELOW = 0.95   # pack_xatlas: a packing whose short side is under this fr
 SQUARE_TRIES = 3      # ... is packed again into a fixed square, scaled to fill it, smaller until it fits
 
 
+def _xatlas_pack(vert_uv, idx, tpu, pad, resolution: int, rotate: bool = False):
+    """One xatlas packing of the charts (`Atlas.add_uv_mesh`) at `tpu` texels per unit, `pad` texels
+    apart: `resolution` 0 grows one atlas as needed, else atlases of that size, as many as it takes."""
+    atlas = xatlas_module().Atlas()
+    atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
+    po = xatlas_module().PackOptions()
+    po.resolution = int(resolution)
+    po.padding = pad
+    po.bilinear = False          # the gap is `pad` texels between conservative chart rasters
+    po.texels_per_unit = 1.0
+    po.rotate_charts = rotate    # xatlas "rotates" by swapping u and v: a mirror (see pack_xatlas)
+    po.rotate_charts_to_axis = False
+    po.bruteForce = BRUTE_FORCE
+    atlas.generate(xatlas_module().ChartOptions(), po)
+    return atlas
+
+
+def _apart(flat: np.ndarray, cid: np.ndarray, nc: int, corner_vertex: np.ndarray):
+    """The charts' corners moved apart along u (xatlas must not see two charts as one): (per-corner
+    local UV, per-vertex UV for xatlas, its index buffer)."""
+    lo, hi = _chart_boxes(flat, cid, nc)
+    step = float((hi - lo).max()) * 1.25 + 1e-12
+    local = flat - lo[cid]
+    local[:, 0] += cid * step
+    vert_uv = np.zeros((int(corner_vertex.max()) + 1, 2))
+    vert_uv[corner_vertex.reshape(-1)] = local
+    return local, vert_uv, np.ascontiguousarray(corner_vertex, np.uint32)
+
+
 def _generate_square(vert_uv, idx, tpu, pad, target, keep):
     """The charts packed into a fixed `target` square (xatlas `resolution`: a chart that would cross
     its side wraps to the next row or column, so the packing fills the square), at `tpu`, 4 % smaller
     per try until one atlas holds them all: (atlas, width, height, tpu), or None."""
     for _ in range(SQUARE_TRIES):
-        atlas = xatlas_module().Atlas()
+        atlas = _xatlas_pack(vert_uv, idx, tpu, pad, target)
         keep.append(atlas)
-        atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
-        po = xatlas_module().PackOptions()
-        po.resolution = int(target)
-        po.padding = pad
-        po.bilinear = False
-        po.texels_per_unit = 1.0
-        po.rotate_charts = False
-        po.rotate_charts_to_axis = False
-        po.bruteForce = BRUTE_FORCE
-        atlas.generate(xatlas_module().ChartOptions(), po)
         if int(atlas.atlas_count) == 1:
             return atlas, int(atlas.width), int(atlas.height), tpu
         tpu *= 0.96
@@ -72,18 +91,8 @@ def _generate(vert_uv, idx, tpu, pad, target, rotate, max_rounds, keep):
     """xatlas packings of the charts at `tpu` texels per unit, made smaller until the atlas fits
     `target` (up to `max_rounds`): (atlas, width, height, tpu, rounds). Every Atlas goes to `keep`."""
     for rounds in range(1, max_rounds + 1):
-        atlas = xatlas_module().Atlas()
+        atlas = _xatlas_pack(vert_uv, idx, tpu, pad, 0, rotate)   # one atlas, grown: its size says if the gap holds
         keep.append(atlas)
-        atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
-        po = xatlas_module().PackOptions()
-        po.resolution = 0           # one atlas, grown as needed; its size tells whether the gap holds
-        po.padding = pad
-        po.bilinear = False          # the gap is `pad` texels between conservative chart rasters
-        po.texels_per_unit = 1.0
-        po.rotate_charts = rotate    # xatlas "rotates" by swapping u and v: a mirror (see pack_xatlas)
-        po.rotate_charts_to_axis = False
-        po.bruteForce = BRUTE_FORCE
-        atlas.generate(xatlas_module().ChartOptions(), po)
         w, h = int(atlas.width), int(atlas.height)
         if max(w, h) <= target or rounds == max_rounds:
             return atlas, w, h, tpu, rounds
@@ -126,19 +135,12 @@ def pack_xatlas(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nd
     scale = int(scale) if scale else max(1, -(-int(resolution) // PACK_RES))
     target = max(16, int(resolution) // scale)
     pad = -(-int(padding) // (2 * scale)) if HALF_PAD else -(-int(padding) // scale)
-    nv = int(corner_vertex.max()) + 1
-    idx = np.ascontiguousarray(corner_vertex, np.uint32)
     tpu = math.sqrt(fill * target * target / max(total, 1e-300))
     keep = []      # every Atlas stays alive: xatlas::Destroy can deadlock joining its task threads
     passes = (True, False) if (ROTATE if rotate is None else rotate) else (False,)
     rounds_all = 0
     for turn in passes:
-        lo, hi = _chart_boxes(flat, cid, nc)
-        step = float((hi - lo).max()) * 1.25 + 1e-12
-        local = flat - lo[cid]
-        local[:, 0] += cid * step       # charts apart in the input: xatlas must not see two charts as one
-        vert_uv = np.zeros((nv, 2))
-        vert_uv[corner_vertex.reshape(-1)] = local
+        local, vert_uv, idx = _apart(flat, cid, nc, corner_vertex)
         atlas, w, h, tpu, rounds = _generate(vert_uv, idx, tpu, pad, target, turn, max_rounds, keep)
         rounds_all += rounds
         vmap, ix, out = atlas[0]
@@ -250,25 +252,8 @@ def pack_pages(uv: np.ndarray, chart: np.ndarray, nc: int, corner_vertex: np.nda
     lo, hi = _chart_boxes(flat, cid, nc)
     if float((hi - lo).max()) * tpu > inner - 2:
         raise ValueError("a chart is larger than a page")
-    step = float((hi - lo).max()) * 1.25 + 1e-12
-    local = flat - lo[cid]
-    local[:, 0] += cid * step       # charts apart in the input: xatlas must not see two charts as one
-    nv = int(corner_vertex.max()) + 1
-    vert_uv = np.zeros((nv, 2))
-    vert_uv[corner_vertex.reshape(-1)] = local
-    idx = np.ascontiguousarray(corner_vertex, np.uint32)
-    xa = xatlas_module()
-    atlas = xa.Atlas()
-    atlas.add_uv_mesh(np.ascontiguousarray(vert_uv * tpu, np.float32), idx)
-    po = xa.PackOptions()
-    po.resolution = int(inner)
-    po.padding = pad
-    po.bilinear = False
-    po.texels_per_unit = 1.0
-    po.rotate_charts = False
-    po.rotate_charts_to_axis = False
-    po.bruteForce = BRUTE_FORCE
-    atlas.generate(xa.ChartOptions(), po)
+    local, vert_uv, idx = _apart(flat, cid, nc, corner_vertex)
+    atlas = _xatlas_pack(vert_uv, idx, tpu, pad, inner)
     vmap, ix, out = atlas[0]
     ix = np.asarray(ix, np.int64)
     if not np.array_equal(np.asarray(vmap, np.int64)[ix], corner_vertex):

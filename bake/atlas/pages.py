@@ -12,15 +12,15 @@ import time
 
 import numpy as np
 
-from bake.atlas.charts import chart_boxes, charting_of, make_charts, orient_boxes, verified
+from bake.atlas.charts import chart_boxes, charting_of, halve, make_charts, orient_boxes, verified
 from bake.atlas.forked import run_forked
-from bake.texture.grid import grid_for
 from bake.atlas.overlaps import overlapping_faces
 from bake.atlas.pack import PACK_TIMEOUT_S, chart_vertices, pack_pages
 from bake.atlas.unwrap import OVERLAP_ROUNDS, Atlas, _split_atlas, _timed_out, _welded, _with_stats
 from bake.mesh.load import MeshData
 from bake.mesh.subdivide import split_long_edges
 from bake.texel.raster import uv_overlaps
+from bake.texture.grid import grid_for
 
 FIT_ROUNDS = 24   # charts larger than a page halved, up to this many times (each halves the largest side)
 
@@ -28,25 +28,6 @@ FIT_ROUNDS = 24   # charts larger than a page halved, up to this many times (eac
 def room(page: int, padding: int, px_per_unit: float) -> float:
     """The longest side (mesh units) a chart may have to fit a page with its gutters."""
     return max(page - 2 * padding - 4, 1) / float(px_per_unit)
-
-
-def _halve(chart: np.ndarray, nc: int, uv: np.ndarray, bad: np.ndarray) -> tuple[np.ndarray, int]:
-    """Every bad chart cut in two across the longer side of its box, at its middle (by face centroid;
-    at the median centroid if the middle leaves one side empty)."""
-    chart = chart.copy()
-    cen = uv.mean(axis=1)
-    for c in np.flatnonzero(bad):
-        sel = np.flatnonzero(chart == c)
-        pts = uv[sel].reshape(-1, 2)
-        a = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
-        x = cen[sel, a]
-        far = x > 0.5 * (pts[:, a].min() + pts[:, a].max())
-        if far.all() or not far.any():
-            far = x > np.median(x)
-        if far.any() and not far.all():
-            chart[sel[far]] = nc
-            nc += 1
-    return chart, nc
 
 
 def fit_charts(cg, chart: np.ndarray, planar: np.ndarray, nc: int, side: float):
@@ -58,7 +39,7 @@ def fit_charts(cg, chart: np.ndarray, planar: np.ndarray, nc: int, side: float):
         big = (chart_boxes(oriented, chart, nc).max(axis=1) > side) & (np.bincount(chart, minlength=nc) > 1)
         if not big.any():
             return chart, oriented, nc
-        chart, nc = _halve(chart, nc, oriented, big)
+        chart, nc = halve(chart, nc, oriented, big, axis=None)
         chart, planar, nc, _ = verified(cg, chart, nc)
     return chart, orient_boxes(planar, chart, nc), nc
 

@@ -12,7 +12,7 @@ import pytest
 import trimesh
 
 from helpers import linear8, woodbake_subprocess
-from normals import Glb
+from normals import Glb, _bilinear
 
 RHO, CAP = 128.0, 256   # px per metre and the page size: a 4 m beam needs about 3 pages of 256²
 
@@ -36,17 +36,6 @@ def _surface(glb_path):
                                                       g.accessor(at["TEXCOORD_0"]).astype(np.float64),
                                                       g.accessor(p["indices"]).astype(np.int64).reshape(-1, 3), img))
     return out
-
-
-def _lookup(img, uv):
-    """Bilinear lookup at glTF UVs (v down), clamped."""
-    h, w = img.shape[:2]
-    x, y = uv[:, 0] * w - 0.5, uv[:, 1] * h - 0.5
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    i0, i1 = np.clip(x0, 0, w - 1).astype(int), np.clip(x0 + 1, 0, w - 1).astype(int)
-    j0, j1 = np.clip(y0, 0, h - 1).astype(int), np.clip(y0 + 1, 0, h - 1).astype(int)
-    return (img[j0, i0] * (1 - fx) + img[j0, i1] * fx) * (1 - fy) + (img[j1, i0] * (1 - fx) + img[j1, i1] * fx) * fy
 
 
 def _density(prims) -> float:
@@ -89,7 +78,7 @@ def _colours_at(surface, points):
     for prims in surface.values():
         for pos, uv, tri, img in prims:
             dist, face, bary = _containing(pos, tri, points)
-            c = _lookup(img, np.einsum("nk,nkd->nd", bary, uv[tri[face]]))
+            c = _bilinear(img, np.einsum("nk,nkd->nd", bary, uv[tri[face]]))
             take = dist < best
             cols[take], best[take] = c[take], dist[take]
     assert np.all(best < 1e-6)
