@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from bake.atlas import density
-from bake.texture import grid as grid_mod
 from bake.atlas import pages as pages_mod
 from bake.atlas import unwrap as unwrap_mod
 from bake.atlas.uvcheck import uv_decision
@@ -33,6 +32,7 @@ from bake.specimen import library as specimen_mod
 from bake.specimen.library import Specimen
 from bake.specimen.scale import mesh_units_m
 from bake.texel.raster import TexelPlan
+from bake.texture import grid as grid_mod
 from bake.texture import pbr as pbr_mod
 from bake.texture.bake import bake_pbr, bake_texture
 from bake.texture.pad import fill_empty
@@ -148,11 +148,11 @@ def _at_density(mesh, loaded, options: BakeOptions,
     exact = density.exact_resolution(atlas, rho, unit_m)
     why = ""
     if exact > cap * 1.02 and atlas.method != "kept":
-        guess = grid_mod.grid_for(math.ceil((exact / cap) ** 2 * atlas.uv_area / PAGE_FILL))   # texels needed / a page's
+        guess = math.ceil((exact / cap) ** 2 * atlas.uv_area / PAGE_FILL)   # the texels it needs over a page's
         if options.charts != "fast":
             why = "; several atlases need --charts fast"
-        elif not _square_fits(guess * cap):
-            why = f"; the {guess * guess} atlases it would need pass the texel budget"
+        elif not _square_fits(grid_mod.grid_for(guess) * cap):
+            why = f"; about {guess} atlases would be needed, past the texel budget"
         else:
             paged, mesh, added = pages_mod.unwrap_pages(mesh, rho * unit_m, cap, options.padding,
                                                         timeout=options.unwrap_timeout)
