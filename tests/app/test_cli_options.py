@@ -646,6 +646,7 @@ FIELD_TYPES = {
     "outputs": lambda v: isinstance(v, list) and v and all(isinstance(p, str) and Path(p).is_file() for p in v),
     "texture.width": lambda v: _int(v) and v > 0,
     "texture.height": lambda v: _int(v) and v > 0,
+    "texture.pages": lambda v: _int(v) and v >= 1,
     "specimen.path": lambda v: isinstance(v, str) and Path(v).is_file(),
     "specimen.width_px": lambda v: _int(v) and v > 0,
     "specimen.height_px": lambda v: _int(v) and v > 0,
