@@ -170,21 +170,6 @@ def _load(path: str | os.PathLike, allow_outside_refs: bool = False, shared: boo
     return from_trimesh(loaded, name=path.stem, gltf=info)
 
 
-def _first_placements(items: list, gltf) -> list:
-    """The items (frame, geometry, transform) of the first node that places each glTF mesh."""
-    first: dict = {}
-    out = []
-    for item in items:
-        key = gltf.part_key(item[0])
-        if key is None:
-            out.append(item)
-            continue
-        mesh = gltf.doc["nodes"][key[0]].get("mesh")
-        if first.setdefault(mesh, key[0]) == key[0]:
-            out.append(item)
-    return out
-
-
 def _check_ply_counts(path: Path, loaded) -> None:
     """trimesh reads a truncated ASCII PLY silently: compare with the header's element counts."""
     with open(path, "rb") as fh:
@@ -223,7 +208,7 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
 
     `gltf` (a `bake.mesh.gltf.GltfInfo`, with `loaded` read by `bake.mesh.gltf.load_trimesh`): each part
     learns its (node, primitive) and is named after the node (or its mesh), `.<k>` per primitive
-    of a multi-primitive mesh; with `gltf.shared` each glTF mesh once, at the first node placing it.
+    of a multi-primitive mesh (with `gltf.shared`, `loaded` holds each mesh's first placement only).
     """
     graph = None
     kind = _kind(loaded)
@@ -245,8 +230,6 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
     items = [(n, g, t) for n, g, t in items if len(g.faces) > 0]
     if gltf is not None:   # the file's order: node, then primitive
         items.sort(key=lambda it: gltf.part_key(it[0]) or (1 << 62, 0))
-        if gltf.shared:
-            items = _first_placements(items, gltf)
     if not items:
         raise WoodbakeError(f"mesh {name} has no triangles (a point cloud, lines or an empty file): "
                             "export it with faces")
