@@ -103,8 +103,45 @@ def bin_triangles(q, ok, resolution, tile, halo):
 
 
 @njit(cache=True, inline="always")
+def _inside(ax, ay, bx, by, cx, cy, sgn, px, py):
+    """Whether the point (px, py) is inside or on the triangle (a, b, c) of orientation `sgn`: the one test
+    of sub-sample coverage (edge functions in float64)."""
+    w0 = sgn * ((bx - px) * (cy - py) - (by - py) * (cx - px))
+    w1 = sgn * ((cx - px) * (ay - py) - (cy - py) * (ax - px))
+    w2 = sgn * ((ax - px) * (by - py) - (ay - py) * (bx - px))
+    return w0 >= 0.0 and w1 >= 0.0 and w2 >= 0.0
+
+
+@njit(cache=True, inline="always")
+def _edge_span(px0, py, ex, ey, fx, fy, sgn, inv_n, lo, hi):
+    """Narrow the sub-sample columns [lo, hi] of a row at py (column a at px0 + a inv_n) to where the edge
+    function sgn ((ex - px) (fy - py) - (ey - py) (fx - px)) is >= 0, by solving it (linear in px): a
+    first guess, one column wider on each side; `raster_subsamples` settles the ends by the exact test."""
+    k1 = fy - py
+    k2 = ey - py
+    slope = sgn * (k2 - k1)                   # d w / d px
+    c = sgn * (ex * k1 - k2 * fx)             # w at px = 0
+    if slope == 0.0:
+        return (lo, hi) if c >= -1e-9 * (abs(ex) + abs(fx) + 1.0) * (abs(k1) + abs(k2) + 1.0) else (1, 0)
+    t = (-c / slope - px0) / inv_n            # the column where w = 0
+    if slope > 0.0:
+        if t > hi + 1.0:
+            return 1, 0
+        lo = max(lo, int(math.floor(t)) - 1)
+    else:
+        if t < lo - 1.0:
+            return 1, 0
+        hi = min(hi, int(math.ceil(t)) + 1)
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
 def raster_subsamples(q, f, sid, wx0, wy0, n):
-    """Write triangle f into the window's sub-sample owner buffer `sid` (last writer wins)."""
+    """Write triangle f into the window's sub-sample owner buffer `sid` (last writer wins).
+
+    Per row of sub-samples the covered columns are an interval: each edge's crossing is solved for,
+    the interval's two ends are settled by the exact test (`_inside`, the same one every sample took
+    when each was tested), and the columns between them are filled."""
     ax, ay = q[f, 0, 0], q[f, 0, 1]
     bx, by = q[f, 1, 0], q[f, 1, 1]
     cx, cy = q[f, 2, 0], q[f, 2, 1]
@@ -113,21 +150,25 @@ def raster_subsamples(q, f, sid, wx0, wy0, n):
         return
     sgn = 1.0 if area > 0 else -1.0
     hs, ws = sid.shape
-    # Sub-sample (a, b) of the window sits at texel coordinates (wx0 + (a + 0.5)/n, wy0 + (b + 0.5)/n).
-    x_lo = max(int(math.ceil((min(ax, bx, cx) - wx0) * n - 0.5)), 0)
-    x_hi = min(int(math.floor((max(ax, bx, cx) - wx0) * n - 0.5)), ws - 1)
-    y_lo = max(int(math.ceil((min(ay, by, cy) - wy0) * n - 0.5)), 0)
-    y_hi = min(int(math.floor((max(ay, by, cy) - wy0) * n - 0.5)), hs - 1)
+    # Sub-sample (a, b) of the window sits at texel coordinates (wx0 + (a + 0.5)/n, wy0 + (b + 0.5)/n); the
+    # box is one sample wider all round, so a sample on its edge is never lost to rounding
+    x_lo = max(int(math.ceil((min(ax, bx, cx) - wx0) * n - 0.5)) - 1, 0)
+    x_hi = min(int(math.floor((max(ax, bx, cx) - wx0) * n - 0.5)) + 1, ws - 1)
+    y_lo = max(int(math.ceil((min(ay, by, cy) - wy0) * n - 0.5)) - 1, 0)
+    y_hi = min(int(math.floor((max(ay, by, cy) - wy0) * n - 0.5)) + 1, hs - 1)
     inv_n = 1.0 / n
+    px0 = wx0 + 0.5 * inv_n
     for b in range(y_lo, y_hi + 1):
         py = wy0 + (b + 0.5) * inv_n
-        for a in range(x_lo, x_hi + 1):
-            px = wx0 + (a + 0.5) * inv_n
-            w0 = sgn * ((bx - px) * (cy - py) - (by - py) * (cx - px))
-            w1 = sgn * ((cx - px) * (ay - py) - (cy - py) * (ax - px))
-            w2 = sgn * ((ax - px) * (by - py) - (ay - py) * (bx - px))
-            if w0 >= 0.0 and w1 >= 0.0 and w2 >= 0.0:
-                sid[b, a] = f
+        lo, hi = _edge_span(px0, py, bx, by, cx, cy, sgn, inv_n, x_lo, x_hi)
+        lo, hi = _edge_span(px0, py, cx, cy, ax, ay, sgn, inv_n, lo, hi)
+        lo, hi = _edge_span(px0, py, ax, ay, bx, by, sgn, inv_n, lo, hi)
+        while lo <= hi and not _inside(ax, ay, bx, by, cx, cy, sgn, wx0 + (lo + 0.5) * inv_n, py):
+            lo += 1
+        while hi >= lo and not _inside(ax, ay, bx, by, cx, cy, sgn, wx0 + (hi + 0.5) * inv_n, py):
+            hi -= 1
+        for a in range(lo, hi + 1):
+            sid[b, a] = f
 
 
 def centre_order(n: int) -> np.ndarray:
@@ -143,10 +184,16 @@ def primary_owners(sid, n, order):
     hs, ws = sid.shape
     h, w = hs // n, ws // n
     prim = np.full((h, w), -1, np.int32)
+    m = order.shape[0]
+    oy = np.empty(m, np.int64)      # the cells' rows and columns, divided out once
+    ox = np.empty(m, np.int64)
+    for j in range(m):
+        oy[j] = order[j] // n
+        ox[j] = order[j] % n
     for k in range(h):
         for i in range(w):
-            for o in order:
-                t = sid[k * n + o // n, i * n + o % n]
+            for j in range(m):
+                t = sid[k * n + oy[j], i * n + ox[j]]
                 if t >= 0:
                     prim[k, i] = t
                     break

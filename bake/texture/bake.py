@@ -29,8 +29,8 @@ from bake.texel.raster import centre_order, tile_owners, tile_window
 from bake.texture.pbr import MapSums, gather_with_latewood, maps_args, no_maps, prepare_pbr_specimen, relief_l, store_maps
 from bake.wood.footprint import (FP_DUX, FP_DUY, FP_DVX, FP_DVY, FP_HALF, FP_ROWS, Footprint, cell_lengths,
                                  footprint_row, sub_grid)
-from bake.wood.model import (Lookup, batch_buffers, latewood_sample, prepare_specimen, relief_sample, solid, wood_coords,
-                             wood_gather_bspline, wood_gather_one)
+from bake.wood.model import (Lookup, batch_buffers, gather_points, latewood_sample, prepare_specimen, relief_sample, solid,
+                             wood_coords, wood_gather_bspline, wood_gather_one)
 from bake.wood.prefilter import FILTER_SAT, PrefilterArgs, gather_filtered, no_prefilter
 from bake.wood.synthesis import wood_gather_synthesis
 
@@ -51,10 +51,11 @@ class Texel(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def _texel(geom, n, sid, win, tx, pts, tri, o):
+def _texel(geom, n, cell, sid, win, tx, pts, tri, o):
     """Texture-space positions of the ns x ns sub-samples of texel `tx` (a Texel, ns <= n) into the
     wood.model.Batch `pts` (px/py/pz[o:o+ns*ns]) and their triangles into `tri`; `sid` holds the owners
-    of the window `win`'s n x n rasters.
+    of the window `win`'s n x n rasters; cell[ns, a] = (2a + 1) n // (2 ns) is the raster cell under
+    sub-sample a of an ns x ns grid (`raster_cells`).
 
     Sub-sample (a, b) sits at (i + (a+1/2)/ns, k + (b+1/2)/ns). It uses the triangle owning the raster
     sub-sample there in `sid`, else (or always, when `fixed`) the owner, extrapolated on that triangle's
@@ -65,24 +66,47 @@ def _texel(geom, n, sid, win, tx, pts, tri, o):
     sy0 = (k - win.wy0) * n
     sx0 = (i - win.wx0) * n
     q0, x0, dxdx, dxdy = geom.q0, geom.x0, geom.dxdx, geom.dxdy
+    # the owner's map, read once: most sub-samples of most texels take it
+    qx, qy = q0[owner, 0], q0[owner, 1]
+    ox, oy, oz = x0[owner, 0], x0[owner, 1], x0[owner, 2]
+    ax, ay, az = dxdx[owner, 0], dxdx[owner, 1], dxdx[owner, 2]
+    bx, by, bz = dxdy[owner, 0], dxdy[owner, 1], dxdy[owner, 2]
     inv_n = 1.0 / ns
     for b in range(ns):
         sy = k + (b + 0.5) * inv_n
-        rb = (2 * b + 1) * n // (2 * ns)
+        rb = cell[ns, b]
         for a in range(ns):
             sx = i + (a + 0.5) * inv_n
             t = owner
             if not fixed:
-                s = sid[sy0 + rb, sx0 + (2 * a + 1) * n // (2 * ns)]
+                s = sid[sy0 + rb, sx0 + cell[ns, a]]
                 if s >= 0:
                     t = s
-            dx = sx - q0[t, 0]
-            dy = sy - q0[t, 1]
-            pts.px[o] = np.float32(x0[t, 0] + dxdx[t, 0] * dx + dxdy[t, 0] * dy)
-            pts.py[o] = np.float32(x0[t, 1] + dxdx[t, 1] * dx + dxdy[t, 1] * dy)
-            pts.pz[o] = np.float32(x0[t, 2] + dxdx[t, 2] * dx + dxdy[t, 2] * dy)
+            if t == owner:
+                dx = sx - qx
+                dy = sy - qy
+                pts.px[o] = np.float32(ox + ax * dx + bx * dy)
+                pts.py[o] = np.float32(oy + ay * dx + by * dy)
+                pts.pz[o] = np.float32(oz + az * dx + bz * dy)
+            else:
+                dx = sx - q0[t, 0]
+                dy = sy - q0[t, 1]
+                pts.px[o] = np.float32(x0[t, 0] + dxdx[t, 0] * dx + dxdy[t, 0] * dy)
+                pts.py[o] = np.float32(x0[t, 1] + dxdx[t, 1] * dx + dxdy[t, 1] * dy)
+                pts.pz[o] = np.float32(x0[t, 2] + dxdx[t, 2] * dx + dxdy[t, 2] * dy)
             tri[o] = t
             o += 1
+
+
+@njit(cache=True, inline="always")
+def raster_cells(n):
+    """(n + 1, n) int64: [ns, a] = the raster cell (of n per texel side) under sub-sample a of an ns x ns
+    grid, (2a + 1) n // (2 ns): the divisions `_texel` would otherwise make per sample."""
+    cell = np.zeros((n + 1, n), np.int64)
+    for ns in range(1, n + 1):
+        for a in range(ns):
+            cell[ns, a] = (2 * a + 1) * n // (2 * ns)
+    return cell
 
 
 @njit(cache=True, inline="always")
@@ -172,7 +196,10 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
     fp = np.empty((FP_ROWS, cap if fid != 0 else 1), np.float32)
     beg = np.empty(x1 - x0 + 1, np.int64)
     need = np.zeros(x1 - x0, np.bool_)
+    col = np.empty((cap, 4), np.float32)    # gather_points: the point samples' rgb and L
+    straight = syn is None and not bsp      # point samples of plain taps go through gather_points
     nofp = Footprint(_ZERO, _ZERO, _ZERO, _ZERO)     # point samples read none
+    cell = raster_cells(n)
     r0 = np.float32(ma.rough)
     rs = np.float32(ma.rough_span)
     cnt = 0
@@ -192,7 +219,7 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                 continue
             mask[k, i] = mk
             nsub = sub[owner]
-            _texel(geom, n, sid, win, Texel(i, k, nsub, owner, fixed), pts, tri, ms)
+            _texel(geom, n, cell, sid, win, Texel(i, k, nsub, owner, fixed), pts, tri, ms)
             if fid != 0:
                 for s in range(ms, ms + nsub * nsub):
                     fp[FP_HALF, s] = np.float32(0.5 / nsub)    # the cell's half extent, texels
@@ -217,6 +244,16 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                 if t < m:
                     need[t] = False
                     t += 1
+        if straight:   # runs of texels baked as point samples: their taps in straight loops
+            t = 0
+            while t < m:
+                if fid != 0 and need[t]:
+                    t += 1
+                    continue
+                t0 = t
+                while t < m and (fid == 0 or not need[t]):
+                    t += 1
+                gather_points(spec4, mode, pts, beg[t0], beg[t], col)
         for t in range(m):
             ar = np.float32(0.0)
             ag = np.float32(0.0)
@@ -226,7 +263,24 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
             inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
             tapped = False
             lw = dr = dt = dz = np.float32(0.0)
-            for s in range(beg[t], beg[t + 1]):
+            point = straight and (fid == 0 or not need[t])
+            if point:   # the sums of what gather_points wrote, in the per-sample loop's order
+                for s in range(beg[t], beg[t + 1]):
+                    ar += col[s, 0]
+                    ag += col[s, 1]
+                    ab += col[s, 2]
+                if maps:
+                    for s in range(beg[t], beg[t + 1]):
+                        su1 += u1[s]
+                        su2 += u2[s]
+                        sv += vv[s]
+                        rho = r0 - rs * col[s, 3]
+                        a2 += rho * rho
+                        sw += wt[s]
+                        cx += px[s]
+                        cy += py[s]
+                        cz += pz[s]
+            for s in range(beg[t], beg[t + 1] if not point else beg[t]):
                 if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[FP_DUX, s]) + abs(fp[FP_DUY, s]) <= _HALF
                                 and abs(fp[FP_DVX, s]) + abs(fp[FP_DVY, s]) <= _HALF):
                     # point sample; or a SAT box that would be widened to 1 x 1 px, which is this

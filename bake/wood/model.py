@@ -20,6 +20,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bake.wood.simd import blend4, tap4
+
 MODES = ("revolve", "blend", "perturbed")
 MODE_REVOLVE, MODE_BLEND, MODE_PERTURBED = 0, 1, 2   # MODES.index(...): the kernels branch on these
 
@@ -172,7 +174,7 @@ def atan2_pos(y, x):
 @njit(cache=True, inline="always", error_model="numpy")
 def sin32(phi):
     """float32 sin, branch-free: reduce by multiples of pi (Cody-Waite), odd Taylor to degree 11 (|error| < 1e-7)."""
-    k = math.floor(phi * _INV_PI + _F05)
+    k = np.floor(phi * _INV_PI + _F05)                  # float32 throughout (math.floor would be int64)
     r = (phi - k * _PI_HI) - k * _PI_LO
     s = r * r
     p = np.float32(-2.5052108e-08)
@@ -181,7 +183,7 @@ def sin32(phi):
     p = p * s + np.float32(8.3333333e-03)
     p = p * s + np.float32(-1.6666667e-01)
     v = r + r * s * p
-    odd = k - np.float32(2.0) * math.floor(k * _F05)
+    odd = k - np.float32(2.0) * np.floor(k * _F05)
     return -v if odd > _F05 else v
 
 
@@ -408,6 +410,28 @@ def wood_gather_one(spec4, mode, u1, u2, v, wt):
     return r1 * wt + r2 * q, g1 * wt + g2 * q, b1 * wt + b2 * q
 
 
+@njit(cache=True, error_model="numpy")
+def gather_points(spec4, mode, b, s0, s1, col):
+    """`wood_gather_one` over points s0..s1-1 of the Batch `b` into col[s] ((N, 4) float32): linear rgb and
+    channel 3 by the same taps (the PBR pass's latewood indicator, texture.pbr; 0 for colour alone).
+    The point-sample hot path of the bake: a straight loop, the mode chosen outside it, each tap in
+    4-lane vector code (bake.wood.simd) with the scalar taps' expressions, so the same values."""
+    u1, u2, vv, wt = b.u1, b.u2, b.v, b.wt
+    w = np.float32(spec4.shape[1] - 3)
+    h = np.float32(spec4.shape[0] - 3)
+    if mode == MODE_REVOLVE:                             # eq. 2: T = tex(u1, v)
+        for s in range(s0, s1):
+            j0, fy = tap_axis(vv[s], h)
+            i0, fx = tap_axis(u1[s], w)
+            tap4(spec4, j0, i0, fx, fy, col, s)
+        return
+    for s in range(s0, s1):
+        j0, fy = tap_axis(vv[s], h)
+        i0, fx = tap_axis(u1[s], w)                      # eq. 1-2: u1 = uc - r
+        i2, fx2 = tap_axis(u2[s], w)                     # u2 = uc + r
+        blend4(spec4, j0, i0, fx, i2, fx2, fy, wt[s], col, s)   # eq. 3
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _bsplinetap_axis(u, lim):
     """One axis of a cubic B-spline tap (`wood_gather_bspline`): the index in the edge-replicated array
@@ -473,12 +497,14 @@ def batch_buffers(cap):
 
 @njit(cache=True, error_model="numpy")
 def wood_points(points, spec4, centre_u, mode, amps, freqs):
-    """Linear colours (N, 3) float32 of texture-space points (N, 3): the batched kernel on a flat array
-    (what the tests and the benchmark call to compare with `evaluate`)."""
+    """Linear colours (N, 3) float32 of texture-space points (N, 3): the bake kernel's two passes
+    (`wood_coords`, `gather_points`) on a flat array (what the tests and the benchmark call to compare
+    with `evaluate`)."""
     n = points.shape[0]
     out = np.empty((n, 3), np.float32)
     chunk = 4096
     b = batch_buffers(chunk)
+    col = np.empty((chunk, 4), np.float32)
     sd = Solid(centre_u, np.float32((spec4.shape[0] - 3) * 0.5), mode, amps, freqs)
     for c0 in range(0, n, chunk):
         m = min(chunk, n - c0)
@@ -487,9 +513,9 @@ def wood_points(points, spec4, centre_u, mode, amps, freqs):
             b.py[s] = np.float32(points[c0 + s, 1])
             b.pz[s] = np.float32(points[c0 + s, 2])
         wood_coords(b, m, sd)
+        gather_points(spec4, mode, b, 0, m, col)
         for s in range(m):
-            r, g, bl = wood_gather_one(spec4, mode, b.u1[s], b.u2[s], b.v[s], b.wt[s])
-            out[c0 + s, 0] = r
-            out[c0 + s, 1] = g
-            out[c0 + s, 2] = bl
+            out[c0 + s, 0] = col[s, 0]
+            out[c0 + s, 1] = col[s, 1]
+            out[c0 + s, 2] = col[s, 2]
     return out

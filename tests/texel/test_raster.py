@@ -1,11 +1,12 @@
-"""Texel raster set-up: the affine texel -> texture-space maps, tile binning and the overlap count,
-checked against the geometry written out directly."""
+"""Texel raster set-up: the affine texel -> texture-space maps, tile binning, sub-sample coverage and the
+overlap count, checked against the geometry written out directly."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from bake.texel.raster import TexelPlan, triangle_setup, uv_overlaps
+from bake.texel.raster import TexelPlan, raster_subsamples, triangle_setup, uv_overlaps
 
 
 def _tri(rng, n):
@@ -75,3 +76,48 @@ def test_overlap_count_is_the_doubly_covered_texel_centres():
     inside = (u > 0.1) & (v > 0.1) & (u + v < 0.7)
     n = uv_overlaps(same, faces, res)
     assert abs(n - int(inside.sum())) <= 2 * res * 0.05 and n > 0     # edges: strictness within a few texels
+
+
+def _raster_every_sample(q, f, sid, wx0, wy0, n):
+    """The coverage rule written out: every sub-sample of the window tested against the triangle's three
+    edge functions (>= 0 on the triangle's side: edges and corners belong to it), last writer wins."""
+    a, b, c = q[f]
+    area = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    if area == 0:
+        return
+    sgn = 1.0 if area > 0 else -1.0
+    hs, ws = sid.shape
+    py = (wy0 + (np.arange(hs) + 0.5) * (1.0 / n))[:, None]     # the sample positions as the kernel rounds them
+    px = (wx0 + (np.arange(ws) + 0.5) * (1.0 / n))[None, :]
+    w0 = sgn * ((b[0] - px) * (c[1] - py) - (b[1] - py) * (c[0] - px))
+    w1 = sgn * ((c[0] - px) * (a[1] - py) - (c[1] - py) * (a[0] - px))
+    w2 = sgn * ((a[0] - px) * (b[1] - py) - (a[1] - py) * (b[0] - px))
+    sid[(w0 >= 0) & (w1 >= 0) & (w2 >= 0)] = f
+
+
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_row_spans_cover_exactly_the_samples_inside(n):
+    """raster_subsamples (per row: the edges' crossings solved, the ends settled by the exact test, the
+    span between filled) writes the owners a test of every sub-sample writes: random triangles, slivers,
+    edges along sample rows and columns, corners on samples, triangles past the window, both windings."""
+    rng = np.random.default_rng(5)
+    wx0, wy0, size = 3, 5, 12
+    tris = [rng.uniform(wx0 - 2, wx0 + size + 2, (3, 2)) for _ in range(300)]
+    tris += [rng.uniform(wx0, wx0 + size, (3, 2)) * [1, 1] for _ in range(100)]
+    tris = [t[::-1] if k % 2 else t for k, t in enumerate(tris)]                     # both windings
+    on = lambda k: wy0 + (k + 0.5) * (1.0 / n)                                        # noqa: E731 a sample row
+    onx = lambda k: wx0 + (k + 0.5) * (1.0 / n)                                       # noqa: E731 a sample column
+    for k in range(40):
+        y, x = on(k % (size * n)), onx((3 * k) % (size * n))
+        tris.append(np.array([[wx0 + 0.3, y], [wx0 + size - 0.7, y], [x, y + 2.2 + k % 3]]))   # edge on a row
+        tris.append(np.array([[x, wy0 + 0.2], [x, wy0 + size - 0.4], [x + 1.7, y]]))         # edge on a column
+        tris.append(np.array([[x, y], [x + 1.0 / n, y], [x, y + 1.0 / n]]))                  # corners on samples
+        tris.append(np.array([[wx0, y], [wx0 + size, y + 1e-7 * (k + 1)], [wx0 + size, y + 2e-7]]))   # slivers
+        tris.append(np.array([[wx0 + 1, wy0 + 1], [wx0 + 9, wy0 + 1 + 1e-9 * k], [wx0 + 5, y]]))     # near-flat edge
+    q = np.array(tris, np.float64)
+    got = np.full((size * n, size * n), -1, np.int32)
+    want = got.copy()
+    for f in range(len(q)):
+        raster_subsamples(q, f, got, wx0, wy0, n)
+        _raster_every_sample(q, f, want, wx0, wy0, n)
+        assert np.array_equal(got, want), f
