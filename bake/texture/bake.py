@@ -26,7 +26,8 @@ from numba import njit
 
 from bake.colour import encode_srgb8_lut, srgb8_luts
 from bake.texel.raster import centre_order, tile_owners, tile_window
-from bake.texture.pbr import MapSums, gather_with_latewood, maps_args, no_maps, prepare_pbr_specimen, relief_l, store_maps
+from bake.texture.pbr import (SUM_A2, SUM_CX, SUM_CY, SUM_CZ, SUM_GX, SUM_GY, SUM_GZ, SUM_ROWS, SUM_W, gather_with_latewood,
+                              maps_args, no_maps, prepare_pbr_specimen, relief_l, store_maps)
 from bake.wood.footprint import (FP_DUX, FP_DUY, FP_DVX, FP_DVY, FP_HALF, FP_ROWS, Footprint, cell_lengths,
                                  footprint_row, sub_grid)
 from bake.wood.model import (Lookup, batch_buffers, gather_points, latewood_sample, prepare_specimen, relief_sample, solid,
@@ -197,6 +198,8 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
     beg = np.empty(x1 - x0 + 1, np.int64)
     need = np.zeros(x1 - x0, np.bool_)
     col = np.empty((cap, 4), np.float32)    # gather_points: the point samples' rgb and L
+    sums = np.empty((SUM_ROWS, x1 - x0 if maps else 1), np.float32)   # per texel of the row, for store_maps
+    invs = np.empty(x1 - x0, np.float32)
     straight = syn is None and not bsp      # point samples of plain taps go through gather_points
     nofp = Footprint(_ZERO, _ZERO, _ZERO, _ZERO)     # point samples read none
     cell = raster_cells(n)
@@ -258,7 +261,7 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
             ar = np.float32(0.0)
             ag = np.float32(0.0)
             ab = np.float32(0.0)
-            a2 = gx = gy = gz = cx = cy = cz = sw = np.float32(0.0)     # the maps' sums (store_maps)
+            a2 = gx = gy = gz = cx = cy = cz = sw = np.float32(0.0)     # the maps' sums (pbr.SUM_*)
             su1 = su2 = sv = np.float32(0.0)                          # the lookups' mean, for the relief
             inv = np.float32(1.0 / (beg[t + 1] - beg[t]))
             tapped = False
@@ -335,7 +338,17 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
                     dr, dt, dz = relief_sample(ma.relief, mode, su1 * inv, su2 * inv, sv * inv, sw * inv)
                     n_s = np.float32(beg[t + 1] - beg[t])
                     gx, gy, gz = dr * n_s, dt * n_s, dz * n_s
-                store_maps(ma, k, i, own[t], inv, MapSums(a2, gx, gy, gz, cx, cy, cz, sw), sd)
+                sums[SUM_A2, t] = a2
+                sums[SUM_GX, t] = gx
+                sums[SUM_GY, t] = gy
+                sums[SUM_GZ, t] = gz
+                sums[SUM_CX, t] = cx
+                sums[SUM_CY, t] = cy
+                sums[SUM_CZ, t] = cz
+                sums[SUM_W, t] = sw
+                invs[t] = inv
+        if maps:
+            store_maps(ma, k, cols, own, invs, sums, m, sd)
         cnt += ms
     return cnt
 

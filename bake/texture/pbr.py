@@ -254,35 +254,46 @@ def frame_table(points, vertices, faces, normals, tangents) -> Frames:
 # ----------------------------------------------------------------------------- the kernel
 
 @njit(cache=True, error_model="numpy")
-def _chain(x, y, wbar, sd):
-    """The chain-rule factors of eq. 1-5 at texture-space (x, y): (d rr/dx, d rr/dy, d theta/dx,
-    d theta/dy), rr = r (1 + eta) the perturbed radius (u1 = uc - rr, u2 = uc + rr) and theta =
-    atan2(|y|, x) the blend angle of eq. 3 (`wbar` = theta / pi, the samples' mean; `sd` the
-    wood.model.Solid). Evaluated once per texel (at its samples' mean point): they vary on the scale
-    of the object, not of the rings."""
+def _chain_row(xyw, m, sd, d):
+    """The chain-rule factors of eq. 1-5 at the texture-space points (x, y) = xyw[0:2, t] of m texels into
+    d[0:4, t] (float64): (d rr/dx, d rr/dy, d theta/dx, d theta/dy), rr = r (1 + eta) the perturbed
+    radius (u1 = uc - rr, u2 = uc + rr) and theta = atan2(|y|, x) the blend angle of eq. 3 (xyw[2, t] =
+    theta / pi, the samples' mean; `sd` the wood.model.Solid). Evaluated once per texel (at its samples'
+    mean point): they vary on the scale of the object, not of the rings. Straight loops, eq. 4's terms
+    outside the texels, so LLVM vectorises them."""
     amps, freqs = sd.amps, sd.freqs
-    r = max(math.sqrt(x * x + y * y), 1e-6)
-    r2 = r * r
-    cx = x / r
-    cy = y / r
-    tx = -abs(y) / r2                                    # d theta / dx
-    ty = (x / r2) if y >= 0 else (-x / r2)
-    drx = cx
-    dry = cy
+    r = np.empty(m, np.float64)
+    for t in range(m):
+        x = xyw[0, t]
+        y = xyw[1, t]
+        rt = max(math.sqrt(x * x + y * y), 1e-6)
+        r2 = rt * rt
+        r[t] = rt
+        d[0, t] = x / rt                                 # d r / dx
+        d[1, t] = y / rt
+        d[2, t] = -abs(y) / r2                           # d theta / dx
+        d[3, t] = (x / r2) if y >= 0 else (-x / r2)
     if sd.mode == MODE_PERTURBED and ring_table(amps, freqs):   # tabulated eta(phi), phi = atan2(y, x)
-        eta, deta = shape_eta(x, y, amps)
-        drx = (1.0 + eta) * cx + r * deta * (-y / r2)
-        dry = (1.0 + eta) * cy + r * deta * (x / r2)
+        for t in range(m):
+            x = xyw[0, t]
+            y = xyw[1, t]
+            eta, deta = shape_eta(x, y, amps)
+            r2 = r[t] * r[t]
+            d[0, t] = (1.0 + eta) * d[0, t] + r[t] * deta * (-y / r2)
+            d[1, t] = (1.0 + eta) * d[1, t] + r[t] * deta * (x / r2)
     elif sd.mode == MODE_PERTURBED:                      # eq. 4: eta = sum A sin(alpha theta)
-        th = np.float32(wbar * math.pi)
-        eta = 0.0
-        deta = 0.0
+        eta = np.zeros(m, np.float64)
+        deta = np.zeros(m, np.float64)
         for i in range(amps.shape[0]):
-            eta += amps[i] * sin32(freqs[i] * th)
-            deta += amps[i] * freqs[i] * sin32(freqs[i] * th + np.float32(math.pi / 2))
-        drx = (1.0 + eta) * cx + r * deta * tx
-        dry = (1.0 + eta) * cy + r * deta * ty
-    return drx, dry, tx, ty
+            a = amps[i]
+            f = freqs[i]
+            for t in range(m):
+                th = np.float32(xyw[2, t] * math.pi)
+                eta[t] += a * sin32(f * th)
+                deta[t] += a * f * sin32(f * th + np.float32(math.pi / 2))
+        for t in range(m):
+            d[0, t] = (1.0 + eta[t]) * d[0, t] + r[t] * deta[t] * d[2, t]
+            d[1, t] = (1.0 + eta[t]) * d[1, t] + r[t] * deta[t] * d[3, t]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -337,18 +348,10 @@ def no_maps() -> MapArgs:
                    0.0, 0.0, 0.0, False, z, z, z, np.zeros((1, 1), np.float32))
 
 
-class MapSums(NamedTuple):
-    """A texel's sums over its sub-samples for `store_maps` (float32): sum rho^2, of (dL/d rr, dL/d(theta/pi),
-    dL/dv), of the points, of theta / pi."""
-
-    a2: np.float32
-    gx: np.float32
-    gy: np.float32
-    gz: np.float32
-    cx: np.float32
-    cy: np.float32
-    cz: np.float32
-    sw: np.float32
+# The rows of the bake kernel's per-texel sums for `store_maps` (SUM_ROWS, texels) float32: sum rho^2, of
+# (dL/d rr, dL/d(theta/pi), dL/dv), of the points x, y, z, of theta / pi.
+SUM_A2, SUM_GX, SUM_GY, SUM_GZ, SUM_CX, SUM_CY, SUM_CZ, SUM_W = range(8)
+SUM_ROWS = 8
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -358,87 +361,119 @@ def _at(m, f, bb, bc):
             m[f, 0, 2] + bb * m[f, 1, 2] + bc * m[f, 2, 2])
 
 
+@njit(cache=True, inline="always")
+def _byte(x):
+    """[-1, 1] -> 0..255, rounded, clamped (NaN -> 0)."""
+    return np.uint8(min(max(int((x * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
+
+
 @njit(cache=True, error_model="numpy")
-def store_maps(ma, k, i, f, inv, sums, sd):
-    """Texel (k, i) of the maps of `ma` from its sub-samples' MapSums (float32) on face f (the owner's
-    Frames), `inv` 1 / samples, `sd` the wood.model.Solid. Roughness as the sqrt of the mean rho^2; the
-    normal from the mean gradient of h = depth L, by the chain rule at the mean point."""
-    a2, gx, gy, gz, cx, cy, cz, sw = sums.a2, sums.gx, sums.gy, sums.gz, sums.cx, sums.cy, sums.cz, sums.sw
+def store_maps(ma, k, cols, own, inv, sums, m, sd):
+    """Texels (k, cols[t]), t < m, of the maps of `ma` from their sub-samples' sums (sums[:, t], the SUM_*
+    rows, float32) on faces own[t] (the owners' Frames), inv[t] 1 / samples, `sd` the wood.model.Solid.
+    Roughness as the sqrt of the mean rho^2; the normal from the mean gradient of h = depth L, by the chain
+    rule at the mean point. A row of texels at once: the frames are read per texel, then the arithmetic
+    runs in straight loops over the row, which LLVM vectorises."""
     fr = ma.frames
     depth = np.float32(ma.depth)
-    rho = math.sqrt(max(a2 * inv, 0.0))
-    ma.mr[k, i, 0] = 255
-    ma.mr[k, i, 1] = np.uint8(min(max(int(rho * 255.0 + 0.5), 0), 255))
-    ma.mr[k, i, 2] = 0
-    # the shader's frame at the texel (owner face, interpolated at the samples' mean point)
-    qx = cx * inv - fr.corner[f, 0]
-    qy = cy * inv - fr.corner[f, 1]
-    qz = cz * inv - fr.corner[f, 2]
-    w = fr.bary
-    bb = w[f, 0, 0] * qx + w[f, 0, 1] * qy + w[f, 0, 2] * qz
-    bc = w[f, 1, 0] * qx + w[f, 1, 1] * qy + w[f, 1, 2] * qz
-    # clamped into the face: a gutter texel's frame is the one the viewer interpolates at the face's
-    # edge, not the vertex frame extrapolated past it (which turns fast on small faces of a crease)
-    bb = max(bb, _F0)
-    bc = max(bc, _F0)
-    if bb + bc > _F1:
-        sbc = bb + bc
-        bb = bb / sbc
-        bc = bc / sbc
-    nx, ny, nz = _at(fr.normal, f, bb, bc)
-    tx_, ty_, tz_ = _at(fr.tangent, f, bb, bc)
-    bx, by, bz = _at(fr.bitangent, f, bb, bc)
-    ln = math.sqrt(nx * nx + ny * ny + nz * nz) + 1e-30
-    nx, ny, nz = nx / ln, ny / ln, nz / ln
-    ln = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_) + 1e-30
-    tx_, ty_, tz_ = tx_ / ln, ty_ / ln, tz_ / ln
-    ln = math.sqrt(bx * bx + by * by + bz * bz) + 1e-30
-    bx, by, bz = bx / ln, by / ln, bz / ln
-    # inverse of the frame [T B N] by its cofactors: rows B x N, N x T, T x B over det
-    c1x = by * nz - bz * ny
-    c1y = bz * nx - bx * nz
-    c1z = bx * ny - by * nx
-    c2x = ny * tz_ - nz * ty_
-    c2y = nz * tx_ - nx * tz_
-    c2z = nx * ty_ - ny * tx_
-    c3x = ty_ * bz - tz_ * by
-    c3y = tz_ * bx - tx_ * bz
-    c3z = tx_ * by - ty_ * bx
-    det = tx_ * c1x + ty_ * c1y + tz_ * c1z
-    if abs(det) < 1e-6:
-        det = 1e-6
-    # texture-space gradient of L by the chain rule (factors at the mean point), then the
-    # perturbed normal: N - depth * (gradient of h on the tangent plane)
-    drx, dry, dtx, dty = _chain(cx * inv, cy * inv, sw * inv, sd)
-    hr = gx * inv * depth
-    ht = gy * inv * depth * _INV_PI
-    sx = hr * drx + ht * dtx
-    sy = hr * dry + ht * dty
-    sz = gz * inv * depth
-    dn = sx * nx + sy * ny + sz * nz
-    px_ = nx - (sx - dn * nx)
-    py_ = ny - (sy - dn * ny)
-    pz_ = nz - (sz - dn * nz)
-    mx = (c1x * px_ + c1y * py_ + c1z * pz_) / det
-    my = (c2x * px_ + c2y * py_ + c2z * pz_) / det
-    mz = (c3x * px_ + c3y * py_ + c3z * pz_) / det
-    ln = math.sqrt(mx * mx + my * my + mz * mz) + 1e-30
-    ma.nrm[k, i, 0] = np.uint8(min(max(int((mx / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-    ma.nrm[k, i, 1] = np.uint8(min(max(int((my / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-    ma.nrm[k, i, 2] = np.uint8(min(max(int((mz / ln * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-    if ma.anisotropic:   # fibre direction: the trunk axis (texture z) on the tangent plane
-        ex = -nz * nx
-        ey = -nz * ny
-        ez = 1.0 - nz * nz
-        st = math.sqrt(max(ez, 0.0))                  # |axis on the plane| = sin(axis, normal)
-        ax = (c1x * ex + c1y * ey + c1z * ez) / det
-        ay = (c2x * ex + c2y * ey + c2z * ez) / det
-        la = math.sqrt(ax * ax + ay * ay)
-        if la < 1e-9:
-            ax, ay, la = 1.0, 0.0, 1.0
-        ma.ani[k, i, 0] = np.uint8(min(max(int((ax / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-        ma.ani[k, i, 1] = np.uint8(min(max(int((ay / la * 0.5 + 0.5) * 255.0 + 0.5), 0), 255))
-        ma.ani[k, i, 2] = np.uint8(min(max(int(st * 255.0 + 0.5), 0), 255))
+    nb = np.empty((9, m), np.float32)     # per texel N, T, B interpolated at the samples' mean point
+    xyw = np.empty((3, m), np.float32)    # the mean point's x, y and theta / pi
+    for t in range(m):
+        f = own[t]
+        iv = inv[t]
+        cx = sums[SUM_CX, t] * iv
+        cy = sums[SUM_CY, t] * iv
+        # the shader's frame at the texel (owner face, interpolated at the samples' mean point)
+        qx = cx - fr.corner[f, 0]
+        qy = cy - fr.corner[f, 1]
+        qz = sums[SUM_CZ, t] * iv - fr.corner[f, 2]
+        w = fr.bary
+        bb = w[f, 0, 0] * qx + w[f, 0, 1] * qy + w[f, 0, 2] * qz
+        bc = w[f, 1, 0] * qx + w[f, 1, 1] * qy + w[f, 1, 2] * qz
+        # clamped into the face: a gutter texel's frame is the one the viewer interpolates at the face's
+        # edge, not the vertex frame extrapolated past it (which turns fast on small faces of a crease)
+        bb = max(bb, _F0)
+        bc = max(bc, _F0)
+        if bb + bc > _F1:
+            sbc = bb + bc
+            bb = bb / sbc
+            bc = bc / sbc
+        nb[0, t], nb[1, t], nb[2, t] = _at(fr.normal, f, bb, bc)
+        nb[3, t], nb[4, t], nb[5, t] = _at(fr.tangent, f, bb, bc)
+        nb[6, t], nb[7, t], nb[8, t] = _at(fr.bitangent, f, bb, bc)
+        xyw[0, t] = cx
+        xyw[1, t] = cy
+        xyw[2, t] = sums[SUM_W, t] * iv
+    d = np.empty((4, m), np.float64)
+    _chain_row(xyw, m, sd, d)
+    out = np.empty((7, m), np.uint8)      # roughness, normal xyz, anisotropy xy and strength
+    for t in range(m):
+        iv = inv[t]
+        rho = math.sqrt(max(sums[SUM_A2, t] * iv, 0.0))
+        out[0, t] = np.uint8(min(max(int(rho * 255.0 + 0.5), 0), 255))
+        nx, ny, nz = nb[0, t], nb[1, t], nb[2, t]
+        tx_, ty_, tz_ = nb[3, t], nb[4, t], nb[5, t]
+        bx, by, bz = nb[6, t], nb[7, t], nb[8, t]
+        ln = math.sqrt(nx * nx + ny * ny + nz * nz) + 1e-30
+        nx, ny, nz = nx / ln, ny / ln, nz / ln
+        ln = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_) + 1e-30
+        tx_, ty_, tz_ = tx_ / ln, ty_ / ln, tz_ / ln
+        ln = math.sqrt(bx * bx + by * by + bz * bz) + 1e-30
+        bx, by, bz = bx / ln, by / ln, bz / ln
+        # inverse of the frame [T B N] by its cofactors: rows B x N, N x T, T x B over det
+        c1x = by * nz - bz * ny
+        c1y = bz * nx - bx * nz
+        c1z = bx * ny - by * nx
+        c2x = ny * tz_ - nz * ty_
+        c2y = nz * tx_ - nx * tz_
+        c2z = nx * ty_ - ny * tx_
+        c3x = ty_ * bz - tz_ * by
+        c3y = tz_ * bx - tx_ * bz
+        c3z = tx_ * by - ty_ * bx
+        det = tx_ * c1x + ty_ * c1y + tz_ * c1z
+        det = 1e-6 if abs(det) < 1e-6 else det
+        # texture-space gradient of L by the chain rule (factors at the mean point), then the
+        # perturbed normal: N - depth * (gradient of h on the tangent plane)
+        hr = sums[SUM_GX, t] * iv * depth
+        ht = sums[SUM_GY, t] * iv * depth * _INV_PI
+        sx = hr * d[0, t] + ht * d[2, t]
+        sy = hr * d[1, t] + ht * d[3, t]
+        sz = sums[SUM_GZ, t] * iv * depth
+        dn = sx * nx + sy * ny + sz * nz
+        px_ = nx - (sx - dn * nx)
+        py_ = ny - (sy - dn * ny)
+        pz_ = nz - (sz - dn * nz)
+        mx = (c1x * px_ + c1y * py_ + c1z * pz_) / det
+        my = (c2x * px_ + c2y * py_ + c2z * pz_) / det
+        mz = (c3x * px_ + c3y * py_ + c3z * pz_) / det
+        ln = math.sqrt(mx * mx + my * my + mz * mz) + 1e-30
+        out[1, t] = _byte(mx / ln)
+        out[2, t] = _byte(my / ln)
+        out[3, t] = _byte(mz / ln)
+        if ma.anisotropic:   # fibre direction: the trunk axis (texture z) on the tangent plane
+            ex = -nz * nx
+            ey = -nz * ny
+            ez = 1.0 - nz * nz
+            st = math.sqrt(max(ez, 0.0))                  # |axis on the plane| = sin(axis, normal)
+            ax = (c1x * ex + c1y * ey + c1z * ez) / det
+            ay = (c2x * ex + c2y * ey + c2z * ez) / det
+            la = math.sqrt(ax * ax + ay * ay)
+            flat = la < 1e-9
+            out[4, t] = _byte(1.0 if flat else ax / la)
+            out[5, t] = _byte(0.0 if flat else ay / la)
+            out[6, t] = np.uint8(min(max(int(st * 255.0 + 0.5), 0), 255))
+    for t in range(m):
+        i = cols[t]
+        ma.mr[k, i, 0] = 255
+        ma.mr[k, i, 1] = out[0, t]
+        ma.mr[k, i, 2] = 0
+        ma.nrm[k, i, 0] = out[1, t]
+        ma.nrm[k, i, 1] = out[2, t]
+        ma.nrm[k, i, 2] = out[3, t]
+        if ma.anisotropic:
+            ma.ani[k, i, 0] = out[4, t]
+            ma.ani[k, i, 1] = out[5, t]
+            ma.ani[k, i, 2] = out[6, t]
 
 
 # ----------------------------------------------------------------------------- the material
