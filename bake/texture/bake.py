@@ -33,6 +33,7 @@ from bake.wood.footprint import (FP_DUX, FP_DUY, FP_DVX, FP_DVY, FP_HALF, FP_ROW
 from bake.wood.model import (Lookup, batch_buffers, gather_points, latewood_sample, prepare_specimen, relief_sample, solid,
                              wood_coords, wood_gather_bspline, wood_gather_one)
 from bake.wood.prefilter import FILTER_SAT, PrefilterArgs, gather_filtered, no_prefilter
+from bake.wood.simd import sum4
 from bake.wood.synthesis import wood_gather_synthesis
 
 COVERED, GUTTER = 1, 2
@@ -268,10 +269,7 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
             lw = dr = dt = dz = np.float32(0.0)
             point = straight and (fid == 0 or not need[t])
             if point:   # the sums of what gather_points wrote, in the per-sample loop's order
-                for s in range(beg[t], beg[t + 1]):
-                    ar += col[s, 0]
-                    ag += col[s, 1]
-                    ab += col[s, 2]
+                ar, ag, ab, _ = sum4(col, beg[t], beg[t + 1])
                 if maps:
                     for s in range(beg[t], beg[t + 1]):
                         su1 += u1[s]

@@ -289,6 +289,17 @@ def tap_axis(u, lim):
     return np.uint64(i), x - np.float32(i)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def tap_axis32(u, lim):
+    """`tap_axis` with an int32 index (vectorisable on AVX2)."""
+    x = u - _F05
+    x = x if x > np.float32(-1.0) else np.float32(-1.0)   # NaN -> -1 too
+    x = x if x < lim else lim
+    x = x + _F1                                           # >= 0, so truncation is floor
+    i = np.int32(x)
+    return i, x - np.float32(i)
+
+
 @njit(cache=True, error_model="numpy")
 def bilerp(c00, c10, c01, c11, fx, gx, fy, gy):
     """The bilinear weighting: the one formula of every tap in the package (specimen, latewood,
@@ -425,11 +436,27 @@ def gather_points(spec4, mode, b, s0, s1, col):
             i0, fx = tap_axis(u1[s], w)
             tap4(spec4, j0, i0, fx, fy, col, s)
         return
-    for s in range(s0, s1):
-        j0, fy = tap_axis(vv[s], h)
-        i0, fx = tap_axis(u1[s], w)                      # eq. 1-2: u1 = uc - r
-        i2, fx2 = tap_axis(u2[s], w)                     # u2 = uc + r
-        blend4(spec4, j0, i0, fx, i2, fx2, fy, wt[s], col, s)   # eq. 3
+    n = s1 - s0
+    jj = np.empty(n, np.int32)
+    ia = np.empty(n, np.int32)
+    ib = np.empty(n, np.int32)
+    fa = np.empty(n, np.float32)
+    fb = np.empty(n, np.float32)
+    fc = np.empty(n, np.float32)
+    for q in range(n):
+        s = s0 + q
+        j0, fy = tap_axis32(vv[s], h)
+        i0, fx = tap_axis32(u1[s], w)
+        i2, fx2 = tap_axis32(u2[s], w)
+        jj[q] = j0
+        ia[q] = i0
+        ib[q] = i2
+        fa[q] = fy
+        fb[q] = fx
+        fc[q] = fx2
+    for q in range(n):
+        s = s0 + q
+        blend4(spec4, np.int64(jj[q]), np.int64(ia[q]), fb[q], np.int64(ib[q]), fc[q], fa[q], wt[s], col, s)   # eq. 3
 
 
 @njit(cache=True, inline="always", error_model="numpy")

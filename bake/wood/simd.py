@@ -102,3 +102,27 @@ def blend4(typingctx, spec4, j0, i0, fx, i2, fx2, fy, wt, out, s):
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+@intrinsic
+def sum4(typingctx, col, s0, s1):
+    """The four channel sums of col[s0:s1] ((N, 4) float32, C order) as a 4-tuple, each lane summed in
+    order s0, s0 + 1, ... (the scalar loop's order, so the same float32 values)."""
+    if not (isinstance(col, types.Array) and col.layout == "C" and col.dtype == types.float32 and col.ndim == 2):
+        return None
+    sig = types.UniTuple(types.float32, 4)(col, s0, s1)
+
+    def codegen(context, builder, signature, args):
+        from numba.core import cgutils
+        arr = context.make_array(signature.args[0])(context, builder, args[0])
+        acc = cgutils.alloca_once_value(builder, ir.Constant(_V4, [0.0] * 4))
+        s0_ = context.cast(builder, args[1], signature.args[1], types.int64)
+        s1_ = context.cast(builder, args[2], signature.args[2], types.int64)
+        with cgutils.for_range_slice(builder, s0_, s1_, ir.Constant(_I64, 1), inc=True) as (s, _):
+            v = _load4(builder, arr.data, builder.mul(s, ir.Constant(_I64, 4)))
+            builder.store(builder.fadd(builder.load(acc), v), acc)
+        total = builder.load(acc)
+        lanes = [builder.extract_element(total, ir.Constant(ir.IntType(32), k)) for k in range(4)]
+        return context.make_tuple(builder, signature.return_type, lanes)
+
+    return sig, codegen

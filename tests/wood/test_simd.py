@@ -8,8 +8,16 @@ import pytest
 
 from contract import tex
 
+from numba import njit
+
 from bake.wood.model import (MODE_BLEND, MODE_REVOLVE, batch_buffers, gather_points, latewood_sample,
                              prepare_specimen, wood_gather_one)
+from bake.wood.simd import sum4
+
+
+@njit
+def _sum4(col, s0, s1):
+    return sum4(col, s0, s1)
 
 
 def _lookups(rng, n, w, h):
@@ -63,3 +71,17 @@ def test_vector_taps_are_the_contract_bilinear_lookup():
             + tex(s64, u2.astype(np.float64), v.astype(np.float64)) * (1 - wt[:, None]))
     assert np.abs(col[:m, :3] - want).max() < 2e-6
     assert (col[:m, 3] == 0).all()                       # colour alone: channel 3 of the specimen is 0
+
+
+def test_lane_sums_add_in_order():
+    """sum4 is each column's float32 sum taken in row order (the scalar loop's): values of very different
+    sizes make another order give other bits."""
+    rng = np.random.default_rng(6)
+    col = (rng.uniform(-1, 1, (200, 4)) * 10.0 ** rng.integers(-6, 6, (200, 4))).astype(np.float32)
+    for s0, s1 in [(0, 200), (3, 19), (50, 51), (7, 7)]:
+        want = [np.float32(0.0)] * 4
+        for s in range(s0, s1):
+            want = [np.float32(w + c) for w, c in zip(want, col[s])]
+        assert np.array_equal(np.array(_sum4(col, s0, s1), np.float32), np.array(want, np.float32)), (s0, s1)
+    assert not np.array_equal(np.array(_sum4(col, 0, 200), np.float32),
+                              col[::-1].sum(axis=0, dtype=np.float32))   # the order is what is tested
