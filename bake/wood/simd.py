@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from llvmlite import ir
 from numba import types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 _F32 = ir.FloatType()
@@ -113,7 +114,6 @@ def sum4(typingctx, col, s0, s1):
     sig = types.UniTuple(types.float32, 4)(col, s0, s1)
 
     def codegen(context, builder, signature, args):
-        from numba.core import cgutils
         arr = context.make_array(signature.args[0])(context, builder, args[0])
         acc = cgutils.alloca_once_value(builder, ir.Constant(_V4, [0.0] * 4))
         s0_ = context.cast(builder, args[1], signature.args[1], types.int64)
