@@ -121,8 +121,8 @@ def _edge_span(px0, py, ex, ey, fx, fy, sgn, inv_n, lo, hi):
     k2 = ey - py
     slope = sgn * (k2 - k1)                   # d w / d px
     c = sgn * (ex * k1 - k2 * fx)             # w at px = 0
-    if slope == 0.0:
-        return (lo, hi) if c >= -1e-9 * (abs(ex) + abs(fx) + 1.0) * (abs(k1) + abs(k2) + 1.0) else (1, 0)
+    if slope == 0.0:                          # along the row: the exact test of the ends decides
+        return lo, hi
     t = (-c / slope - px0) / inv_n            # the column where w = 0
     if slope > 0.0:
         if t > hi + 1.0:

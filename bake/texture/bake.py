@@ -268,65 +268,60 @@ def _bake_tile(tid, pa, wa, ma, syn, rgb, mask):
             tapped = False
             lw = dr = dt = dz = np.float32(0.0)
             point = straight and (fid == 0 or not need[t])
-            if point:   # the sums of what gather_points wrote, in the per-sample loop's order
+            if point:   # gather_points tapped these samples: their colour summed in sample order
                 ar, ag, ab, _ = sum4(col, beg[t], beg[t + 1])
-                if maps:
-                    for s in range(beg[t], beg[t + 1]):
-                        su1 += u1[s]
-                        su2 += u2[s]
-                        sv += vv[s]
-                        rho = r0 - rs * col[s, 3]
+            if not point or maps:
+                for s in range(beg[t], beg[t + 1]):
+                    if point:   # L from the same taps as the colour
+                        lw = col[s, 3]
+                        tapped = True
+                    else:
+                        if fid == 0 or not need[t] or (fid >= FILTER_SAT
+                                                       and abs(fp[FP_DUX, s]) + abs(fp[FP_DUY, s]) <= _HALF
+                                                       and abs(fp[FP_DVX, s]) + abs(fp[FP_DVY, s]) <= _HALF):
+                            # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
+                            # same bilinear tap (taps.tap_sat), only cheaper
+                            if syn is not None:  # eq. 7 by synthesis, at lookup time (bake.wood.synthesis)
+                                r, g, b, lw, dr, dt, dz = wood_gather_synthesis(spec4, mode, pf, syn,
+                                                                                Lookup(u1[s], u2[s], vv[s], wt[s]), nofp,
+                                                                                False, ma.relief)
+                                tapped = maps   # L through the synthesis map: the same cells and weights
+                            elif bsp:    # eq. 7 by B-spline, at lookup time
+                                r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                            elif maps:   # the colour and the latewood indicator from the same four-channel taps
+                                r, g, b, lw, dr, dt, dz = gather_with_latewood(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                                tapped = True
+                            else:
+                                r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                        elif syn is not None:
+                            r, g, b, lw, dr, dt, dz = wood_gather_synthesis(
+                                spec4, mode, pf, syn, Lookup(u1[s], u2[s], vv[s], wt[s]),
+                                Footprint(fp[FP_DUX, s], fp[FP_DUY, s], fp[FP_DVX, s], fp[FP_DVY, s]), True, ma.relief)
+                            tapped = maps
+                        else:
+                            r, g, b = gather_filtered(pf, mode, Lookup(u1[s], u2[s], vv[s], wt[s]),
+                                                      Footprint(fp[FP_DUX, s], fp[FP_DUY, s], fp[FP_DVX, s], fp[FP_DVY, s]))
+                        ar += r
+                        ag += g
+                        ab += b
+                    if maps:   # the latewood indicator (channel 3 of the specimen); the relief's gradient terms
+                        if not tapped:
+                            lw, dr, dt, dz = latewood_sample(spec4, mode, u1[s], u2[s], vv[s], wt[s])
+                        tapped = False
+                        if syn is None:
+                            su1 += u1[s]
+                            su2 += u2[s]
+                            sv += vv[s]
+                        else:        # through the synthesis map: per sample (wood_gather_synthesis read the relief)
+                            gx += dr
+                            gy += dt
+                            gz += dz
+                        rho = r0 - rs * lw
                         a2 += rho * rho
                         sw += wt[s]
                         cx += px[s]
                         cy += py[s]
                         cz += pz[s]
-            for s in range(beg[t], beg[t + 1] if not point else beg[t]):
-                if fid == 0 or not need[t] or (fid >= FILTER_SAT and abs(fp[FP_DUX, s]) + abs(fp[FP_DUY, s]) <= _HALF
-                                and abs(fp[FP_DVX, s]) + abs(fp[FP_DVY, s]) <= _HALF):
-                    # point sample; or a SAT box that would be widened to 1 x 1 px, which is this
-                    # same bilinear tap (taps.tap_sat), only cheaper
-                    if syn is not None:  # eq. 7 by synthesis, at lookup time (bake.wood.synthesis)
-                        r, g, b, lw, dr, dt, dz = wood_gather_synthesis(spec4, mode, pf, syn,
-                                                                        Lookup(u1[s], u2[s], vv[s], wt[s]), nofp,
-                                                                        False, ma.relief)
-                        tapped = maps   # L through the synthesis map: the same cells and weights
-                    elif bsp:    # eq. 7 by B-spline, at lookup time
-                        r, g, b = wood_gather_bspline(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                    elif maps:   # the colour and the latewood indicator from the same four-channel taps
-                        r, g, b, lw, dr, dt, dz = gather_with_latewood(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                        tapped = True
-                    else:
-                        r, g, b = wood_gather_one(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                elif syn is not None:
-                    r, g, b, lw, dr, dt, dz = wood_gather_synthesis(
-                        spec4, mode, pf, syn, Lookup(u1[s], u2[s], vv[s], wt[s]),
-                        Footprint(fp[FP_DUX, s], fp[FP_DUY, s], fp[FP_DVX, s], fp[FP_DVY, s]), True, ma.relief)
-                    tapped = maps
-                else:
-                    r, g, b = gather_filtered(pf, mode, Lookup(u1[s], u2[s], vv[s], wt[s]),
-                                              Footprint(fp[FP_DUX, s], fp[FP_DUY, s], fp[FP_DVX, s], fp[FP_DVY, s]))
-                ar += r
-                ag += g
-                ab += b
-                if maps:   # the latewood indicator (channel 3 of the specimen); the relief's gradient terms
-                    if not tapped:
-                        lw, dr, dt, dz = latewood_sample(spec4, mode, u1[s], u2[s], vv[s], wt[s])
-                    tapped = False
-                    if syn is None:
-                        su1 += u1[s]
-                        su2 += u2[s]
-                        sv += vv[s]
-                    else:        # through the synthesis map: per sample (wood_gather_synthesis read the relief)
-                        gx += dr
-                        gy += dt
-                        gz += dz
-                    rho = r0 - rs * lw
-                    a2 += rho * rho
-                    sw += wt[s]
-                    cx += px[s]
-                    cy += py[s]
-                    cz += pz[s]
             i = cols[t]
             rgb[k, i, 0] = encode_srgb8_lut(lut, thr, ar * inv)
             rgb[k, i, 1] = encode_srgb8_lut(lut, thr, ag * inv)

@@ -9,7 +9,7 @@ The solid functions
     h(X)  height = depth * L (latewood stands proud: earlywood wears and is brushed out first).
     rho   roughness = a - b L (earlywood is porous and duller), per finish (`FINISHES`).
 The gradient of h in texture space is the chain rule through eq. 1-5: dL/du, dL/dv of the very
-bilinear taps that gave L (no extra lookups) times d(u1, u2, v, theta/pi)/dX (`_chain`; its
+bilinear taps that gave L (no extra lookups) times d(u1, u2, v, theta/pi)/dX (`_chain_row`; its
 factors, smooth over the object, once per texel). Averaged over a texel's sub-samples this is the
 difference of the bilinear height across the texel's footprint, so it is continuous from texel to
 texel; with --samples 1 under magnification the specimen's pixel grid shows as facets. It is a function of the 3D point only, so both sides of a UV seam

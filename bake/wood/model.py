@@ -280,24 +280,14 @@ _U1 = np.uint64(1)
 def tap_axis(u, lim):
     """One axis of a bilinear tap of the prepared specimen: coordinate u (pixel centres at i + 1/2)
     clamped as the contract clamps (u - 1/2 in [-1, lim]; NaN -> -1), as (index of the lower
-    neighbour in the edge-replicated array, fraction). Unsigned indices: no wrap-around checks."""
-    x = u - _F05
-    x = x if x > np.float32(-1.0) else np.float32(-1.0)   # NaN -> -1 too
-    x = x if x < lim else lim
-    x = x + _F1                                           # >= 0, so truncation is floor
-    i = int(x)
-    return np.uint64(i), x - np.float32(i)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def tap_axis32(u, lim):
-    """`tap_axis` with an int32 index (vectorisable on AVX2)."""
+    neighbour in the edge-replicated array, fraction). Unsigned indices: no wrap-around checks; the
+    truncation through int32 (specimens are far smaller), which AVX2 vectorises (float to int64 it cannot)."""
     x = u - _F05
     x = x if x > np.float32(-1.0) else np.float32(-1.0)   # NaN -> -1 too
     x = x if x < lim else lim
     x = x + _F1                                           # >= 0, so truncation is floor
     i = np.int32(x)
-    return i, x - np.float32(i)
+    return np.uint64(i), x - np.float32(i)
 
 
 @njit(cache=True, error_model="numpy")
@@ -436,27 +426,19 @@ def gather_points(spec4, mode, b, s0, s1, col):
             i0, fx = tap_axis(u1[s], w)
             tap4(spec4, j0, i0, fx, fy, col, s)
         return
-    n = s1 - s0
-    jj = np.empty(n, np.int32)
-    ia = np.empty(n, np.int32)
-    ib = np.empty(n, np.int32)
-    fa = np.empty(n, np.float32)
-    fb = np.empty(n, np.float32)
-    fc = np.empty(n, np.float32)
+    n = s1 - s0                                          # the indices first, in a loop LLVM vectorises
+    jj = np.empty(n, np.uint64)
+    ia = np.empty(n, np.uint64)
+    ib = np.empty(n, np.uint64)
+    gy = np.empty(n, np.float32)
+    ga = np.empty(n, np.float32)
+    gb = np.empty(n, np.float32)
     for q in range(n):
-        s = s0 + q
-        j0, fy = tap_axis32(vv[s], h)
-        i0, fx = tap_axis32(u1[s], w)
-        i2, fx2 = tap_axis32(u2[s], w)
-        jj[q] = j0
-        ia[q] = i0
-        ib[q] = i2
-        fa[q] = fy
-        fb[q] = fx
-        fc[q] = fx2
+        jj[q], gy[q] = tap_axis(vv[s0 + q], h)
+        ia[q], ga[q] = tap_axis(u1[s0 + q], w)         # eq. 1-2: u1 = uc - r
+        ib[q], gb[q] = tap_axis(u2[s0 + q], w)         # u2 = uc + r
     for q in range(n):
-        s = s0 + q
-        blend4(spec4, np.int64(jj[q]), np.int64(ia[q]), fb[q], np.int64(ib[q]), fc[q], fa[q], wt[s], col, s)   # eq. 3
+        blend4(spec4, jj[q], ia[q], ga[q], ib[q], gb[q], gy[q], wt[s0 + q], col, s0 + q)   # eq. 3
 
 
 @njit(cache=True, inline="always", error_model="numpy")
