@@ -7,6 +7,7 @@ object does not fit (eq. 7). This package bakes that solid texture into a mesh's
 UV atlas so any viewer shows it.
 """
 
+import errno
 import hashlib
 import importlib
 import os
@@ -21,6 +22,29 @@ __version__ = "0.1.0"
 # numba's pedantic SSA check (NumbaIRAssumptionWarning, "please report") fires while compiling the bake
 # kernel's inlined encoders on a cold cache: harmless, and it broke the one-line contract of stderr
 warnings.filterwarnings("ignore", module=r"numba\.core\.ssa")
+
+
+KERNEL_CACHE_BYTES = 48 << 20   # one source version's compiled kernels take ~28 MB: room asked before compiling
+
+
+def _room_for_kernels(folder: Path) -> None:
+    """Raise OSError when a cold kernel folder cannot take the kernels about to be compiled: a full disk
+    would otherwise let mkdir pass and fail every save, so every run would compile for minutes. Space is
+    reserved (posix_fallocate, no data written) and freed at once; a warm folder is not probed."""
+    if next(folder.glob("*/*.nbi"), None) is not None:
+        return
+    probe = folder / f".room-{os.getpid()}.part"
+    fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        try:
+            os.posix_fallocate(fd, 0, KERNEL_CACHE_BYTES)
+        except (AttributeError, OSError) as exc:   # no fallocate on this OS or file system: a page written
+            if getattr(exc, "errno", None) not in (None, errno.EOPNOTSUPP, errno.EINVAL):
+                raise
+            os.write(fd, b"\0" * 4096)
+    finally:
+        os.close(fd)
+        os.unlink(probe)
 
 
 def _numba_cache_dir() -> None:
@@ -54,6 +78,7 @@ def _numba_cache_dir() -> None:
     folder = base / digest.hexdigest()[:16]
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        _room_for_kernels(folder)
 
         for old in base.iterdir():  # caches of other source versions unused for a week are dead weight
             if old != folder and old.is_dir() and len(old.name) == 16 and time.time() - old.stat().st_mtime > 7 * 86400:

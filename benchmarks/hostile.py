@@ -14,9 +14,12 @@ subset. Prints a line per case that failed and the table (by family)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import random
+import shutil
+import signal
 import struct
 import subprocess
 import sys
@@ -28,6 +31,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TETRA = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1.5\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n"
+TETRA_ISSUE = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n"
 BOX = ("v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
        "f 1/1 3/3 2/2\nf 1/1 4/4 3/3\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\nf 1/1 2/2 6/3\nf 1/1 6/3 5/4\n"
@@ -141,9 +145,18 @@ def _obj_cases(rng: random.Random) -> list[tuple[str, dict]]:
         "no_final_newline": TETRA.rstrip("\n"), "cut_mid_line": TETRA[:-3],
         "mtllib_outside": "mtllib ../../leak.mtl\n" + TETRA, "mtllib_abs": "mtllib /etc/passwd\n" + TETRA,
         "mtllib_device": "mtllib /dev/zero\n" + TETRA, "utf16": TETRA, "box_uv": BOX,
-        "duplicate_faces": TETRA + "f 1 3 2\n" * 2000, "unused_vertices": "v 5 5 5\n" * 20000 + TETRA,
+        "duplicate_faces": TETRA + "f 1 3 2\n" * 2000, "unused_vertices": TETRA + "v 5 5 5\n" * 20000,
         "ngon": "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 1.5 0\nf 1 2 3 4 5\n",
         "binary_garbage": None, "long_line": "v " + "1" * 100000 + " 0 0\n" + TETRA,
+        # the tetrahedron of the issue (inconsistent winding) that span xatlas's packing for minutes, and kin
+        "tetra_issue": TETRA_ISSUE, "tetra_issue_2M_unused": TETRA_ISSUE + "v 5 5 5\n" * 2_000_000,
+        "tetra_issue_x1000": TETRA_ISSUE + TETRA_ISSUE[TETRA_ISSUE.index("f "):] * 999,
+        "tetra_issue_flipped": TETRA_ISSUE.replace("f 1 2 3", "f 3 2 1").replace("f 2 3 4", "f 4 3 2"),
+        "tetra_issue_degenerate_face": TETRA_ISSUE + "f 1 1 2\n",
+        "tetra_issue_tiny": TETRA_ISSUE.replace("v 1 0 0", "v 1e-6 0 0").replace("v 0 1 0", "v 0 1e-6 0")
+                                       .replace("v 0 0 1", "v 0 0 1e-6"),
+        "tetra_issue_huge": TETRA_ISSUE.replace("v 1 0 0", "v 1e6 0 0").replace("v 0 1 0", "v 0 1e6 0")
+                                       .replace("v 0 0 1", "v 0 0 1e6"),
     }
     for name, text in crafted.items():
         if name == "binary_garbage":
@@ -251,8 +264,127 @@ def cases(seed: int = 28) -> list[tuple[str, dict, list[str]]]:
     return out
 
 
-def run_case(case, work: Path, timeout: float = 60.0, resolution: int = 32) -> tuple[str, str]:
-    """(outcome, the last stderr line) of one case baked in `work` (a fresh folder)."""
+MARKER = b"W00DBAKE-SECRET-7f3a"   # bytes of the files outside the case's folder: never in any output
+
+
+def _plant_outside(work: Path) -> list[Path]:
+    """Files beside and above the case's folder that crafted references name (`../../secret.bin`,
+    `../../leak.mtl`), holding MARKER, with their access time set before their modification time, so
+    that a read of a single byte moves it (Linux's relatime): proof of what was read, not a guess."""
+    top = work.parent.parent
+    files = [top / "secret.bin", top / "leak.mtl", work.parent / "secret.bin"]
+    for f in files:
+        f.write_bytes(b"# " + MARKER + b"\nnewmtl m\nmap_Kd secret.bin\n" if f.suffix == ".mtl" else MARKER * 8)
+        st = f.stat()
+        os.utime(f, ns=(st.st_mtime_ns - 10 ** 12, st.st_mtime_ns))
+    return files
+
+
+def _outside_touched(planted: list[Path], folders: list[Path]) -> str:
+    """'' when no planted file was read and no MARKER is in any file of `folders`, else what happened."""
+    read = [p.name for p in planted if p.stat().st_atime_ns >= p.stat().st_mtime_ns]
+    leaked = [str(f) for d in folders if d.is_dir() for f in d.rglob("*")
+              if f.is_file() and not f.is_symlink() and f not in planted and MARKER in f.read_bytes()]
+    return (f"read {read} " if read else "") + (f"leaked into {leaked}" if leaked else "")
+
+
+class Run:
+    """One woodbake process: exit status (130 for an interrupt), stderr, seconds, peak RSS (bytes, the
+    process and its children, from wait4), whether it hit the cap, processes of its session left."""
+
+    def __init__(self, code, stderr, seconds, rss, hung, left):
+        self.code, self.stderr, self.seconds, self.rss, self.hung, self.left = code, stderr, seconds, rss, hung, left
+
+    def errors(self) -> list[str]:
+        return [ln for ln in self.stderr.splitlines() if ln.strip() and not ln.startswith("woodbake: compiling")
+                and not ln.startswith("woodbake: note:")]
+
+
+def _session(pid: int) -> list[int]:
+    """Live processes of the session `pid` leads (its leftovers once it has exited)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+                fields = stat[stat.rindex(")") + 2:].split()
+                if int(fields[3]) == pid and fields[0] != "Z":
+                    out.append(int(d.name))
+            except (OSError, ValueError):
+                continue
+    return out
+
+
+def spawn(args: list, cwd: Path, env: dict | None = None, timeout: float = 60.0, events=(), linger: float = 0.0) -> Run:
+    """Run `python -m bake ARGS` in its own session under a time cap; `events` are (seconds, fn(pid))
+    done while it runs (a signal, damage to a cache file); `linger` seconds after the exit before its
+    session's processes are counted (workers must die with their parent)."""
+    with tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen([sys.executable, "-m", "bake", *map(str, args)], cwd=cwd, stdout=subprocess.DEVNULL,
+                                stderr=err, start_new_session=True,
+                                env={**os.environ, "PYTHONPATH": str(ROOT), **(env or {})})
+        t0, todo, hung = time.perf_counter(), sorted(events, key=lambda e: e[0]), False
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            now = time.perf_counter() - t0
+            while todo and now >= todo[0][0]:
+                todo.pop(0)[1](proc.pid)
+            if now > timeout:
+                hung = True
+                with contextlib.suppress(OSError):
+                    os.killpg(proc.pid, signal.SIGKILL)
+                pid, status, usage = os.wait4(proc.pid, 0)
+                break
+            time.sleep(0.005)
+        proc.returncode = code = os.waitstatus_to_exitcode(status)
+        seconds = time.perf_counter() - t0
+        if linger:
+            time.sleep(linger)
+        left = _session(proc.pid)
+        for p in left:
+            with contextlib.suppress(OSError):
+                os.kill(p, signal.SIGKILL)
+        err.seek(0)
+        text = err.read().decode(errors="replace")
+    if code in (-signal.SIGINT, -signal.SIGTERM):   # killed before Python's handler was set: the shell's 130
+        code = 130
+    return Run(code, text, seconds, usage.ru_maxrss * 1024, hung, left)
+
+
+def _judge_refused_or_baked(run: Run, work: Path, new: set, allowed_new=frozenset()) -> tuple[str, str]:
+    err = run.errors()
+    parts = [n for n in new if ".part" in n]
+    last = (err[-1] if err else "")[:160] + f" ({run.seconds:.1f} s)"
+    if run.hung:
+        return "hang", f"over the cap ({run.seconds:.0f} s)"
+    if "Traceback" in run.stderr:
+        return "traceback", last
+    if "internal error" in run.stderr:
+        return "internal", last
+    if run.code == 0:
+        outs = [work / n for n in new if n.endswith(".glb")]
+        whole = all(_glb_whole(p) for p in outs)
+        return ("baked" if whole and not parts else "partial"), last
+    if len(err) != 1 or not err[0].startswith("woodbake: error: "):
+        return "lines", last
+    if new - set(allowed_new):
+        return "partial", last + f" left {sorted(new)}"
+    return "refused", last
+
+
+def _glb_whole(p: Path) -> bool:
+    data = p.read_bytes()
+    return len(data) >= 12 and data[:4] == b"glTF" and struct.unpack("<I", data[8:12])[0] == len(data)
+
+
+def run_case(case, work: Path, timeout: float = 60.0, resolution: int = 32, extra_args=(),
+             watch=()) -> tuple[str, str, int, str]:
+    """(outcome, the last stderr line, peak RSS bytes, what outside the case's folder was read or leaked:
+    '' for nothing) of one case baked in `work` (a fresh folder two levels below a scratch folder);
+    `extra_args` go to every run (`--engine dask --scheduler ...`), `watch` are more folders that must
+    never receive the outside files' bytes (Dask workers' folders)."""
     name, files, extra = case
     for fname, data in files.items():
         if fname == "@fifo":
@@ -261,40 +393,379 @@ def run_case(case, work: Path, timeout: float = 60.0, resolution: int = 32) -> t
             (work / data.decode()).mkdir()
         else:
             (work / fname).write_bytes(data)
-    (work / "secret.bin").write_bytes(b"x" * 96)
+    planted = _plant_outside(work)
     mesh = next((f for f in files if f.startswith("in.")), None) or \
         next((d.decode() for f, d in files.items() if f in ("@fifo", "@dir") and d.decode().startswith("in.")), None)
     args = ([mesh] if mesh and "nothere.obj" not in extra else []) + extra
     if "-o" not in extra:
         args += ["-o", "out.glb"]
     before = set(os.listdir(work))
-    t0 = time.perf_counter()
-    try:
-        proc = subprocess.run([sys.executable, "-m", "bake", *args, "-r", str(resolution), "--samples", "1",
-                               "--padding", "2"], cwd=work, capture_output=True, text=True, timeout=timeout,
-                              env={**os.environ, "PYTHONPATH": str(ROOT)})
-    except subprocess.TimeoutExpired:
-        return "hang", f"over {timeout:g} s"
-    seconds = time.perf_counter() - t0
-    err = [ln for ln in proc.stderr.splitlines() if ln.strip() and not ln.startswith("woodbake: compiling")
-           and not ln.startswith("woodbake: note:")]
+    run = spawn([*args, "-r", resolution, "--samples", 1, "--padding", 2, *extra_args], work, timeout=timeout)
     new = set(os.listdir(work)) - before
-    parts = [n for n in new if ".part" in n]
-    last = (err[-1] if err else "")[:160] + f" ({seconds:.1f} s)"
-    if "Traceback" in proc.stderr:
-        return "traceback", last
-    if "internal error" in proc.stderr:
-        return "internal", last
-    if proc.returncode == 0:
-        outs = [work / n for n in new if n.endswith(".glb")]
-        whole = all(p.read_bytes()[:4] == b"glTF" and struct.unpack("<I", p.read_bytes()[8:12])[0] == p.stat().st_size
-                    for p in outs)
-        return ("baked" if whole and not parts else "partial"), last
-    if len(err) != 1 or not err[0].startswith("woodbake: error: "):
-        return "lines", last
-    if new - {"rep"}:
-        return "partial", last + f" left {sorted(new)}"
-    return "refused", last
+    outcome, last = _judge_refused_or_baked(run, work, new, {"rep"})
+    return outcome, last, run.rss, _outside_touched(planted, [work, *watch])
+
+
+# ----------------------------------------------------------------------------- faults
+# A fault is a run of the program against a broken environment rather than a broken file: a full or
+# read-only disk under the output or the cache, damaged cache files (before and during a bake), signals
+# at random moments, two writers of one output, SIGKILL of a re-bake with other options. Each returns
+# (outcome, last line, peak RSS); `lying` = an exit status or output set that does not match what
+# happened (a stale output kept, exit 0 without the output, a cache left damaged), `failed` = a run the
+# fault should not have stopped, `orphan` = a process of the run alive 2 s after it ended.
+
+BAKE_ARGS = ["--samples", "1", "--padding", "2"]
+
+
+def _ico_obj(path: Path) -> Path:
+    """A 20,480-face icosphere: a bake long enough (a few seconds) to be hit at random moments."""
+    import trimesh   # the benchmark's own mesh, made here
+    path.write_text(trimesh.exchange.obj.export_obj(trimesh.creation.icosphere(5), include_normals=False))
+    return path
+
+
+@contextlib.contextmanager
+def _mounted(path: Path, size: str = "1m", state: str = "full"):
+    """A tmpfs at `path`, made `full` (filled to the last page) or `readonly`; None without the right to
+    mount (not root), so the case is `skipped`, not passed."""
+    path.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                                           capture_output=True).returncode:
+        yield None
+        return
+    try:
+        if state == "full":
+            fd = os.open(path / ".filler", os.O_WRONLY | os.O_CREAT)
+            for chunk in (1 << 16, 1 << 12, 1):
+                with contextlib.suppress(OSError):
+                    while os.write(fd, b"\0" * chunk):
+                        pass
+            os.close(fd)
+        else:
+            subprocess.run(["mount", "-o", "remount,ro", str(path)], check=True, capture_output=True)
+        yield path
+    finally:
+        subprocess.run(["umount", "-l", str(path)], capture_output=True)
+
+
+def _set_of(folder: Path, stem: str, fmt: str) -> dict:
+    """{name: bytes} of the output set `stem.fmt` in `folder` (OBJ: its MTL and images too), sidecars and
+    temporary files left out."""
+    if not folder.is_dir():
+        return {}
+    names = {f"{stem}.{fmt}"} if fmt != "obj" else {f"{stem}.obj", f"{stem}.mtl", f"{stem}.png",
+                                                     f"{stem}_roughness.png", f"{stem}_normal.png"}
+    return {n: (folder / n).read_bytes() for n in sorted(names) if (folder / n).is_file()}
+
+
+def _state(folder: Path, stem: str, fmt: str) -> str:
+    """complete (the whole set, whole files), nothing (no output, no temporary file) or partial."""
+    files = [n for n in os.listdir(folder) if n != ".filler"] if folder.is_dir() else []
+    if any(".part" in n for n in files):
+        return "partial"
+    got = _set_of(folder, stem, fmt)
+    if not got:
+        return "nothing" if not [n for n in files if not n.startswith(".")] else "partial"
+    if fmt == "glb":
+        return "complete" if _glb_whole(folder / f"{stem}.glb") else "partial"
+    text = got.get(f"{stem}.obj", b"")
+    return "complete" if len(got) == 5 and b"\nvt " in text and f"mtllib {stem}.mtl".encode() in text else "partial"
+
+
+def _numba_base() -> Path:
+    base = os.environ.get("WOODBAKE_NUMBA_BASE") or os.environ.get("NUMBA_CACHE_DIR")
+    return Path(base) if base else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "woodbake" / "numba"
+
+
+def _kernel_folder() -> Path:
+    """This source version's kernel cache folder (bake/__init__.py keys it on a hash of the sources)."""
+    import hashlib
+    here, digest = ROOT / "bake", hashlib.sha256()
+    for src in sorted(here.rglob("*.py")):
+        digest.update(str(src.relative_to(here)).encode())
+        digest.update(src.read_bytes())
+    return _numba_base() / digest.hexdigest()[:16]
+
+
+def _damage(path: Path, how: str) -> None:
+    data = path.read_bytes()
+    if how == "truncate":
+        path.write_bytes(data[: len(data) // 2])
+    elif how == "empty":
+        path.write_bytes(b"")
+    elif how == "zero":
+        path.write_bytes(b"\0" * len(data))
+    else:   # garble: bytes flipped in the middle, same size
+        mid = len(data) // 2
+        path.write_bytes(data[:mid] + bytes(b ^ 0x5A for b in data[mid:mid + 64]) + data[mid + 64:])
+
+
+def _verdict(run: Run, got: str, want_code: int, want: str) -> str:
+    if run.hung:
+        return "hang"
+    if "Traceback" in run.stderr:
+        return "traceback"
+    if "internal error" in run.stderr:
+        return "internal"
+    if run.left:
+        return "orphan"
+    if run.code == want_code and got == want:
+        return "baked" if want == "complete" else "refused"
+    if got == "partial":
+        return "partial"
+    return "failed" if want == "complete" else "lying"
+
+
+def _last(run: Run) -> str:
+    err = run.errors()
+    return (err[-1] if err else "")[:160] + f" (exit {run.code}, {run.seconds:.1f} s)"
+
+
+def _disk(fmt: str, state: str):
+    def case(work: Path, timeout: float):
+        (work / "in.obj").write_text(TETRA)
+        with _mounted(work / "out", "1m", state) as out:
+            if out is None:
+                return "skipped", "needs root to mount a tmpfs", 0
+            run = spawn(["in.obj", "-o", f"out/m.{fmt}", "-r", 32, *BAKE_ARGS], work, timeout=timeout)
+            got = _state(out, "m", fmt)
+        one_line = len(run.errors()) == 1 and run.errors()[0].startswith("woodbake: error: ")
+        verdict = _verdict(run, got, 1, "nothing")
+        return ("lines" if verdict == "refused" and not one_line else verdict), _last(run), run.rss
+    return case
+
+
+def _cache_home(state: str):
+    def case(work: Path, timeout: float):
+        (work / "in.obj").write_text(TETRA)
+        aside = Path(tempfile.gettempdir()) / f"woodbake-numba-{os.getuid()}" / _kernel_folder().name
+        if not aside.exists() and _kernel_folder().exists():   # the fallback's kernels: a copy of the warm ones
+            shutil.copytree(_kernel_folder(), aside, dirs_exist_ok=True)
+        with _mounted(work / "home", "1m", state) as home:
+            if home is None:
+                return "skipped", "needs root to mount a tmpfs", 0
+            run = spawn(["in.obj", "-o", "m.glb", "-r", 32, *BAKE_ARGS], work, timeout=timeout,
+                        env={"XDG_CACHE_HOME": str(home), "NUMBA_CACHE_DIR": "", "WOODBAKE_NUMBA_BASE": ""})
+        return _verdict(run, _state(work, "m", "glb"), 0, "complete"), _last(run), run.rss
+    return case
+
+
+def _kernel_cache(how: str, pick: int):
+    """One file of a copy of the kernel cache damaged; the bake must give the bytes of the intact cache
+    and leave the cache whole (the next run compiles nothing)."""
+    def case(work: Path, timeout: float):
+        from numba.core import caching   # numba's own cache layout: which files are this checkout's
+        (work / "in.obj").write_text(TETRA)
+        base = work / "numba"
+        if not _kernel_folder().is_dir():   # nothing compiled yet for these sources: compile once, uncapped
+            spawn(["in.obj", "-o", "warm.glb", "-r", 32, *BAKE_ARGS], work, timeout=600)
+        shutil.copytree(_kernel_folder(), base / _kernel_folder().name)
+        env = {"NUMBA_CACHE_DIR": str(base), "WOODBAKE_NUMBA_BASE": str(base)}
+        ref = spawn(["in.obj", "-o", "ref.glb", "-r", 32, *BAKE_ARGS], work, env=env, timeout=timeout)
+        mine = {caching._CacheLocator.get_suitable_cache_subpath(str(p)) for p in (ROOT / "bake").rglob("*.py")}
+        files = sorted(p for p in (base / _kernel_folder().name).rglob("*.nb[ic]") if p.parent.name in mine)
+        if ref.code or not files:
+            return "failed", f"no warm kernel cache to damage ({_last(ref)})", ref.rss
+        target = files[pick % len(files)]
+        _damage(target, how)
+        run = spawn(["in.obj", "-o", "m.glb", "-r", 32, *BAKE_ARGS], work, env=env, timeout=timeout)
+        verdict = _verdict(run, _state(work, "m", "glb"), 0, "complete")
+        if verdict == "baked" and (work / "m.glb").read_bytes() != (work / "ref.glb").read_bytes():
+            verdict = "lying"
+        again = spawn(["in.obj", "-o", "n.glb", "-r", 32, *BAKE_ARGS], work, env=env, timeout=timeout)
+        if verdict == "baked" and (again.code or "woodbake: compiling" in again.stderr):
+            verdict = "lying"   # the cache was not rebuilt: every later run would compile
+        return verdict, f"{target.name}: " + _last(run), max(run.rss, again.rss)
+    return case
+
+
+def _specimen_cache(how: str, during: float | None):
+    """The prepared specimen (~/.cache/woodbake/specimens/*.npy) damaged before a bake, or truncated
+    `during` seconds into one: the bake must give the bytes of the intact cache."""
+    def case(work: Path, timeout: float):
+        (work / "in.obj").write_text(TETRA)
+        (work / "spec.png").write_bytes(_png(96, 160))
+        env = {"XDG_CACHE_HOME": str(work / "xdg"), "WOODBAKE_NUMBA_BASE": str(_numba_base())}
+        args = ["in.obj", "-s", "spec.png", "-r", 32, *BAKE_ARGS]
+        ref = spawn([*args, "-o", "ref.glb"], work, env=env, timeout=timeout)
+        npys = list((work / "xdg").rglob("*.npy"))
+        if ref.code or not npys:
+            return "failed", f"no specimen cache to damage ({_last(ref)})", ref.rss
+        events = ()
+        if during is None:
+            for f in npys:
+                _damage(f, how)
+        else:
+            events = [(during, lambda pid: [_damage(f, how) for f in npys if f.exists()])]
+        run = spawn([*args, "-o", "m.glb"], work, env=env, timeout=timeout, events=events)
+        verdict = _verdict(run, _state(work, "m", "glb"), 0, "complete")
+        if verdict == "baked" and (work / "m.glb").read_bytes() != (work / "ref.glb").read_bytes():
+            verdict = "lying"
+        return verdict, _last(run), run.rss
+    return case
+
+
+def _signal(sig: int, fmt: str, delay: float):
+    """SIGINT or SIGTERM `delay` seconds into a bake: complete-and-0 or nothing-and-130, no process left."""
+    def case(work: Path, timeout: float):
+        _ico_obj(work / "in.obj")
+        (work / "out").mkdir()
+        run = spawn(["in.obj", "-o", f"out/m.{fmt}", "-r", 512, "--samples", 4], work, timeout=timeout,
+                    events=[(delay, lambda pid: os.kill(pid, sig))], linger=2.0)
+        got = _state(work / "out", "m", fmt)
+        if run.hung or run.left or "Traceback" in run.stderr or "internal error" in run.stderr:
+            verdict = _verdict(run, got, 0, "complete")
+        elif (got, run.code) in (("complete", 0), ("nothing", 130)):
+            verdict = "baked" if got == "complete" else "refused"   # the promise: whole-and-0 or nothing-and-130
+        else:
+            verdict = "partial" if got == "partial" else "lying"
+        return verdict, f"{got} " + _last(run), run.rss
+    return case
+
+
+def _two_writers(fmt: str):
+    """Two bakes with other options into one output at once: each ends 0 (or refused in one line), and the
+    set left is the whole set of one of them, byte for byte, never a mix."""
+    def case(work: Path, timeout: float):
+        (work / "in.obj").write_text(TETRA)
+        refs = []
+        for i, tilt in enumerate((0, 20)):
+            (work / f"r{i}").mkdir()
+            spawn(["in.obj", "-o", f"r{i}/m.{fmt}", "-r", 64, "--tilt", tilt, *BAKE_ARGS], work, timeout=timeout)
+            refs.append(_set_of(work / f"r{i}", "m", fmt))
+        (work / "out").mkdir()
+        procs = [subprocess.Popen([sys.executable, "-m", "bake", "in.obj", "-o", f"out/m.{fmt}", "-r", "64",
+                                   "--tilt", str(tilt), *BAKE_ARGS], cwd=work, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                 for tilt in (0, 20)]
+        try:
+            errs = [p.communicate(timeout=timeout)[1].decode() for p in procs]
+        except subprocess.TimeoutExpired:
+            for p in procs:
+                p.kill()
+            return "hang", "two writers over the cap", 0
+        got = _set_of(work / "out", "m", fmt)
+        ok_codes = all(p.returncode == 0 or (p.returncode == 1 and len(e.strip().splitlines()) == 1)
+                       for p, e in zip(procs, errs))
+        if any("Traceback" in e or "internal error" in e for e in errs):
+            return "internal", " / ".join(e.strip()[-120:] for e in errs), 0
+        verdict = "baked" if ok_codes and got in refs and _state(work / "out", "m", fmt) == "complete" else "lying"
+        return verdict, f"exits {[p.returncode for p in procs]}, set of writer {refs.index(got) if got in refs else '?'}", 0
+    return case
+
+
+def _kill_rebake(fmt: str, frac: float):
+    """SIGKILL at a random moment of a `--skip-existing` re-bake with other options (`--tilt 20`): the
+    next `--skip-existing` run with the first options must end with the set those options make."""
+    def case(work: Path, timeout: float):
+        _ico_obj(work / "in.obj")
+        (work / "out").mkdir()
+        base = ["in.obj", "-o", f"out/m.{fmt}", "-r", 256, "--skip-existing", *BAKE_ARGS]
+        first = spawn([*base, "--tilt", 0], work, timeout=timeout)
+        want = _set_of(work / "out", "m", fmt)
+        kill = spawn([*base, "--tilt", 20], work, timeout=timeout, linger=1.0,
+                     events=[(0.3 + frac * first.seconds, lambda pid: os.killpg(pid, signal.SIGKILL))])
+        again = spawn([*base, "--tilt", 0], work, timeout=timeout)
+        got = _set_of(work / "out", "m", fmt)
+        verdict = _verdict(again, _state(work / "out", "m", fmt), 0, "complete")
+        if kill.left:
+            verdict = "orphan"
+        elif verdict == "baked" and got != want:
+            verdict = "lying"
+        said = "up to date" if "up to date" in again.stderr else "re-baked"
+        return verdict, f"killed at {kill.seconds:.2f} s, then {said}: " + _last(again), max(first.rss, again.rss)
+    return case
+
+
+def fault_cases(seed: int = 28) -> list:
+    """(name, fn(work, timeout) -> (outcome, last line, peak RSS)) of the fault runs."""
+    rng = random.Random(seed)
+    out = []
+    for fmt in ("glb", "obj"):
+        out.append((f"fault/output_full_disk_{fmt}", _disk(fmt, "full")))
+        out.append((f"fault/output_readonly_{fmt}", _disk(fmt, "readonly")))
+    out.append(("fault/cache_home_full", _cache_home("full")))
+    out.append(("fault/cache_home_readonly", _cache_home("readonly")))
+    for i, how in enumerate(("truncate", "empty", "zero", "garble") * 2):
+        out.append((f"fault/kernel_cache_{how}_{i}", _kernel_cache(how, rng.randrange(10 ** 6))))
+    for how in ("truncate", "empty", "zero", "garble"):
+        out.append((f"fault/specimen_cache_{how}", _specimen_cache(how, None)))
+    for i in range(6):
+        out.append((f"fault/specimen_cache_during_{i}", _specimen_cache("truncate", rng.uniform(0.2, 1.6))))
+    for i in range(20):
+        sig, fmt = (signal.SIGINT, signal.SIGTERM)[i % 2], ("obj", "glb")[i // 2 % 2]
+        out.append((f"fault/signal_{sig.name[3:]}_{fmt}_{i:02d}", _signal(sig, fmt, rng.uniform(0.2, 5.0))))
+    for i in range(4):
+        out.append((f"fault/two_writers_{('glb', 'obj')[i % 2]}_{i}", _two_writers(("glb", "obj")[i % 2])))
+    for i in range(20):
+        out.append((f"fault/kill_rebake_{('glb', 'obj')[i % 2]}_{i:02d}", _kill_rebake(("glb", "obj")[i % 2],
+                                                                                      rng.random() * 1.1)))
+    return out
+
+
+KINDS = ["baked", "refused", "internal", "traceback", "lines", "partial", "lying", "failed", "orphan", "hang",
+         "skipped"]
+RSS_CAP = 2 * 1024 ** 3   # the issue's bar: no input under 10 MB may take more
+
+
+@contextlib.contextmanager
+def dask_cluster(folder: Path):
+    """`dask scheduler` and two `dask worker`s on 127.0.0.1 with their local directories in `folder`
+    (watched for the outside files' bytes); yields the scheduler's address."""
+    sched_file = folder / "scheduler.json"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                               "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1", "--nworkers", "1",
+                 "--host", "127.0.0.1", "--no-dashboard", "--local-directory", str(folder / "workers")],
+                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client   # the benchmark's own check that both workers are up
+        with Client(address, timeout=30) as c:
+            c.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.send_signal(signal.SIGTERM)
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def _print_table(rows: list[tuple[str, str, int, str]], seconds: float, note: str) -> None:
+    """rows: (name, outcome, peak RSS, outside) -> the markdown table by family."""
+    table: dict = defaultdict(Counter)
+    for name, outcome, rss, outside in rows:
+        fam = table[name.split("/")[0]]
+        fam[outcome] += 1
+        fam["rss"] = max(fam["rss"], rss)
+        fam["over"] += rss > RSS_CAP
+        fam["outside"] += bool(outside)
+    kinds = [k for k in KINDS if any(t[k] for t in table.values()) or k in KINDS[:7]]
+    print(f"\n| family | cases | {' | '.join(kinds)} | peak RSS | over 2 GB | outside read or leaked |\n"
+          f"|---|---|{'---|' * (len(kinds) + 3)}")
+    total = Counter()
+    for fam in sorted(table):
+        t = table[fam]
+        n = sum(t[k] for k in KINDS)
+        total.update({k: t[k] for k in (*KINDS, "over", "outside")})
+        total["rss"] = max(total["rss"], t["rss"])
+        total["n"] += n
+        print(f"| {fam} | {n} | {' | '.join(str(t[k]) for k in kinds)} | {t['rss'] / 1e6:.0f} MB | {t['over']} | "
+              f"{t['outside']} |")
+    print(f"| all | {total['n']} | {' | '.join(str(total[k]) for k in kinds)} | {total['rss'] / 1e6:.0f} MB | "
+          f"{total['over']} | {total['outside']} |")
+    print(f"\n{total['n']} cases in {seconds:.0f} s ({note})")
 
 
 def main() -> None:
@@ -302,33 +773,53 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=1, help="run every Nth case only")
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--resolution", type=int, default=32)
+    ap.add_argument("--only", default="", help="run the cases whose name contains this")
+    ap.add_argument("--no-faults", action="store_true", help="leave out the fault runs")
+    ap.add_argument("--engine", choices=["local", "dask"], default="local",
+                    help="dask: the file cases through a Dask scheduler and two workers (no fault runs)")
     ap.add_argument("--list", action="store_true")
+    ap.add_argument("-v", "--verbose", action="store_true", help="a line for every case, not only the failures")
     a = ap.parse_args()
-    corpus = cases()[::a.every]
+    corpus = [c for c in cases() if a.only in c[0]][::a.every]
+    faults = [] if a.no_faults or a.engine == "dask" else [f for f in fault_cases() if a.only in f[0]][::a.every]
     if a.list:
         for name, _, extra in corpus:
             print(name, *extra)
-        print(f"{len(corpus)} cases")
+        for name, _ in faults:
+            print(name)
+        print(f"{len(corpus) + len(faults)} cases")
         return
-    table: dict = defaultdict(Counter)
+    with tempfile.TemporaryDirectory() as tmp:   # kernels compiled (once per source version) before any cap runs
+        (Path(tmp) / "in.obj").write_text(TETRA)
+        spawn(["in.obj", "-o", "w.glb", "-r", 32, *BAKE_ARGS], Path(tmp), timeout=600)
+    rows = []
     t0 = time.perf_counter()
-    for case in corpus:
-        with tempfile.TemporaryDirectory() as tmp:
-            work = Path(tmp) / "a" / "b"
-            work.mkdir(parents=True)
-            outcome, last = run_case(case, work, a.timeout, a.resolution)
-        table[case[0].split("/")[0]][outcome] += 1
-        if outcome not in ("baked", "refused"):
-            print(f"{outcome:9s} {case[0]}: {last}", flush=True)
-    kinds = ["baked", "refused", "internal", "traceback", "lines", "partial", "hang"]
-    print(f"\n| family | cases | {' | '.join(kinds)} |\n|---|---|{'---|' * len(kinds)}")
-    total = Counter()
-    for fam in sorted(table):
-        total.update(table[fam])
-        print(f"| {fam} | {sum(table[fam].values())} | {' | '.join(str(table[fam][k]) for k in kinds)} |")
-    print(f"| all | {sum(total.values())} | {' | '.join(str(total[k]) for k in kinds)} |")
-    print(f"\n{len(corpus)} cases in {time.perf_counter() - t0:.0f} s (-r {a.resolution}, --samples 1, "
-          f"cap {a.timeout:g} s)")
+    with contextlib.ExitStack() as stack:
+        scratch = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        extra, watch = (), ()
+        if a.engine == "dask":
+            extra = ("--scheduler", stack.enter_context(dask_cluster(scratch)))
+            watch = (scratch / "workers",)
+        for case in corpus:
+            with tempfile.TemporaryDirectory() as tmp:
+                work = Path(tmp) / "a" / "b"
+                work.mkdir(parents=True)
+                outcome, last, rss, outside = run_case(case, work, a.timeout, a.resolution, extra, watch)
+            rows.append((case[0], outcome, rss, outside))
+            if a.verbose or outcome not in ("baked", "refused") or outside or rss > RSS_CAP:
+                print(f"{outcome:9s} {case[0]}: {last} {outside}", flush=True)
+        for name, fn in faults:
+            with tempfile.TemporaryDirectory() as tmp:
+                work = Path(tmp) / "a" / "b"
+                work.mkdir(parents=True)
+                planted = _plant_outside(work)
+                outcome, last, rss = fn(work, a.timeout)
+                outside = _outside_touched(planted, [work])
+            rows.append((name, outcome, rss, outside))
+            if a.verbose or outcome not in ("baked", "refused") or outside or rss > RSS_CAP:
+                print(f"{outcome:9s} {name}: {last} {outside}", flush=True)
+    _print_table(rows, time.perf_counter() - t0, f"engine {a.engine}, -r {a.resolution}, --samples 1, cap "
+                                                 f"{a.timeout:g} s; faults at their own sizes")
 
 
 if __name__ == "__main__":

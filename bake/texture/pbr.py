@@ -123,6 +123,33 @@ def prepare_pbr_specimen(lin: np.ndarray, lw: np.ndarray | None = None) -> np.nd
 
 
 RELIEF_SIGMA = 2.0   # the relief's low-pass (relief_l), in texels of the bake
+EXACT_SIGMA = 12.0   # gaussian_blur: a sampled Gaussian up to this sigma (px), boxes beyond (the cheaper there)
+
+
+def box_widths(sigma: float, n: int = 4) -> list[int]:
+    """Odd widths of `n` successive box filters whose cascade has variance sigma^2 (Kovesi's rule: boxes
+    of width wl and wl + 2; a box of width w has variance (w^2 - 1) / 12)."""
+    wl = int(np.floor(np.sqrt(12.0 * sigma * sigma / n + 1.0)))
+    wl -= 1 - wl % 2
+    m = int(round((12.0 * sigma * sigma - n * wl * wl - 4 * n * wl - 3 * n) / (-4.0 * wl - 4.0)))
+    return [wl] * m + [wl + 2] * (n - m)
+
+
+def gaussian_blur(img: np.ndarray, sigma: float) -> np.ndarray:
+    """A Gaussian low-pass of a 2-D image, edges replicated. Up to EXACT_SIGMA px the sampled Gaussian
+    (scipy.ndimage.gaussian_filter); beyond, four box filters per axis of the same variance (running sums,
+    so the cost does not grow with sigma: the sampled kernel's 8 sigma taps took 2.3 s on a 32^2 bake's
+    2-Mpx specimen, the boxes 0.2 s). The cascade is a smooth bell with a continuous gradient (the normal
+    map is that gradient), its impulse response within 4-9 % of the Gaussian's peak."""
+    from scipy import ndimage   # as relief_l: only the PBR maps need it
+
+    if sigma <= EXACT_SIGMA:
+        return ndimage.gaussian_filter(img, sigma, mode="nearest")
+    out = np.asarray(img, np.float32)
+    for axis in (0, 1):
+        for width in box_widths(sigma):
+            out = ndimage.uniform_filter1d(out, width, axis=axis, mode="nearest")
+    return out
 
 
 def relief_l(spec4: np.ndarray, texel_px: float) -> np.ndarray:
@@ -138,8 +165,7 @@ def relief_l(spec4: np.ndarray, texel_px: float) -> np.ndarray:
     out = np.ascontiguousarray(spec4[..., 3], np.float32).copy()
     sigma = RELIEF_SIGMA * float(texel_px)
     if sigma > 0.25:                                      # coarser than the specimen's own pixels
-        out[1:h + 1, 1:w + 1] = ndimage.gaussian_filter(out[1:h + 1, 1:w + 1], min(sigma, 0.25 * max(h, w)),
-                                                        mode="nearest")
+        out[1:h + 1, 1:w + 1] = gaussian_blur(out[1:h + 1, 1:w + 1], min(sigma, 0.25 * max(h, w)))
         out[0] = out[1]
         out[h + 1:] = out[h]
         out[:, 0] = out[:, 1]

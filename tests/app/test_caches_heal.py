@@ -141,3 +141,27 @@ def test_compile_notice_tells_a_miss(warm_cache, tmp_path, monkeypatch):
         shutil.copy(p, target)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(other))
     assert not kernel_cache.kernels_cached()
+
+
+def test_a_full_disk_under_a_cold_kernel_cache_moves_it_aside(tmp_path):
+    """mkdir passes on a full disk, so a cold kernel folder is asked for room (fallocate) first: without
+    it every save fails and every run compiles for a minute. ENOSPC from the probe: the folder aside."""
+    code = ("import errno, os\n"
+            "def full(fd, off, n): raise OSError(errno.ENOSPC, 'No space left on device')\n"
+            "os.posix_fallocate = full\n"
+            "import bake\n"
+            "print(os.environ['NUMBA_CACHE_DIR']); print(os.environ.get('WOODBAKE_CACHE_NOTE', ''))\n")
+    base = tmp_path / "cold"
+    env = {**os.environ, "WOODBAKE_NUMBA_BASE": str(base), "NUMBA_CACHE_DIR": "", "WOODBAKE_CACHE_NOTE": "",
+           "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    folder, note = out.splitlines()
+    assert not folder.startswith(str(base)) and "woodbake-numba-" in folder, out
+    assert "cannot be written (No space left on device)" in note, out
+    assert not list(base.rglob("*.part")), "the probe was left behind"
+    env["WOODBAKE_NUMBA_BASE"] = str(tmp_path / "roomy")   # room: the folder is used, the probe gone
+    out = subprocess.run([sys.executable, "-c", code.replace("os.posix_fallocate = full\n", "")], env=env,
+                         capture_output=True, text=True, check=True).stdout
+    assert out.splitlines()[0].startswith(str(tmp_path / "roomy")) and not list((tmp_path / "roomy").rglob("*.part"))

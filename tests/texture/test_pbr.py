@@ -411,3 +411,25 @@ def test_synthesize_bakes_the_maps_through_the_synthesis_map(tmp_path):
     ang, ref = seam_angles(g), seam_angles(Glb(plain))
     assert np.percentile(ang, 50) <= 1.5 and np.percentile(ang, 95) <= 2.0 * np.percentile(ref, 95), \
         (np.percentile(ang, [50, 95, 99]), np.percentile(ref, [50, 95, 99]))
+
+
+@pytest.mark.parametrize("sigma", [3.0, 12.0, 20.0, 75.0])
+def test_relief_blur_is_a_gaussian_of_that_sigma(sigma):
+    """pbr.gaussian_blur: the sampled Gaussian up to EXACT_SIGMA, beyond it boxes of the same variance: an
+    impulse's response keeps its mass, has variance sigma^2 (to 2 %) on each axis, and stays within 10 % of
+    the Gaussian's peak everywhere."""
+    from scipy import ndimage
+
+    from bake.texture.pbr import EXACT_SIGMA, gaussian_blur
+    n = int(12 * sigma) | 1
+    img = np.zeros((n, n), np.float32)
+    img[n // 2, n // 2] = 1.0
+    got = gaussian_blur(img, sigma).astype(np.float64)
+    want = ndimage.gaussian_filter(img.astype(np.float64), sigma, mode="nearest")
+    if sigma <= EXACT_SIGMA:
+        np.testing.assert_allclose(got, want, atol=1e-7)
+    assert abs(got.sum() - 1.0) < 1e-4
+    x = np.arange(n) - n // 2
+    for marginal in (got.sum(axis=0), got.sum(axis=1)):
+        assert abs(np.sqrt((marginal * x * x).sum()) / sigma - 1.0) < 0.02
+    assert np.abs(got - want).max() <= 0.10 * want.max()
