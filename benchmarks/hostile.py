@@ -550,9 +550,10 @@ def _cache_home(state: str):
     return case
 
 
-def _kernel_cache(how: str, pick: int):
-    """One file of a copy of the kernel cache damaged; the bake must give the bytes of the intact cache
-    and leave the cache whole (the next run compiles nothing)."""
+def _kernel_cache(how: str, pick: int, during: float | None = None):
+    """One file of a copy of the kernel cache damaged before a bake (or `during` seconds into it): the
+    bake must give the bytes of the intact cache and the cache must heal (damaged before: the next run
+    compiles nothing; during: the damage may be found by the next run, so the one after compiles nothing)."""
     def case(work: Path, timeout: float):
         from numba.core import caching   # numba's own cache layout: which files are this checkout's
         (work / "in.obj").write_text(TETRA)
@@ -567,12 +568,16 @@ def _kernel_cache(how: str, pick: int):
         if ref.code or not files:
             return "failed", f"no warm kernel cache to damage ({_last(ref)})", ref.rss
         target = files[pick % len(files)]
-        _damage(target, how)
-        run = spawn(["in.obj", "-o", "m.glb", "-r", 32, *BAKE_ARGS], work, env=env, timeout=timeout)
+        events = [(during, lambda pid: target.exists() and _damage(target, how))] if during is not None else ()
+        if during is None:
+            _damage(target, how)
+        run = spawn(["in.obj", "-o", "m.glb", "-r", 32, *BAKE_ARGS], work, env=env, timeout=timeout, events=events)
         verdict = _verdict(run, _state(work, "m", "glb"), 0, "complete")
         if verdict == "baked" and (work / "m.glb").read_bytes() != (work / "ref.glb").read_bytes():
             verdict = "lying"
         again = spawn(["in.obj", "-o", "n.glb", "-r", 32, *BAKE_ARGS], work, env=env, timeout=timeout)
+        if during is not None and again.code == 0:
+            again = spawn(["in.obj", "-o", "o.glb", "-r", 32, *BAKE_ARGS], work, env=env, timeout=timeout)
         if verdict == "baked" and (again.code or "woodbake: compiling" in again.stderr):
             verdict = "lying"   # the cache was not rebuilt: every later run would compile
         return verdict, f"{target.name}: " + _last(run), max(run.rss, again.rss)
@@ -688,6 +693,9 @@ def fault_cases(seed: int = 28) -> list:
     out.append(("fault/cache_home_readonly", _cache_home("readonly")))
     for i, how in enumerate(("truncate", "empty", "zero", "garble") * 2):
         out.append((f"fault/kernel_cache_{how}_{i}", _kernel_cache(how, rng.randrange(10 ** 6))))
+    for i, how in enumerate(("truncate", "empty", "zero", "garble")):
+        out.append((f"fault/kernel_cache_during_{how}_{i}", _kernel_cache(how, rng.randrange(10 ** 6),
+                                                                          rng.uniform(0.2, 1.2))))
     for how in ("truncate", "empty", "zero", "garble"):
         out.append((f"fault/specimen_cache_{how}", _specimen_cache(how, None)))
     for i in range(6):
