@@ -9,6 +9,7 @@ import math
 import os
 import signal
 import stat
+import sys
 import tempfile
 import threading
 import time
@@ -63,11 +64,36 @@ def probe_writable(folder: str | os.PathLike, option: str = "-o") -> None:
 _INTERRUPTED = []   # set by `interrupt` (the program's SIGINT / SIGTERM handler): the run is to stop
 
 
+RETRY_S = 0.05   # an interrupt that lands where it must not be raised is raised this long later
+_NATIVE = ("numba", "llvmlite")   # packages whose native code calls back into Python (kernel loads, compiles)
+
+
+def _unsafe(frame) -> bool:
+    """Whether an exception raised at `frame` would land inside native code rather than unwind: an import
+    (a native extension's module initialisation cut short aborts the process, nanobind: "Critical nanobind
+    error") or numba's dispatcher loading or compiling a kernel ("returned a result with an exception set",
+    or a crash later)."""
+    roots = tuple(os.path.dirname(m.__file__) + os.sep for m in map(sys.modules.get, _NATIVE)
+                  if m is not None and getattr(m, "__file__", None))
+    while frame is not None:
+        name = frame.f_code.co_filename
+        if name.startswith("<frozen importlib._bootstrap") or (roots and name.startswith(roots)):
+            return True
+        frame = frame.f_back
+    return False
+
+
 def interrupt(signum=None, frame=None):
     """The woodbake program's SIGINT / SIGTERM handler: remember the interrupt (a library's bare `except:`
     may swallow the KeyboardInterrupt; `check_interrupt` at every stage and before any output is renamed
-    into place raises it again), then raise it."""
-    _INTERRUPTED.append(signum)
+    into place raises it again), then raise it, unless that would land in native code (`_unsafe`): then
+    it is raised from a timer (SIGALRM) that comes back every RETRY_S until the stack is clear."""
+    if signum != getattr(signal, "SIGALRM", None):
+        _INTERRUPTED.append(signum)
+    if _unsafe(frame) and hasattr(signal, "setitimer"):
+        signal.signal(signal.SIGALRM, interrupt)
+        signal.setitimer(signal.ITIMER_REAL, RETRY_S)
+        return
     raise KeyboardInterrupt
 
 
@@ -99,7 +125,9 @@ def signals_deferred():
         yield
         return
     came: list = []
-    sigs = (signal.SIGINT, signal.SIGTERM)
+    pid = os.getpid()
+    alarm = (signal.SIGALRM,) if hasattr(signal, "SIGALRM") else ()   # the retry of `interrupt`
+    sigs = (signal.SIGINT, signal.SIGTERM, *alarm)
     old = {s: signal.getsignal(s) for s in sigs}
     for s in sigs:
         signal.signal(s, lambda signum, frame: came.append((signum, frame)))
@@ -107,8 +135,8 @@ def signals_deferred():
         yield
     finally:
         for s in sigs:
-            signal.signal(s, old[s])
-        if came:
+            signal.signal(s, old[s] if os.getpid() == pid else signal.SIG_DFL)
+        if came and os.getpid() == pid:   # a forked child starts with the default actions, nothing held
             signum, frame = came[0]
             handler = old[signum]
             if callable(handler):

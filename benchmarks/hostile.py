@@ -380,9 +380,9 @@ def _glb_whole(p: Path) -> bool:
 
 
 def run_case(case, work: Path, timeout: float = 60.0, resolution: int = 32, extra_args=(),
-             watch=()) -> tuple[str, str, int, str]:
+             watch=()) -> tuple[str, str, int, str, int]:
     """(outcome, the last stderr line, peak RSS bytes, what outside the case's folder was read or leaked:
-    '' for nothing) of one case baked in `work` (a fresh folder two levels below a scratch folder);
+    '' for nothing, exit status) of one case baked in `work` (a fresh folder two levels below a scratch folder);
     `extra_args` go to every run (`--engine dask --scheduler ...`), `watch` are more folders that must
     never receive the outside files' bytes (Dask workers' folders)."""
     name, files, extra = case
@@ -403,7 +403,7 @@ def run_case(case, work: Path, timeout: float = 60.0, resolution: int = 32, extr
     run = spawn([*args, "-r", resolution, "--samples", 1, "--padding", 2, *extra_args], work, timeout=timeout)
     new = set(os.listdir(work)) - before
     outcome, last = _judge_refused_or_baked(run, work, new, {"rep"})
-    return outcome, last, run.rss, _outside_touched(planted, [work, *watch])
+    return outcome, last, run.rss, _outside_touched(planted, [work, *watch]), run.code
 
 
 # ----------------------------------------------------------------------------- faults
@@ -712,7 +712,7 @@ def fault_cases(seed: int = 28) -> list:
 
 
 KINDS = ["baked", "refused", "internal", "traceback", "lines", "partial", "lying", "failed", "orphan", "hang",
-         "skipped"]
+         "differs", "skipped"]   # differs: --engine dask ended otherwise than the local engine on the case
 RSS_CAP = 2 * 1024 ** 3   # the issue's bar: no input under 10 MB may take more
 
 
@@ -812,7 +812,15 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as tmp:
                 work = Path(tmp) / "a" / "b"
                 work.mkdir(parents=True)
-                outcome, last, rss, outside = run_case(case, work, a.timeout, a.resolution, extra, watch)
+                outcome, last, rss, outside, code = run_case(case, work, a.timeout, a.resolution, extra, watch)
+            if a.engine == "dask" and outcome in ("baked", "refused"):   # the same outcome and exit as locally
+                with tempfile.TemporaryDirectory() as tmp:
+                    work = Path(tmp) / "a" / "b"
+                    work.mkdir(parents=True)
+                    local = run_case(case, work, a.timeout, a.resolution)
+                if (local[0], local[4]) != (outcome, code):
+                    outcome, last = "differs", f"{last} (dask: {outcome}, exit {code}; local: {local[0]}, exit " \
+                                                f"{local[4]}: {local[1]})"
             rows.append((case[0], outcome, rss, outside))
             if a.verbose or outcome not in ("baked", "refused") or outside or rss > RSS_CAP:
                 print(f"{outcome:9s} {case[0]}: {last} {outside}", flush=True)

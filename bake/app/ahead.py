@@ -22,6 +22,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from bake.files import signals_deferred
 from bake.mesh import load as mesh_mod
 from bake.options import BakeOptions
 from bake.pipeline.run import MESH_STAGES, run_stages
@@ -101,7 +102,8 @@ def start(mesh: mesh_mod.MeshData, options: BakeOptions) -> int | None:
     tiny = replace(options, resolution=AHEAD_RESOLUTION, padding=min(options.padding, 8), uv="keep", repair=False,
                    per_part=False)
     try:
-        pid = os.fork()
+        with signals_deferred():   # an interrupt now: the parent's, after the fork
+            pid = os.fork()
     except OSError:
         return None
     if pid:

@@ -25,9 +25,11 @@ from bake.app.jobs import run_asset, worker_terminated
 from bake.children import cpu_count, die_with_parent
 from bake.errors import UsageError, WoodbakeError
 from bake.export.asset import OUTPUT_FORMATS, check_side_files, side_files
-from bake.files import clean_stale_parts, dumps_json, finite_or_none, probe_writable, write_json_atomic
+from bake.files import (check_input_file, clean_stale_parts, dumps_json, finite_or_none, probe_writable,
+                        write_json_atomic)
 from bake.mesh.load import MESH_SUFFIXES
 from bake.options import BakeOptions
+from bake.pipeline.run import check_asset
 from bake.texture.pbr import parse_maps
 from bake.specimen import library as specimen_mod
 
@@ -109,6 +111,17 @@ def sidecar_path(output: Path) -> Path:
     """`.<output name>.woodbake.json` beside the output: the options hash --skip-existing checks."""
     output = Path(output)
     return output.parent / f".{output.name}{SIDECAR_SUFFIX}"
+
+
+def check_specimen_file(options) -> None:
+    """A specimen given as a path that is no regular file (a FIFO, a device): one usage line before any
+    work, on every engine (the Dask engine ships regular files only, so a worker would say 'not found')."""
+    try:
+        p = specimen_mod.resolve(options.specimen).get("path")
+    except WoodbakeError:   # an unknown name: the specimen stage's own line
+        return
+    if p:
+        check_input_file(p, "specimen")
 
 
 def _specimen_file(options) -> Path | None:
@@ -437,6 +450,7 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     clean_stale_parts([p for t in targets for p in (t, *side_files(t, options.texture_format, maps), sidecar_path(t))]
                       + ([report] if report is not None else []))   # what killed runs left
     digest = options_hash(options)
+    check_specimen_file(options)
     spec_file = _specimen_file(options)
     extra = (spec_file,) if spec_file else ()
     total = len(files)
@@ -463,6 +477,12 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     tasks = []
     for i, (src, dst) in enumerate(zip(files, targets)):
         summary = up_to_date(src, dst, digest, extra) if skip_existing else None
+        try:   # the paths are this machine's to check, whatever engine bakes (a Dask worker sees copies)
+            check_asset(Path(src), Path(dst), options)
+        except WoodbakeError as exc:
+            finish({"index": i, "input": str(src), "outputs": [], "status": "failed", "error": str(exc),
+                    "exit_code": exc.exit_code, "seconds": 0.0, "summary": None})
+            continue
         if summary is not None:
             finish({"index": i, "input": str(src), "outputs": list(summary.get("outputs", [str(dst)])),
                     "status": "skipped", "error": None, "exit_code": 0, "seconds": 0.0, "summary": summary})

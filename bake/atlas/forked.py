@@ -15,6 +15,7 @@ import signal
 import time
 
 from bake.children import die_with_parent
+from bake.files import signals_deferred
 
 
 def run_forked(calls, timeout: float) -> list:
@@ -32,7 +33,8 @@ def run_forked(calls, timeout: float) -> list:
     parent = os.getpid()
     for fn, args, kw in calls:
         r, w = os.pipe()
-        pid = os.fork()
+        with signals_deferred():   # an interrupt now: the parent's, after the fork
+            pid = os.fork()
         if pid == 0:                                   # the child: compute, send, leave without cleanup
             status = 1
             try:

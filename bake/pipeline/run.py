@@ -21,7 +21,7 @@ from bake.errors import UsageError, WoodbakeError
 from bake.export import asset as export_mod
 from bake.export import ktx2 as ktx2_mod
 from bake.export.encode import SUFFIX
-from bake.files import check_interrupt, finite_or_none, probe_writable
+from bake.files import check_input_file, check_interrupt, finite_or_none, probe_writable
 from bake.mesh import load as mesh_mod
 from bake.options import BakeOptions
 from bake.pipeline import grain, stages
@@ -166,12 +166,17 @@ def check_output(input_path: Path, output: Path, texture_format: str = "png",
     probe_writable(folder)
 
 
-def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = None,
-              options: BakeOptions | None = None, progress=None, watch: Watch | None = None) -> dict:
-    """Bake one mesh file and export it (`FILE_STAGES`); returns the JSON summary (see README)."""
-    options = (options or BakeOptions()).validate()
-    input_path = Path(input_path)
-    output = Path(output) if output is not None else default_output(input_path)
+def check_asset(input_path: Path, output: Path, options: BakeOptions) -> None:
+    """Refuse, before any work and on the machine that names the paths, an asset whose mesh is missing, of
+    an unknown type or no regular file, or whose output is the input or cannot be written as asked. A
+    batch runs it for every asset before handing any to an engine (a Dask worker sees only copies, so
+    these paths are the client's to check)."""
+    if not input_path.exists():   # the command line names what is not there: a usage mistake (exit 2)
+        raise UsageError(f"mesh {input_path} not found: check the path")
+    if not input_path.is_dir() and input_path.suffix.lower() not in mesh_mod.MESH_SUFFIXES:
+        raise UsageError(f"mesh {input_path} has an unsupported type {input_path.suffix or '(none)'}: "
+                         "use OBJ, PLY, STL, OFF, GLB or glTF")
+    check_input_file(input_path, "mesh")   # /dev/zero, a FIFO: one line, never read
     if options.normal_convention != "gl" and export_mod.format_of(output) != "obj":
         raise UsageError(f"--normal-convention {options.normal_convention} is for OBJ output: glTF's normal maps are "
                          "always gl (green up); drop the option or write an .obj")
@@ -182,6 +187,15 @@ def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = 
     if options.texture_format == "ktx2":
         ktx2_mod.node_executable()   # the encoder's Node.js, found before any work
     check_output(input_path, output, options.texture_format, parse_maps(options.maps, options.finish))
+
+
+def bake_file(input_path: str | os.PathLike, output: str | os.PathLike | None = None,
+              options: BakeOptions | None = None, progress=None, watch: Watch | None = None) -> dict:
+    """Bake one mesh file and export it (`FILE_STAGES`); returns the JSON summary (see README)."""
+    options = (options or BakeOptions()).validate()
+    input_path = Path(input_path)
+    output = Path(output) if output is not None else default_output(input_path)
+    check_asset(input_path, output, options)
     t0 = time.perf_counter()
     with mesh_mod.deterministic_names(input_path.name):
         values = {"input": input_path, "output": output, "options": options, "progress": progress,

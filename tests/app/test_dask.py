@@ -161,6 +161,34 @@ def test_poisoned_asset_fails_alone(cluster, tmp_path):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["good_wood.glb"]
 
 
+def _local_and_dask(cluster, cwd, *args):
+    out = []
+    for extra in ([], ["--scheduler", cluster["address"]]):
+        proc = subprocess.run([sys.executable, "-m", "bake.app.cli", *map(str, args), *FAST, *extra], cwd=cwd,
+                              capture_output=True, text=True, timeout=120,
+                              env={**os.environ, "PYTHONPATH": str(ROOT)})
+        out.append((proc.returncode, [ln for ln in proc.stderr.splitlines() if ln.startswith("woodbake: error:")]))
+    return out
+
+
+@pytest.mark.parametrize("case", ["output_is_input", "mesh_fifo", "specimen_fifo", "mesh_missing"])
+def test_the_client_checks_its_own_paths_as_the_local_engine_does(cluster, tmp_path, case):
+    """A worker bakes copies, so only the client can see that the output is the input (a Dask bake used to
+    overwrite it), that a mesh or specimen is a FIFO (the client hung reading it) or missing: the same exit
+    status and line as the local engine, before any work, the input untouched."""
+    mesh = tetra_obj(tmp_path / "in.obj")
+    before = mesh.read_bytes()
+    args = {"output_is_input": ["in.obj", "-o", "in.obj"], "mesh_missing": ["nothere.obj"],
+            "mesh_fifo": ["pipe.obj"], "specimen_fifo": ["in.obj", "-s", "spec.png", "-o", "o.glb"]}[case]
+    if case == "mesh_fifo":
+        os.mkfifo(tmp_path / "pipe.obj")
+    if case == "specimen_fifo":
+        os.mkfifo(tmp_path / "spec.png")
+    local, dask = _local_and_dask(cluster, tmp_path, *args)
+    assert local == dask and local[0] == 2 and len(local[1]) == 1, (local, dask)
+    assert mesh.read_bytes() == before and not list(tmp_path.glob("*.glb"))
+
+
 def test_local_cluster_sends_referenced_files_and_specimen(tmp_path):
     """No shared filesystem: an OBJ whose .mtl and texture sit in a sibling folder, and a specimen
     image by path, reach a LocalCluster worker; outputs, summary paths and bytes match --jobs 1."""

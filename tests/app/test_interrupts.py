@@ -134,3 +134,63 @@ def test_sigkill_of_a_batch_parent_leaves_no_workers(tmp_path):
     for pid in left:
         os.kill(pid, signal.SIGKILL)
     assert not left, f"{len(left)} processes outlived the batch's parent by 5 s"
+
+
+_WAITS = r"""
+import os, signal, sys, threading, time
+from bake.files import interrupt
+signal.signal(signal.SIGINT, interrupt)
+sys.path.insert(0, sys.argv[1])
+state = []
+try:
+    if sys.argv[2] == "import":
+        import slowmod   # sends itself SIGINT halfway through its own import
+        state.append(slowmod.DONE)
+    else:
+        import numba
+        @numba.njit(cache=False)
+        def f(x):
+            return x * 2 + 1
+        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+        state.append(f(20) == 41)   # the compile (~0.5 s) is interrupted 0.05 s in
+    time.sleep(2.0)
+    print("not raised", state)
+except KeyboardInterrupt:
+    print("raised after", state)
+except BaseException as exc:
+    print("failed", type(exc).__name__, exc)
+"""
+
+
+@pytest.mark.parametrize("where", ["import", "numba compile"])
+def test_an_interrupt_inside_an_import_or_a_kernel_compile_waits_for_it(tmp_path, where):
+    """SIGINT that lands inside an import or numba's compile/cache load is raised once it is done (an import
+    cut short aborts the process on a native extension; numba's dispatcher gave 'returned a result with
+    an exception set', or crashed later), not lost: the run still stops, within RETRY_S of the import."""
+    (tmp_path / "slowmod.py").write_text("import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\n"
+                                         "time.sleep(0.3)\nDONE = True\n")
+    proc = subprocess.run([sys.executable, "-c", _WAITS, str(tmp_path), where.split()[0]], capture_output=True,
+                          text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.stdout.strip() == "raised after [True]", (proc.stdout, proc.stderr)
+
+
+def test_a_forked_child_does_not_inherit_a_held_interrupt():
+    """An interrupt held across a fork (bake.atlas.forked, the ahead-compile child) is the parent's: the
+    child gets the default actions and nothing re-raised, so it never runs on through the parent's code."""
+    code = ("import os, signal\nfrom bake.files import interrupt, signals_deferred\n"
+            "signal.signal(signal.SIGINT, interrupt)\n"
+            "try:\n"
+            "    with signals_deferred():\n"
+            "        os.kill(os.getpid(), signal.SIGINT)\n"
+            "        pid = os.fork()\n"
+            "    if pid == 0:\n"
+            "        print('child ran on', signal.getsignal(signal.SIGINT) == signal.SIG_DFL, flush=True)\n"
+            "        os._exit(0)\n"
+            "    os.waitpid(pid, 0)\n"
+            "    print('parent not raised', flush=True)\n"
+            "except KeyboardInterrupt:\n"
+            "    os.waitpid(pid, 0)\n"
+            "    print('parent raised', flush=True)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert sorted(proc.stdout.split("\n")[:2]) == ["child ran on True", "parent raised"], (proc.stdout, proc.stderr)

@@ -40,7 +40,7 @@ def test_hostile_case(tmp_path, name):
     case = next(c for c in CORPUS if c[0] == name)
     work = tmp_path / "a" / "b"
     work.mkdir(parents=True)
-    outcome, last, rss, outside = hostile.run_case(case, work, timeout=120)
+    outcome, last, rss, outside, _code = hostile.run_case(case, work, timeout=120)
     assert outcome in ("baked", "refused"), (outcome, last)
     assert not outside, outside
     assert rss < hostile.RSS_CAP, rss
