@@ -119,9 +119,10 @@ def _gltf_cases() -> list[tuple[str, dict]]:
         add(f"node_not_object{s}", lambda d: d["nodes"].append(7), glb)
         add(f"deep_chain{s}", lambda d: (d["nodes"].extend({"children": [i + 2]} for i in range(2000)),
                                           d["nodes"].append({"mesh": 0})), glb)
-        add(f"instances_5000{s}", lambda d: (d["nodes"].extend({"mesh": 0, "translation": [i, 0, 0]}
-                                                               for i in range(5000)),
-                                             d["scenes"][0]["nodes"].extend(range(1, 5001))), glb)
+        for n in (5000, 20000):   # one mesh placed by many nodes (a building's planks)
+            add(f"instances_{n}{s}", lambda d, n=n: (d["nodes"].extend({"mesh": 0, "translation": [i, 0, 0]}
+                                                                      for i in range(n)),
+                                                     d["scenes"][0]["nodes"].extend(range(1, n + 1))), glb)
     for uri in ("/etc/passwd", "/proc/self/environ", "../../secret.bin", "file:///etc/passwd",
                 "http://127.0.0.1:9/x.bin", "/dev/zero", "%2E%2E/%2E%2E/secret.bin", "in.bin\u0000x"):
         add(f"buffer_uri_{zlib.crc32(uri.encode()) % 10 ** 6}", lambda d, u=uri: d["buffers"][0].update(uri=u), False)
