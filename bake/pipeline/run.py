@@ -21,7 +21,7 @@ from bake.errors import UsageError, WoodbakeError
 from bake.export import asset as export_mod
 from bake.export import ktx2 as ktx2_mod
 from bake.export.encode import SUFFIX
-from bake.files import check_input_file, check_interrupt, finite_or_none, probe_writable
+from bake.files import check_interrupt, finite_or_none, probe_writable
 from bake.mesh import load as mesh_mod
 from bake.options import BakeOptions
 from bake.pipeline import grain, stages
@@ -171,12 +171,7 @@ def check_asset(input_path: Path, output: Path, options: BakeOptions) -> None:
     an unknown type or no regular file, or whose output is the input or cannot be written as asked. A
     batch runs it for every asset before handing any to an engine (a Dask worker sees only copies, so
     these paths are the client's to check)."""
-    if not input_path.exists():   # the command line names what is not there: a usage mistake (exit 2)
-        raise UsageError(f"mesh {input_path} not found: check the path")
-    if not input_path.is_dir() and input_path.suffix.lower() not in mesh_mod.MESH_SUFFIXES:
-        raise UsageError(f"mesh {input_path} has an unsupported type {input_path.suffix or '(none)'}: "
-                         "use OBJ, PLY, STL, OFF, GLB or glTF")
-    check_input_file(input_path, "mesh")   # /dev/zero, a FIFO: one line, never read
+    stages.check_mesh_path(input_path)
     if options.normal_convention != "gl" and export_mod.format_of(output) != "obj":
         raise UsageError(f"--normal-convention {options.normal_convention} is for OBJ output: glTF's normal maps are "
                          "always gl (green up); drop the option or write an .obj")

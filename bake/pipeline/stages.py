@@ -41,17 +41,21 @@ from bake.wood.footprint import MAX_HALF_PX, footprint_bound, footprint_gain, su
 from bake.wood.prefilter import prepare as prepare_prefilter
 
 
-def load_mesh(input_path: Path, options: BakeOptions) -> tuple[mesh_mod.MeshData, tuple[str, ...]]:
-    """Read the mesh file (every format `bake.mesh.load` knows), and the notes of the loading: the
-    references it makes outside its folder, not read (`bake.mesh.refs`), what looks damaged (`bake.mesh.sanity`)."""
-    notes = []
-    path = Path(input_path)
+def check_mesh_path(path: Path) -> None:
+    """A mesh path that is missing, of an unknown type or no regular file: one usage line, nothing read."""
     if not path.exists():   # the command line names what is not there: a usage mistake (exit 2)
         raise UsageError(f"mesh {path} not found: check the path")
     if not path.is_dir() and path.suffix.lower() not in mesh_mod.MESH_SUFFIXES:
         raise UsageError(f"mesh {path} has an unsupported type {path.suffix or '(none)'}: "
                          "use OBJ, PLY, STL, OFF, GLB or glTF")
-    check_input_file(input_path, "mesh")   # /dev/zero, a FIFO: one line, never read
+    check_input_file(path, "mesh")   # /dev/zero, a FIFO: one line, never read
+
+
+def load_mesh(input_path: Path, options: BakeOptions) -> tuple[mesh_mod.MeshData, tuple[str, ...]]:
+    """Read the mesh file (every format `bake.mesh.load` knows), and the notes of the loading: the
+    references it makes outside its folder, not read (`bake.mesh.refs`), what looks damaged (`bake.mesh.sanity`)."""
+    notes = []
+    check_mesh_path(Path(input_path))
     if Path(input_path).is_file():   # else bake.mesh.load's own line (missing, a folder)
         _refs, note = refs_mod.check(input_path, options.allow_outside_refs)
         notes = ([note] if note else []) + sanity_mod.check_file(input_path, options.instances == "shared")
