@@ -68,14 +68,6 @@ def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return (img[j0, i0] * (1 - fx) + img[j0, i1] * fx) * (1 - fy) + (img[j1, i0] * (1 - fx) + img[j1, i1] * fx) * fy
 
 
-def _fold(pos, ta, tb) -> float:
-    """Degrees between the geometric normals of two triangles (vertex index triples)."""
-    na = np.cross(pos[ta[1]] - pos[ta[0]], pos[ta[2]] - pos[ta[0]])
-    nb = np.cross(pos[tb[1]] - pos[tb[0]], pos[tb[2]] - pos[tb[0]])
-    c = na @ nb / max(np.linalg.norm(na) * np.linalg.norm(nb), 1e-300)
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
-
-
 def _unit(a):
     return a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-300)
 
@@ -96,11 +88,9 @@ def decode(normal_map, nrm, tan, uv, tri, face, bary):
 SMOOTH = np.cos(np.radians(0.1))   # vertex normals closer than this across an edge: a smooth edge
 
 
-def seam_angles(path, points_per_edge: int = 8, seed: int = 0, max_fold: float = 180.0) -> tuple[np.ndarray, np.ndarray]:
+def seam_angles(path, points_per_edge: int = 8, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """(angles in degrees between the two sides' decoded normals at random points of every smooth UV seam edge,
-    the maps' tilt: angles between the decoded normal and the interpolated vertex normal, all sides).
-    `max_fold`: only edges whose two faces turn by at most this many degrees (a scan's folded spikes
-    turn by more than 90 degrees under smooth vertex normals: no surface there to agree on)."""
+    the maps' tilt: angles between the decoded normal and the interpolated vertex normal, all sides)."""
     glb = Glb(path)
     mat = glb.doc["materials"][0]
     normal_map = glb.image(mat["normalTexture"]["index"])
@@ -125,8 +115,6 @@ def seam_angles(path, points_per_edge: int = 8, seed: int = 0, max_fold: float =
                 continue                                 # not a seam
             if min(nrm[ia] @ nrm[ib], nrm[ja] @ nrm[jb]) < SMOOTH:
                 continue                                 # a hard edge: the vertex normals differ already
-            if _fold(pos, tri[fa], tri[fb]) > max_fold:
-                continue
             s = rng.uniform(0.05, 0.95, points_per_edge)
             out = []
             for f, i, j in ((fa, ia, ja), (fb, ib, jb)):

@@ -48,7 +48,7 @@ MESH_STAGES: tuple[Stage, ...] = (
     Stage("place", grain.place, ("mesh", "atlas", "specimen", "boards", "options", "key", "suffix"), ("cut",)),
     Stage("enlarge", stages.enlarge, ("cut", "specimen", "options"), ("log",)),
     Stage("raster", stages.rasterise, ("atlas", "cut", "options"), ("plan",)),
-    Stage("bake", stages.bake_maps, ("plan", "atlas", "cut", "log", "options", "progress"), ("maps",)),
+    Stage("bake", stages.bake_maps, ("plan", "atlas", "mesh", "cut", "log", "options", "progress"), ("maps",)),
     Stage("pad", stages.pad_maps, ("maps",), ("maps",)),
 )
 FILE_STAGES: tuple[Stage, ...] = (

@@ -219,8 +219,15 @@ def rasterise(atlas: unwrap_mod.Atlas, cut: Cut, options: BakeOptions) -> TexelP
     return TexelPlan(atlas.uv, atlas.faces, cut.points, options.resolution, options.tile, options.padding)
 
 
-def bake_maps(plan: TexelPlan, atlas: unwrap_mod.Atlas, cut: Cut, log: Log, options: BakeOptions,
-              progress) -> Maps:
+def welded(atlas: unwrap_mod.Atlas, mesh: mesh_mod.MeshData) -> np.ndarray:
+    """One id per atlas vertex, equal for the copies of one 3-D vertex that UV seams split: the repair's
+    weld when the mesh has one, else the unwrap's source vertex."""
+    sv = atlas.source_vertex
+    return mesh.topology[sv] if mesh.topology is not None and len(mesh.topology) == len(mesh.vertices) else sv
+
+
+def bake_maps(plan: TexelPlan, atlas: unwrap_mod.Atlas, mesh: mesh_mod.MeshData, cut: Cut, log: Log,
+              options: BakeOptions, progress) -> Maps:
     """Every texel's sub-samples through the wood (area-sampled by the prefilter), averaged in linear
     light and stored as 8-bit sRGB; with the PBR maps, their roughness, normal and anisotropy too."""
     spec = log.specimen
@@ -237,7 +244,8 @@ def bake_maps(plan: TexelPlan, atlas: unwrap_mod.Atlas, cut: Cut, log: Log, opti
         rgb, mask, evaluated = bake_texture(*wood, **how)
         return Maps(rgb, mask, int(evaluated), prefilter.name)
     tangents = pbr_mod.vertex_tangents(atlas.vertices, atlas.faces, atlas.normals, atlas.uv)
-    frames = pbr_mod.frame_table(cut.points, atlas.vertices, atlas.faces, atlas.normals, tangents)
+    frames = pbr_mod.frame_table(cut.points, atlas.vertices, atlas.faces, atlas.normals, tangents,
+                                 weld=welded(atlas, mesh))
     rgb, mask, evaluated, images = bake_pbr(*wood, frames=frames, finish=pbr_mod.FINISHES[options.finish], **how)
     pbr = {"maps": maps, "finish": options.finish, "tangents": tangents, "images": images}
     return Maps(rgb, mask, int(evaluated), prefilter.name, pbr)

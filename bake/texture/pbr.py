@@ -227,13 +227,40 @@ class Frames(NamedTuple):
     normal: np.ndarray       # (F, 3, 3)
     tangent: np.ndarray      # (F, 3, 3)
     bitangent: np.ndarray    # (F, 3, 3)
+    relief: np.ndarray       # (F, 3): the relief's weight (`relief_weights`), value at a, to b, to c
 
 
-def frame_table(points, vertices, faces, normals, tangents) -> Frames:
+FOLD_START, FOLD_END = 80.0, 90.0   # degrees between a face and a vertex normal: the relief fades over this
+
+
+def relief_weights(vertices, faces, normals, weld=None) -> np.ndarray:
+    """Per vertex the weight of the normal map's relief (float64 in [0, 1]): 0 at the corners of a face
+    turned away from its vertex normals (a scan's folded spike: a vertex normal more than FOLD_END from
+    the face's own), 1 where every face is within FOLD_START, linear between; the smallest over the
+    faces round the 3-D vertex (`weld`: one id per vertex, equal for a seam's copies), so both sides of
+    a seam fade alike. There the shading frame turns through the face's plane and no map can agree
+    with itself across a seam: the map goes flat (the vertex normal) rather than disagree."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    n = np.asarray(normals, np.float64)
+    g = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    lg = np.linalg.norm(g, axis=1)
+    g /= np.maximum(lg, 1e-300)[:, None]
+    nc = n[f] / np.maximum(np.linalg.norm(n[f], axis=2, keepdims=True), 1e-300)      # (F, 3, 3)
+    cos = np.einsum("fj,fkj->fk", g, nc).min(axis=1)                                  # worst corner
+    ang = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    face_w = np.where(lg > 0.0, np.clip((FOLD_END - ang) / (FOLD_END - FOLD_START), 0.0, 1.0), 1.0)
+    key = np.arange(len(v)) if weld is None else np.asarray(weld, np.int64)
+    w = np.ones(int(key.max()) + 1 if len(key) else 0)
+    np.minimum.at(w, key[f].reshape(-1), np.repeat(face_w, 3))
+    return w[key]
+
+
+def frame_table(points, vertices, faces, normals, tangents, weld=None) -> Frames:
     """The Frames of the faces at texture-space points `points` (the placed vertices). Vectors are turned
     from object to texture space by the face's own rotation Q: texture space is a similarity s Q of object space per placement, so [E_tex / s | n_tex] = Q [E_obj | n_obj] for the
     edge pairs E and unit normals n, s^2 the ratio of the face's areas; Q follows in closed form
-    (the inverse by cross products), elementwise over all faces."""
+    (the inverse by cross products), elementwise over all faces. `weld` as `relief_weights` takes it."""
     X = np.asarray(points, np.float64)
     v = np.asarray(vertices, np.float64)
     f = np.asarray(faces, np.int64)
@@ -273,8 +300,10 @@ def frame_table(points, vertices, faces, normals, tangents) -> Frames:
     def varying(attr):                                   # (value at a, to b, to c) x xyz
         c0, c1_, c2_ = (turn(attr[f[:, c]]) for c in range(3))
         return np.ascontiguousarray(np.stack([c0, c1_ - c0, c2_ - c0], axis=1), np.float32)
+    rw = relief_weights(v, f, n, weld)[f]
+    relief = np.ascontiguousarray(np.stack([rw[:, 0], rw[:, 1] - rw[:, 0], rw[:, 2] - rw[:, 0]], axis=1), np.float32)
     return Frames(np.ascontiguousarray(X[f[:, 0]], np.float32), np.ascontiguousarray(bary, np.float32), varying(n),
-                  varying(tg[:, :3]), varying(b))
+                  varying(tg[:, :3]), varying(b), relief)
 
 
 # ----------------------------------------------------------------------------- the kernel
@@ -370,7 +399,8 @@ def no_maps() -> MapArgs:
     """MapArgs of a colour-only bake: the same types (so one compiled kernel serves both), no outputs."""
     z = np.zeros((1, 1, 3), np.uint8)
     v = np.zeros((1, 3, 3), np.float32)
-    return MapArgs(False, Frames(np.zeros((1, 3), np.float32), np.zeros((1, 2, 3), np.float32), v, v, v),
+    return MapArgs(False, Frames(np.zeros((1, 3), np.float32), np.zeros((1, 2, 3), np.float32), v, v, v,
+                                 np.zeros((1, 3), np.float32)),
                    0.0, 0.0, 0.0, False, z, z, z, np.zeros((1, 1), np.float32))
 
 
@@ -402,7 +432,7 @@ def store_maps(ma, k, cols, own, inv, sums, m, sd):
     runs in straight loops over the row, which LLVM vectorises."""
     fr = ma.frames
     depth = np.float32(ma.depth)
-    nb = np.empty((9, m), np.float32)     # per texel N, T, B interpolated at the samples' mean point
+    nb = np.empty((10, m), np.float32)    # per texel N, T, B and the relief's weight at the samples' mean point
     xyw = np.empty((3, m), np.float32)    # the mean point's x, y and theta / pi
     for t in range(m):
         f = own[t]
@@ -427,6 +457,7 @@ def store_maps(ma, k, cols, own, inv, sums, m, sd):
         nb[0, t], nb[1, t], nb[2, t] = _at(fr.normal, f, bb, bc)
         nb[3, t], nb[4, t], nb[5, t] = _at(fr.tangent, f, bb, bc)
         nb[6, t], nb[7, t], nb[8, t] = _at(fr.bitangent, f, bb, bc)
+        nb[9, t] = fr.relief[f, 0] + bb * fr.relief[f, 1] + bc * fr.relief[f, 2]
         xyw[0, t] = cx
         xyw[1, t] = cy
         xyw[2, t] = sums[SUM_W, t] * iv
@@ -460,11 +491,12 @@ def store_maps(ma, k, cols, own, inv, sums, m, sd):
         det = 1e-6 if abs(det) < 1e-6 else det
         # texture-space gradient of L by the chain rule (factors at the mean point), then the
         # perturbed normal: N - depth * (gradient of h on the tangent plane)
-        hr = sums[SUM_GX, t] * iv * depth
-        ht = sums[SUM_GY, t] * iv * depth * _INV_PI
+        dw = depth * nb[9, t]
+        hr = sums[SUM_GX, t] * iv * dw
+        ht = sums[SUM_GY, t] * iv * dw * _INV_PI
         sx = hr * d[0, t] + ht * d[2, t]
         sy = hr * d[1, t] + ht * d[3, t]
-        sz = sums[SUM_GZ, t] * iv * depth
+        sz = sums[SUM_GZ, t] * iv * dw
         dn = sx * nx + sy * ny + sz * nz
         px_ = nx - (sx - dn * nx)
         py_ = ny - (sy - dn * ny)
