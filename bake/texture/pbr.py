@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from bake.errors import UsageError
+from bake.texture.blur import box1d, gaussian_blur
 from bake.wood.model import (MODE_PERTURBED, MODE_REVOLVE, prepare_specimen, ring_table, shape_eta, sin32, tap_axis,
                              tap_l_at, tap_rgb_at)
 
@@ -89,8 +90,6 @@ def latewood(lin: np.ndarray) -> np.ndarray:
     """The latewood indicator L (H, W) float32 in (0, 1) of a linear (H, W, 3) specimen: luminance
     (perceptual, sqrt of linear), high-passed across the rings by a Gaussian (three box passes) of
     sigma = 1.2 % of the width (>= 2 px), divided by the local standard deviation, through a logistic (dark = latewood)."""
-    from scipy import ndimage   # scipy only for the PBR maps (its import costs ~0.2 s)
-
     lin = np.asarray(lin, np.float32)
     lum = 0.2126 * lin[..., 0] + 0.7152 * lin[..., 1] + 0.0722 * lin[..., 2]
     g = np.sqrt(np.maximum(lum, 0.0)).astype(np.float32)
@@ -99,7 +98,7 @@ def latewood(lin: np.ndarray) -> np.ndarray:
 
     def smooth(a):
         for _ in range(3):
-            a = ndimage.uniform_filter1d(a, width, axis=1, mode="nearest")
+            a = box1d(a, width, axis=1)
         return a
 
     hp = g - smooth(g)
@@ -123,35 +122,6 @@ def prepare_pbr_specimen(lin: np.ndarray, lw: np.ndarray | None = None) -> np.nd
 
 
 RELIEF_SIGMA = 2.0   # the relief's low-pass (relief_l), in texels of the bake
-EXACT_SIGMA = 12.0   # gaussian_blur: a sampled Gaussian up to this sigma (px), boxes beyond (the cheaper there)
-
-
-def box_widths(sigma: float, n: int = 4) -> list[int]:
-    """Odd widths of `n` successive box filters whose cascade has variance sigma^2 (Kovesi's rule: boxes
-    of width wl and wl + 2; a box of width w has variance (w^2 - 1) / 12)."""
-    wl = int(np.floor(np.sqrt(12.0 * sigma * sigma / n + 1.0)))
-    wl -= 1 - wl % 2
-    m = int(round((12.0 * sigma * sigma - n * wl * wl - 4 * n * wl - 3 * n) / (-4.0 * wl - 4.0)))
-    return [wl] * m + [wl + 2] * (n - m)
-
-
-def gaussian_blur(img: np.ndarray, sigma: float) -> np.ndarray:
-    """A Gaussian low-pass of a 2-D image, edges replicated. Up to EXACT_SIGMA px the sampled Gaussian
-    (scipy.ndimage.gaussian_filter); beyond, four box filters per axis of the same variance (running sums,
-    so the cost does not grow with sigma: the sampled kernel's 8 sigma taps took 2.3 s on a 32^2 bake's
-    2-Mpx specimen, the boxes 0.2 s). The cascade is a smooth bell with a continuous gradient (the normal
-    map is that gradient), its impulse response within 4-9 % of the Gaussian's peak."""
-    from scipy import ndimage   # as relief_l: only the PBR maps need it
-
-    if sigma <= EXACT_SIGMA:
-        return ndimage.gaussian_filter(img, sigma, mode="nearest")
-    out = np.asarray(img, np.float32)
-    for axis in (0, 1):
-        for width in box_widths(sigma):
-            out = ndimage.uniform_filter1d(out, width, axis=axis, mode="nearest")
-    return out
-
-
 def relief_l(spec4: np.ndarray, texel_px: float) -> np.ndarray:
     """The relief the normal map is the gradient of: L (channel 3 of the prepared specimen, edges
     replicated alike) low-passed by a Gaussian of RELIEF_SIGMA texels (`texel_px`: a texel's length in
@@ -159,8 +129,6 @@ def relief_l(spec4: np.ndarray, texel_px: float) -> np.ndarray:
     alias differently on the two sides of a UV seam (their grids are unrelated), so the decoded normals
     disagreed there by the whole relief (Spot at 1024^2/16: seam p95 3.97 -> 0.35 degrees, docs/pbr.md).
     The roughness keeps the unfiltered L: it is a footprint average, not a derivative."""
-    from scipy import ndimage   # as latewood(): only the PBR maps need it
-
     h, w = spec4.shape[0] - 3, spec4.shape[1] - 3
     out = np.ascontiguousarray(spec4[..., 3], np.float32).copy()
     sigma = RELIEF_SIGMA * float(texel_px)

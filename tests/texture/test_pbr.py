@@ -415,12 +415,12 @@ def test_synthesize_bakes_the_maps_through_the_synthesis_map(tmp_path):
 
 @pytest.mark.parametrize("sigma", [3.0, 12.0, 20.0, 75.0])
 def test_relief_blur_is_a_gaussian_of_that_sigma(sigma):
-    """pbr.gaussian_blur: the sampled Gaussian up to EXACT_SIGMA, beyond it boxes of the same variance: an
+    """blur.gaussian_blur: the sampled Gaussian up to EXACT_SIGMA, beyond it boxes of the same variance: an
     impulse's response keeps its mass, has variance sigma^2 (to 2 %) on each axis, and stays within 10 % of
     the Gaussian's peak everywhere."""
     from scipy import ndimage
 
-    from bake.texture.pbr import EXACT_SIGMA, gaussian_blur
+    from bake.texture.blur import EXACT_SIGMA, gaussian_blur
     n = int(12 * sigma) | 1
     img = np.zeros((n, n), np.float32)
     img[n // 2, n // 2] = 1.0
@@ -433,3 +433,23 @@ def test_relief_blur_is_a_gaussian_of_that_sigma(sigma):
     for marginal in (got.sum(axis=0), got.sum(axis=1)):
         assert abs(np.sqrt((marginal * x * x).sum()) / sigma - 1.0) < 0.02
     assert np.abs(got - want).max() <= 0.10 * want.max()
+
+
+@pytest.mark.parametrize("shape", [(37, 53), (200, 64), (5, 300)])
+def test_blur_matches_scipy_ndimage(shape):
+    """The compiled filters (bake.texture.blur) against scipy.ndimage's, on random images with replicated
+    edges: the sampled Gaussian as gaussian_filter(mode="nearest"), a box as uniform_filter1d, each
+    within a float32 rounding (scipy is the independent implementation: the bake no longer imports it)."""
+    from scipy import ndimage
+
+    from bake.texture.blur import box1d, gaussian_blur
+
+    rng = np.random.default_rng(sum(shape))
+    img = rng.random(shape, dtype=np.float32) * 3.0
+    for sigma in (0.6, 2.0, 7.5):
+        want = ndimage.gaussian_filter(img, sigma, mode="nearest")
+        np.testing.assert_allclose(gaussian_blur(img, sigma), want, rtol=0, atol=4e-6)
+    for width in (1, 3, 9, 61):
+        for axis in (0, 1):
+            want = ndimage.uniform_filter1d(img, width, axis=axis, mode="nearest")
+            np.testing.assert_allclose(box1d(img, width, axis), want, rtol=0, atol=4e-6)
