@@ -7,6 +7,7 @@ into one line on stderr and a non-zero exit (2 for usage errors).
 
 from __future__ import annotations
 
+import importlib
 import os
 import signal
 import sys
@@ -15,24 +16,31 @@ import warnings
 import click
 
 from bake import __version__
-from bake.app.bake_cmd import bake_cmd
-from bake.app.bench_cmd import bench_cmd
-from bake.app.blender_cmd import blender_cmd
-from bake.app.config_cmd import config_group
-from bake.app.preview_cmd import preview_cmd
-from bake.app.specimens_cmd import specimens_group
 from bake.app.startup import run_program
 from bake.errors import WoodbakeError
 
-# The verbs (`woodbake --help` lists them by name): one module of bake.app each.
-COMMANDS = (bake_cmd, specimens_group, config_group, preview_cmd, bench_cmd, blender_cmd)
+# The verbs (`woodbake --help` lists them by name): one module of bake.app each, imported when the verb
+# is asked for, so `woodbake --version` imports none of them (bake's options pull in numba: 0.5 s).
+COMMANDS = {"bake": ("bake.app.bake_cmd", "bake_cmd"), "specimens": ("bake.app.specimens_cmd", "specimens_group"),
+            "config": ("bake.app.config_cmd", "config_group"), "preview": ("bake.app.preview_cmd", "preview_cmd"),
+            "bench": ("bake.app.bench_cmd", "bench_cmd"), "blender-extension": ("bake.app.blender_cmd", "blender_cmd")}
 
 
 class DefaultGroup(click.Group):
-    """A group whose default verb is `bake`: `woodbake mesh.obj` == `woodbake bake mesh.obj`."""
+    """A group whose default verb is `bake` (`woodbake mesh.obj` == `woodbake bake mesh.obj`) and whose
+    verbs (COMMANDS) load on first use."""
+
+    def list_commands(self, ctx):
+        return list(COMMANDS)
+
+    def get_command(self, ctx, name):
+        if name not in COMMANDS:
+            return None
+        module, attr = COMMANDS[name]
+        return getattr(importlib.import_module(module), attr)
 
     def parse_args(self, ctx, args):
-        if args and args[0] not in self.commands and args[0] not in ("--help", "-h", "--version"):
+        if args and args[0] not in COMMANDS and args[0] not in ("--help", "-h", "--version"):
             args = ["bake", *args]
         elif not args:
             args = ["bake", "--help"]
@@ -46,10 +54,8 @@ def cli():
 
     woodbake MESH [MESH ...] bakes; see `woodbake bake --help`.
     """
-
-
-for _command in COMMANDS:
-    cli.add_command(_command)
+    from bake.app import kernel_cache  # lazy: numba's caching module, only when a verb runs
+    kernel_cache.harden()   # before any kernel loads (the preview's too)
 
 
 def main(argv=None) -> None:
@@ -80,8 +86,6 @@ def _fail(message: str, code: int) -> None:
 def _main(argv) -> None:
     if not os.environ.get("WOODBAKE_DEBUG"):
         warnings.simplefilter("ignore")   # library warnings (numba, trimesh) are not the user's business
-    from bake.app import kernel_cache  # lazy: numba's caching module, only when the CLI runs
-    kernel_cache.harden()   # before any kernel loads (the preview's too)
     try:
         cli.main(args=argv, prog_name="woodbake", standalone_mode=False)
     except click.exceptions.Exit as exc:

@@ -76,8 +76,49 @@ def light_numba_start() -> None:
     if os.environ.get("WOODBAKE_LIGHT_NUMBA") == "off" or "numba.core.typing.cffi_utils" in sys.modules:
         return
     sys.meta_path.insert(0, NoCffiForNumba)
-    import numba.core.entrypoints as entrypoints  # lazy: numba is loaded by now; the flag only
+    after_import("numba.core.entrypoints", _no_extension_scan)
+
+
+def _no_extension_scan(entrypoints) -> None:
     entrypoints._already_initialized = True
+
+
+def after_import(name: str, then) -> None:
+    """`then(module)` once module `name` is imported: at once if it is, else by a one-shot import hook
+    (so the program does not import numba before a verb needs it: `woodbake --version` imports none)."""
+    if name in sys.modules:
+        then(sys.modules[name])
+        return
+    sys.meta_path.insert(0, _AfterImport(name, then))
+
+
+class _AfterImport:
+    """The import hook of `after_import`: finds `name`'s spec, wraps its loader to call `then` after it."""
+
+    def __init__(self, name, then):
+        self.name, self.then = name, then
+
+    def find_spec(self, name, path=None, target=None):
+        if name != self.name:
+            return None
+        sys.meta_path[:] = [f for f in sys.meta_path if f is not self]
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        spec.loader = _ThenLoader(spec.loader, self.then)
+        return spec
+
+
+class _ThenLoader:
+    def __init__(self, loader, then):
+        self.loader, self.then = loader, then
+
+    def create_module(self, spec):
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module):
+        self.loader.exec_module(module)
+        self.then(module)
 
 
 def quick_exit(code: int) -> None:

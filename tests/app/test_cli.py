@@ -4,6 +4,8 @@ and the verbs answer --help and --version."""
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import click
 from click.testing import CliRunner
@@ -49,8 +51,20 @@ def test_text_forms_round_trip():
 def test_verbs_answer_help_and_version():
     r = CliRunner().invoke(cli, ["--version"])
     assert r.exit_code == 0 and __version__ in r.output
-    for verb in ("bake", "preview", "specimens", "config", "bench"):
+    listed = CliRunner().invoke(cli, ["--help"]).output
+    for verb in ("bake", "preview", "specimens", "config", "bench", "blender-extension"):
         r = CliRunner().invoke(cli, [verb, "--help"])
         assert r.exit_code == 0 and "Usage:" in r.output, verb
+        assert cli.get_command(None, verb).name == verb and f"  {verb} " in listed, verb
     text = " ".join(CliRunner().invoke(cli, ["bake", "--help"]).output.split())    # unwrapped
     assert f"{HELP['resolution']} [default: {BakeOptions().resolution}]" in text
+
+
+def test_version_imports_no_verb():
+    """`woodbake --version` loads none of the verbs' modules: no numba (0.3 s), no bake options."""
+    r = subprocess.run([sys.executable, "-X", "importtime", "-m", "bake", "--version"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0 and __version__ in r.stdout, r.stderr[-500:]
+    imported = {line.split("|")[-1].strip() for line in r.stderr.splitlines() if line.startswith("import time:")}
+    assert "bake.app.cli" in imported
+    assert not {m for m in imported if m == "numba" or m.startswith(("numba.", "bake.app.bake_cmd", "bake.options"))}
