@@ -113,23 +113,18 @@ def sidecar_path(output: Path) -> Path:
     return output.parent / f".{output.name}{SIDECAR_SUFFIX}"
 
 
-def check_specimen_file(options) -> None:
-    """A specimen given as a path that is no regular file (a FIFO, a device): one usage line before any
-    work, on every engine (the Dask engine ships regular files only, so a worker would say 'not found')."""
+def specimen_file(options) -> Path | None:
+    """The specimen's file (given by path, or a library specimen's), None for an unknown name (the specimen
+    stage's own line). One that is no regular file (a FIFO, a device) is refused here, before any work and
+    on every engine (the Dask engine ships regular files only, so a worker would say 'not found')."""
     try:
         p = specimen_mod.resolve(options.specimen).get("path")
-    except WoodbakeError:   # an unknown name: the specimen stage's own line
-        return
-    if p:
-        check_input_file(p, "specimen")
-
-
-def _specimen_file(options) -> Path | None:
-    try:
-        p = specimen_mod.resolve(options.specimen).get("path")
-        return Path(p) if p and Path(p).is_file() else None
     except WoodbakeError:
         return None
+    if not p:
+        return None
+    check_input_file(p, "specimen")
+    return Path(p) if Path(p).is_file() else None
 
 
 def _file_digest(path) -> dict:
@@ -450,8 +445,7 @@ def bake_batch(inputs, output=None, options=None, *, jobs: int | None = None, fm
     clean_stale_parts([p for t in targets for p in (t, *side_files(t, options.texture_format, maps), sidecar_path(t))]
                       + ([report] if report is not None else []))   # what killed runs left
     digest = options_hash(options)
-    check_specimen_file(options)
-    spec_file = _specimen_file(options)
+    spec_file = specimen_file(options)
     extra = (spec_file,) if spec_file else ()
     total = len(files)
     records: list[dict | None] = [None] * total
