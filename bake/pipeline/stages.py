@@ -26,6 +26,7 @@ from bake.mesh import load as mesh_mod
 from bake.mesh import refs as refs_mod
 from bake.mesh import sanity as sanity_mod
 from bake.mesh import repair as repair_mod
+from bake.mesh.topology import unique_rows
 from bake.options import BYTES_PER_TEXEL, MAX_RESOLUTION, BakeOptions
 from bake.pipeline.records import Cut, Log, Maps
 from bake.specimen import library as specimen_mod
@@ -221,9 +222,10 @@ def rasterise(atlas: unwrap_mod.Atlas, cut: Cut, options: BakeOptions) -> TexelP
 
 def welded(atlas: unwrap_mod.Atlas, mesh: mesh_mod.MeshData) -> np.ndarray:
     """One id per atlas vertex, equal for the copies of one 3-D vertex that UV seams split: the repair's
-    weld when the mesh has one, else the unwrap's source vertex."""
-    sv = atlas.source_vertex
-    return mesh.topology[sv] if mesh.topology is not None and len(mesh.topology) == len(mesh.vertices) else sv
+    weld when the mesh has one, else bit-equal positions (--no-repair: the asset's own seams too)."""
+    if mesh.topology is not None and len(mesh.topology) == len(mesh.vertices):
+        return mesh.topology[atlas.source_vertex]
+    return unique_rows(atlas.vertices)[1]
 
 
 def bake_maps(plan: TexelPlan, atlas: unwrap_mod.Atlas, mesh: mesh_mod.MeshData, cut: Cut, log: Log,

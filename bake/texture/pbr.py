@@ -218,6 +218,8 @@ def relief_weights(vertices, faces, normals, weld=None) -> np.ndarray:
     cos = np.einsum("fj,fkj->fk", g, nc).min(axis=1)                                  # worst corner
     ang = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
     face_w = np.where(lg > 0.0, np.clip((FOLD_END - ang) / (FOLD_END - FOLD_START), 0.0, 1.0), 1.0)
+    if face_w.min(initial=1.0) == 1.0:                   # nothing turned (most meshes): no per-vertex pass
+        return np.ones(len(v))
     key = np.arange(len(v)) if weld is None else np.asarray(weld, np.int64)
     w = np.ones(int(key.max()) + 1 if len(key) else 0)
     np.minimum.at(w, key[f].reshape(-1), np.repeat(face_w, 3))
