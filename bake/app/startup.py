@@ -29,74 +29,21 @@ class NoCffiForNumba:
         return None
 
 
-class LightBlasCheck:
-    """A one-shot import hook: while numba.np.arraymath runs its module code, numba.np.linalg.ensure_blas
-    claims BLAS without importing scipy.linalg. arraymath only records at import whether
-    BLAS is there (for np.dot and friends in compiled code, which woodbake's kernels do not use) and
-    that import costs ~0.15 s CPU of every process that loads a kernel; scipy is a dependency, so the
-    answer is the same. Compiled code that does use BLAS calls the real ensure_blas, restored at once."""
-
-    @staticmethod
-    def find_spec(name, path=None, target=None):
-        if name != "numba.np.arraymath" or os.environ.get("WOODBAKE_LIGHT_BLAS") == "off":
-            return None
-        sys.meta_path[:] = [f for f in sys.meta_path if f is not LightBlasCheck]
-        spec = importlib.util.find_spec(name)
-        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
-            return spec
-        spec.loader = _ClaimBlas(spec.loader)
-        return spec
-
-
-class _ClaimBlas:
-    """The loader of numba.np.arraymath with ensure_blas a no-op while the module code runs."""
-
-    def __init__(self, loader):
-        self.loader = loader
-
-    def create_module(self, spec):
-        return self.loader.create_module(spec)
-
-    def exec_module(self, module):
-        linalg = importlib.import_module("numba.np.linalg")
-        real = linalg.ensure_blas
-        linalg.ensure_blas = lambda: None
-        try:
-            self.loader.exec_module(module)
-        finally:
-            linalg.ensure_blas = real
-
-
-def light_numba_start() -> None:
-    """The program's numba set-up: no CFFI support (`NoCffiForNumba`) and no scan of the installed
-    packages for numba extensions (numba.core.entrypoints, 16 ms of the first kernel load; woodbake's
-    kernels use none). WOODBAKE_LIGHT_NUMBA=off keeps numba's own start."""
-    if "numba.np.arraymath" not in sys.modules and os.environ.get("WOODBAKE_LIGHT_BLAS") != "off":
-        sys.meta_path.insert(0, LightBlasCheck)
-    if os.environ.get("WOODBAKE_LIGHT_NUMBA") == "off" or "numba.core.typing.cffi_utils" in sys.modules:
-        return
-    sys.meta_path.insert(0, NoCffiForNumba)
-    after_import("numba.core.entrypoints", _no_extension_scan)
-
-
-def _no_extension_scan(entrypoints) -> None:
-    entrypoints._already_initialized = True
-
-
-def after_import(name: str, then) -> None:
-    """`then(module)` once module `name` is imported: at once if it is, else by a one-shot import hook
-    (so the program does not import numba before a verb needs it: `woodbake --version` imports none)."""
+def on_import(name: str, run) -> bool:
+    """Run module `name`'s code as `run(module, execute)` (`execute(module)` runs it) when it is first
+    imported, by a one-shot import hook; False (nothing hooked) when it is imported already. So the
+    program sets numba up without importing it before a verb needs it (`woodbake --version` imports none)."""
     if name in sys.modules:
-        then(sys.modules[name])
-        return
-    sys.meta_path.insert(0, _AfterImport(name, then))
+        return False
+    sys.meta_path.insert(0, _OnImport(name, run))
+    return True
 
 
-class _AfterImport:
-    """The import hook of `after_import`: finds `name`'s spec, wraps its loader to call `then` after it."""
+class _OnImport:
+    """The import hook of `on_import`: `name`'s spec with its loader wrapped, then the hook is gone."""
 
-    def __init__(self, name, then):
-        self.name, self.then = name, then
+    def __init__(self, name, run):
+        self.name, self.run = name, run
 
     def find_spec(self, name, path=None, target=None):
         if name != self.name:
@@ -105,20 +52,54 @@ class _AfterImport:
         spec = importlib.util.find_spec(name)
         if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
             return spec
-        spec.loader = _ThenLoader(spec.loader, self.then)
+        spec.loader = _WrappedLoader(spec.loader, self.run)
         return spec
 
 
-class _ThenLoader:
-    def __init__(self, loader, then):
-        self.loader, self.then = loader, then
+class _WrappedLoader:
+    def __init__(self, loader, run):
+        self.loader, self.run = loader, run
 
     def create_module(self, spec):
         return self.loader.create_module(spec)
 
     def exec_module(self, module):
-        self.loader.exec_module(module)
-        self.then(module)
+        self.run(module, self.loader.exec_module)
+
+
+def _claim_blas(module, execute) -> None:
+    """numba.np.arraymath's module code with numba.np.linalg.ensure_blas claiming BLAS without importing
+    scipy.linalg. arraymath only records at import whether BLAS is there (for np.dot and friends in
+    compiled code, which woodbake's kernels do not use) and that import costs ~0.15 s CPU of every
+    process that loads a kernel; scipy is a dependency, so the answer is the same. Compiled code that
+    does use BLAS calls the real ensure_blas, restored at once."""
+    linalg = importlib.import_module("numba.np.linalg")
+    real = linalg.ensure_blas
+    linalg.ensure_blas = lambda: None
+    try:
+        execute(module)
+    finally:
+        linalg.ensure_blas = real
+
+
+def _no_extension_scan(module, execute) -> None:
+    """numba.core.entrypoints marked as having scanned the installed packages for numba extensions."""
+    execute(module)
+    module._already_initialized = True
+
+
+def light_numba_start() -> None:
+    """The program's numba set-up: BLAS claimed without scipy (`_claim_blas`; WOODBAKE_LIGHT_BLAS=off keeps
+    numba's check), no CFFI support (`NoCffiForNumba`) and no scan of the installed packages for numba
+    extensions (numba.core.entrypoints, 16 ms of the first kernel load; woodbake's kernels use none).
+    WOODBAKE_LIGHT_NUMBA=off keeps numba's own start."""
+    if os.environ.get("WOODBAKE_LIGHT_BLAS") != "off":
+        on_import("numba.np.arraymath", _claim_blas)
+    if os.environ.get("WOODBAKE_LIGHT_NUMBA") == "off" or "numba.core.typing.cffi_utils" in sys.modules:
+        return
+    sys.meta_path.insert(0, NoCffiForNumba)
+    if not on_import("numba.core.entrypoints", _no_extension_scan):
+        sys.modules["numba.core.entrypoints"]._already_initialized = True
 
 
 def quick_exit(code: int) -> None:

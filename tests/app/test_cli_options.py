@@ -880,8 +880,8 @@ def test_readme_summary_fields_all_have_types():
 
 @pytest.mark.parametrize("program", [True, False])
 def test_light_numba_start_only_in_the_program(tmp_path, program):
-    """The woodbake program sets numba up without CFFI support and without the extension scan
-    (app.startup.light_numba_start); cffi stays importable where installed, and a program that imports
+    """The woodbake program sets numba up without CFFI support, without the extension scan and without
+    scipy.linalg for numba's BLAS check (app.startup.light_numba_start); cffi stays importable where installed, and a program that imports
     bake as a library keeps numba's own start (CFFI support on where cffi is installed)."""
     code = f"""
 import sys
@@ -898,13 +898,16 @@ try:
     have = True
 except ImportError:
     have = False
-print(cu.SUPPORTED, ep._already_initialized, startup.NoCffiForNumba in sys.meta_path, have)
+print(cu.SUPPORTED, ep._already_initialized, startup.NoCffiForNumba in sys.meta_path, have,
+      "scipy.linalg" in sys.modules)
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    supported, skipped, hooked, have = r.stdout.split()
+    supported, skipped, hooked, have, linalg = r.stdout.split()
     if program:
         assert (supported, skipped) == ("False", "True"), r.stdout
+        assert linalg == "False", r.stdout      # BLAS claimed without importing scipy.linalg
     else:
         assert supported == have, r.stdout      # numba's own: CFFI support exactly where cffi is installed
+        assert linalg == "True", r.stdout       # numba's own BLAS check imports it (scipy is a dependency)
     assert hooked == "False"
