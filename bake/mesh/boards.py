@@ -11,7 +11,7 @@ Pure functions over face arrays; `split` is the entry point.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -442,6 +442,4 @@ def grouped(mesh: MeshData, boards: list[Board]) -> MeshData:
     rank = np.empty(len(order), np.int64)
     rank[order] = np.arange(len(order))
     src = mesh.faces.reshape(-1)[first[order]]
-    return replace(mesh, vertices=mesh.vertices[src], faces=rank[inverse.reshape(-1)].reshape(-1, 3),
-                   normals=mesh.normals[src], uv=mesh.uv[src] if mesh.uv is not None else None, topology=None,
-                   face_group=face_group)
+    return mesh.with_vertices(src, rank[inverse.reshape(-1)].reshape(-1, 3), topology=None, face_group=face_group)

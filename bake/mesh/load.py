@@ -13,7 +13,7 @@ import os
 import random
 import sys
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -55,16 +55,25 @@ class MeshData:
     parts_without_uv: tuple[str, ...] = ()  # names of the loaded parts that had no UVs (when uv is None)
     face_group: np.ndarray | None = None  # (F,) board of each face (bake.mesh.boards): welded within a board only
     duplicate_faces: int = 0        # exact duplicate faces dropped on load (bake.mesh.dedupe), for repair's count
+    computed_normals: np.ndarray | None = None  # (V,) bool: normals the file did not give (bake.mesh.normals
+                                                # replaces them); None: every normal is the file's
 
     def with_faces(self, keep: np.ndarray) -> "MeshData":
         """This mesh with only the faces `keep` (bool mask); parts and boards follow."""
         starts = np.cumsum(np.concatenate([[0], keep]))
         parts = [Part(p.name, int(starts[p.face_start]), int(starts[p.face_stop]), p.node, p.transform, p.gltf)
                  for p in self.parts]
-        return MeshData(self.vertices, self.faces[keep], self.normals, self.uv, self.name,
-                        [p for p in parts if p.face_stop > p.face_start], self.topology, self.scene, self.gltf,
-                        face_group=self.face_group[keep] if self.face_group is not None else None,
-                        parts_without_uv=self.parts_without_uv, duplicate_faces=self.duplicate_faces)
+        return replace(self, faces=self.faces[keep], parts=[p for p in parts if p.face_stop > p.face_start],
+                       face_group=self.face_group[keep] if self.face_group is not None else None)
+
+    def with_vertices(self, src: np.ndarray, faces: np.ndarray, **changes) -> "MeshData":
+        """This mesh over new vertices, vertex i a copy of old vertex `src[i]` (its position, normal, UV,
+        weld), with `faces` indexing them; `changes` replace other fields."""
+        def take(a):
+            return a[src] if a is not None else None
+        return replace(self, **{"vertices": self.vertices[src], "faces": faces, "normals": self.normals[src],
+                                "uv": take(self.uv), "topology": take(self.topology),
+                                "computed_normals": take(self.computed_normals), **changes})
 
     @property
     def bounds(self) -> np.ndarray:
@@ -86,16 +95,17 @@ def _uv_of(geom) -> np.ndarray | None:
     return np.asarray(uv, dtype=np.float64)
 
 
-def _normals_of(geom) -> np.ndarray:
-    """The file's vertex normals when present and sane, else area-weighted from the faces."""
+def _normals_of(geom) -> tuple[np.ndarray, bool]:
+    """(unit vertex normals, whether the file gave them): the file's when present and sane, else
+    trimesh's from the faces (bake.mesh.normals replaces those after the repair)."""
     cached = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
-    if cached is not None and len(cached) == len(geom.vertices) and np.all(np.isfinite(cached)):
-        n = np.asarray(cached, dtype=np.float64)
-    else:
-        n = np.asarray(geom.vertex_normals, dtype=np.float64)
+    if getattr(geom, "plain_obj", False):
+        cached = geom.file_normals
+    given = cached is not None and len(cached) == len(geom.vertices) and bool(np.all(np.isfinite(cached)))
+    n = np.asarray(cached if given else geom.vertex_normals, dtype=np.float64)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), [0.0, 0.0, 1.0])
-    return n.astype(np.float32)
+    return n.astype(np.float32), given
 
 
 @contextlib.contextmanager
@@ -156,12 +166,15 @@ def _load(path: str | os.PathLike, allow_outside_refs: bool = False, shared: boo
                 loaded, info = load_trimesh(path, allow_anywhere=allow_outside_refs, shared=shared)
             elif path.suffix.lower() == ".obj" and (text := absolute_indices(path.read_bytes())) is not None:
                 resolver = trimesh.resolvers.FilePathResolver(str(path), allow_anywhere=allow_outside_refs)
-                loaded = trimesh.load(io.BytesIO(text), file_type="obj", process=False, maintain_order=True,
-                                      resolver=resolver)
+                loaded = trimesh.load(io.BytesIO(text), file_type="obj", process=False, resolver=resolver)
                 info = None
             else:
                 resolver = trimesh.resolvers.FilePathResolver(str(path), allow_anywhere=allow_outside_refs)
-                loaded, info = trimesh.load(str(path), process=False, maintain_order=True, resolver=resolver), None
+                # An OBJ keeps one vertex per distinct (v, vt, vn) corner: with maintain_order trimesh keeps one
+                # per `v` line and gives it the median of its corners' UVs and normals (a hard-edged box's
+                # normals 90 degrees off its faces, its UV seams lost)
+                loaded, info = trimesh.load(str(path), process=False, resolver=resolver,
+                                            maintain_order=path.suffix.lower() != ".obj"), None
     except Exception as exc:  # trimesh raises many kinds on corrupt files
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise WoodbakeError(f"mesh {path} could not be read ({msg[:120]}): the file is corrupt or truncated: re-export it") from None
@@ -233,7 +246,7 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
     if not items:
         raise WoodbakeError(f"mesh {name} has no triangles (a point cloud, lines or an empty file): "
                             "export it with faces")
-    verts, faces, normals, uvs, parts = [], [], [], [], []
+    verts, faces, normals, uvs, parts, computed = [], [], [], [], [], []
     offset = nface = 0
     has_uv = all(_uv_of(g) is not None for _, g, _ in items)
     without_uv = []
@@ -247,11 +260,13 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
         if not np.all(np.isfinite(tf)) or abs(np.linalg.det(tf[:3, :3])) < 1e-300:
             raise WoodbakeError(f"mesh {name}: node {node} has a singular or non-finite transform: fix the export")
         vw = v @ tf[:3, :3].T + tf[:3, 3]
-        nrm = _normals_of(geom).astype(np.float64) @ np.linalg.inv(tf[:3, :3])   # (M^-1)^T n, as rows
+        nrm, given = _normals_of(geom)
+        nrm = nrm.astype(np.float64) @ np.linalg.inv(tf[:3, :3])   # (M^-1)^T n, as rows
         nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
         verts.append(vw)
         faces.append(f + offset)
         normals.append(nrm.astype(np.float32))
+        computed.append(np.full(len(v), not given))
         if has_uv:
             uvs.append(_uv_of(geom))
         key = gltf.part_key(node) if gltf is not None else None
@@ -274,6 +289,7 @@ def from_trimesh(loaded, name: str = "mesh", gltf=None) -> MeshData:
         scene=graph,
         gltf=gltf,
         parts_without_uv=tuple(without_uv),
+        computed_normals=np.concatenate(computed) if any(c.any() for c in computed) else None,
     )
 
 

@@ -4,7 +4,7 @@
 `a b c`, or every face `a//a b//b c//c` with the normal index equal to the vertex index), comments and
 blank lines; anything else (texture coordinates, groups, objects, materials, polygons, negative
 indices, odd spacing, a vertex the faces skip) returns None and the caller loads the file with trimesh.
-What it returns equals what `trimesh.load(path, process=False, maintain_order=True)` gives for such a
+What it returns equals what `trimesh.load(path, process=False)` gives for such a
 file, bit for bit (the same parsing calls, and trimesh's own vertex normal arithmetic when the file has
 none): tests/mesh/test_objfast.py compares the two.
 """
@@ -38,6 +38,12 @@ class PlainMesh:
         self.vertices = vertices
         self.faces = faces
         self._normals = normals
+        self._given = normals
+
+    @property
+    def file_normals(self) -> np.ndarray | None:
+        """The `vn` normals of the file, or None when it has none."""
+        return self._given
 
     @property
     def vertex_normals(self) -> np.ndarray:
@@ -177,8 +183,8 @@ def _plain(v: np.ndarray, f: np.ndarray, n: np.ndarray | None, fn: bool, n_norma
         if n_normals < top or top != len(v) or np.bincount(f.reshape(-1), minlength=top).min() == 0:
             return None   # trimesh would drop vertices or normals here: leave it to trimesh
         normals = n[:top]
-    elif n_normals:
-        return None
+    elif n_normals or np.bincount(f.reshape(-1), minlength=len(v)).min() == 0:
+        return None   # normals the faces do not name, or a vertex no face uses (trimesh drops it)
     dup = duplicate_faces(f, len(v))          # before the normals: 10M copies of a face cost 40 s there
     mesh = PlainMesh(v, f[~dup] if dup.any() else f, normals)
     mesh.dropped = int(dup.sum())

@@ -18,7 +18,8 @@ import numpy as np
 from bake.errors import WoodbakeError
 from bake.mesh.load import MeshData, Part
 from bake.mesh.repair_check import pymeshlab_noop
-from bake.mesh.topology import boundary_halfedges, edge_components, unique_rows, walked_twice
+from bake.mesh.topology import (boundary_halfedges, edge_components, edge_keys, halfedges, unique_rows,
+                                walked_twice)
 
 MAX_FILL_LOOP = 64  # longest hole (edges) the repair closes again
 
@@ -39,7 +40,7 @@ def _face_parts(mesh: MeshData) -> np.ndarray:
     return fp
 
 
-def _part_of_vertex(mesh: MeshData) -> np.ndarray:
+def part_of_vertex(mesh: MeshData) -> np.ndarray:
     """The weld unit of each vertex (`_face_parts` of a face using it; no vertex is two boards')."""
     part = np.zeros(len(mesh.vertices), np.int64)
     part[mesh.faces.reshape(-1)] = np.repeat(_face_parts(mesh), 3)
@@ -81,7 +82,7 @@ def _fill_new_holes(faces: np.ndarray, old_boundary: set) -> tuple[np.ndarray, i
     return np.asarray(fill, np.int64).reshape(-1, 3), holes
 
 
-def _regroup(mesh: MeshData, verts, normals, uv, faces_out, fpart_out, weld_id) -> MeshData:
+def _regroup(mesh: MeshData, verts, normals, uv, faces_out, fpart_out, weld_id, computed) -> MeshData:
     """5. Faces grouped by part again (stable), parts renumbered; each face keeps its board."""
     g = _groups(mesh)
     order = np.argsort(fpart_out // g, kind="stable")
@@ -96,7 +97,7 @@ def _regroup(mesh: MeshData, verts, normals, uv, faces_out, fpart_out, weld_id) 
         parts = [Part(mesh.name, 0, len(faces_out))]
     return MeshData(vertices=verts, faces=faces_out, normals=normals, uv=uv, name=mesh.name, parts=parts,
                     topology=np.asarray(weld_id, np.int64), scene=mesh.scene, gltf=mesh.gltf,
-                    face_group=unit % g if mesh.face_group is not None else None)
+                    face_group=unit % g if mesh.face_group is not None else None, computed_normals=computed)
 
 
 def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
@@ -107,7 +108,7 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
               "holes_closed": 0, "faces_added": 0}
     report["duplicate_faces"] = int(mesh.duplicate_faces)   # dropped on load already (bake.mesh.dedupe)
     v, f = mesh.vertices, mesh.faces
-    vpart = _part_of_vertex(mesh)
+    vpart = part_of_vertex(mesh)
     fpart = _face_parts(mesh)
 
     # 1. Unreferenced vertices, then exact duplicates (part, position, UV, normal): no seam is welded.
@@ -126,6 +127,7 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
     vsel = keep_idx[first]
     verts, normals = v[vsel], mesh.normals[vsel]
     uv = mesh.uv[vsel] if mesh.uv is not None else None
+    computed = mesh.computed_normals[vsel] if mesh.computed_normals is not None else None
     vpart = vpart[vsel]
     faces = remap[f]
 
@@ -135,7 +137,7 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
     tverts = verts[tfirst]
     tfaces = topo[faces]
     if quick and pymeshlab_noop(tverts, tfaces):   # nothing for pymeshlab: its result is known
-        return _regroup(mesh, verts, normals, uv, faces, fpart, topo), report
+        return _regroup(mesh, verts, normals, uv, faces, fpart, topo, computed), report
 
     import pymeshlab  # heavy: imported only when a repair runs
     ms = pymeshlab.MeshSet()
@@ -180,13 +182,21 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
         for j in range(3):
             perm[np.all(pv[:, k] == ov[:, j], axis=1), k] = j
     flipped = ((perm[:, 1] - perm[:, 0]) % 3) != 1
-    # pymeshlab orients each component after its first face; keep the file's majority orientation
-    # (by area) per component so consistently wound pieces are never turned inside out.
+    # pymeshlab orients each component after its first face: a closed component is turned to enclose a
+    # positive volume (outward, as renderers cull), an open one keeps the file's majority orientation (by
+    # area), so consistently wound pieces are never turned inside out.
     comp = edge_components(out_f)
     area = np.linalg.norm(np.cross(pv[:, 1] - pv[:, 0], pv[:, 2] - pv[:, 0]), axis=1)
     flipped_area = np.bincount(comp, weights=area * flipped)
     total_area = np.bincount(comp, weights=area)
-    invert = (flipped_area > 0.5 * total_area)[comp]
+    centre = pv.reshape(-1, 3).mean(axis=0)
+    volume = np.bincount(comp, weights=np.einsum("ij,ij->i", pv[:, 0] - centre,
+                                                 np.cross(pv[:, 1] - centre, pv[:, 2] - centre)))
+    _, edge, uses = np.unique(edge_keys(halfedges(out_f, by_face=True), undirected=True), return_inverse=True,
+                              return_counts=True)
+    open_face = (uses[edge.reshape(-1)] != 2).reshape(-1, 3).any(axis=1)    # on a boundary (or a fin)
+    closed = np.bincount(comp, weights=open_face, minlength=len(volume)) == 0
+    invert = np.where(closed, volume < 0, flipped_area > 0.5 * total_area)[comp]
     out_f = np.where(invert[:, None], out_f[:, ::-1], out_f)
     perm = np.where(invert[:, None], perm[:, ::-1], perm)
     flipped = ((perm[:, 1] - perm[:, 0]) % 3) != 1
@@ -205,6 +215,7 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
     faces_out = cinv.reshape(-1, 3)
     verts, normals = verts[new_src_vertex], normals[new_src_vertex]
     uv = uv[new_src_vertex] if uv is not None else None
+    computed = computed[new_src_vertex] if computed is not None else None
     fpart_out = fpart[src]
 
     # 4. Close the holes the repair opened (found on the old topology; a fill corner reuses one
@@ -225,4 +236,4 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
         report["holes_closed"] = int(holes)
         report["faces_added"] = int(len(fill))
 
-    return _regroup(mesh, verts, normals, uv, faces_out, fpart_out, weld_id), report
+    return _regroup(mesh, verts, normals, uv, faces_out, fpart_out, weld_id, computed), report

@@ -23,6 +23,7 @@ from bake.export import ktx2 as ktx2_mod
 from bake.files import available_memory, check_input_file
 from bake.mesh import boards as boards_mod
 from bake.mesh import load as mesh_mod
+from bake.mesh import normals as normals_mod
 from bake.mesh import refs as refs_mod
 from bake.mesh import sanity as sanity_mod
 from bake.mesh import repair as repair_mod
@@ -87,14 +88,16 @@ def find_boards(loaded: mesh_mod.MeshData, options: BakeOptions) -> tuple[mesh_m
 
 
 def repair_mesh(loaded: mesh_mod.MeshData, options: BakeOptions) -> tuple[mesh_mod.MeshData, dict]:
-    """Drop faces of no area, then (unless `--no-repair`) the pymeshlab repair; returns (mesh, counts)."""
+    """Drop faces of no area, then (unless `--no-repair`) the pymeshlab repair, then creased normals where
+    the file gave none (bake.mesh.normals, on the repaired winding); returns (mesh, counts)."""
     checked = mesh_mod.check(loaded)
     dropped, mesh = len(loaded.faces) - len(checked.faces), checked
     if not options.repair:
-        return mesh, {"skipped": True}
+        return normals_mod.shade(mesh, repair_mod.part_of_vertex(mesh)), {"skipped": True}
     mesh, report = repair_mod.repair(mesh)
     report["zero_area_faces"] += dropped
-    return mesh_mod.check(mesh), report
+    mesh = mesh_mod.check(mesh)
+    return normals_mod.shade(mesh, repair_mod.part_of_vertex(mesh)), report
 
 
 def unwrap_mesh(mesh: mesh_mod.MeshData, loaded: mesh_mod.MeshData, options: BakeOptions,

@@ -19,13 +19,16 @@ ROOT = Path(__file__).resolve().parents[2]
 def _by_trimesh(path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return from_trimesh(trimesh.load(str(path), process=False, maintain_order=True), name=path.stem)
+        return from_trimesh(trimesh.load(str(path), process=False), name=path.stem)   # as bake.mesh.load reads OBJ
 
 
 def _same(a, b):
     for k in ("vertices", "faces", "normals"):
         x, y = getattr(a, k), getattr(b, k)
         assert x.dtype == y.dtype and x.shape == y.shape and np.array_equal(x, y), k
+    assert (a.computed_normals is None) == (b.computed_normals is None)
+    if a.computed_normals is not None:
+        assert np.array_equal(a.computed_normals, b.computed_normals)
     assert a.uv is None and b.uv is None
     assert [(p.name, p.face_start, p.face_stop, p.node) for p in a.parts] == \
         [(p.name, p.face_start, p.face_stop, p.node) for p in b.parts]
