@@ -11,6 +11,7 @@ Runs after the repair, so the faces' winding is the repaired one.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from bake.mesh.load import MeshData
 from bake.mesh.topology import components, twin_halfedges, unique_rows
@@ -18,23 +19,58 @@ from bake.mesh.topology import components, twin_halfedges, unique_rows
 CREASE_DEG = 60.0   # three.js toCreasedNormals' default: a coarse 8-sided cylinder (45 deg) stays round
 
 
-def corner_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(F, 3) interior angle at each corner (radians; 0 on degenerate faces)."""
-    tri = vertices[faces]
-    out = np.empty(faces.shape, np.float64)
-    for k in range(3):
-        a = tri[:, (k + 1) % 3] - tri[:, k]
-        b = tri[:, (k + 2) % 3] - tri[:, k]
-        out[:, k] = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
-    return out
+@njit(cache=True)
+def _faces_and_angles(vertices, faces):
+    """(unit face normals (F, 3), zero on degenerate faces; interior angle at each corner (F, 3), radians):
+    one pass, where numpy's cross products and arctan2 took 0.7 s on 1.3M faces."""
+    nf = faces.shape[0]
+    fn = np.zeros((nf, 3))
+    ang = np.zeros((nf, 3))
+    e = np.empty((3, 3))                    # e[k] = corner k+1 - corner k
+    for f in range(nf):
+        for k in range(3):
+            i, j = faces[f, k], faces[f, (k + 1) % 3]
+            for d in range(3):
+                e[k, d] = vertices[j, d] - vertices[i, d]
+        nx = e[0, 1] * e[1, 2] - e[0, 2] * e[1, 1]
+        ny = e[0, 2] * e[1, 0] - e[0, 0] * e[1, 2]
+        nz = e[0, 0] * e[1, 1] - e[0, 1] * e[1, 0]
+        length = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            fn[f, 0], fn[f, 1], fn[f, 2] = nx / length, ny / length, nz / length
+        for k in range(3):
+            o = (k + 2) % 3                 # corner k sees edges e[k] (out) and -e[o] (in)
+            cx = -(e[k, 1] * e[o, 2] - e[k, 2] * e[o, 1])
+            cy = -(e[k, 2] * e[o, 0] - e[k, 0] * e[o, 2])
+            cz = -(e[k, 0] * e[o, 1] - e[k, 1] * e[o, 0])
+            dot = 0.0 - (e[k, 0] * e[o, 0] + e[k, 1] * e[o, 1] + e[k, 2] * e[o, 2])   # +0 on a zero edge
+            ang[f, k] = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), dot)
+    return fn, ang
 
 
-def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(F, 3) unit normals by the winding (zero on degenerate faces)."""
-    tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+def face_normals_and_angles(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(unit normals by the winding (F, 3), zero on degenerate faces; corner angles (F, 3), radians)."""
+    return _faces_and_angles(np.ascontiguousarray(vertices, np.float64), np.ascontiguousarray(faces, np.int64))
+
+
+@njit(cache=True)
+def _group_normals(group, count, fn, angles):
+    """Each group's unit normal: its corners' face normals weighted by their angles (a group of no area
+    takes its first corner's face normal)."""
+    n = np.zeros((count, 3))
+    first = np.full(count, -1, np.int64)
+    for c in range(group.shape[0]):
+        g, f = group[c], c // 3
+        if first[g] < 0:
+            first[g] = c
+        w = angles[f, c % 3]
+        for d in range(3):
+            n[g, d] += w * fn[f, d]
+    for g in range(count):
+        length = np.sqrt(n[g, 0] ** 2 + n[g, 1] ** 2 + n[g, 2] ** 2)
+        for d in range(3):
+            n[g, d] = n[g, d] / length if length > 1e-30 else fn[first[g] // 3, d]
+    return n
 
 
 def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,
@@ -43,7 +79,7 @@ def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,
     where a chain of faces round it joins them across edges turning less than `crease_deg`; a group's
     normal is its faces' normals weighted by the corner angles."""
     wf = weld[faces]
-    fn = face_normals(vertices, faces)
+    fn, angles = face_normals_and_angles(vertices, faces)
     i, j, _ = twin_halfedges(wf)                # half-edge 3 f + k runs from corner 3 f + k to 3 f + (k + 1) % 3
     smooth = np.einsum("ij,ij->i", fn[i // 3], fn[j // 3]) >= np.cos(np.radians(crease_deg))
     i, j = i[smooth], j[smooth]
@@ -53,13 +89,7 @@ def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,
     rows = np.concatenate([i, i1])
     cols = np.concatenate([np.where(same, j, j1), np.where(same, j1, j)])
     group, count = components(3 * len(faces), rows, cols)
-    weight = (corner_angles(vertices, faces)[..., None] * fn[:, None, :]).reshape(-1, 3)
-    n = np.stack([np.bincount(group, weights=weight[:, d], minlength=count) for d in range(3)], axis=1)
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    first = np.full(count, -1, np.int64)
-    first[group[::-1]] = np.arange(len(group))[::-1]
-    n = np.where(length > 1e-30, n / np.maximum(length, 1e-300), np.repeat(fn, 3, axis=0)[first])
-    return group, n
+    return group, _group_normals(group, count, fn, angles)
 
 
 def shade(mesh: MeshData, weld_units: np.ndarray, crease_deg: float = CREASE_DEG) -> MeshData:
@@ -76,15 +106,20 @@ def shade(mesh: MeshData, weld_units: np.ndarray, crease_deg: float = CREASE_DEG
     group, normals = creased(mesh.vertices, mesh.faces, weld, crease_deg)
     corner_vertex = mesh.faces.reshape(-1)
     mine = computed[corner_vertex]
-    # a file-normal corner keeps its vertex; a computed one becomes (its group, its UV): seams keep their UVs
-    key = [np.where(mine, group, corner_vertex)[:, None].astype(np.float64), mine[:, None].astype(np.float64)]
-    if mesh.uv is not None:
-        key.append(np.where(mine[:, None], mesh.uv[corner_vertex], 0.0))
-    first, inverse = unique_rows(np.concatenate(key, axis=1))
-    order = np.argsort(first, kind="stable")         # new vertices in the order of their first corner
-    rank = np.empty(len(order), np.int64)
-    rank[order] = np.arange(len(order))
-    corners = first[order]
+    if mesh.uv is None and mine.all():               # one vertex per group (numbered by first corner already)
+        rank, inverse = np.arange(len(normals)), group
+        corners = np.full(len(normals), -1, np.int64)
+        corners[group[::-1]] = np.arange(len(group))[::-1]
+    else:
+        # a file-normal corner keeps its vertex; a computed one becomes (its group, its UV): seams keep their UVs
+        key = [np.where(mine, group, corner_vertex)[:, None].astype(np.float64), mine[:, None].astype(np.float64)]
+        if mesh.uv is not None:
+            key.append(np.where(mine[:, None], mesh.uv[corner_vertex], 0.0))
+        first, inverse = unique_rows(np.concatenate(key, axis=1))
+        order = np.argsort(first, kind="stable")     # new vertices in the order of their first corner
+        rank = np.empty(len(order), np.int64)
+        rank[order] = np.arange(len(order))
+        corners = first[order]
     out = mesh.with_vertices(corner_vertex[corners], rank[inverse].reshape(-1, 3), computed_normals=None)
     picked = mine[corners]
     out.normals[picked] = normals[group[corners[picked]]].astype(out.normals.dtype)

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from bake.mesh.load import MeshData, load
-from bake.mesh.normals import CREASE_DEG, shade
+from bake.mesh.normals import CREASE_DEG, face_normals_and_angles, shade
 from bake.mesh.repair import part_of_vertex
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
@@ -207,3 +207,19 @@ def test_baked_box_without_normals_exports_hard_normals(tmp_path, suffix):
     mesh = MeshData(np.asarray(got.vertices, np.float64), np.asarray(got.faces, np.int64),
                     np.asarray(got.vertex_normals, np.float32))
     assert _corner_angles(mesh).max() < 0.1
+
+
+def test_face_normals_and_angles_equal_numpy():
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(60, 3))
+    f = rng.integers(0, 60, (400, 3))                          # some with a repeated corner: degenerate
+    fn, ang = face_normals_and_angles(v, f)
+    tri = v[f]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    assert np.allclose(fn, np.where(length > 0, n / np.where(length > 0, length, 1), 0), atol=1e-12)
+    for k in range(3):
+        a, b = tri[:, (k + 1) % 3] - tri[:, k], tri[:, (k + 2) % 3] - tri[:, k]
+        assert np.allclose(ang[:, k], np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), (a * b).sum(1)), atol=1e-12)
+    good = length[:, 0] > 0
+    assert np.allclose(ang[good].sum(axis=1), np.pi)
