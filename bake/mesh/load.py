@@ -21,6 +21,7 @@ import numpy as np
 from bake.errors import WoodbakeError
 from bake.mesh.dedupe import duplicate_faces
 from bake.mesh.gltf import load_trimesh
+from bake.mesh.normals import vertex_normals
 from bake.mesh.objfast import absolute_indices, read_obj
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")   # what woodbake reads, the one list
@@ -96,13 +97,16 @@ def _uv_of(geom) -> np.ndarray | None:
 
 
 def _normals_of(geom) -> tuple[np.ndarray, bool]:
-    """(unit vertex normals, whether the file gave them): the file's when present and sane, else
-    trimesh's from the faces (bake.mesh.normals replaces those after the repair)."""
+    """(unit vertex normals, whether the file gave them): the file's when present and sane, else smooth
+    ones from the faces (bake.mesh.normals.vertex_normals; the pipeline creases them after the repair)."""
     cached = geom._cache.cache.get("vertex_normals") if hasattr(geom, "_cache") else None
     if getattr(geom, "plain_obj", False):
         cached = geom.file_normals
     given = cached is not None and len(cached) == len(geom.vertices) and bool(np.all(np.isfinite(cached)))
-    n = np.asarray(cached if given else geom.vertex_normals, dtype=np.float64)
+    if given:
+        n = np.asarray(cached, dtype=np.float64)
+    else:
+        n = vertex_normals(np.asarray(geom.vertices, np.float64), np.asarray(geom.faces, np.int64))
     length = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(length > 1e-12, n / np.maximum(length, 1e-12), [0.0, 0.0, 1.0])
     return n.astype(np.float32), given

@@ -10,11 +10,15 @@ Runs after the repair, so the faces' winding is the repaired one.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numba import njit
 
-from bake.mesh.load import MeshData
 from bake.mesh.topology import components, twin_halfedges, unique_rows
+
+if TYPE_CHECKING:   # bake.mesh.load imports this module for `vertex_normals`
+    from bake.mesh.load import MeshData
 
 CREASE_DEG = 60.0   # three.js toCreasedNormals' default: a coarse 8-sided cylinder (45 deg) stays round
 
@@ -71,6 +75,32 @@ def _group_normals(group, count, fn, angles):
         for d in range(3):
             n[g, d] = n[g, d] / length if length > 1e-30 else fn[first[g] // 3, d]
     return n
+
+
+@njit(cache=True)
+def _vertex_sums(faces, count, fn, angles):
+    """Per vertex: its faces' normals weighted by the corner angles, normalised ((0, 0, 1) where they cancel)."""
+    n = np.zeros((count, 3))
+    for f in range(faces.shape[0]):
+        for k in range(3):
+            v, w = faces[f, k], angles[f, k]
+            for d in range(3):
+                n[v, d] += w * fn[f, d]
+    for v in range(count):
+        length = np.sqrt(n[v, 0] ** 2 + n[v, 1] ** 2 + n[v, 2] ** 2)
+        if length > 1e-30:
+            for d in range(3):
+                n[v, d] /= length
+        else:
+            n[v, 0], n[v, 1], n[v, 2] = 0.0, 0.0, 1.0
+    return n
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(V, 3) unit normals weighted by corner angle, smooth over every face at a vertex (trimesh's rule):
+    what a loaded mesh without normals carries until `shade` creases them."""
+    fn, angles = face_normals_and_angles(vertices, faces)
+    return _vertex_sums(np.ascontiguousarray(faces, np.int64), len(vertices), fn, angles)
 
 
 def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,

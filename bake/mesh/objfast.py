@@ -4,9 +4,9 @@
 `a b c`, or every face `a//a b//b c//c` with the normal index equal to the vertex index), comments and
 blank lines; anything else (texture coordinates, groups, objects, materials, polygons, negative
 indices, odd spacing, a vertex the faces skip) returns None and the caller loads the file with trimesh.
-What it returns equals what `trimesh.load(path, process=False)` gives for such a
-file, bit for bit (the same parsing calls, and trimesh's own vertex normal arithmetic when the file has
-none): tests/mesh/test_objfast.py compares the two.
+What bake.mesh.load makes of it equals what it makes of `trimesh.load(path, process=False)` for such a
+file, bit for bit (the same parsing calls; a file without normals gets bake.mesh.normals.vertex_normals
+on either path): tests/mesh/test_objfast.py compares the two.
 """
 
 from __future__ import annotations
@@ -17,10 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from bake.mesh.dedupe import duplicate_faces
+from bake.mesh.normals import vertex_normals
 from bake.mesh.objscan import NOT_PLAIN, scan_obj
-
-TOL_ZERO = np.finfo(np.float64).resolution * 100   # trimesh.util.TOL_ZERO
-TOL_MERGE = 1e-8                                   # trimesh.constants.tol.merge
 
 
 class _Visual:
@@ -48,66 +46,8 @@ class PlainMesh:
     @property
     def vertex_normals(self) -> np.ndarray:
         if self._normals is None:
-            self._normals = weighted_vertex_normals(self.vertices, self.faces)
+            self._normals = vertex_normals(self.vertices, self.faces)
         return self._normals
-
-
-def _unitize(vectors: np.ndarray):
-    """trimesh.util.unitize(vectors, check_valid=True) for (n, d) arrays: (unit[valid], valid)."""
-    norm = np.sqrt(np.dot(vectors * vectors, [1.0] * vectors.shape[1]))
-    valid = norm > TOL_ZERO
-    norm[valid] **= -1
-    unit = vectors * norm.reshape((-1, 1))
-    return unit[valid], valid
-
-
-def _diagonal_dot(a, b):
-    return np.dot(a * b, [1.0] * a.shape[1])
-
-
-def _angles(tri: np.ndarray) -> np.ndarray:
-    """trimesh.triangles.angles."""
-    u, u_ok = _unitize(tri[:, 1] - tri[:, 0])
-    v, v_ok = _unitize(tri[:, 2] - tri[:, 0])
-    w, w_ok = _unitize(tri[:, 2] - tri[:, 1])
-    if not (u_ok.all() and v_ok.all() and w_ok.all()):
-        return None   # trimesh's unitize without check_valid keeps zero rows: leave such meshes to it
-    result = np.zeros((len(tri), 3), dtype=np.float64)
-    result[:, 0] = np.arccos(np.clip(_diagonal_dot(u, v), -1, 1))
-    result[:, 1] = np.arccos(np.clip(_diagonal_dot(-u, w), -1, 1))
-    result[:, 2] = np.pi - result[:, 0] - result[:, 1]
-    result[(result < TOL_MERGE).any(axis=1), :] = 0.0
-    return result
-
-
-def weighted_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | None:
-    """trimesh's Trimesh.vertex_normals of a mesh loaded without normals (geometry.weighted_vertex_normals
-    of its face normals and corner angles; the sparse matrix product as the same sums in the same order),
-    or None where this copy does not follow trimesh (zero-length edges)."""
-    tri = vertices[faces]
-    vectors = tri[:, 1:, :] - tri[:, :2, :]
-    unit, valid = _unitize(np.cross(vectors[:, 0], vectors[:, 1]))
-    if valid.all():
-        normals = unit
-    else:
-        normals = np.zeros((len(tri), 3), dtype=np.float64)
-        normals[valid] = unit
-    angles = _angles(tri)
-    if angles is None:
-        return None
-    face_ok = _diagonal_dot(normals, normals) > 0.5
-    if not face_ok.all():
-        faces, normals, angles = faces[face_ok], normals[face_ok], angles[face_ok]
-    if not angles.all():
-        weight = np.bincount(faces.ravel(), weights=angles.ravel(), minlength=len(vertices))
-        angles = np.where(weight[faces] > 0.0, angles, 1.0)
-    summed = np.zeros((len(vertices), 3), np.float64)
-    # scipy's coo_matrix((angles, (faces, face id))).dot(normals): entry by entry, in face order
-    np.add.at(summed, faces.reshape(-1), angles.reshape(-1, 1) * np.repeat(normals, faces.shape[1], axis=0))
-    norm = np.sqrt(np.dot(summed * summed, [1.0] * 3))
-    ok = norm > TOL_ZERO
-    norm[ok] **= -1
-    return summed * norm.reshape((-1, 1))
 
 
 _OTHER = re.compile(r"^(?!v |vn |f |#|$)", re.M)                  # a line of any other kind
@@ -188,8 +128,6 @@ def _plain(v: np.ndarray, f: np.ndarray, n: np.ndarray | None, fn: bool, n_norma
     dup = duplicate_faces(f, len(v))          # before the normals: 10M copies of a face cost 40 s there
     mesh = PlainMesh(v, f[~dup] if dup.any() else f, normals)
     mesh.dropped = int(dup.sum())
-    if normals is None and mesh.vertex_normals is None:
-        return None
     return mesh
 
 

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from bake.mesh.load import MeshData, load
-from bake.mesh.normals import CREASE_DEG, face_normals_and_angles, shade
+from bake.mesh.normals import CREASE_DEG, face_normals_and_angles, shade, vertex_normals
 from bake.mesh.repair import part_of_vertex
 from bake.options import BakeOptions
 from bake.pipeline import bake_file
@@ -223,3 +223,12 @@ def test_face_normals_and_angles_equal_numpy():
         assert np.allclose(ang[:, k], np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), (a * b).sum(1)), atol=1e-12)
     good = length[:, 0] > 0
     assert np.allclose(ang[good].sum(axis=1), np.pi)
+
+
+def test_smooth_vertex_normals_equal_trimesh():
+    """The loader's normals for a file without them: trimesh's angle-weighted rule (compiled here)."""
+    rng = np.random.default_rng(5)
+    s = trimesh.creation.icosphere(subdivisions=3)
+    lumpy = trimesh.Trimesh(s.vertices * rng.uniform(0.7, 1.3, (len(s.vertices), 1)), s.faces, process=False)
+    got = vertex_normals(np.asarray(lumpy.vertices), np.asarray(lumpy.faces))
+    assert np.abs(got - lumpy.vertex_normals).max() < 1e-9

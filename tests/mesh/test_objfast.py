@@ -43,6 +43,8 @@ def _meshes():
     rng = np.random.default_rng(3)                                    # a lumpy sphere, uneven corner angles
     s = trimesh.creation.icosphere(subdivisions=2)
     yield "lumpy", trimesh.Trimesh(s.vertices * rng.uniform(0.7, 1.3, (len(s.vertices), 1)), s.faces, process=False)
+    v = np.array([[0, 0, 0], [0, 0, 0], [0, 1, 0], [1, 0, 0]], float)                # a zero-length edge
+    yield "sliver", trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
 
 
 @pytest.mark.parametrize("name,mesh", list(_meshes()), ids=lambda x: x if isinstance(x, str) else "")
@@ -74,7 +76,6 @@ def test_examples_take_the_fast_path_and_equal_trimesh(stem):
     "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 5\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n",  # a skipped vertex
     "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1//3 2//2 3//1\n",   # normal index != vertex index
     "v 0 0 0 1 0 0\nv 1 0 0 1 0 0\nv 0 1 0 1 0 0\nf 1 2 3\n",                 # vertex colours
-    "v 0 0 0\nv 0 0 0\nv 0 1 0\nf 1 2 3\n",                                   # a zero-length edge
 ])
 def test_anything_else_is_left_to_trimesh(tmp_path, body):
     path = tmp_path / "odd.obj"
