@@ -13,10 +13,31 @@ are, welded ids as topology); anything doubtful answers False and the full repai
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from bake.mesh.topology import components, twin_halfedges, unique_rows, walked_twice
 
 MIN_AREA_REL = 1e-10   # a face's double area below this x (bounding-box diagonal)^2 is left to pymeshlab
+
+
+@njit(cache=True)
+def _double_area(a, b, c):
+    """|(b - a) x (c - a)| with the differences and the cross product in the points' own precision."""
+    ux, uy, uz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    vx, vy, vz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    return np.sqrt(np.float64(cx) ** 2 + np.float64(cy) ** 2 + np.float64(cz) ** 2)
+
+
+@njit(cache=True)
+def _all_areas_above(v64, v32, f, bound):
+    """Whether every face's double area exceeds `bound` both in float64 and in float32 arithmetic (one pass,
+    where numpy's two cross products over copies took 0.4 s on 1.3M faces)."""
+    for k in range(f.shape[0]):
+        a, b, c = f[k, 0], f[k, 1], f[k, 2]
+        if not (_double_area(v64[a], v64[b], v64[c]) > bound and _double_area(v32[a], v32[b], v32[c]) > bound):
+            return False
+    return True
 
 
 def pymeshlab_noop(tverts: np.ndarray, tfaces: np.ndarray) -> bool:
@@ -32,12 +53,8 @@ def pymeshlab_noop(tverts: np.ndarray, tfaces: np.ndarray) -> bool:
     diag2 = float(np.sum(np.ptp(v, axis=0) ** 2)) if len(v) else 0.0
     if not np.isfinite(v).all() or diag2 <= 0:
         return False
-    for dtype in (np.float64, np.float32):
-        p = v.astype(dtype)[f]
-        c = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        dbl = np.sqrt(np.einsum("ij,ij->i", c.astype(np.float64), c.astype(np.float64)))
-        if not np.all(dbl > MIN_AREA_REL * diag2):
-            return False
+    if not _all_areas_above(v, v.astype(np.float32), f, MIN_AREA_REL * diag2):
+        return False
     # duplicate faces (same vertex set, any order or winding)
     sf = np.sort(f, axis=1)
     if int(sf[:, 2].max()) < (1 << 21):     # one int64 per face: a sort of keys, not of rows
