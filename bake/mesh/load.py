@@ -23,6 +23,7 @@ from bake.mesh.dedupe import duplicate_faces
 from bake.mesh.gltf import load_trimesh
 from bake.mesh.normals import vertex_normals
 from bake.mesh.objfast import absolute_indices, read_obj
+from bake.mesh.objscan import forget
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")   # what woodbake reads, the one list
 GLTF_SUFFIXES = (".glb", ".gltf")
@@ -132,7 +133,10 @@ def load(path: str | os.PathLike, allow_outside_refs: bool = False, instances: s
     faces dropped (bake.mesh.dedupe); the files it refers to are read only inside its folder unless
     `allow_outside_refs` (bake.mesh.refs). `instances="shared"`: a glTF mesh placed by several nodes is
     read once, at its first node (the export points every node at the one baked mesh)."""
-    return without_duplicates(_load(path, allow_outside_refs, instances == "shared"))
+    try:
+        return without_duplicates(_load(path, allow_outside_refs, instances == "shared"))
+    finally:
+        forget()                 # the checks' and the loader's shared scan of an OBJ (bake.mesh.objscan)
 
 
 def without_duplicates(mesh: MeshData) -> MeshData:

@@ -18,7 +18,7 @@ import numpy as np
 
 from bake.mesh.dedupe import duplicate_faces
 from bake.mesh.normals import vertex_normals
-from bake.mesh.objscan import NOT_PLAIN, scan_obj
+from bake.mesh.objscan import NOT_PLAIN, scan_file
 
 
 class _Visual:
@@ -68,10 +68,9 @@ def _floats(lines: list[str]) -> np.ndarray:
 def read_obj(path: str | Path) -> PlainMesh | None:
     """The mesh of a plain triangle OBJ (see the module docstring), or None for trimesh to read."""
     try:
-        data = Path(path).read_bytes()
+        data, scanned = scan_file(path)   # compiled (bake.mesh.objscan); the regular expressions below when unsure
     except OSError:
         return None
-    scanned = scan_obj(data)        # compiled (bake.mesh.objscan); the regular expressions below when unsure
     if scanned == NOT_PLAIN:
         return None
     if isinstance(scanned, tuple):

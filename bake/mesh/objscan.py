@@ -7,6 +7,8 @@ mantissas, nan, odd signs) answers FALLBACK and the caller parses the file the s
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from numba import njit
 
@@ -190,3 +192,26 @@ def scan_obj(data: bytes):
     if status != OK:
         return status
     return v.reshape(-1, 3), nrm.reshape(-1, 3), f.reshape(-1, 3), mode == 1
+
+
+_LAST: dict = {}   # scan_file's one entry: the file last scanned, by its identity
+
+
+def scan_file(path) -> tuple[bytes, object]:
+    """(the bytes of the OBJ at `path`, their `scan_obj`), scanned once per file: the checks before
+    loading (bake.mesh.sanity, bake.mesh.refs) and the loader (bake.mesh.objfast) share it, where each
+    read and scanned a 53 MB file again. Keyed by the file's device, inode, size and modification time;
+    `forget` drops it."""
+    st = os.stat(path)
+    key = (os.path.realpath(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    if _LAST.get("key") != key:
+        with open(path, "rb") as fh:
+            data = fh.read()
+        _LAST.clear()
+        _LAST.update(key=key, value=(data, scan_obj(data)))
+    return _LAST["value"]
+
+
+def forget() -> None:
+    """Drop `scan_file`'s entry (its bytes and arrays), once the mesh is loaded."""
+    _LAST.clear()

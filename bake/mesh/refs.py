@@ -18,6 +18,7 @@ from pathlib import Path
 from urllib.parse import unquote
 
 from bake.errors import WoodbakeError
+from bake.mesh.objscan import scan_file
 
 NOTE_MARK = "outside the mesh's folder"   # in the note's text: bake.app.progress shows such notes
 _OBJ_REF = re.compile(r"^[ \t]*mtllib[ \t]+(.+?)[ \t]*$", re.M)
@@ -127,6 +128,10 @@ def scan(path: str | os.PathLike, data: bytes | None = None, allow_outside: bool
     suffix = path.suffix.lower()
     if suffix not in (".obj", ".gltf", ".glb"):
         return []
+    if data is None and suffix == ".obj":
+        data, scanned = scan_file(path)
+        if isinstance(scanned, tuple):
+            return []            # a plain OBJ (bake.mesh.objscan): v, vn and f lines only, no mtllib
     if data is None:
         data = path.read_bytes()
     if suffix == ".obj":

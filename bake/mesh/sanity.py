@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from bake.errors import WoodbakeError
+from bake.mesh.objscan import scan_file
 
 _NUM = rb"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[nN][aA][nN]|[iI][nN][fF](?:inity)?)"   # nan, inf: load's own line
 # a `v` line that is not: v x y z [w | r g b [a]] with decimal numbers (an optional trailing comment)
@@ -36,13 +37,16 @@ def _shown(raw: bytes) -> str:
     return repr(text[:60]) if len(text) <= 60 else repr(text[:57] + "...")
 
 
-def check_obj(path: Path, data: bytes) -> list[str]:
-    """Refuse an OBJ the loader would misread; the notes of what looks suspicious but bakes."""
-    bad = _BAD_V.search(data)
+def check_obj(path: Path, data: bytes, scanned=None) -> list[str]:
+    """Refuse an OBJ the loader would misread; the notes of what looks suspicious but bakes. `scanned`: the
+    data's bake.mesh.objscan.scan_obj, whose plain file has only vertices of three decimal numbers (so
+    only its faces' indices are looked at here)."""
+    plain = isinstance(scanned, tuple)
+    bad = None if plain else _BAD_V.search(data)
     if bad:
         raise WoodbakeError(f"mesh {path}: line {_line_no(data, bad.start())} {_shown(bad.group(0))} is not a vertex "
                             "of three decimal numbers: the file is damaged or not a standard OBJ: re-export it")
-    zero = _ZERO_F.search(data)
+    zero = None if plain and (not len(scanned[2]) or scanned[2].min() >= 1) else _ZERO_F.search(data)
     if zero:
         raise WoodbakeError(f"mesh {path}: line {_line_no(data, zero.start())} {_shown(zero.group(0))} uses index 0, "
                             "but OBJ indices start at 1 (it was written zero-based): re-export it with a standard "
@@ -186,7 +190,7 @@ def check_file(path: str | Path, shared_instances: bool = False) -> list[str]:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".obj":
-        return check_obj(path, path.read_bytes())
+        return check_obj(path, *scan_file(path))
     if suffix in (".gltf", ".glb"):
         from bake.mesh.gltf import read_doc   # lazy: only glTF inputs need the glTF reader
         try:

@@ -102,7 +102,7 @@ def test_compiled_scan_equals_the_regular_expressions(tmp_path, numbers, monkeyp
     path = tmp_path / "n.obj"
     path.write_text(body)
     fast = read_obj(path)
-    monkeypatch.setattr(objfast, "scan_obj", lambda data: FALLBACK)
+    monkeypatch.setattr(objfast, "scan_file", lambda p: (Path(p).read_bytes(), FALLBACK))
     slow = read_obj(path)
     assert fast is not None and slow is not None
     assert fast.vertices.tobytes() == slow.vertices.tobytes()
