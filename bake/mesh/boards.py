@@ -379,6 +379,11 @@ def _groups(label: np.ndarray) -> list[np.ndarray]:
     return sorted(np.split(order, np.flatnonzero(np.diff(label[order])) + 1), key=lambda g: int(g[0]))
 
 
+def _used(faces: np.ndarray, n: int) -> np.ndarray:
+    """The vertices `faces` use, ascending (np.unique's answer, by counting instead of sorting)."""
+    return np.flatnonzero(np.bincount(faces.reshape(-1), minlength=n))
+
+
 def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None = None,
           topology: np.ndarray | None = None) -> list[Board]:
     """The boards of a mesh, in the order of their first face.
@@ -392,11 +397,14 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
         return []
     face_part = np.zeros(len(faces), np.int64) if face_part is None else np.asarray(face_part, np.int64)
     welded = welded_faces(vertices, faces, topology)
-    comp = edge_components(welded)
-    _, shell = np.unique(comp * (int(face_part.max()) + 1) + face_part, return_inverse=True)
-    # boards touch where an edge has more than two faces: only shells with such an edge are looked into
     _, edge, uses = np.unique(edge_keys(halfedges(welded, by_face=True), undirected=True), return_inverse=True,
                               return_counts=True)
+    comp = edge_components(welded, edge)
+    if face_part.max() > 0:
+        _, shell = np.unique(comp * (int(face_part.max()) + 1) + face_part, return_inverse=True)
+    else:
+        shell = comp      # one part: the shells are the components, already numbered 0.. in first-face order
+    # boards touch where an edge has more than two faces: only shells with such an edge are looked into
     crowded = np.zeros(int(shell.max()) + 1, bool)
     crowded[np.repeat(shell.reshape(-1), 3)[uses[edge.reshape(-1)] > 2]] = True
     tri, normal, area, centroid = _face_geometry(vertices, faces)
@@ -405,7 +413,7 @@ def split(vertices: np.ndarray, faces: np.ndarray, face_part: np.ndarray | None 
 
     def piece(h, kind=None, joined=False) -> Board:
         return _piece(h, int(face_part[h[0]]), tri[h], normal[h], area[h], centroid[h], kind=kind, joined=joined,
-                      points=vertices[np.unique(faces[h])])
+                      points=vertices[_used(faces[h], len(vertices))])
 
     pieces, carved = [], []
     for g in _groups(shell.reshape(-1)):

@@ -111,14 +111,16 @@ def components(n: int, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, 
     return _union_find(int(n), np.ascontiguousarray(rows, np.int64), np.ascontiguousarray(cols, np.int64))
 
 
-def edge_components(faces: np.ndarray) -> np.ndarray:
-    """Edge-connected component id of each face (ids in first-face order)."""
-    _, inv = np.unique(edge_keys(halfedges(faces), undirected=True), return_inverse=True)
-    inv = inv.reshape(-1)
+def edge_components(faces: np.ndarray, edge: np.ndarray | None = None) -> np.ndarray:
+    """Edge-connected component id of each face (ids in first-face order). `edge`: the undirected edge id
+    of each face-major half-edge (row 3 f + k, ids 0..E-1), when the caller has numbered them already."""
+    if edge is None:
+        _, edge = np.unique(edge_keys(halfedges(faces, by_face=True), undirected=True), return_inverse=True)
+    edge = edge.reshape(-1)
     nf = len(faces)
     # faces sharing an edge: each face is joined to a node per edge
-    n_e = int(inv.max()) + 1 if len(inv) else 0
-    return components(nf + n_e, np.tile(np.arange(nf), 3), nf + inv)[0][:nf]
+    n_e = int(edge.max()) + 1 if len(edge) else 0
+    return components(nf + n_e, np.repeat(np.arange(nf), 3), nf + edge)[0][:nf]
 
 
 def face_adjacency(faces: np.ndarray) -> np.ndarray:
