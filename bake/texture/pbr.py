@@ -167,13 +167,12 @@ def vertex_tangents(vertices, faces, normals, uv) -> np.ndarray:
         return a / np.maximum(ln, 1e-300)
 
     su, sv = unit(su), unit(sv)
-    tan = np.zeros_like(v)
-    bit = np.zeros_like(v)
-    corners = ((0, e1, e2), (1, p2 - p1, p0 - p1), (2, p0 - p2, p1 - p2))
-    for c, a, b in corners:
-        ang = np.arccos(np.clip(np.sum(unit(a) * unit(b), axis=1), -1.0, 1.0))[:, None]
-        np.add.at(tan, f[:, c], su * ang)
-        np.add.at(bit, f[:, c], sv * ang)
+    corners = ((e1, e2), (p2 - p1, p0 - p1), (p0 - p2, p1 - p2))
+    ang = np.concatenate([np.arccos(np.clip(np.sum(unit(a) * unit(b), axis=1), -1.0, 1.0)) for a, b in corners])
+    at = f.T.reshape(-1)                                 # corner 0 of every face, then 1, then 2
+    # the sums in that order, as np.add.at over the three corners made them (bit for bit), 10x faster
+    tan = np.stack([np.bincount(at, np.tile(su[:, k], 3) * ang, len(v)) for k in range(3)], axis=1)
+    bit = np.stack([np.bincount(at, np.tile(sv[:, k], 3) * ang, len(v)) for k in range(3)], axis=1)
     nn = unit(n)
     tan = tan - np.sum(tan * nn, axis=1, keepdims=True) * nn
     bad = np.linalg.norm(tan, axis=1) < 1e-12
