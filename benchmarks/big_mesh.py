@@ -50,6 +50,7 @@ def main() -> None:
         small, big = Path(tmp) / "small.obj", Path(tmp) / "big.obj"
         _write(small, trimesh.creation.icosphere(3))
         _write(big, trimesh.creation.icosphere(args.subdivisions))
+        os.sync()                     # the 53 MB written back before the timed loads, not during them
         m = check(load(small))
         unwrap(check(repair(m)[0]), 512, 8, charts="fast")            # warm-up: kernels loaded or compiled
         t_load, m = _timed(lambda: load(big), args.repeats)
