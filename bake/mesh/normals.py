@@ -10,15 +10,10 @@ Runs after the repair, so the faces' winding is the repaired one.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numba import njit
 
 from bake.mesh.topology import components, twin_halfedges, unique_rows
-
-if TYPE_CHECKING:   # bake.mesh.load imports this module for `vertex_normals`
-    from bake.mesh.load import MeshData
 
 CREASE_DEG = 60.0   # three.js toCreasedNormals' default: a coarse 8-sided cylinder (45 deg) stays round
 
@@ -122,9 +117,9 @@ def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,
     return group, _group_normals(group, count, fn, angles)
 
 
-def shade(mesh: MeshData, weld_units: np.ndarray, crease_deg: float = CREASE_DEG) -> MeshData:
-    """`mesh` with creased normals (`creased`) on the vertices whose normals the file did not give;
-    `weld_units` (V,) keeps parts and boards apart (nothing welds across them). A vertex whose corners
+def shade(mesh, weld_units: np.ndarray, crease_deg: float = CREASE_DEG):
+    """`mesh` (a bake.mesh.load.MeshData, which imports this module) with creased normals (`creased`) on
+    the vertices whose normals the file did not give; `weld_units` (V,) keeps parts and boards apart (nothing welds across them). A vertex whose corners
     fall in several groups is split, one copy per group (and per UV); the file's normals stay as they are."""
     computed = mesh.computed_normals
     if computed is None or not computed.any():
