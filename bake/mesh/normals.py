@@ -119,8 +119,9 @@ def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,
 
 def shade(mesh, weld_units: np.ndarray, crease_deg: float = CREASE_DEG):
     """`mesh` (a bake.mesh.load.MeshData, which imports this module) with creased normals (`creased`) on
-    the vertices whose normals the file did not give; `weld_units` (V,) keeps parts and boards apart (nothing welds across them). A vertex whose corners
-    fall in several groups is split, one copy per group (and per UV); the file's normals stay as they are."""
+    the vertices whose normals the file did not give; `weld_units` (V,) keeps parts and boards apart
+    (nothing welds across them). A vertex whose corners fall in several groups is split, one copy per
+    group (and per UV); the file's normals stay as they are."""
     computed = mesh.computed_normals
     if computed is None or not computed.any():
         return mesh
