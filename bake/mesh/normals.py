@@ -53,13 +53,14 @@ def face_normals_and_angles(vertices: np.ndarray, faces: np.ndarray) -> tuple[np
 
 
 @njit(cache=True)
-def _group_normals(group, count, fn, angles):
-    """Each group's unit normal: its corners' face normals weighted by their angles (a group of no area
-    takes its first corner's face normal)."""
+def _corner_sums(target, count, fn, angles):
+    """Per target (a vertex, or a group of corners; `target[3 f + k]` is corner k of face f's): the face
+    normals of its corners weighted by their angles, normalised; where they cancel, its first corner's
+    face normal, and (0, 0, 1) for a target no corner names."""
     n = np.zeros((count, 3))
     first = np.full(count, -1, np.int64)
-    for c in range(group.shape[0]):
-        g, f = group[c], c // 3
+    for c in range(target.shape[0]):
+        g, f = target[c], c // 3
         if first[g] < 0:
             first[g] = c
         w = angles[f, c % 3]
@@ -68,26 +69,12 @@ def _group_normals(group, count, fn, angles):
     for g in range(count):
         length = np.sqrt(n[g, 0] ** 2 + n[g, 1] ** 2 + n[g, 2] ** 2)
         for d in range(3):
-            n[g, d] = n[g, d] / length if length > 1e-30 else fn[first[g] // 3, d]
-    return n
-
-
-@njit(cache=True)
-def _vertex_sums(faces, count, fn, angles):
-    """Per vertex: its faces' normals weighted by the corner angles, normalised ((0, 0, 1) where they cancel)."""
-    n = np.zeros((count, 3))
-    for f in range(faces.shape[0]):
-        for k in range(3):
-            v, w = faces[f, k], angles[f, k]
-            for d in range(3):
-                n[v, d] += w * fn[f, d]
-    for v in range(count):
-        length = np.sqrt(n[v, 0] ** 2 + n[v, 1] ** 2 + n[v, 2] ** 2)
-        if length > 1e-30:
-            for d in range(3):
-                n[v, d] /= length
-        else:
-            n[v, 0], n[v, 1], n[v, 2] = 0.0, 0.0, 1.0
+            if length > 1e-30:
+                n[g, d] /= length
+            elif first[g] >= 0:
+                n[g, d] = fn[first[g] // 3, d]
+            else:
+                n[g, d] = 1.0 if d == 2 else 0.0
     return n
 
 
@@ -95,7 +82,7 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(V, 3) unit normals weighted by corner angle, smooth over every face at a vertex (trimesh's rule):
     what a loaded mesh without normals carries until `shade` creases them."""
     fn, angles = face_normals_and_angles(vertices, faces)
-    return _vertex_sums(np.ascontiguousarray(faces, np.int64), len(vertices), fn, angles)
+    return _corner_sums(np.ascontiguousarray(faces, np.int64).reshape(-1), len(vertices), fn, angles)
 
 
 def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,
@@ -114,7 +101,7 @@ def creased(vertices: np.ndarray, faces: np.ndarray, weld: np.ndarray,
     rows = np.concatenate([i, i1])
     cols = np.concatenate([np.where(same, j, j1), np.where(same, j1, j)])
     group, count = components(3 * len(faces), rows, cols)
-    return group, _group_normals(group, count, fn, angles)
+    return group, _corner_sums(group, count, fn, angles)
 
 
 def shade(mesh, weld_units: np.ndarray, crease_deg: float = CREASE_DEG):

@@ -36,12 +36,7 @@ class PlainMesh:
         self.vertices = vertices
         self.faces = faces
         self._normals = normals
-        self._given = normals
-
-    @property
-    def file_normals(self) -> np.ndarray | None:
-        """The `vn` normals of the file, or None when it has none."""
-        return self._given
+        self.file_normals = normals     # the file's `vn` normals, or None when it has none
 
     @property
     def vertex_normals(self) -> np.ndarray:

@@ -185,15 +185,15 @@ def repair(mesh: MeshData, quick: bool = True) -> tuple[MeshData, dict]:
     # pymeshlab orients each component after its first face: a closed component is turned to enclose a
     # positive volume (outward, as renderers cull), an open one keeps the file's majority orientation (by
     # area), so consistently wound pieces are never turned inside out.
-    comp = edge_components(out_f)
+    _, edge, uses = np.unique(edge_keys(halfedges(out_f, by_face=True), undirected=True), return_inverse=True,
+                              return_counts=True)
+    comp = edge_components(out_f, edge)
     area = np.linalg.norm(np.cross(pv[:, 1] - pv[:, 0], pv[:, 2] - pv[:, 0]), axis=1)
     flipped_area = np.bincount(comp, weights=area * flipped)
     total_area = np.bincount(comp, weights=area)
     centre = pv.reshape(-1, 3).mean(axis=0)
     volume = np.bincount(comp, weights=np.einsum("ij,ij->i", pv[:, 0] - centre,
                                                  np.cross(pv[:, 1] - centre, pv[:, 2] - centre)))
-    _, edge, uses = np.unique(edge_keys(halfedges(out_f, by_face=True), undirected=True), return_inverse=True,
-                              return_counts=True)
     open_face = (uses[edge.reshape(-1)] != 2).reshape(-1, 3).any(axis=1)    # on a boundary (or a fin)
     closed = np.bincount(comp, weights=open_face, minlength=len(volume)) == 0
     invert = np.where(closed, volume < 0, flipped_area > 0.5 * total_area)[comp]

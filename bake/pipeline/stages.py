@@ -90,13 +90,13 @@ def find_boards(loaded: mesh_mod.MeshData, options: BakeOptions) -> tuple[mesh_m
 def repair_mesh(loaded: mesh_mod.MeshData, options: BakeOptions) -> tuple[mesh_mod.MeshData, dict]:
     """Drop faces of no area, then (unless `--no-repair`) the pymeshlab repair, then creased normals where
     the file gave none (bake.mesh.normals, on the repaired winding); returns (mesh, counts)."""
-    checked = mesh_mod.check(loaded)
-    dropped, mesh = len(loaded.faces) - len(checked.faces), checked
-    if not options.repair:
-        return normals_mod.shade(mesh, repair_mod.part_of_vertex(mesh)), {"skipped": True}
-    mesh, report = repair_mod.repair(mesh)
-    report["zero_area_faces"] += dropped
-    mesh = mesh_mod.check(mesh)
+    mesh = mesh_mod.check(loaded)
+    report = {"skipped": True}
+    if options.repair:
+        dropped = len(loaded.faces) - len(mesh.faces)
+        mesh, report = repair_mod.repair(mesh)
+        report["zero_area_faces"] += dropped
+        mesh = mesh_mod.check(mesh)
     return normals_mod.shade(mesh, repair_mod.part_of_vertex(mesh)), report
 
 
